@@ -1,0 +1,17 @@
+//! Physical constants (WGS-84 / EGM-96 values as used by Vallado, *Fundamentals
+//! of Astrodynamics and Applications*, 4th ed., Appendix D).
+
+/// Earth gravitational parameter, km³/s².
+pub const MU_EARTH_KM3_PER_S2: f64 = 398_600.441_8;
+/// Earth equatorial radius, km.
+pub const EARTH_RADIUS_KM: f64 = 6_378.137;
+/// Earth's second zonal harmonic J2 (EGM-96 unnormalised).
+pub const J2_EARTH: f64 = 1.082_626_68e-3;
+/// Length of the mean tropical year, days.
+pub const TROPICAL_YEAR_DAYS: f64 = 365.242_189_7;
+/// Seconds per day.
+pub const S_PER_DAY: f64 = 86_400.0;
+/// Mean rate of the Sun's right ascension, rad/s: the node rate a
+/// sun-synchronous orbit must have.
+pub const SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S: f64 =
+    2.0 * std::f64::consts::PI / (TROPICAL_YEAR_DAYS * S_PER_DAY);

@@ -1,0 +1,569 @@
+//! Star-tracker keep-out geometry (conventions points 10-11).
+//!
+//! For each tracker the engine computes, over time, the angle from the
+//! boresight to the Sun (the paper's eq. 4, with unit vectors), to the Earth
+//! limb (with an optional atmosphere) and to the Moon; each angle's minimum,
+//! refined by golden-section search; its signed margin against the tracker's
+//! keep-out; the intervals where a margin is negative, with edges refined by
+//! bisection; and the availability fraction.
+//!
+//! ```
+//! use adkit::scenario::Scenario;
+//! use adkit::keepout::analyse_scenario;
+//! let study = analyse_scenario(&Scenario::paper_default());
+//! let c = study.case("ST2", "roll+30", "winter").unwrap();
+//! // With unit boresights the paper's placement violates its 30° sun keep-out here.
+//! assert!(c.min_sun.angle_rad.to_degrees() < 30.0);
+//! ```
+
+pub mod intervals;
+
+use nalgebra::{Rotation3, Unit, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use crate::attitude::{dcm_eci_from_lvlh, LvlhHold};
+use crate::constants::EARTH_RADIUS_KM;
+use crate::ephem::{BodyDirection, SunMoonSource};
+use crate::scenario::Scenario;
+pub use intervals::Interval;
+
+/// A star tracker's mounting and keep-out angles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerGeometry {
+    /// Unique name.
+    pub name: String,
+    /// Mounting: tracker +z is the boresight.
+    pub q_body_from_tracker: UnitQuaternion<f64>,
+    /// Unit boresight in body axes (tracker +z).
+    pub boresight_body: Unit<Vector3<f64>>,
+    /// Sun exclusion half-angle, rad.
+    pub sun_keepout_rad: f64,
+    /// Minimum angle from the Earth limb, rad.
+    pub earth_limb_keepout_rad: f64,
+    /// Moon exclusion half-angle measured from the Moon's limb, rad.
+    pub moon_keepout_rad: Option<f64>,
+}
+
+impl TrackerGeometry {
+    /// A tracker from its mounting and keep-outs.
+    pub fn new(
+        name: String,
+        q_body_from_tracker: UnitQuaternion<f64>,
+        sun_keepout_rad: f64,
+        earth_limb_keepout_rad: f64,
+        moon_keepout_rad: Option<f64>,
+    ) -> Self {
+        let boresight_body = Unit::new_normalize(q_body_from_tracker * Vector3::z());
+        Self {
+            name,
+            q_body_from_tracker,
+            boresight_body,
+            sun_keepout_rad,
+            earth_limb_keepout_rad,
+            moon_keepout_rad,
+        }
+    }
+
+    /// The smallest rotation taking tracker +z to `boresight_body` (a 180°
+    /// turn about body x when the boresight is −z).
+    pub fn mounting_from_boresight(boresight_body: &Unit<Vector3<f64>>) -> UnitQuaternion<f64> {
+        UnitQuaternion::rotation_between_axis(&Vector3::z_axis(), boresight_body).unwrap_or_else(
+            || UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        )
+    }
+}
+
+/// A keep-out body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Body {
+    /// The Sun.
+    Sun,
+    /// The Earth's limb (with atmosphere).
+    EarthLimb,
+    /// The Moon.
+    Moon,
+}
+
+impl Body {
+    /// Lower-case name used in files: `sun`, `earth_limb`, `moon`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Body::Sun => "sun",
+            Body::EarthLimb => "earth_limb",
+            Body::Moon => "moon",
+        }
+    }
+}
+
+/// Everything the geometry needs at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct Snapshot {
+    /// Spacecraft position, ECI, km.
+    pub r_eci_km: Vector3<f64>,
+    /// Attitude.
+    pub dcm_eci_from_body: Rotation3<f64>,
+    /// Unit vector to the Sun, ECI.
+    pub sun_eci: Unit<Vector3<f64>>,
+    /// The Moon, when modelled.
+    pub moon: Option<BodyDirection>,
+}
+
+/// A source of snapshots over time: orbit, attitude and ephemeris together.
+pub trait Scene: Sync {
+    /// The geometry at `t_s`.
+    fn snapshot(&self, t_s: f64) -> Snapshot;
+}
+
+/// LVLH hold on a circular orbit under a Sun/Moon source.
+pub struct LvlhScene<'a> {
+    /// Orbit and attitude offsets.
+    pub attitude: LvlhHold,
+    /// Sun and Moon.
+    pub ephem: &'a dyn SunMoonSource,
+}
+
+impl Scene for LvlhScene<'_> {
+    fn snapshot(&self, t_s: f64) -> Snapshot {
+        let (r, v) = self.attitude.orbit.state_eci(t_s);
+        Snapshot {
+            r_eci_km: r,
+            dcm_eci_from_body: dcm_eci_from_lvlh(&r, &v) * self.attitude.dcm_lvlh_from_body(),
+            sun_eci: self.ephem.sun_eci(t_s),
+            moon: self.ephem.moon(t_s),
+        }
+    }
+}
+
+/// The angles from one boresight to each body at one instant, rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Angles {
+    /// Boresight to Sun centre.
+    pub sun_rad: f64,
+    /// Boresight to the nearest point of the Earth limb (negative: on the disk).
+    pub earth_limb_rad: f64,
+    /// Boresight to Moon centre, when modelled.
+    pub moon_rad: Option<f64>,
+    /// The Moon's angular radius, when modelled.
+    pub moon_radius_rad: Option<f64>,
+}
+
+fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    // atan2 form: accurate near 0 and π, unlike acos of the dot product.
+    a.cross(b).norm().atan2(a.dot(b))
+}
+
+/// The Earth's angular radius seen from `r_km`, inflated by `atmosphere_km`.
+pub fn earth_angular_radius_rad(r_km: f64, atmosphere_km: f64) -> f64 {
+    ((EARTH_RADIUS_KM + atmosphere_km) / r_km).min(1.0).asin()
+}
+
+impl Angles {
+    /// Angles for `tracker` at `snap`.
+    pub fn at(tracker: &TrackerGeometry, snap: &Snapshot, atmosphere_km: f64) -> Angles {
+        let b = snap.dcm_eci_from_body * tracker.boresight_body.into_inner();
+        let r = snap.r_eci_km.norm();
+        let nadir = -snap.r_eci_km / r;
+        Angles {
+            sun_rad: angle_between(&b, &snap.sun_eci),
+            earth_limb_rad: angle_between(&b, &nadir) - earth_angular_radius_rad(r, atmosphere_km),
+            moon_rad: snap.moon.map(|m| angle_between(&b, &m.dir_eci)),
+            moon_radius_rad: snap.moon.map(|m| m.angular_radius_rad),
+        }
+    }
+
+    /// The angle to `body` (centre for the Sun and Moon, limb for the Earth).
+    pub fn angle(&self, body: Body) -> Option<f64> {
+        match body {
+            Body::Sun => Some(self.sun_rad),
+            Body::EarthLimb => Some(self.earth_limb_rad),
+            Body::Moon => self.moon_rad,
+        }
+    }
+
+    /// Signed margin against `tracker`'s keep-out for `body`, rad; `None`
+    /// when the body or the rule is not modelled. The Moon margin is taken
+    /// from the Moon's limb.
+    pub fn margin(&self, tracker: &TrackerGeometry, body: Body) -> Option<f64> {
+        match body {
+            Body::Sun => Some(self.sun_rad - tracker.sun_keepout_rad),
+            Body::EarthLimb => Some(self.earth_limb_rad - tracker.earth_limb_keepout_rad),
+            Body::Moon => Some(self.moon_rad? - self.moon_radius_rad? - tracker.moon_keepout_rad?),
+        }
+    }
+}
+
+/// Settings for one scan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanSettings {
+    /// Scan length from t = 0, s.
+    pub duration_s: f64,
+    /// Sampling step, s.
+    pub step_s: f64,
+    /// Atmosphere height for the Earth limb, km.
+    pub atmosphere_height_km: f64,
+    /// Refinement tolerance of minima times and interval edges, s.
+    pub tolerance_s: f64,
+}
+
+/// A refined minimum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremum {
+    /// The smallest angle, rad.
+    pub angle_rad: f64,
+    /// When it occurs, s.
+    pub t_s: f64,
+    /// Geocentric latitude of the sub-satellite point then, rad.
+    pub latitude_rad: f64,
+}
+
+/// A keep-out violation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Violation {
+    /// The body whose keep-out is violated.
+    pub body: Body,
+    /// The interval, s.
+    pub interval: Interval,
+}
+
+/// One tracker's scan under one scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerScan {
+    /// Tracker name.
+    pub tracker: String,
+    /// Sampled angle to the Sun, rad, at [`SceneScan::times_s`].
+    pub sun_rad: Vec<f64>,
+    /// Sampled angle to the Earth limb, rad.
+    pub earth_limb_rad: Vec<f64>,
+    /// Sampled angle to the Moon centre, rad (empty when not modelled).
+    pub moon_rad: Vec<f64>,
+    /// Minimum Sun angle.
+    pub min_sun: Extremum,
+    /// Minimum Earth-limb angle.
+    pub min_earth_limb: Extremum,
+    /// Minimum Moon angle, when modelled.
+    pub min_moon: Option<Extremum>,
+    /// `min_sun − sun keep-out`, rad.
+    pub sun_margin_rad: f64,
+    /// `min_earth_limb − limb keep-out`, rad.
+    pub earth_limb_margin_rad: f64,
+    /// Moon margin from its limb, when modelled and ruled.
+    pub moon_margin_rad: Option<f64>,
+    /// Violations, sorted by start time.
+    pub violations: Vec<Violation>,
+    /// Fraction of the scan with no keep-out violated.
+    pub availability: f64,
+}
+
+/// All trackers' scans under one scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneScan {
+    /// Sample times, s.
+    pub times_s: Vec<f64>,
+    /// Per tracker, in input order.
+    pub trackers: Vec<TrackerScan>,
+}
+
+/// Golden-section search for the minimum of `f` on `[a, b]`.
+fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    while (b - a).abs() > tol {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    let t = 0.5 * (a + b);
+    (t, f(t))
+}
+
+/// Bisection for the sign change of `f` in `[a, b]` (`f(a)` and `f(b)` of opposite sign).
+fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f64 {
+    let fa_neg = f(a) < 0.0;
+    while b - a > tol {
+        let m = 0.5 * (a + b);
+        if (f(m) < 0.0) == fa_neg {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+fn latitude(snap: &Snapshot) -> f64 {
+    (snap.r_eci_km.z / snap.r_eci_km.norm()).asin()
+}
+
+/// Scans `scene` for all `trackers`.
+pub fn scan(scene: &dyn Scene, trackers: &[TrackerGeometry], s: &ScanSettings) -> SceneScan {
+    let n = (s.duration_s / s.step_s).ceil() as usize + 1;
+    let mut times_s = Vec::with_capacity(n);
+    let has_moon = scene.snapshot(0.0).moon.is_some();
+    let moon_cap = if has_moon { n } else { 0 };
+    let mut raw: Vec<Samples> = trackers
+        .iter()
+        .map(|tr| Samples {
+            sun: Vec::with_capacity(n),
+            limb: Vec::with_capacity(n),
+            moon: Vec::with_capacity(moon_cap),
+            moon_margin: Vec::with_capacity(if tr.moon_keepout_rad.is_some() {
+                moon_cap
+            } else {
+                0
+            }),
+        })
+        .collect();
+    for k in 0..n {
+        let t = (k as f64 * s.step_s).min(s.duration_s);
+        let snap = scene.snapshot(t);
+        times_s.push(t);
+        for (tr, out) in trackers.iter().zip(raw.iter_mut()) {
+            let a = Angles::at(tr, &snap, s.atmosphere_height_km);
+            out.sun.push(a.sun_rad);
+            out.limb.push(a.earth_limb_rad);
+            if let Some(m) = a.moon_rad {
+                out.moon.push(m);
+            }
+            if let Some(m) = a.margin(tr, Body::Moon) {
+                out.moon_margin.push(m);
+            }
+        }
+    }
+    let trackers = trackers
+        .iter()
+        .zip(raw)
+        .map(|(tr, samples)| finish_tracker(scene, tr, s, &times_s, samples))
+        .collect();
+    SceneScan { times_s, trackers }
+}
+
+struct Samples {
+    sun: Vec<f64>,
+    limb: Vec<f64>,
+    moon: Vec<f64>,
+    moon_margin: Vec<f64>,
+}
+
+fn finish_tracker(
+    scene: &dyn Scene,
+    tr: &TrackerGeometry,
+    s: &ScanSettings,
+    times: &[f64],
+    samples: Samples,
+) -> TrackerScan {
+    let Samples {
+        sun,
+        limb,
+        moon,
+        moon_margin,
+    } = samples;
+    let angle_at = |body: Body, t: f64| -> f64 {
+        Angles::at(tr, &scene.snapshot(t), s.atmosphere_height_km)
+            .angle(body)
+            .unwrap_or(f64::NAN)
+    };
+    let margin_at = |body: Body, t: f64| -> f64 {
+        Angles::at(tr, &scene.snapshot(t), s.atmosphere_height_km)
+            .margin(tr, body)
+            .unwrap_or(f64::NAN)
+    };
+    let refine_min = |body: Body, samples: &[f64]| -> Extremum {
+        let (k, _) = samples
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |acc, (i, &v)| if v < acc.1 { (i, v) } else { acc },
+            );
+        let a = times[k.saturating_sub(1)];
+        let b = times[(k + 1).min(times.len() - 1)];
+        let (t, v) = golden_min(|t| angle_at(body, t), a, b, s.tolerance_s);
+        let (t, v) = if samples[k] < v {
+            (times[k], samples[k])
+        } else {
+            (t, v)
+        };
+        Extremum {
+            angle_rad: v,
+            t_s: t,
+            latitude_rad: latitude(&scene.snapshot(t)),
+        }
+    };
+    let min_sun = refine_min(Body::Sun, &sun);
+    let min_earth_limb = refine_min(Body::EarthLimb, &limb);
+    let min_moon = (!moon.is_empty()).then(|| refine_min(Body::Moon, &moon));
+
+    let mut violations = Vec::new();
+    for body in [Body::Sun, Body::EarthLimb, Body::Moon] {
+        let margins: Vec<f64> = match body {
+            Body::Sun => sun.iter().map(|a| a - tr.sun_keepout_rad).collect(),
+            Body::EarthLimb => limb.iter().map(|a| a - tr.earth_limb_keepout_rad).collect(),
+            Body::Moon => moon_margin.clone(),
+        };
+        violations.extend(
+            sign_intervals(&margins, times, |t| margin_at(body, t), s.tolerance_s)
+                .into_iter()
+                .map(|interval| Violation { body, interval }),
+        );
+    }
+    violations.sort_by(|a, b| a.interval.start_s.total_cmp(&b.interval.start_s));
+    let blocked = intervals::union(violations.iter().map(|v| v.interval).collect());
+    let blocked_s: f64 = blocked.iter().map(Interval::duration_s).sum();
+    let duration = times.last().copied().unwrap_or(0.0) - times[0];
+    let availability = if duration > 0.0 {
+        1.0 - blocked_s / duration
+    } else {
+        1.0
+    };
+
+    TrackerScan {
+        tracker: tr.name.clone(),
+        sun_margin_rad: min_sun.angle_rad - tr.sun_keepout_rad,
+        earth_limb_margin_rad: min_earth_limb.angle_rad - tr.earth_limb_keepout_rad,
+        moon_margin_rad: moon_margin.iter().copied().reduce(f64::min).map(|sampled| {
+            sampled.min(min_moon.map_or(f64::INFINITY, |m| margin_at(Body::Moon, m.t_s)))
+        }),
+        sun_rad: sun,
+        earth_limb_rad: limb,
+        moon_rad: moon,
+        min_sun,
+        min_earth_limb,
+        min_moon,
+        violations,
+        availability,
+    }
+}
+
+/// The intervals where the sampled `margins` are negative, with edges refined
+/// on the exact `margin(t)` by bisection. Intervals open at either end of the
+/// scan are clipped to it.
+pub fn sign_intervals(
+    margins: &[f64],
+    times: &[f64],
+    margin: impl Fn(f64) -> f64,
+    tol_s: f64,
+) -> Vec<Interval> {
+    let mut out = Vec::new();
+    if margins.is_empty() {
+        return out;
+    }
+    let mut start = (margins[0] < 0.0).then_some(times[0]);
+    for i in 1..margins.len() {
+        let (m0, m1) = (margins[i - 1], margins[i]);
+        if m0 >= 0.0 && m1 < 0.0 {
+            start = Some(bisect(&margin, times[i - 1], times[i], tol_s));
+        } else if m0 < 0.0 && m1 >= 0.0 {
+            let end = bisect(&margin, times[i - 1], times[i], tol_s);
+            out.push(Interval::new(start.take().unwrap_or(times[0]), end));
+        }
+    }
+    if let Some(st) = start {
+        out.push(Interval::new(st, times[margins.len() - 1]));
+    }
+    out
+}
+
+/// One (tracker, attitude case, season) result of a scenario study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeepoutCase {
+    /// Attitude case name.
+    pub attitude: String,
+    /// Season name.
+    pub season: String,
+    /// The tracker's scan.
+    pub scan: TrackerScan,
+    /// The tracker's keep-outs, rad: (sun, earth limb, moon).
+    pub keepouts_rad: (f64, f64, Option<f64>),
+}
+
+impl std::ops::Deref for KeepoutCase {
+    type Target = TrackerScan;
+    fn deref(&self) -> &TrackerScan {
+        &self.scan
+    }
+}
+
+impl KeepoutCase {
+    /// True when the Sun keep-out holds over the whole scan.
+    pub fn sun_keepout_ok(&self) -> bool {
+        self.scan.sun_margin_rad >= 0.0
+    }
+    /// True when the Earth-limb keep-out holds over the whole scan.
+    pub fn earth_keepout_ok(&self) -> bool {
+        self.scan.earth_limb_margin_rad >= 0.0
+    }
+    /// True when the Moon keep-out holds (or is not modelled).
+    pub fn moon_keepout_ok(&self) -> bool {
+        self.scan.moon_margin_rad.is_none_or(|m| m >= 0.0)
+    }
+}
+
+/// A whole keep-out study: every (tracker, attitude, season).
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeepoutStudy {
+    /// Sample times shared by every case, s.
+    pub times_s: Vec<f64>,
+    /// Cases ordered by tracker, then attitude, then season (file order).
+    pub cases: Vec<KeepoutCase>,
+}
+
+impl KeepoutStudy {
+    /// The case for these names.
+    pub fn case(&self, tracker: &str, attitude: &str, season: &str) -> Option<&KeepoutCase> {
+        self.cases
+            .iter()
+            .find(|c| c.scan.tracker == tracker && c.attitude == attitude && c.season == season)
+    }
+}
+
+/// Runs the keep-out study of a scenario, attitude × season scenes in parallel.
+pub fn analyse_scenario(sc: &Scenario) -> KeepoutStudy {
+    let settings = ScanSettings {
+        duration_s: sc.keepout.duration_s,
+        step_s: sc.keepout.step_s,
+        atmosphere_height_km: sc.keepout.atmosphere_height_km,
+        tolerance_s: 1e-3,
+    };
+    let pairs: Vec<(usize, usize)> = (0..sc.attitude_cases.len())
+        .flat_map(|a| (0..sc.seasons.len()).map(move |s| (a, s)))
+        .collect();
+    let scans: Vec<SceneScan> = pairs
+        .par_iter()
+        .map(|&(a, s)| {
+            let scene = LvlhScene {
+                attitude: LvlhHold::new(sc.orbit, sc.attitude_cases[a].offsets),
+                ephem: &sc.seasons[s].sun,
+            };
+            scan(&scene, &sc.trackers, &settings)
+        })
+        .collect();
+    let times_s = scans.first().map(|s| s.times_s.clone()).unwrap_or_default();
+    let mut cases = Vec::new();
+    for (ti, tr) in sc.trackers.iter().enumerate() {
+        for (&(a, s), sc_scan) in pairs.iter().zip(&scans) {
+            cases.push(KeepoutCase {
+                attitude: sc.attitude_cases[a].name.clone(),
+                season: sc.seasons[s].name.clone(),
+                scan: sc_scan.trackers[ti].clone(),
+                keepouts_rad: (
+                    tr.sun_keepout_rad,
+                    tr.earth_limb_keepout_rad,
+                    tr.moon_keepout_rad,
+                ),
+            });
+        }
+    }
+    KeepoutStudy { times_s, cases }
+}

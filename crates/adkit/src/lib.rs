@@ -1,0 +1,19 @@
+//! adkit: precision attitude-determination design with gyros and star trackers.
+//!
+//! The modules follow the data flow: [`scenario`] → [`orbit`] and [`ephem`] →
+//! [`attitude`] → [`keepout`] (sensor geometry). Conventions (frames,
+//! quaternions, units, signs) are stated once in [`conventions`].
+//!
+//! The library computes and returns plain records; it never prints or
+//! formats. The `adkit-report` crate turns records into tables, files and
+//! plots, and `adkit-cli` is the command-line tool.
+#![warn(missing_docs)]
+
+pub mod attitude;
+pub mod constants;
+pub mod conventions;
+pub mod ephem;
+pub mod keepout;
+pub mod orbit;
+pub mod scenario;
+pub mod units;

@@ -1,0 +1,194 @@
+//! Circular sun-synchronous orbit (conventions points 3-5).
+//!
+//! The orbit is given by altitude, inclination (or the J2 sun-synchronous
+//! condition) and the local time of the ascending node. The J2 node rate for a
+//! circular orbit is (Vallado, 4th ed., eq. 9-41 with e = 0):
+//!
+//! ```text
+//! Ω̇ = −(3/2) · n · J2 · (R⊕/a)² · cos i,      n = √(μ/a³)
+//! ```
+//!
+//! and the sun-synchronous condition sets Ω̇ equal to the Sun's mean rate in
+//! right ascension, 2π per tropical year.
+//!
+//! ```
+//! use adkit::orbit::CircularOrbit;
+//! let i = CircularOrbit::sun_synchronous_inclination_rad(685.0).unwrap();
+//! assert!((i.to_degrees() - 98.13).abs() < 0.02);
+//! ```
+
+use nalgebra::Vector3;
+
+use crate::constants::{
+    EARTH_RADIUS_KM, J2_EARTH, MU_EARTH_KM3_PER_S2, SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S,
+};
+
+/// Errors building an orbit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OrbitError {
+    /// No inclination makes the orbit sun-synchronous at this altitude.
+    #[error("no sun-synchronous inclination exists at altitude {altitude_km} km (cos i would be {cos_i:.3})")]
+    NoSunSynchronousSolution {
+        /// Altitude asked for, km.
+        altitude_km: f64,
+        /// The cosine the J2 condition asks for.
+        cos_i: f64,
+    },
+}
+
+/// A circular orbit with its node fixed relative to the mean Sun.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CircularOrbit {
+    /// Altitude above the equatorial radius, km.
+    pub altitude_km: f64,
+    /// Inclination, rad.
+    pub inclination_rad: f64,
+    /// Right ascension of the ascending node measured from the Sun's right
+    /// ascension, rad: `(LTAN − 12 h)·15°/h`.
+    pub raan_from_sun_rad: f64,
+}
+
+impl CircularOrbit {
+    /// Builds an orbit from the local time of the ascending node (hours).
+    pub fn from_ltan(altitude_km: f64, inclination_rad: f64, ltan_hours: f64) -> Self {
+        Self {
+            altitude_km,
+            inclination_rad,
+            raan_from_sun_rad: (ltan_hours - 12.0) * 15f64.to_radians(),
+        }
+    }
+
+    /// The J2 sun-synchronous inclination of a circular orbit, rad.
+    pub fn sun_synchronous_inclination_rad(altitude_km: f64) -> Result<f64, OrbitError> {
+        let a = EARTH_RADIUS_KM + altitude_km;
+        let n = (MU_EARTH_KM3_PER_S2 / (a * a * a)).sqrt();
+        let cos_i = -SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S
+            / (1.5 * n * J2_EARTH * (EARTH_RADIUS_KM / a).powi(2));
+        if !(-1.0..=1.0).contains(&cos_i) {
+            return Err(OrbitError::NoSunSynchronousSolution { altitude_km, cos_i });
+        }
+        Ok(cos_i.acos())
+    }
+
+    /// Orbit radius, km.
+    pub fn radius_km(&self) -> f64 {
+        EARTH_RADIUS_KM + self.altitude_km
+    }
+
+    /// Keplerian mean motion n = √(μ/a³), rad/s.
+    pub fn mean_motion_rad_per_s(&self) -> f64 {
+        let a = self.radius_km();
+        (MU_EARTH_KM3_PER_S2 / (a * a * a)).sqrt()
+    }
+
+    /// Keplerian period 2π/n, s.
+    pub fn period_s(&self) -> f64 {
+        2.0 * std::f64::consts::PI / self.mean_motion_rad_per_s()
+    }
+
+    /// J2 node rate, rad/s (Vallado eq. 9-41, e = 0).
+    pub fn node_rate_rad_per_s(&self) -> f64 {
+        let a = self.radius_km();
+        -1.5 * self.mean_motion_rad_per_s()
+            * J2_EARTH
+            * (EARTH_RADIUS_KM / a).powi(2)
+            * self.inclination_rad.cos()
+    }
+
+    /// Argument of latitude at time `t_s` after the ascending node, rad.
+    pub fn argument_of_latitude_rad(&self, t_s: f64) -> f64 {
+        self.mean_motion_rad_per_s() * t_s
+    }
+
+    /// Unit orbit normal ĥ = r × v / |r × v| in the ECI frame.
+    pub fn normal_eci(&self) -> Vector3<f64> {
+        let (si, ci) = self.inclination_rad.sin_cos();
+        let (so, co) = self.raan_from_sun_rad.sin_cos();
+        Vector3::new(si * so, -si * co, ci)
+    }
+
+    /// Position (km) and velocity (km/s) in ECI at `t_s` after the ascending node.
+    pub fn state_eci(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let r = self.radius_km();
+        let n = self.mean_motion_rad_per_s();
+        let (su, cu) = self.argument_of_latitude_rad(t_s).sin_cos();
+        let (si, ci) = self.inclination_rad.sin_cos();
+        let (so, co) = self.raan_from_sun_rad.sin_cos();
+        // Node direction and the in-plane direction 90° ahead of it.
+        let node = Vector3::new(co, so, 0.0);
+        let ahead = Vector3::new(-so * ci, co * ci, si);
+        let pos = (node * cu + ahead * su) * r;
+        let vel = (-node * su + ahead * cu) * (r * n);
+        (pos, vel)
+    }
+
+    /// Geocentric latitude of the sub-satellite point, rad: `asin(sin i · sin u)`.
+    pub fn latitude_rad(&self, t_s: f64) -> f64 {
+        (self.inclination_rad.sin() * self.argument_of_latitude_rad(t_s).sin()).asin()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn val_sun_synchronous_inclination_published() {
+        // Published J2 sun-synchronous inclinations of circular orbits
+        // (Wertz & Larson, SMAD 3rd ed., Fig. 6-10 / Boain, "A-B-Cs of
+        // sun-synchronous orbit mission design", AAS 04-108, Table 1):
+        // 600 km: 97.79°, 700 km: 98.19°, 800 km: 98.60°.
+        for (h, i_deg) in [(600.0, 97.79), (700.0, 98.19), (800.0, 98.60)] {
+            let i = CircularOrbit::sun_synchronous_inclination_rad(h).unwrap();
+            assert!(
+                (i.to_degrees() - i_deg).abs() < 0.02,
+                "h={h}: {}",
+                i.to_degrees()
+            );
+        }
+    }
+
+    #[test]
+    fn val_node_rate_matches_sun_for_sso() {
+        let i = CircularOrbit::sun_synchronous_inclination_rad(685.0).unwrap();
+        let o = CircularOrbit::from_ltan(685.0, i, 10.5);
+        // 360° per tropical year ≈ 0.9856°/day.
+        let deg_per_day = o.node_rate_rad_per_s().to_degrees() * 86_400.0;
+        assert!((deg_per_day - 0.985_647).abs() < 1e-5, "{deg_per_day}");
+    }
+
+    #[test]
+    fn val_period_685km() {
+        // T = 2π√(a³/μ), a = 7063.137 km → 98.46 min (by hand: a³ = 3.5236e11,
+        // √(a³/μ) = 940.21 s, ×2π = 5907.5 s).
+        let o = CircularOrbit::from_ltan(685.0, 98.3f64.to_radians(), 13.0);
+        assert!((o.period_s() - 5907.5).abs() < 0.5, "{}", o.period_s());
+    }
+
+    #[test]
+    fn no_sso_at_great_altitude() {
+        assert!(CircularOrbit::sun_synchronous_inclination_rad(8000.0).is_err());
+    }
+
+    #[test]
+    fn state_is_circular_and_normal_consistent() {
+        let o = CircularOrbit::from_ltan(685.0, 98.3f64.to_radians(), 10.83);
+        for k in 0..50 {
+            let t = k as f64 * 117.0;
+            let (r, v) = o.state_eci(t);
+            assert!((r.norm() - o.radius_km()).abs() < 1e-9);
+            assert!(r.dot(&v).abs() < 1e-6);
+            let h = r.cross(&v).normalize();
+            assert!((h - o.normal_eci()).norm() < 1e-12);
+            // Latitude from the position vector.
+            let lat = (r.z / r.norm()).asin();
+            assert!((lat - o.latitude_rad(t)).abs() < 1e-12);
+        }
+        // t = 0 is the ascending node: on the equator, moving north.
+        let (r0, v0) = o.state_eci(0.0);
+        assert!(r0.z.abs() < 1e-9 && v0.z > 0.0);
+        // A quarter period later: the orbit's northernmost point, latitude 180° − i.
+        let lat = o.latitude_rad(o.period_s() / 4.0).to_degrees();
+        assert!((lat - (180.0 - 98.3)).abs() < 1e-9);
+    }
+}

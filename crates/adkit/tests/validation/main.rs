@@ -1,0 +1,3 @@
+//! Validation tests against independent results. Modules mirror `src/`.
+mod keepout;
+mod scenario;
