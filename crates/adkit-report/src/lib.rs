@@ -1,1 +1,13 @@
-pub fn x() {}
+//! Tables, files, plots and the HTML report for adkit results.
+//!
+//! Everything here turns the `adkit` library's plain result records into
+//! text, JSON values, CSV and figures, in memory: nothing is printed or
+//! written here (the CLI does that).
+#![warn(missing_docs)]
+
+pub mod keepout;
+pub mod output;
+pub mod plot;
+pub mod table;
+
+pub use output::OutputFile;

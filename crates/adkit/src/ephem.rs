@@ -4,6 +4,8 @@
 //! ECI at a time, the Moon being optional. The paper's seasonal model (its
 //! eq. 1) is [`SeasonalSun`]; date-based ephemerides implement the same trait.
 
+pub mod almanac;
+
 use nalgebra::{Unit, Vector3};
 
 /// The Moon's mean radius, km (IAU).

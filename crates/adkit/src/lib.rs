@@ -12,8 +12,11 @@
 pub mod attitude;
 pub mod constants;
 pub mod conventions;
+pub mod covariance;
 pub mod ephem;
 pub mod keepout;
 pub mod orbit;
 pub mod scenario;
+pub mod sensors;
+pub mod time;
 pub mod units;

@@ -183,7 +183,7 @@ pub fn load_scenario(
             origin: origin.into(),
             line,
             column,
-            message: e.message().trim().to_string(),
+            message: e.message().trim().replace('\n', "; "),
         }
     })?;
     for spec in overrides {
@@ -221,7 +221,7 @@ fn deserialize(
                 format!(":{l}:{c}")
             })
             .unwrap_or_default();
-        let message = inner.message().to_string();
+        let message = inner.message().trim().replace('\n', "; ");
         let blamed_override = |key: &str| {
             overrides.iter().find(|o| {
                 o.split_once('=')

@@ -1,3 +1,5 @@
 //! Validation tests against independent results. Modules mirror `src/`.
+mod covariance;
+mod ephem;
 mod keepout;
 mod scenario;

@@ -1,0 +1,121 @@
+//! Argument definitions and dispatch.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+
+use crate::io::{load, write_outputs};
+
+/// Precision attitude-determination design with gyros and star trackers.
+///
+/// With no scenario file every command analyses the embedded default: the
+/// spacecraft of Rhee & Kim (KARI), "Precision Attitude Determination Design
+/// Using Star Tracker". `adkit scenario show` prints it as an editable file.
+#[derive(Debug, Parser)]
+#[command(name = "adkit", version, about, long_about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print or check scenario files.
+    #[command(subcommand)]
+    Scenario(ScenarioCommand),
+    /// Star-tracker keep-out analysis: minimum angles to the Sun, Earth limb
+    /// and Moon per tracker, attitude case and season; violation intervals;
+    /// availability (the paper's Tables 1-2 and Figure 3).
+    Keepout(KeepoutArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum ScenarioCommand {
+    /// Print the resolved scenario (the embedded default unless --scenario)
+    /// as a commented TOML file that can be saved and edited.
+    Show(ScenarioArgs),
+    /// Validate a scenario file; prints a summary or the first error.
+    Check {
+        /// The scenario file to check.
+        file: PathBuf,
+        /// Override a scenario key, e.g. --set orbit.altitude_km=700 (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+/// Scenario selection shared by every analysis command.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file (default: the embedded paper scenario).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Override a scenario key, e.g. --set orbit.altitude_km=700 or
+    /// --set trackers.ST1.sun_keepout_deg=35 (repeatable).
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+struct KeepoutArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Write the results as JSON to stdout instead of tables.
+    #[arg(long)]
+    json: bool,
+    /// Write CSV time series of every angle and the sun-angle figure (SVG
+    /// and PNG) into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Scenario(ScenarioCommand::Show(a)) => {
+            let loaded = load(a.scenario.as_deref(), &a.set)?;
+            print_stdout(&loaded.document)
+        }
+        Command::Scenario(ScenarioCommand::Check { file, set }) => {
+            let loaded = load(Some(&file), &set)?;
+            let s = &loaded.scenario;
+            print_stdout(&format!(
+                "{}: ok: \"{}\": {} tracker(s), {} attitude case(s), {} season(s)\n",
+                file.display(),
+                s.name,
+                s.trackers.len(),
+                s.attitude_cases.len(),
+                s.seasons.len()
+            ))
+        }
+        Command::Keepout(a) => {
+            let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
+            let sc = &loaded.scenario;
+            let study = adkit::keepout::analyse_scenario(sc);
+            if let Some(dir) = &a.out {
+                let files = adkit_report::keepout::keepout_files(sc, &study)?;
+                write_outputs(dir, &files)?;
+            }
+            if a.json {
+                print_stdout(
+                    &(serde_json::to_string_pretty(&adkit_report::keepout::keepout_json(
+                        sc, &study,
+                    ))? + "\n"),
+                )
+            } else {
+                print_stdout(&adkit_report::keepout::keepout_text(sc, &study))
+            }
+        }
+    }
+}
+
+/// Writes to stdout, treating a closed pipe as success.
+fn print_stdout(s: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(s.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
+    }
+}

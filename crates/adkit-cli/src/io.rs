@@ -1,0 +1,103 @@
+//! File input and atomic output.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use adkit::scenario::{
+    load_scenario, LoadedScenario, ScenarioError, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN,
+};
+use adkit_report::OutputFile;
+use anyhow::{Context, Result};
+
+/// An error caused by the user's input (exit code 2).
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl std::error::Error for InputError {}
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// True when `e` was caused by bad input.
+pub fn is_input_error(e: &anyhow::Error) -> bool {
+    e.chain()
+        .any(|c| c.is::<InputError>() || c.is::<ScenarioError>() || c.is::<clap::Error>())
+}
+
+/// Loads the scenario file (or the embedded default) with overrides.
+pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
+    let (origin, text) = match path {
+        Some(p) => {
+            let text = fs::read_to_string(p).map_err(|e| {
+                InputError(format!("cannot read scenario file {}: {e}", p.display()))
+            })?;
+            (p.display().to_string(), text)
+        }
+        None => (
+            EMBEDDED_ORIGIN.to_string(),
+            DEFAULT_SCENARIO_TOML.to_string(),
+        ),
+    };
+    Ok(load_scenario(&origin, &text, sets)?)
+}
+
+/// Writes `files` into `dir` all or nothing: everything is staged in a
+/// sibling temporary folder first and then renamed into place, so an
+/// interrupted or failed run leaves no partial set of results.
+pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(InputError(format!(
+            "output folder {} exists and is not a folder",
+            dir.display()
+        ))
+        .into());
+    }
+    fs::create_dir_all(&parent).map_err(|e| {
+        InputError(format!(
+            "cannot create output folder {}: {e}",
+            parent.display()
+        ))
+    })?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let staging = parent.join(format!(".{name}.adkit-tmp-{}", std::process::id()));
+    let cleanup = |r: Result<()>| -> Result<()> {
+        if r.is_err() {
+            let _ = fs::remove_dir_all(&staging);
+        }
+        r
+    };
+    cleanup((|| {
+        fs::create_dir_all(&staging).map_err(|e| {
+            InputError(format!("cannot write output folder {}: {e}", dir.display()))
+        })?;
+        for f in files {
+            let p = staging.join(&f.name);
+            fs::write(&p, &f.bytes).with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        if !dir.exists() {
+            fs::rename(&staging, dir)
+                .with_context(|| format!("cannot move results into {}", dir.display()))?;
+        } else {
+            for f in files {
+                fs::rename(staging.join(&f.name), dir.join(&f.name)).map_err(|e| {
+                    InputError(format!(
+                        "cannot write into output folder {}: {e}",
+                        dir.display()
+                    ))
+                })?;
+            }
+            fs::remove_dir_all(&staging).ok();
+        }
+        Ok(())
+    })())
+}

@@ -1,0 +1,225 @@
+//! The real `adkit` binary: outputs, exit codes and bad-input messages.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn adkit(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_adkit"))
+        .args(args)
+        .output()
+        .expect("run adkit")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+const DEFAULT: &str = adkit::scenario::DEFAULT_SCENARIO_TOML;
+
+#[test]
+fn keepout_default_prints_tables_and_verdicts() {
+    let o = adkit(&["keepout"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8(o.stdout).unwrap();
+    assert!(s.contains("Minimum Sun angle of ST1"));
+    assert!(s.contains("Minimum Sun angle of ST2"));
+    assert!(s.contains("roll+30"));
+    assert!(s.contains("ST1: Sun keep-out 30.0 deg: FAIL"));
+    assert!(s.contains("Earth-limb keep-out 20.0 deg: PASS"));
+}
+
+#[test]
+fn keepout_json_has_the_documented_keys() {
+    let o = adkit(&["keepout", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2 * 5 * 3);
+    for c in cases {
+        for k in [
+            "tracker",
+            "attitude",
+            "season",
+            "min_sun_angle_deg",
+            "min_earth_limb_angle_deg",
+            "sun_keepout_ok",
+            "earth_keepout_ok",
+            "violations",
+        ] {
+            assert!(c.get(k).is_some(), "missing {k}");
+        }
+        for v in c["violations"].as_array().unwrap() {
+            assert!(v["start_s"].is_f64() && v["end_s"].is_f64() && v["body"].is_string());
+        }
+    }
+    let fail = cases
+        .iter()
+        .find(|c| c["tracker"] == "ST2" && c["attitude"] == "roll+30" && c["season"] == "winter")
+        .unwrap();
+    assert_eq!(fail["sun_keepout_ok"], false);
+    assert!(!fail["violations"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn keepout_out_writes_csv_and_figures() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ko");
+    let o = adkit(&[
+        "keepout",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "keepout.step_s=5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(out.join("sun_angle.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let svg = std::fs::read_to_string(out.join("sun_angle.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("ST2"));
+    let csv = std::fs::read_to_string(out.join("keepout_roll+30_winter.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .any(|l| l.starts_with("time_s,latitude_deg,ST1_sun_angle_deg")));
+    // No staging folder is left behind.
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn scenario_show_round_trips_and_check_accepts_it() {
+    let d = tempfile::tempdir().unwrap();
+    let o = adkit(&["scenario", "show", "--set", "orbit.altitude_km=700"]);
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("altitude_km = 700") && text.contains("# Circular sun-synchronous orbit.")
+    );
+    let p = write(d.path(), "s.toml", &text);
+    let o = adkit(&["scenario", "check", &p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ok"));
+}
+
+/// Runs a failing command: exit code 2, a one-line message containing
+/// every needle, and nothing written to `out`.
+fn expect_input_error(args: &[&str], needles: &[&str]) {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let mut a: Vec<&str> = args.to_vec();
+    let out_s = out.to_str().unwrap().to_string();
+    if a[0] == "keepout" {
+        a.extend(["--out", &out_s]);
+    }
+    let o = adkit(&a);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+    assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    for n in needles {
+        assert!(e.contains(n), "{args:?}: expected {n:?} in {e}");
+    }
+    assert!(!e.contains("panicked"));
+    assert!(!out.exists(), "nothing written");
+    assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn bad_input_is_refused_clearly() {
+    let d = tempfile::tempdir().unwrap();
+    let f = |name: &str, text: &str| write(d.path(), name, text);
+    expect_input_error(
+        &["keepout", "--scenario", "/nonexistent/s.toml"],
+        &["cannot read scenario file", "/nonexistent/s.toml"],
+    );
+    let p = f("syntax.toml", "name = \"x\"\n[orbit\n");
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["syntax.toml:2:", "syntax"],
+    );
+    let p = f("typo.toml", &DEFAULT.replace("ltan_hours", "ltan_hour"));
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["typo.toml", "orbit.ltan_hour", "did you mean `ltan_hours`"],
+    );
+    let p = f(
+        "type.toml",
+        &DEFAULT.replace("altitude_km = 685.0", "altitude_km = true"),
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["orbit.altitude_km", "invalid type"],
+    );
+    let p = f(
+        "nan.toml",
+        &DEFAULT.replace("altitude_km = 685.0", "altitude_km = nan"),
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["orbit.altitude_km", "NaN", "finite"],
+    );
+    let p = f(
+        "zero.toml",
+        &DEFAULT.replace("[-0.5, -0.5, -0.5]", "[0, 0, 0]"),
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["trackers.ST2.boresight_body", "non-zero"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "trackers.ST1.sun_keepout_deg=200"],
+        &["trackers.ST1.sun_keepout_deg", "200", "0 to 180"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "orbit.altitude_km=100"],
+        &["orbit.altitude_km", "150 to 50000 km"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "orbit.inclination_deg=-3"],
+        &["orbit.inclination_deg", "0 to 180"],
+    );
+    let p = f(
+        "dup.toml",
+        &DEFAULT.replace("name = \"ST2\"", "name = \"ST1\""),
+    );
+    expect_input_error(&["keepout", "--scenario", &p], &["duplicate name"]);
+    let p = f(
+        "none.toml",
+        &DEFAULT[..DEFAULT.find("[[trackers]]").unwrap()],
+    );
+    expect_input_error(&["keepout", "--scenario", &p], &["trackers"]);
+    expect_input_error(
+        &["keepout", "--set", "keepout.figure_season=autumn"],
+        &["keepout.figure_season", "autumn", "equinox, summer, winter"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "orbit.altitude=700"],
+        &[
+            "--set orbit.altitude=700",
+            "no key",
+            "did you mean `altitude_km`",
+        ],
+    );
+    expect_input_error(
+        &["scenario", "check", "/nonexistent.toml"],
+        &["cannot read"],
+    );
+}
+
+#[test]
+fn unwritable_output_folder_is_an_input_error() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let target = file.join("sub");
+    let o = adkit(&["keepout", "--out", target.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("output folder"));
+    assert!(
+        o.stdout.is_empty(),
+        "no results printed when the folder fails"
+    );
+}

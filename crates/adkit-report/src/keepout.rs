@@ -1,0 +1,315 @@
+//! Keep-out tables (the paper's Tables 1-2), JSON, CSV and the sun-angle figure.
+
+use adkit::keepout::{Body, KeepoutStudy};
+use adkit::scenario::Scenario;
+use adkit::units::rad_to_deg;
+use serde_json::{json, Value};
+
+use crate::table::{csv_columns, Table};
+use crate::OutputFile;
+
+fn deg1(rad: f64) -> String {
+    format!("{:.1}", rad_to_deg(rad))
+}
+
+/// Minimum-Sun-angle tables per tracker (rows attitude, columns season), as
+/// the paper's Tables 1-2, with failing cells marked.
+pub fn sun_tables(sc: &Scenario, study: &KeepoutStudy) -> Vec<Table> {
+    let mut headers = vec!["attitude"];
+    headers.extend(sc.seasons.iter().map(|s| s.name.as_str()));
+    sc.trackers
+        .iter()
+        .map(|tr| {
+            let mut t = Table::new(
+                format!(
+                    "Minimum Sun angle of {} (deg), keep-out {:.1} deg",
+                    tr.name,
+                    rad_to_deg(tr.sun_keepout_rad)
+                ),
+                &headers,
+            );
+            for a in &sc.attitude_cases {
+                let mut row = vec![a.name.clone()];
+                for s in &sc.seasons {
+                    let c = study
+                        .case(&tr.name, &a.name, &s.name)
+                        .expect("every case is computed");
+                    let mark = if c.sun_keepout_ok() { "" } else { " FAIL" };
+                    row.push(format!("{}{mark}", deg1(c.min_sun.angle_rad)));
+                }
+                t.row(row);
+            }
+            t
+        })
+        .collect()
+}
+
+/// Minimum Earth-limb angle per tracker and attitude (the limb angle does not
+/// depend on the season), with pass/fail.
+pub fn limb_table(sc: &Scenario, study: &KeepoutStudy) -> Table {
+    let mut headers = vec!["attitude".to_string()];
+    headers.extend(sc.trackers.iter().map(|t| {
+        format!(
+            "{} (keep-out {:.0})",
+            t.name,
+            rad_to_deg(t.earth_limb_keepout_rad)
+        )
+    }));
+    let hs: Vec<&str> = headers.iter().map(String::as_str).collect();
+    let mut t = Table::new("Minimum Earth-limb angle (deg), worst season", &hs);
+    for a in &sc.attitude_cases {
+        let mut row = vec![a.name.clone()];
+        for tr in &sc.trackers {
+            let worst = sc
+                .seasons
+                .iter()
+                .filter_map(|s| study.case(&tr.name, &a.name, &s.name))
+                .min_by(|x, y| {
+                    x.min_earth_limb
+                        .angle_rad
+                        .total_cmp(&y.min_earth_limb.angle_rad)
+                })
+                .expect("at least one season");
+            let mark = if worst.earth_keepout_ok() {
+                ""
+            } else {
+                " FAIL"
+            };
+            row.push(format!("{}{mark}", deg1(worst.min_earth_limb.angle_rad)));
+        }
+        t.row(row);
+    }
+    t
+}
+
+/// One-line verdicts per requirement.
+pub fn verdicts(sc: &Scenario, study: &KeepoutStudy) -> Vec<String> {
+    let mut out = Vec::new();
+    for tr in &sc.trackers {
+        let cases: Vec<_> = study
+            .cases
+            .iter()
+            .filter(|c| c.tracker == tr.name)
+            .collect();
+        let worst_sun = cases
+            .iter()
+            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
+            .expect("cases");
+        let worst_limb = cases
+            .iter()
+            .min_by(|a, b| a.earth_limb_margin_rad.total_cmp(&b.earth_limb_margin_rad))
+            .expect("cases");
+        let fails = cases.iter().filter(|c| !c.sun_keepout_ok()).count();
+        out.push(format!(
+            "{}: Sun keep-out {:.1} deg: {} (worst margin {:+.1} deg at {} / {}; {} of {} cases fail)",
+            tr.name,
+            rad_to_deg(tr.sun_keepout_rad),
+            if fails == 0 { "PASS" } else { "FAIL" },
+            rad_to_deg(worst_sun.sun_margin_rad),
+            worst_sun.attitude,
+            worst_sun.season,
+            fails,
+            cases.len()
+        ));
+        out.push(format!(
+            "{}: Earth-limb keep-out {:.1} deg: {} (worst margin {:+.1} deg at {})",
+            tr.name,
+            rad_to_deg(tr.earth_limb_keepout_rad),
+            if worst_limb.earth_keepout_ok() {
+                "PASS"
+            } else {
+                "FAIL"
+            },
+            rad_to_deg(worst_limb.earth_limb_margin_rad),
+            worst_limb.attitude
+        ));
+    }
+    out
+}
+
+/// The whole text report of `adkit keepout`.
+pub fn keepout_text(sc: &Scenario, study: &KeepoutStudy) -> String {
+    let mut s = format!(
+        "Keep-out analysis: {}\norbit {:.0} km, inclination {:.2} deg, period {:.2} min; scan {:.2} orbit(s) at {} s steps\n\n",
+        sc.name,
+        sc.orbit.altitude_km,
+        rad_to_deg(sc.orbit.inclination_rad),
+        sc.orbit.period_s() / 60.0,
+        sc.keepout.duration_s / sc.orbit.period_s(),
+        sc.keepout.step_s
+    );
+    for t in sun_tables(sc, study) {
+        s.push_str(&t.to_text());
+        s.push('\n');
+    }
+    s.push_str(&limb_table(sc, study).to_text());
+    s.push('\n');
+    for v in verdicts(sc, study) {
+        s.push_str(&v);
+        s.push('\n');
+    }
+    s
+}
+
+/// The JSON object of `adkit keepout --json`: a `cases` array, one entry per
+/// (tracker, attitude, season).
+pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
+    let cases: Vec<Value> = study
+        .cases
+        .iter()
+        .map(|c| {
+            json!({
+                "tracker": c.tracker,
+                "attitude": c.attitude,
+                "season": c.season,
+                "min_sun_angle_deg": rad_to_deg(c.min_sun.angle_rad),
+                "min_sun_time_s": c.min_sun.t_s,
+                "min_sun_latitude_deg": rad_to_deg(c.min_sun.latitude_rad),
+                "sun_keepout_deg": rad_to_deg(c.keepouts_rad.0),
+                "sun_margin_deg": rad_to_deg(c.sun_margin_rad),
+                "sun_keepout_ok": c.sun_keepout_ok(),
+                "min_earth_limb_angle_deg": rad_to_deg(c.min_earth_limb.angle_rad),
+                "earth_limb_keepout_deg": rad_to_deg(c.keepouts_rad.1),
+                "earth_limb_margin_deg": rad_to_deg(c.earth_limb_margin_rad),
+                "earth_keepout_ok": c.earth_keepout_ok(),
+                "min_moon_angle_deg": c.min_moon.map(|m| rad_to_deg(m.angle_rad)),
+                "moon_margin_deg": c.moon_margin_rad.map(rad_to_deg),
+                "moon_keepout_ok": c.moon_keepout_ok(),
+                "availability": c.availability,
+                "violations": c.violations.iter().map(|v| json!({
+                    "start_s": v.interval.start_s,
+                    "end_s": v.interval.end_s,
+                    "duration_s": v.interval.duration_s(),
+                    "body": v.body.as_str(),
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({
+        "scenario": sc.name,
+        "orbit": {
+            "altitude_km": sc.orbit.altitude_km,
+            "inclination_deg": rad_to_deg(sc.orbit.inclination_rad),
+            "period_min": sc.orbit.period_s() / 60.0,
+        },
+        "scan_duration_s": sc.keepout.duration_s,
+        "step_s": sc.keepout.step_s,
+        "cases": cases,
+    })
+}
+
+/// CSV time series: one file per (attitude, season), every tracker's angle
+/// to every body, in degrees.
+pub fn keepout_csv(sc: &Scenario, study: &KeepoutStudy) -> Vec<OutputFile> {
+    let mut files = Vec::new();
+    let lat: Vec<f64> = study
+        .times_s
+        .iter()
+        .map(|&t| rad_to_deg(sc.orbit.latitude_rad(t)))
+        .collect();
+    for a in &sc.attitude_cases {
+        for s in &sc.seasons {
+            let mut header = vec!["time_s".to_string(), "latitude_deg".to_string()];
+            let mut cols: Vec<Vec<f64>> = Vec::new();
+            for tr in &sc.trackers {
+                let c = study.case(&tr.name, &a.name, &s.name).expect("case");
+                for (body, v) in [
+                    (Body::Sun, &c.sun_rad),
+                    (Body::EarthLimb, &c.earth_limb_rad),
+                    (Body::Moon, &c.moon_rad),
+                ] {
+                    if !v.is_empty() {
+                        header.push(format!("{}_{}_angle_deg", tr.name, body.as_str()));
+                        cols.push(v.iter().map(|x| rad_to_deg(*x)).collect());
+                    }
+                }
+            }
+            let mut refs: Vec<&[f64]> = vec![&study.times_s, &lat];
+            refs.extend(cols.iter().map(Vec::as_slice));
+            let comment = format!(
+                "adkit keep-out time series: attitude {}, season {}; time from the ascending node; angles from each boresight",
+                a.name, s.name
+            );
+            files.push(OutputFile::text(
+                format!("keepout_{}_{}.csv", a.name, s.name),
+                csv_columns(&header, &refs, &comment),
+            ));
+        }
+    }
+    files
+}
+
+/// The sun-angle figure (the paper's Figure 3): every tracker's Sun angle
+/// from the ascending node over the scan, for the scenario's figure case,
+/// with each keep-out drawn.
+pub fn sun_angle_figure(sc: &Scenario, study: &KeepoutStudy) -> crate::plot::LinePlot {
+    use crate::plot::{HLine, LinePlot, LineStyle, Series};
+    let a = &sc.attitude_cases[sc.keepout.figure_attitude];
+    let s = &sc.seasons[sc.keepout.figure_season];
+    let minutes: Vec<f64> = study.times_s.iter().map(|t| t / 60.0).collect();
+    let mut plot = LinePlot::new(
+        format!(
+            "Sun angle from each star-tracker boresight ({}, {})",
+            s.name, a.name
+        ),
+        "time from ascending node [min]",
+        "angle from boresight to Sun [deg]",
+    );
+    let styles = [
+        LineStyle::Solid,
+        LineStyle::Dashed,
+        LineStyle::DashDot,
+        LineStyle::Dotted,
+    ];
+    for (i, tr) in sc.trackers.iter().enumerate() {
+        let c = study.case(&tr.name, &a.name, &s.name).expect("case");
+        plot.push_series(
+            Series::new(
+                format!(
+                    "{} (min {:.1} deg at {:.1} deg lat)",
+                    tr.name,
+                    rad_to_deg(c.min_sun.angle_rad),
+                    rad_to_deg(c.min_sun.latitude_rad)
+                ),
+                minutes.clone(),
+                c.sun_rad.iter().map(|x| rad_to_deg(*x)).collect(),
+            )
+            .with_style(styles[i % styles.len()]),
+        );
+    }
+    let mut keepouts: Vec<f64> = sc
+        .trackers
+        .iter()
+        .map(|t| rad_to_deg(t.sun_keepout_rad))
+        .collect();
+    keepouts.sort_by(f64::total_cmp);
+    keepouts.dedup();
+    for k in keepouts {
+        plot.push_hline(HLine::new(k, format!("Sun keep-out {k:.0} deg")));
+    }
+    plot.with_y_range(0.0, 180.0)
+}
+
+/// Every file `adkit keepout --out DIR` writes: CSV time series and the
+/// sun-angle figure as SVG and PNG.
+pub fn keepout_files(
+    sc: &Scenario,
+    study: &KeepoutStudy,
+) -> Result<Vec<OutputFile>, crate::plot::PlotError> {
+    let mut files = keepout_csv(sc, study);
+    let fig = sun_angle_figure(sc, study);
+    files.push(OutputFile::text(
+        "sun_angle.svg",
+        crate::plot::render_svg(&fig, 1000, 560)?,
+    ));
+    files.push(OutputFile::binary(
+        "sun_angle.png",
+        crate::plot::render_png(&fig, 1000, 560)?,
+    ));
+    files.push(OutputFile::text(
+        "keepout.json",
+        serde_json::to_string_pretty(&keepout_json(sc, study)).expect("JSON values serialise")
+            + "\n",
+    ));
+    Ok(files)
+}

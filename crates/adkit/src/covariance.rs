@@ -1,0 +1,733 @@
+//! Covariance analysis: the filter's own covariance and the true-error
+//! covariance when the real world has more states than the filter (the
+//! paper's sections 4-5, eqs. 14-26), with the paper's multi-rate timing.
+//!
+//! # Model
+//!
+//! The filter is the 6-state multiplicative EKF of the paper: error state
+//! `x = [φ, Δb]`, body-frame attitude error and gyro-bias error (truth minus
+//! estimate, conventions point 9), with the dynamics of eq. 14, discretised
+//! exactly ([`discrete`]). Tracker samples arrive every tracker period; each
+//! gives a body-frame residual `r = φ + C·β + ν` (β the tracker's constant
+//! bias and ν its noise, both in tracker axes, C the mounting). The residuals
+//! of each channel are summed over the update interval and the update uses
+//! their average.
+//!
+//! The averaged residual is not a measurement of the state at the update
+//! time: its samples saw the state earlier in the window, and the process
+//! noise between a sample and the update time is in both. The analysis keeps
+//! this exact by augmenting the state with the running residual sum `s`
+//! over the window (a linear map precomputed per window pattern). The gain
+//! is the filter's own optimal gain for the average, `K = P_xs P_ss⁻¹`
+//! computed from the filter's model, so the filter's measurement noise for
+//! the average is the per-sample noise over the number of valid samples.
+//!
+//! # True error
+//!
+//! The truth model adds states the filter does not estimate: each channel's
+//! constant tracker bias β, and optionally the gyro scale-factor and
+//! misalignment errors `u` (coupling `φ̇ = … − D(ω)u`). The joint covariance
+//! of `[x, β, u]` is propagated with the *filter's* gain sequence; this is
+//! the direct form of the paper's eqs. 21-26 (see `docs/covariance.md` for
+//! the corrected equations and the test that checks one against the
+//! other). When the truth has no extra states, the true-error covariance is
+//! the filter covariance exactly.
+//!
+//! # Error budget
+//!
+//! With the gains fixed, the final covariance is linear in each source's
+//! covariance, so each source (initial errors, tracker noise, tracker bias,
+//! angle and rate random walk, scale factor, misalignment) is propagated
+//! alone; the terms sum to the total.
+
+pub mod discrete;
+
+use std::collections::HashMap;
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+use crate::keepout::Interval;
+use crate::sensors::{GyroModel, TrackerNoise};
+use discrete::{process_noise, transition};
+
+/// Errors of the covariance engine.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CovarianceError {
+    /// A covariance lost symmetry or positive definiteness.
+    #[error("{which} covariance lost positive definiteness at t = {t_s} s")]
+    NotPositiveDefinite {
+        /// "filter" or "true-error".
+        which: &'static str,
+        /// When.
+        t_s: f64,
+    },
+    /// The setup is inconsistent.
+    #[error("invalid covariance setup: {0}")]
+    Setup(String),
+}
+
+/// What to do with an update window in which some samples are missing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PartialWindowPolicy {
+    /// Skip the channel's update for a window that touches an outage (the default).
+    Skip,
+    /// Average the valid samples, with noise over their number.
+    UseValidSamples,
+}
+
+/// One measurement channel: a tracker through its mounting, or the fused
+/// attitude solution (identity mounting).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    /// Name (tracker name, or `fused`).
+    pub name: String,
+    /// Mounting: sensor axes to body axes.
+    pub dcm_body_from_sensor: Matrix3<f64>,
+    /// Noise and bias (1σ, sensor axes).
+    pub noise: TrackerNoise,
+    /// Times in which the channel has no samples, `[start, end)`.
+    pub outages: Vec<Interval>,
+}
+
+/// Sorted, merged outage intervals with a binary-search lookup.
+struct OutageIndex(Vec<Interval>);
+
+impl OutageIndex {
+    fn new(outages: &[Interval]) -> Self {
+        Self(crate::keepout::intervals::union(outages.to_vec()))
+    }
+    /// True when `t_s` is outside every outage `[start, end)`.
+    fn valid_at(&self, t_s: f64) -> bool {
+        let k = self.0.partition_point(|o| o.start_s <= t_s);
+        k == 0 || t_s >= self.0[k - 1].end_s
+    }
+}
+
+/// Everything one covariance case needs (SI, 1σ).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceSetup {
+    /// Gyro model.
+    pub gyro: GyroModel,
+    /// Measurement channels.
+    pub channels: Vec<Channel>,
+    /// Filter update interval, s.
+    pub update_interval_s: f64,
+    /// Windows that touch an outage.
+    pub partial_windows: PartialWindowPolicy,
+    /// Initial attitude uncertainty per axis, rad.
+    pub initial_attitude_sigma_rad: f64,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Body rate with respect to inertial space, body axes (constant), rad/s.
+    pub body_rate_body: Vector3<f64>,
+    /// Length of the final stretch over which peaks are taken (an orbit), s.
+    pub peak_window_s: f64,
+    /// Whether the truth model includes the trackers' constant biases.
+    pub truth_has_tracker_bias: bool,
+    /// Whether to compute the per-source error budget (one more pass per source).
+    pub compute_budget: bool,
+}
+
+/// An error source of the budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Source {
+    /// Initial attitude error.
+    InitialAttitude,
+    /// Initial gyro-bias error.
+    InitialBias,
+    /// Tracker white noise (NEA).
+    TrackerNoise,
+    /// Tracker constant bias (unestimated).
+    TrackerBias,
+    /// Gyro angle random walk.
+    AngleRandomWalk,
+    /// Gyro rate random walk.
+    RateRandomWalk,
+    /// Gyro scale-factor error (truth only).
+    ScaleFactor,
+    /// Gyro misalignment (truth only).
+    Misalignment,
+}
+
+impl Source {
+    /// All sources, in report order.
+    pub const ALL: [Source; 8] = [
+        Source::TrackerNoise,
+        Source::TrackerBias,
+        Source::AngleRandomWalk,
+        Source::RateRandomWalk,
+        Source::InitialAttitude,
+        Source::InitialBias,
+        Source::ScaleFactor,
+        Source::Misalignment,
+    ];
+
+    /// Snake-case name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Source::InitialAttitude => "initial_attitude",
+            Source::InitialBias => "initial_bias",
+            Source::TrackerNoise => "tracker_noise",
+            Source::TrackerBias => "tracker_bias",
+            Source::AngleRandomWalk => "angle_random_walk",
+            Source::RateRandomWalk => "rate_random_walk",
+            Source::ScaleFactor => "scale_factor",
+            Source::Misalignment => "misalignment",
+        }
+    }
+}
+
+/// Variances (rad², (rad/s)²) of the six error states at one update epoch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpochVariances {
+    /// Update epoch, s.
+    pub t_s: f64,
+    /// True whether any channel updated at this epoch.
+    pub updated: bool,
+    /// Filter covariance diagonal before the update.
+    pub filter_prior: [f64; 6],
+    /// Filter covariance diagonal after the update.
+    pub filter_post: [f64; 6],
+    /// True-error covariance diagonal before the update.
+    pub true_prior: [f64; 6],
+    /// True-error covariance diagonal after the update.
+    pub true_post: [f64; 6],
+}
+
+/// The result of one covariance case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceResult {
+    /// Per update epoch.
+    pub epochs: Vec<EpochVariances>,
+    /// Final a-posteriori true-error variances per source (those present).
+    pub budget: Vec<(Source, [f64; 6])>,
+    /// Final filter covariance (6×6).
+    pub final_filter_covariance: DMatrix<f64>,
+    /// Final true-error joint covariance of `[φ, Δb, truth-only states]`.
+    pub final_true_covariance: DMatrix<f64>,
+    /// Start of the peak window, s.
+    pub peak_window_start_s: f64,
+}
+
+impl CovarianceResult {
+    /// Final a-posteriori true-error 1σ per state.
+    pub fn final_true_sigma(&self) -> [f64; 6] {
+        self.epochs
+            .last()
+            .map_or([0.0; 6], |e| e.true_post.map(f64::sqrt))
+    }
+    /// Final a-posteriori filter 1σ per state.
+    pub fn final_filter_sigma(&self) -> [f64; 6] {
+        self.epochs
+            .last()
+            .map_or([0.0; 6], |e| e.filter_post.map(f64::sqrt))
+    }
+    /// The largest a-priori true-error 1σ per state over the peak window.
+    pub fn peak_true_prior_sigma(&self) -> [f64; 6] {
+        let mut m = [0.0f64; 6];
+        for e in self
+            .epochs
+            .iter()
+            .filter(|e| e.t_s > self.peak_window_start_s)
+        {
+            for (i, v) in e.true_prior.iter().enumerate() {
+                m[i] = m[i].max(v.sqrt());
+            }
+        }
+        m
+    }
+    /// The largest a-priori filter 1σ per state over the peak window.
+    pub fn peak_filter_prior_sigma(&self) -> [f64; 6] {
+        let mut m = [0.0f64; 6];
+        for e in self
+            .epochs
+            .iter()
+            .filter(|e| e.t_s > self.peak_window_start_s)
+        {
+            for (i, v) in e.filter_prior.iter().enumerate() {
+                m[i] = m[i].max(v.sqrt());
+            }
+        }
+        m
+    }
+}
+
+/// A linear error model: the filter's (6 states) or the truth's.
+struct LinearModel {
+    nx: usize,
+    omega: Vector3<f64>,
+    /// Column offset of each channel's bias block, when modelled.
+    bias_cols: Vec<Option<usize>>,
+    /// Column offset of the gyro scale/misalignment block (9 states).
+    gyro_cols: Option<usize>,
+    arw: f64,
+    rrw: f64,
+}
+
+impl LinearModel {
+    /// `D(ω)`: how the scale-factor and misalignment states `u = [sx, sy,
+    /// sz, mxy, mxz, myx, myz, mzx, mzy]` enter the rate error, `(S+M)ω = D u`.
+    fn coupling(&self) -> DMatrix<f64> {
+        let w = self.omega;
+        let mut d = DMatrix::zeros(3, 9);
+        d[(0, 0)] = w.x;
+        d[(1, 1)] = w.y;
+        d[(2, 2)] = w.z;
+        d[(0, 3)] = w.y;
+        d[(0, 4)] = w.z;
+        d[(1, 5)] = w.x;
+        d[(1, 6)] = w.z;
+        d[(2, 7)] = w.x;
+        d[(2, 8)] = w.y;
+        d
+    }
+
+    fn phi(&self, dt: f64) -> DMatrix<f64> {
+        let p6 = transition(&self.omega, dt);
+        let mut p = DMatrix::identity(self.nx, self.nx);
+        p.view_mut((0, 0), (6, 6)).copy_from(&p6);
+        if let Some(g) = self.gyro_cols {
+            // φ̇ = … − Δb − D u: u enters exactly like the bias, through Φ12·D.
+            let phi12 = p6.fixed_view::<3, 3>(0, 3).into_owned();
+            let block = DMatrix::from_fn(3, 3, |i, j| phi12[(i, j)]) * self.coupling();
+            p.view_mut((0, g), (3, 9)).copy_from(&block);
+        }
+        p
+    }
+
+    fn qd(&self, dt: f64, arw: f64, rrw: f64) -> DMatrix<f64> {
+        let q6 = process_noise(&self.omega, dt, arw, rrw);
+        let mut q = DMatrix::zeros(self.nx, self.nx);
+        q.view_mut((0, 0), (6, 6)).copy_from(&q6);
+        q
+    }
+
+    /// Residual row block of channel `c`: `r = φ + C β_c + ν`.
+    fn m_row(&self, c: usize, ch: &Channel) -> DMatrix<f64> {
+        let mut m = DMatrix::zeros(3, self.nx);
+        m.view_mut((0, 0), (3, 3)).fill_with_identity();
+        if let Some(b) = self.bias_cols[c] {
+            m.view_mut((0, b), (3, 3))
+                .copy_from(&ch.dcm_body_from_sensor);
+        }
+        m
+    }
+}
+
+/// Noise inputs of a window map, split by source so the budget can use them.
+const NOISE_SOURCES: [Source; 3] = [
+    Source::AngleRandomWalk,
+    Source::RateRandomWalk,
+    Source::TrackerNoise,
+];
+
+/// The linear map of one update window for the augmented state `[x, s]`:
+/// `Y = B Z Bᵀ + Σ Q_src`, with `s` the residual sums of the active channels.
+struct WindowMap {
+    /// Active channels (with samples this window) and their sample counts.
+    active: Vec<(usize, usize)>,
+    b: DMatrix<f64>,
+    bt: DMatrix<f64>,
+    q: [DMatrix<f64>; 3],
+    q_total: DMatrix<f64>,
+}
+
+fn build_window(
+    model: &LinearModel,
+    channels: &[Channel],
+    samples: &[Vec<f64>],
+    t_start: f64,
+    window: f64,
+) -> WindowMap {
+    let active: Vec<(usize, usize)> = samples
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.is_empty())
+        .map(|(c, s)| (c, s.len()))
+        .collect();
+    let nx = model.nx;
+    let m = 3 * active.len();
+    let n = nx + m;
+    // Events: every sample time of every active channel, and the window end.
+    let mut events: Vec<f64> = samples.iter().flatten().copied().collect();
+    events.push(t_start + window);
+    events.sort_by(f64::total_cmp);
+    events.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let mut a = DMatrix::<f64>::identity(n, n);
+    let mut q: [DMatrix<f64>; 3] = [
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+    ];
+    let mut t = t_start;
+    let rows: Vec<DMatrix<f64>> = active
+        .iter()
+        .map(|&(c, _)| model.m_row(c, &channels[c]))
+        .collect();
+    for &te in &events {
+        let dt = te - t;
+        if dt > 1e-12 {
+            let mut pa = DMatrix::identity(n, n);
+            pa.view_mut((0, 0), (nx, nx)).copy_from(&model.phi(dt));
+            a = &pa * &a;
+            let qa = model.qd(dt, model.arw, 0.0);
+            let qr = model.qd(dt, 0.0, model.rrw);
+            for (k, qsrc) in [qa, qr].into_iter().enumerate() {
+                let mut full = &pa * &q[k] * pa.transpose();
+                full.view_mut((0, 0), (nx, nx)).add_assign(&qsrc);
+                q[k] = full;
+            }
+            q[2] = &pa * &q[2] * pa.transpose();
+            t = te;
+        }
+        // Accumulate residuals of channels sampled now.
+        for (ai, &(c, _)) in active.iter().enumerate() {
+            if samples[c].iter().any(|&ts| (ts - te).abs() < 1e-9) {
+                let mut sa = DMatrix::identity(n, n);
+                sa.view_mut((nx + 3 * ai, 0), (3, nx)).copy_from(&rows[ai]);
+                a = &sa * &a;
+                for qk in q.iter_mut() {
+                    *qk = &sa * &*qk * sa.transpose();
+                }
+                let ch = &channels[c];
+                let r = ch.dcm_body_from_sensor
+                    * ch.noise.noise_covariance_tracker()
+                    * ch.dcm_body_from_sensor.transpose();
+                q[2].view_mut((nx + 3 * ai, nx + 3 * ai), (3, 3))
+                    .add_assign(&DMatrix::from_fn(3, 3, |i, j| r[(i, j)]));
+            }
+        }
+    }
+    let b = a.columns(0, nx).into_owned();
+    let bt = b.transpose();
+    let q_total = &q[0] + &q[1] + &q[2];
+    WindowMap {
+        active,
+        b,
+        bt,
+        q,
+        q_total,
+    }
+}
+
+trait AddAssignView {
+    fn add_assign(&mut self, other: &DMatrix<f64>);
+}
+impl AddAssignView for nalgebra::DMatrixViewMut<'_, f64> {
+    fn add_assign(&mut self, other: &DMatrix<f64>) {
+        for j in 0..self.ncols() {
+            for i in 0..self.nrows() {
+                self[(i, j)] += other[(i, j)];
+            }
+        }
+    }
+}
+
+fn symmetrize(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    for i in 0..n {
+        for j in (i + 1)..n {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = v;
+            m[(j, i)] = v;
+        }
+    }
+}
+
+fn diag6(m: &DMatrix<f64>) -> [f64; 6] {
+    std::array::from_fn(|i| m[(i, i)])
+}
+
+/// `[I, −K̃]` over the truth's augmented state, and its transpose.
+type UpdateMap = (DMatrix<f64>, DMatrix<f64>);
+
+/// The per-window schedule: which window map applies, and the gain.
+struct Schedule {
+    maps: Vec<WindowMap>,
+    /// Per window: (map index, `[I, −K̃]` over the truth's augmented state and its transpose, or None).
+    windows: Vec<(usize, Option<UpdateMap>)>,
+    /// Truth maps, parallel to `maps`.
+    truth_maps: Vec<WindowMap>,
+}
+
+/// Runs one covariance case.
+pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError> {
+    let t_up = setup.update_interval_s;
+    if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up {
+        return Err(CovarianceError::Setup(format!(
+            "run of {} s is shorter than one update interval ({} s)",
+            setup.duration_s, t_up
+        )));
+    }
+    let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
+    let nch = setup.channels.len();
+    let g = &setup.gyro;
+    let filter = LinearModel {
+        nx: 6,
+        omega: setup.body_rate_body,
+        bias_cols: vec![None; nch],
+        gyro_cols: None,
+        arw: g.arw_rad_per_sqrt_s,
+        rrw: g.rrw_rad_per_sqrt_s3,
+    };
+    let mut nx_t = 6;
+    let bias_cols: Vec<Option<usize>> = (0..nch)
+        .map(|_| {
+            setup.truth_has_tracker_bias.then(|| {
+                nx_t += 3;
+                nx_t - 3
+            })
+        })
+        .collect();
+    let gyro_cols = g.has_truth_only_errors().then(|| {
+        nx_t += 9;
+        nx_t - 9
+    });
+    let truth = LinearModel {
+        nx: nx_t,
+        omega: setup.body_rate_body,
+        bias_cols,
+        gyro_cols,
+        arw: filter.arw,
+        rrw: filter.rrw,
+    };
+
+    // Initial covariances.
+    let var_att = setup.initial_attitude_sigma_rad.powi(2);
+    let var_bias = g.initial_bias_sigma_rad_per_s.powi(2);
+    let mut p = DMatrix::<f64>::zeros(6, 6);
+    for i in 0..3 {
+        p[(i, i)] = var_att;
+        p[(i + 3, i + 3)] = var_bias;
+    }
+    let initial_blocks = |src: Source| -> DMatrix<f64> {
+        let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
+        match src {
+            Source::InitialAttitude => (0..3).for_each(|i| z[(i, i)] = var_att),
+            Source::InitialBias => (3..6).for_each(|i| z[(i, i)] = var_bias),
+            Source::TrackerBias => {
+                for (c, col) in truth.bias_cols.iter().enumerate() {
+                    if let Some(b) = col {
+                        (0..3).for_each(|i| {
+                            z[(b + i, b + i)] = setup.channels[c].noise.bias_rad.powi(2)
+                        });
+                    }
+                }
+            }
+            Source::ScaleFactor => {
+                if let Some(o) = truth.gyro_cols {
+                    (0..3).for_each(|i| z[(o + i, o + i)] = g.scale_factor_sigma.powi(2));
+                }
+            }
+            Source::Misalignment => {
+                if let Some(o) = truth.gyro_cols {
+                    (3..9).for_each(|i| z[(o + i, o + i)] = g.misalignment_sigma_rad.powi(2));
+                }
+            }
+            _ => {}
+        }
+        z
+    };
+
+    // Filter pass: window maps (cached by sample pattern) and gains.
+    let mut cache: HashMap<Vec<Vec<u32>>, usize> = HashMap::new();
+    let mut sched = Schedule {
+        maps: Vec::new(),
+        windows: Vec::with_capacity(n_windows),
+        truth_maps: Vec::new(),
+    };
+    let mut epochs = Vec::with_capacity(n_windows);
+    let mut samples: Vec<Vec<f64>> = vec![Vec::new(); nch];
+    let mut key: Vec<Vec<u32>> = vec![Vec::new(); nch];
+    let outage_index: Vec<OutageIndex> = setup
+        .channels
+        .iter()
+        .map(|c| OutageIndex::new(&c.outages))
+        .collect();
+    for w in 0..n_windows {
+        let t0 = w as f64 * t_up;
+        for (c, ch) in setup.channels.iter().enumerate() {
+            let per = ch.noise.sample_period_s;
+            let n_s = (t_up / per).round() as usize;
+            samples[c].clear();
+            key[c].clear();
+            let mut all_valid = true;
+            for i in 1..=n_s {
+                let ts = t0 + i as f64 * per;
+                if outage_index[c].valid_at(ts) {
+                    samples[c].push(ts);
+                    key[c].push(i as u32);
+                } else {
+                    all_valid = false;
+                }
+            }
+            if !all_valid && setup.partial_windows == PartialWindowPolicy::Skip {
+                samples[c].clear();
+                key[c].clear();
+            }
+        }
+        let idx = match cache.get(&key) {
+            Some(&i) => i,
+            None => {
+                let i = sched.maps.len();
+                sched
+                    .maps
+                    .push(build_window(&filter, &setup.channels, &samples, t0, t_up));
+                sched
+                    .truth_maps
+                    .push(build_window(&truth, &setup.channels, &samples, t0, t_up));
+                cache.insert(key.clone(), i);
+                i
+            }
+        };
+        let map = &sched.maps[idx];
+        let mut y = &map.b * &p * &map.bt + &map.q_total;
+        symmetrize(&mut y);
+        let prior = diag6(&y);
+        let m = 3 * map.active.len();
+        let gain_t = if m > 0 {
+            let yxs = y.view((0, 6), (6, m)).into_owned();
+            let yss = y.view((6, 6), (m, m)).into_owned();
+            let chol = yss.cholesky().ok_or(CovarianceError::NotPositiveDefinite {
+                which: "filter",
+                t_s: t0 + t_up,
+            })?;
+            let k = chol.solve(&yxs.transpose()).transpose(); // K = Y_xs Y_ss⁻¹
+            let mut tf = DMatrix::<f64>::zeros(6, 6 + m);
+            tf.view_mut((0, 0), (6, 6)).fill_with_identity();
+            tf.view_mut((0, 6), (6, m)).copy_from(&(-&k));
+            p = &tf * &y * tf.transpose();
+            let mut tt = DMatrix::<f64>::zeros(nx_t, nx_t + m);
+            tt.view_mut((0, 0), (nx_t, nx_t)).fill_with_identity();
+            tt.view_mut((0, nx_t), (6, m)).copy_from(&(-&k));
+            let ttt = tt.transpose();
+            Some((tt, ttt))
+        } else {
+            p = y.view((0, 0), (6, 6)).into_owned();
+            None
+        };
+        symmetrize(&mut p);
+        if p.clone().cholesky().is_none() {
+            return Err(CovarianceError::NotPositiveDefinite {
+                which: "filter",
+                t_s: t0 + t_up,
+            });
+        }
+        epochs.push(EpochVariances {
+            t_s: t0 + t_up,
+            updated: gain_t.is_some(),
+            filter_prior: prior,
+            filter_post: diag6(&p),
+            true_prior: [0.0; 6],
+            true_post: [0.0; 6],
+        });
+        sched.windows.push((idx, gain_t));
+    }
+
+    // Truth passes: the total, then each source alone.
+    let total_init = {
+        let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
+        for s in [
+            Source::InitialAttitude,
+            Source::InitialBias,
+            Source::TrackerBias,
+            Source::ScaleFactor,
+            Source::Misalignment,
+        ] {
+            z += initial_blocks(s);
+        }
+        z
+    };
+    let final_true = propagate_truth(&sched, total_init, None, Some(&mut epochs))?;
+    let mut budget = Vec::new();
+    for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
+        let present = match src {
+            Source::TrackerBias => {
+                setup.truth_has_tracker_bias
+                    && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
+            }
+            Source::ScaleFactor => g.scale_factor_sigma > 0.0,
+            Source::Misalignment => g.misalignment_sigma_rad > 0.0,
+            Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
+            Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
+            Source::TrackerNoise => true,
+            Source::InitialAttitude => var_att > 0.0,
+            Source::InitialBias => var_bias > 0.0,
+        };
+        if !present {
+            continue;
+        }
+        let noise = NOISE_SOURCES.iter().position(|s| *s == src);
+        let init = if noise.is_some() {
+            DMatrix::zeros(nx_t, nx_t)
+        } else {
+            initial_blocks(src)
+        };
+        let z = propagate_truth(&sched, init, Some(noise), None)?;
+        budget.push((src, diag6(&z)));
+    }
+    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
+    Ok(CovarianceResult {
+        epochs,
+        budget,
+        final_filter_covariance: p,
+        final_true_covariance: final_true,
+        peak_window_start_s,
+    })
+}
+
+/// Propagates the truth's joint covariance through the schedule. `noise`:
+/// `None` uses every noise source; `Some(None)` none; `Some(Some(k))` only
+/// source k. Fills the true variances of `epochs` when given.
+fn propagate_truth(
+    sched: &Schedule,
+    mut z: DMatrix<f64>,
+    noise: Option<Option<usize>>,
+    mut epochs: Option<&mut Vec<EpochVariances>>,
+) -> Result<DMatrix<f64>, CovarianceError> {
+    let nx = z.nrows();
+    let max_n = sched
+        .truth_maps
+        .iter()
+        .map(|m| m.b.nrows())
+        .max()
+        .unwrap_or(nx);
+    // Work buffers, sized once: no allocation inside the loop.
+    let mut tmp = DMatrix::<f64>::zeros(max_n, nx);
+    let mut y = DMatrix::<f64>::zeros(max_n, max_n);
+    let mut tmp2 = DMatrix::<f64>::zeros(nx, max_n);
+    for (w, (idx, gain)) in sched.windows.iter().enumerate() {
+        let map = &sched.truth_maps[*idx];
+        let n = map.b.nrows();
+        let mut tv = tmp.view_mut((0, 0), (n, nx));
+        tv.gemm(1.0, &map.b, &z, 0.0);
+        let mut yv = y.view_mut((0, 0), (n, n));
+        match noise {
+            None => yv.copy_from(&map.q_total),
+            Some(Some(k)) => yv.copy_from(&map.q[k]),
+            Some(None) => yv.fill(0.0),
+        }
+        yv.gemm(1.0, &tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
+        let prior: [f64; 6] = std::array::from_fn(|i| y[(i, i)]);
+        match gain {
+            Some((tt, ttt)) => {
+                let mut t2 = tmp2.view_mut((0, 0), (nx, n));
+                t2.gemm(1.0, tt, &y.view((0, 0), (n, n)), 0.0);
+                z.gemm(1.0, &tmp2.view((0, 0), (nx, n)), ttt, 0.0);
+            }
+            None => z.copy_from(&y.view((0, 0), (nx, nx))),
+        }
+        symmetrize(&mut z);
+        if let Some(e) = epochs.as_deref_mut() {
+            e[w].true_prior = prior;
+            e[w].true_post = diag6(&z);
+            if e[w].true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
+                return Err(CovarianceError::NotPositiveDefinite {
+                    which: "true-error",
+                    t_s: e[w].t_s,
+                });
+            }
+        }
+    }
+    Ok(z)
+}

@@ -1,0 +1,205 @@
+//! Exact discretisation of the error dynamics (the paper's eq. 14).
+//!
+//! With `F = [[−[ω×], −I], [0, 0]]` and constant body rate ω over a step T:
+//!
+//! ```text
+//! Φ11 = exp(−[ω×]T) = I − (sin wT / w)[ω×] + ((1 − cos wT)/w²)[ω×]²
+//! Φ12 = −∫₀ᵀ exp(−[ω×]s) ds = −( T·I − ((1 − cos wT)/w²)[ω×] + ((wT − sin wT)/w³)[ω×]² )
+//! ```
+//!
+//! (w = |ω|; the series forms are used when wT is small). For an LVLH hold,
+//! ω = [0, −ω₀, 0] and these reduce to the paper's printed Φ11/Φ12 of eq. 19.
+//!
+//! The discrete process noise for gyro noise input `G = diag(−I, I)` is
+//! computed in closed form (Markley & Crassidis 2014, §6.2.4, the
+//! Van Loan integral of the same F):
+//!
+//! ```text
+//! Q11 = σv² T I + σu² [ T³/3 I + g(T) [ω×]² ]   g = (w³T³ − 6wT + 6 sin wT)/(3w⁵)  (→ T⁵/60)
+//! Q12 = −σu² [ T²/2 I − ((wT − sin wT)/w³)[ω×] + ((w²T²/2 + cos wT − 1)/w⁴)[ω×]² ]
+//! Q22 = σu² T I
+//! ```
+//! [`van_loan`] computes the same integral numerically, as a check.
+
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
+
+/// `[v×]`, the cross-product matrix.
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Coefficients (sin wT/w, (1−cos wT)/w², (wT − sin wT)/w³) with series
+/// forms for small wT.
+fn coeffs(w: f64, t: f64) -> (f64, f64, f64) {
+    let x = w * t;
+    if x < 0.05 {
+        let x2 = x * x;
+        (
+            t * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))),
+            t * t * (0.5 - x2 / 24.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0))),
+            t * t * t * (1.0 / 6.0 - x2 / 120.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))),
+        )
+    } else {
+        (
+            (x.sin()) / w,
+            (1.0 - x.cos()) / (w * w),
+            (x - x.sin()) / (w * w * w),
+        )
+    }
+}
+
+/// The exact 6×6 transition matrix of eq. 14 over `t` for constant `omega`.
+pub fn transition(omega: &Vector3<f64>, t: f64) -> Matrix6<f64> {
+    let w = omega.norm();
+    let k = skew(omega);
+    let k2 = k * k;
+    let (a, b, c) = coeffs(w, t);
+    let phi11 = Matrix3::identity() - k * a + k2 * b;
+    let phi12 = -(Matrix3::identity() * t - k * b + k2 * c);
+    let mut phi = Matrix6::identity();
+    phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&phi11);
+    phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&phi12);
+    phi
+}
+
+/// Closed-form discrete process noise (1σ densities `arw`, `rrw`).
+pub fn process_noise(omega: &Vector3<f64>, t: f64, arw: f64, rrw: f64) -> Matrix6<f64> {
+    let w = omega.norm();
+    let k = skew(omega);
+    let k2 = k * k;
+    let i3 = Matrix3::identity();
+    let x = w * t;
+    let (g, h1, h2) = if x < 0.05 {
+        // Taylor series (the closed forms cancel badly for small wT).
+        let x2 = x * x;
+        (
+            t.powi(5) * (1.0 / 60.0 - x2 / 2520.0 + x2 * x2 / 181_440.0),
+            t.powi(3) * (1.0 / 6.0 - x2 / 120.0 + x2 * x2 / 5040.0),
+            t.powi(4) * (1.0 / 24.0 - x2 / 720.0 + x2 * x2 / 40_320.0),
+        )
+    } else {
+        (
+            (x.powi(3) - 6.0 * x + 6.0 * x.sin()) / (3.0 * w.powi(5)),
+            (x - x.sin()) / w.powi(3),
+            (0.5 * x * x + x.cos() - 1.0) / w.powi(4),
+        )
+    };
+    let (v2, u2) = (arw * arw, rrw * rrw);
+    let q11 = i3 * (v2 * t + u2 * t.powi(3) / 3.0) + k2 * (u2 * g);
+    let q12 = -(i3 * (t * t / 2.0) - k * h1 + k2 * h2) * u2;
+    let q22 = i3 * (u2 * t);
+    let mut q = Matrix6::zeros();
+    q.fixed_view_mut::<3, 3>(0, 0).copy_from(&q11);
+    q.fixed_view_mut::<3, 3>(0, 3).copy_from(&q12);
+    q.fixed_view_mut::<3, 3>(3, 0).copy_from(&q12.transpose());
+    q.fixed_view_mut::<3, 3>(3, 3).copy_from(&q22);
+    q
+}
+
+/// Van Loan's method: `Φ` and `Q = ∫₀ᵀ e^{Fs} GQcGᵀ e^{Fᵀs} ds` from the
+/// matrix exponential of `[[−F, GQcGᵀ], [0, Fᵀ]]·T`. The noise is
+/// normalised before the exponential (the result is linear in it), so tiny
+/// densities keep full relative precision.
+pub fn van_loan(f: &Matrix6<f64>, gqg: &Matrix6<f64>, t: f64) -> (Matrix6<f64>, Matrix6<f64>) {
+    let scale = gqg.abs().max().max(f64::MIN_POSITIVE);
+    let mut m = SMatrix::<f64, 12, 12>::zeros();
+    m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(-f * t));
+    m.fixed_view_mut::<6, 6>(0, 6).copy_from(&(gqg / scale * t));
+    m.fixed_view_mut::<6, 6>(6, 6)
+        .copy_from(&(f.transpose() * t));
+    let e = m.exp();
+    let phi = e.fixed_view::<6, 6>(6, 6).transpose();
+    let q = phi * e.fixed_view::<6, 6>(0, 6) * scale;
+    (phi, 0.5 * (q + q.transpose()))
+}
+
+/// The continuous system matrix of eq. 14 for body rate ω.
+pub fn system_matrix(omega: &Vector3<f64>) -> Matrix6<f64> {
+    let mut f = Matrix6::zeros();
+    f.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(omega)));
+    f.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(-Matrix3::identity()));
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn val_transition_against_matrix_exponential() {
+        for (w, t) in [
+            (Vector3::new(0.0, -1.07e-3, 0.0), 10.0),
+            (Vector3::new(0.02, -0.01, 0.05), 3.0),
+            (Vector3::zeros(), 10.0),
+            (Vector3::new(1e-7, 0.0, 0.0), 0.5),
+            (Vector3::new(0.0, 0.0049, 0.0), 10.0),
+            (Vector3::new(0.0, 0.0051, 0.0), 10.0),
+        ] {
+            let phi = transition(&w, t);
+            let e = (system_matrix(&w) * t).exp();
+            assert!((phi - e).abs().max() < 1e-13, "{}", (phi - e).abs().max());
+        }
+    }
+
+    #[test]
+    fn val_paper_eq19_is_the_orbit_rate_case() {
+        // Eq. 19 as printed, for orbit rate ω₀ and ΔT: it is the exact
+        // transition for ω = [0, −ω₀, 0] (LVLH hold: the body turns at −ω₀
+        // about pitch).
+        let w0 = 2.0 * std::f64::consts::PI / (98.0 * 60.0);
+        let dt = 10.0;
+        let (s, c) = (w0 * dt).sin_cos();
+        let p11 = Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c);
+        let p12 = Matrix3::new(
+            -s / w0,
+            0.0,
+            -(1.0 - c) / w0,
+            0.0,
+            -dt,
+            0.0,
+            (1.0 - c) / w0,
+            0.0,
+            -s / w0,
+        );
+        let phi = transition(&Vector3::new(0.0, -w0, 0.0), dt);
+        assert!((phi.fixed_view::<3, 3>(0, 0) - p11).abs().max() < 1e-15);
+        assert!((phi.fixed_view::<3, 3>(0, 3) - p12).abs().max() < 1e-13);
+        // With +ω₀ about pitch the sine terms change sign: eq. 19 is not that case.
+        let wrong = transition(&Vector3::new(0.0, w0, 0.0), dt);
+        assert!((wrong.fixed_view::<3, 3>(0, 0) - p11).abs().max() > 1e-3);
+    }
+
+    #[test]
+    fn val_process_noise_against_van_loan() {
+        let (arw, rrw) = (3.4e-8, 1.5e-10);
+        let mut gqg = Matrix6::zeros();
+        for i in 0..3 {
+            gqg[(i, i)] = arw * arw;
+            gqg[(i + 3, i + 3)] = rrw * rrw;
+        }
+        for (w, t) in [
+            (Vector3::new(0.0, -1.07e-3, 0.0), 10.0),
+            (Vector3::new(0.03, -0.02, 0.05), 20.0),
+            (Vector3::zeros(), 0.5),
+            (Vector3::new(0.3, 0.1, -0.2), 30.0),
+            (Vector3::new(0.0, 0.004, 0.0), 10.0),
+            (Vector3::new(0.0, 0.006, 0.0), 10.0),
+        ] {
+            let q = process_noise(&w, t, arw, rrw);
+            let (phi, qv) = van_loan(&system_matrix(&w), &gqg, t);
+            assert!((phi - transition(&w, t)).abs().max() < 1e-12);
+            for i in 0..6 {
+                for j in 0..6 {
+                    let scale = (qv[(i, i)] * qv[(j, j)]).sqrt();
+                    assert!(
+                        (q[(i, j)] - qv[(i, j)]).abs() < 1e-9 * scale,
+                        "w={w} t={t} ({i},{j}): {} vs {}",
+                        q[(i, j)],
+                        qv[(i, j)]
+                    );
+                }
+            }
+        }
+    }
+}

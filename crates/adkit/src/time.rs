@@ -1,0 +1,207 @@
+//! Calendar epochs for the date-based ephemerides (conventions point 12).
+//!
+//! A thin wrapper over [`hifitime`], built with its `std` feature only: no
+//! UT1 or leap-second downloads ever happen. Leap seconds are hifitime's
+//! built-in table (none assumed after 2017), and UT1 is taken equal to UTC
+//! (|UT1 − UTC| < 0.9 s: ≤ 0.004° of Earth rotation). The Sun and Moon
+//! series are driven by TT, which needs no Earth-orientation data.
+//!
+//! Inside the library time is still seconds since a reference; an
+//! [`Epoch`] is only that reference (see
+//! [`crate::ephem::almanac::AlmanacSunMoon`]).
+
+use std::str::FromStr;
+
+use hifitime::Epoch;
+use thiserror::Error;
+
+/// An example of an accepted epoch string, quoted in error messages.
+pub const EPOCH_EXAMPLE: &str = "2026-03-20T12:00:00 UTC";
+
+/// First and last calendar years (UTC, both inclusive) for which the
+/// low-precision Sun and Moon series of [`crate::ephem::almanac`] are used:
+/// 1950-01-01T00:00:00 UTC up to, not including, 2101-01-01T00:00:00 UTC.
+pub const EPHEMERIS_VALID_YEARS: (i32, i32) = (1950, 2100);
+
+/// Days per Julian century.
+const DAYS_PER_JULIAN_CENTURY: f64 = 36_525.0;
+
+/// Errors from parsing or range-checking an epoch.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum TimeError {
+    /// The string is not a date hifitime can read.
+    #[error(
+        "cannot parse epoch \"{input}\": expected ISO 8601 such as {EPOCH_EXAMPLE}, \
+         2026-03-20T12:00:00Z or 2026-03-20 (UTC unless a time scale such as TT \
+         or TAI follows){reason}"
+    )]
+    Parse {
+        /// The string as given.
+        input: String,
+        /// Why, formatted as `"; hifitime says: …"`.
+        reason: String,
+    },
+    /// The epoch is outside [`EPHEMERIS_VALID_YEARS`].
+    #[error(
+        "epoch {epoch} is outside the range of the low-precision Sun/Moon ephemeris: \
+         allowed years are {first} to {last} UTC inclusive"
+    )]
+    OutOfRange {
+        /// The epoch, formatted in UTC.
+        epoch: String,
+        /// First allowed year.
+        first: i32,
+        /// Last allowed year.
+        last: i32,
+    },
+}
+
+/// Parses an ISO 8601 / RFC 3339-like epoch, e.g. `2026-03-20T12:00:00 UTC`,
+/// `2026-03-20T12:00:00Z`, `2026-03-20T14:00:00+02:00`, `2026-03-20` (midnight
+/// UTC) or `2026-03-20 12:00:00 TT`. Without a time scale the string is UTC.
+/// Surrounding white space is ignored.
+pub fn parse_epoch(s: &str) -> Result<Epoch, TimeError> {
+    let err = |reason: String| TimeError::Parse {
+        input: s.to_string(),
+        reason,
+    };
+    // hifitime 4.3 overflows (a panic in debug builds, a wrong value in
+    // release builds) on more than 9 fractional-second digits: refuse them.
+    if has_long_fraction(s) {
+        return Err(err("; more than 9 digits after the decimal point".into()));
+    }
+    Epoch::from_str(s).map_err(|e| err(format!("; hifitime says: {e}")))
+}
+
+/// True when a '.' is followed by more than 9 digits.
+fn has_long_fraction(s: &str) -> bool {
+    s.split('.')
+        .skip(1)
+        .any(|tail| tail.chars().take_while(char::is_ascii_digit).count() > 9)
+}
+
+/// Julian centuries of TT since J2000.0 (2000-01-01T12:00:00 TT):
+/// `T_TT = (JD_TT − 2451545.0) / 36525`.
+pub fn julian_centuries_tt(epoch: Epoch) -> f64 {
+    epoch.to_tt_centuries_j2k()
+}
+
+/// Julian date of UT1, approximated by the Julian date of UTC (no
+/// Earth-orientation data is loaded; |UT1 − UTC| < 0.9 s by definition of
+/// UTC). Use it for sidereal time and anything else Vallado indexes by UT1.
+pub fn julian_date_ut1_approx(epoch: Epoch) -> f64 {
+    epoch.to_jde_utc_days()
+}
+
+/// Julian centuries of UT1 (≈ UTC, see [`julian_date_ut1_approx`]) since
+/// J2000.0.
+pub fn julian_centuries_ut1_approx(epoch: Epoch) -> f64 {
+    (julian_date_ut1_approx(epoch) - 2_451_545.0) / DAYS_PER_JULIAN_CENTURY
+}
+
+/// Errors unless the epoch's UTC year is within [`EPHEMERIS_VALID_YEARS`].
+pub fn check_ephemeris_range(epoch: Epoch) -> Result<(), TimeError> {
+    let (first, last) = EPHEMERIS_VALID_YEARS;
+    let year = epoch.to_gregorian_utc().0;
+    if (first..=last).contains(&year) {
+        Ok(())
+    } else {
+        Err(TimeError::OutOfRange {
+            epoch: epoch.to_gregorian_str(hifitime::TimeScale::UTC),
+            first,
+            last,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn utc(y: i32, mo: u8, d: u8, h: u8, mi: u8, s: u8) -> Epoch {
+        Epoch::from_gregorian_utc_hms(y, mo, d, h, mi, s)
+    }
+
+    #[test]
+    fn parses_the_documented_forms() {
+        let noon = utc(2026, 3, 20, 12, 0, 0);
+        for s in [
+            "2026-03-20T12:00:00 UTC",
+            "2026-03-20T12:00:00Z",
+            "2026-03-20T12:00:00",
+            "2026-03-20T14:00:00+02:00",
+            "  2026-03-20 12:00:00 UTC  ",
+        ] {
+            assert_eq!(parse_epoch(s).unwrap(), noon, "{s}");
+        }
+        assert_eq!(
+            parse_epoch("2026-03-20").unwrap(),
+            utc(2026, 3, 20, 0, 0, 0)
+        );
+        let frac = parse_epoch("2026-03-20T12:00:00.5Z").unwrap();
+        assert!(((frac - noon).to_seconds() - 0.5).abs() < 1e-9);
+        // A TT epoch is 69.184 s ahead of the same wall-clock UTC (2017–).
+        let tt = parse_epoch("2026-03-20T12:00:00 TT").unwrap();
+        assert!(((noon - tt).to_seconds() - 69.184).abs() < 1e-6);
+    }
+
+    #[test]
+    fn parse_errors_name_the_input_and_the_expected_form() {
+        let e = parse_epoch("2026-13-01").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with(
+                "cannot parse epoch \"2026-13-01\": expected ISO 8601 such as \
+                 2026-03-20T12:00:00 UTC"
+            ),
+            "{msg}"
+        );
+        for bad in [
+            "",
+            "2026",
+            "tomorrow",
+            "2026-02-30",
+            "2026-03-20T25:00:00",
+            "2026/03/20",
+            "2026-03-20T12:00:00 XYZ",
+            // hifitime panics on this one; we must refuse it cleanly.
+            "2026-03-20T12:00:00.1234567891Z",
+        ] {
+            match parse_epoch(bad) {
+                Err(TimeError::Parse { input, .. }) => assert_eq!(input, bad),
+                other => panic!("{bad:?} gave {other:?}"),
+            }
+        }
+        // Nine fractional digits are still fine.
+        assert!(parse_epoch("2026-03-20T12:00:00.123456789Z").is_ok());
+    }
+
+    #[test]
+    fn julian_centuries_and_dates() {
+        let j2000_tt = parse_epoch("2000-01-01T12:00:00 TT").unwrap();
+        assert_eq!(julian_centuries_tt(j2000_tt), 0.0);
+        // Vallado Example 5-1 epoch: 2 April 2006 0h UTC, JD 2453827.5.
+        let e = utc(2006, 4, 2, 0, 0, 0);
+        assert_eq!(julian_date_ut1_approx(e), 2_453_827.5);
+        assert!((julian_centuries_ut1_approx(e) - 0.062_491_444_216_290_2).abs() < 1e-15);
+        // TT − UTC = 32.184 s + 33 leap seconds in 2006.
+        let dt_s = (julian_centuries_tt(e) - julian_centuries_ut1_approx(e)) * 36_525.0 * 86_400.0;
+        assert!((dt_s - 65.184).abs() < 1e-5, "{dt_s}");
+    }
+
+    #[test]
+    fn ephemeris_range_is_enforced() {
+        for ok in ["1950-01-01T00:00:00Z", "2026-03-20", "2100-12-31T23:59:59Z"] {
+            assert!(
+                check_ephemeris_range(parse_epoch(ok).unwrap()).is_ok(),
+                "{ok}"
+            );
+        }
+        for bad in ["1949-12-31T23:59:59Z", "2101-01-01T00:00:00Z", "2200-06-01"] {
+            let e = check_ephemeris_range(parse_epoch(bad).unwrap()).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.contains("allowed years are 1950 to 2100 UTC"), "{msg}");
+            assert!(msg.contains(&bad[..4]), "{msg}");
+        }
+    }
+}
