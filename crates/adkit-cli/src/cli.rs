@@ -29,6 +29,24 @@ enum Command {
     /// and Moon per tracker, attitude case and season; violation intervals;
     /// availability (the paper's Tables 1-2 and Figure 3).
     Keepout(KeepoutArgs),
+    /// Covariance analysis of the attitude filter: the filter's own 3-sigma
+    /// and the true error with unestimated tracker bias and other
+    /// truth-only errors, with outages, and the error budget by source (the
+    /// paper's Tables 4-5 and Figures 4-5).
+    Covariance(AnalysisArgs),
+}
+
+/// Arguments shared by the analysis commands.
+#[derive(Debug, Args)]
+struct AnalysisArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Write the results as JSON to stdout instead of tables.
+    #[arg(long)]
+    json: bool,
+    /// Write time-series CSV, figures (SVG and PNG) and JSON into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -106,6 +124,26 @@ pub fn run(cli: Cli) -> Result<()> {
                 )
             } else {
                 print_stdout(&adkit_report::keepout::keepout_text(sc, &study))
+            }
+        }
+        Command::Covariance(a) => {
+            let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
+            let sc = &loaded.scenario;
+            let cases = adkit::covariance::analyse_scenario(sc)?;
+            if let Some(dir) = &a.out {
+                write_outputs(
+                    dir,
+                    &adkit_report::covariance::covariance_files(sc, &cases)?,
+                )?;
+            }
+            if a.json {
+                print_stdout(
+                    &(serde_json::to_string_pretty(&adkit_report::covariance::covariance_json(
+                        sc, &cases,
+                    ))? + "\n"),
+                )
+            } else {
+                print_stdout(&adkit_report::covariance::covariance_text(sc, &cases))
             }
         }
     }

@@ -223,3 +223,107 @@ fn unwritable_output_folder_is_an_input_error() {
         "no results printed when the folder fails"
     );
 }
+
+#[test]
+fn covariance_json_has_the_documented_keys() {
+    let o = adkit(&["covariance", "--json", "--set", "covariance.orbits=3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    let names: Vec<_> = cases.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["no-gap", "lunar-gap"]);
+    for c in cases {
+        for k in [
+            "attitude_3sigma_arcsec",
+            "drift_3sigma_deg_per_hr",
+            "peak_attitude_3sigma_arcsec",
+            "peak_drift_3sigma_deg_per_hr",
+            "filter_attitude_3sigma_arcsec",
+            "filter_drift_3sigma_deg_per_hr",
+        ] {
+            let a = c[k].as_array().unwrap_or_else(|| panic!("{k}"));
+            assert_eq!(a.len(), 3);
+            assert!(a.iter().all(|x| x.as_f64().unwrap() > 0.0));
+        }
+        let b = c["budget"].as_object().unwrap();
+        assert!(
+            b.contains_key("tracker_bias")
+                && b.contains_key("tracker_noise")
+                && b.contains_key("angle_random_walk")
+        );
+    }
+}
+
+#[test]
+fn covariance_text_and_out() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("cov");
+    let o = adkit(&[
+        "covariance",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "covariance.orbits=3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        s.contains("Case no-gap") && s.contains("Case lunar-gap") && s.contains("error budget")
+    );
+    for f in [
+        "fig4_attitude_lunar-gap.png",
+        "fig5_drift_lunar-gap.svg",
+        "covariance_no-gap.csv",
+        "covariance.json",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn covariance_bad_input() {
+    let e = |sets: &[&str], needles: &[&str]| {
+        let mut a = vec!["covariance"];
+        for s in sets {
+            a.push("--set");
+            a.push(s);
+        }
+        expect_input_error(&a, needles);
+    };
+    e(
+        &["gyro.arw_deg_per_sqrt_s_3sigma=-1"],
+        &["gyro.arw_deg_per_sqrt_s_3sigma", "-1", "0 or more"],
+    );
+    e(
+        &["fused_measurement.nea_arcsec_3sigma=nan"],
+        &["fused_measurement.nea_arcsec_3sigma", "finite"],
+    );
+    e(
+        &["filter.update_interval_s=10.25"],
+        &[
+            "filter.update_interval_s",
+            "whole multiple",
+            "fused_measurement.sample_period_s",
+        ],
+    );
+    e(
+        &["fused_measurement.sample_period_s=0.3"],
+        &[
+            "fused_measurement.sample_period_s",
+            "whole multiple",
+            "gyro.sample_period_s",
+        ],
+    );
+    e(
+        &["covariance.cases.lunar-gap.outages.0.duration_min=50"],
+        &["duration_min", "fill the whole orbit"],
+    );
+    e(
+        &["covariance.orbits=0.001"],
+        &["covariance.orbits", "shorter than one update"],
+    );
+    e(
+        &["filter.measurement=both"],
+        &["filter.measurement", "fused", "per-tracker"],
+    );
+}

@@ -5,6 +5,7 @@
 //! written here (the CLI does that).
 #![warn(missing_docs)]
 
+pub mod covariance;
 pub mod keepout;
 pub mod output;
 pub mod plot;

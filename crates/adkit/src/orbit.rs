@@ -17,7 +17,19 @@
 //! assert!((i.to_degrees() - 98.13).abs() < 0.02);
 //! ```
 
+pub mod kepler;
+pub mod tle;
+
 use nalgebra::Vector3;
+
+/// Anything that gives the spacecraft's inertial state over time: the
+/// circular orbit of the paper, Keplerian elements, or a TLE through SGP4.
+/// Time is seconds after the trajectory's own reference (conventions
+/// point 12); position in km, velocity in km/s.
+pub trait Trajectory: Sync {
+    /// Position (km) and velocity (km/s) in the trajectory's inertial frame.
+    fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError>;
+}
 
 use crate::constants::{
     EARTH_RADIUS_KM, J2_EARTH, MU_EARTH_KM3_PER_S2, SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S,
@@ -34,6 +46,12 @@ pub enum OrbitError {
         /// The cosine the J2 condition asks for.
         cos_i: f64,
     },
+}
+
+impl Trajectory for CircularOrbit {
+    fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
+        Ok(CircularOrbit::state_eci(self, t_s))
+    }
 }
 
 /// A circular orbit with its node fixed relative to the mean Sun.

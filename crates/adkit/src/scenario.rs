@@ -16,10 +16,16 @@ pub mod raw;
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use toml_edit::{DocumentMut, Item, Value};
 
+use nalgebra::Matrix3;
+
 use crate::attitude::EulerOffsets;
+use crate::covariance::{Channel, CovarianceSetup, PartialWindowPolicy};
 use crate::ephem::SeasonalSun;
+use crate::keepout::Interval;
 use crate::keepout::TrackerGeometry;
 use crate::orbit::CircularOrbit;
+use crate::sensors::{GyroModel, TrackerNoise};
+use crate::units::*;
 use raw::RawScenario;
 
 /// The paper's spacecraft (Rhee & Kim), as a commented scenario file.
@@ -139,6 +145,166 @@ pub struct Scenario {
     pub seasons: Vec<Season>,
     /// Star trackers, in file order.
     pub trackers: Vec<TrackerGeometry>,
+    /// Each tracker's noise and bias, parallel to `trackers`.
+    pub tracker_noise: Vec<TrackerNoise>,
+    /// Covariance-analysis settings.
+    pub covariance: CovarianceSettings,
+}
+
+/// How tracker measurements reach the filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeasurementMode {
+    /// One body-attitude measurement from the tracker assembly (the paper).
+    Fused,
+    /// One measurement per tracker through its mounting.
+    PerTracker,
+}
+
+/// An outage, resolved to tracker indices.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OutageSpec {
+    /// `count` evenly spaced gaps per orbit of `duration_s`, the first
+    /// starting `first_start_s` after the ascending node.
+    PerOrbit {
+        /// Trackers blocked.
+        trackers: Vec<usize>,
+        /// Gaps per orbit.
+        count: u32,
+        /// Length of each gap, s.
+        duration_s: f64,
+        /// Start of the first gap, s after the node.
+        first_start_s: f64,
+    },
+    /// One absolute interval.
+    Interval {
+        /// Trackers blocked.
+        trackers: Vec<usize>,
+        /// The interval, s.
+        interval: Interval,
+    },
+}
+
+/// A named covariance case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceCase {
+    /// Case name.
+    pub name: String,
+    /// Its outages.
+    pub outages: Vec<OutageSpec>,
+}
+
+/// Checked covariance-analysis settings (SI, 1σ).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceSettings {
+    /// The gyro.
+    pub gyro: GyroModel,
+    /// Fused or per-tracker.
+    pub measurement: MeasurementMode,
+    /// The fused measurement's noise (fused mode).
+    pub fused: TrackerNoise,
+    /// Update interval, s.
+    pub update_interval_s: f64,
+    /// Windows touching an outage.
+    pub partial_windows: PartialWindowPolicy,
+    /// Initial attitude uncertainty, rad.
+    pub initial_attitude_sigma_rad: f64,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Index of the attitude case used for the body rate.
+    pub attitude: usize,
+    /// The cases.
+    pub cases: Vec<CovarianceCase>,
+}
+
+impl Scenario {
+    /// Outage intervals of each tracker over the run for covariance case `case`.
+    pub fn tracker_outages(&self, case: usize) -> Vec<Vec<Interval>> {
+        let cs = &self.covariance;
+        let period = self.orbit.period_s();
+        let mut out = vec![Vec::new(); self.trackers.len()];
+        for spec in &cs.cases[case].outages {
+            match spec {
+                OutageSpec::PerOrbit {
+                    trackers,
+                    count,
+                    duration_s,
+                    first_start_s,
+                } => {
+                    let n_orbits = (cs.duration_s / period).ceil() as usize + 1;
+                    for k in 0..n_orbits {
+                        for j in 0..*count {
+                            let t0 = k as f64 * period
+                                + first_start_s
+                                + j as f64 * period / f64::from(*count);
+                            if t0 < cs.duration_s {
+                                for &t in trackers {
+                                    out[t].push(Interval::new(
+                                        t0,
+                                        (t0 + duration_s).min(cs.duration_s),
+                                    ));
+                                }
+                            }
+                        }
+                    }
+                }
+                OutageSpec::Interval { trackers, interval } => {
+                    for &t in trackers {
+                        out[t].push(*interval);
+                    }
+                }
+            }
+        }
+        out.into_iter()
+            .map(crate::keepout::intervals::union)
+            .collect()
+    }
+
+    /// The covariance engine's setup for case `case`.
+    pub fn covariance_setup(&self, case: usize) -> CovarianceSetup {
+        let cs = &self.covariance;
+        let outages = self.tracker_outages(case);
+        let channels = match cs.measurement {
+            MeasurementMode::Fused => {
+                // The assembly is blind only when every tracker is.
+                let all = outages.iter().skip(1).fold(outages[0].clone(), |acc, o| {
+                    crate::keepout::intervals::intersection(acc, o.clone())
+                });
+                vec![Channel {
+                    name: "fused".into(),
+                    dcm_body_from_sensor: Matrix3::identity(),
+                    noise: cs.fused,
+                    outages: all,
+                }]
+            }
+            MeasurementMode::PerTracker => self
+                .trackers
+                .iter()
+                .zip(&self.tracker_noise)
+                .zip(outages)
+                .map(|((t, n), o)| Channel {
+                    name: t.name.clone(),
+                    dcm_body_from_sensor: *t.q_body_from_tracker.to_rotation_matrix().matrix(),
+                    noise: *n,
+                    outages: o,
+                })
+                .collect(),
+        };
+        let profile =
+            crate::attitude::LvlhHold::new(self.orbit, self.attitude_cases[cs.attitude].offsets);
+        let truth_has_tracker_bias = channels.iter().any(|c| c.noise.bias_rad > 0.0);
+        CovarianceSetup {
+            gyro: cs.gyro,
+            channels,
+            update_interval_s: cs.update_interval_s,
+            partial_windows: cs.partial_windows,
+            initial_attitude_sigma_rad: cs.initial_attitude_sigma_rad,
+            duration_s: cs.duration_s,
+            body_rate_body: crate::attitude::AttitudeProfile::body_rate_body(&profile, 0.0),
+            peak_window_s: self.orbit.period_s(),
+            truth_has_tracker_bias,
+            compute_budget: true,
+        }
+    }
 }
 
 /// A loaded scenario with its resolved document (the file with overrides
@@ -299,83 +465,99 @@ fn apply_override(doc: &mut DocumentMut, spec: &str) -> Result<(), ScenarioError
             "`{path}` is not a key path (dotted keys, e.g. orbit.altitude_km)"
         )));
     }
-    let mut new_value: Value = value_text
+    let new_value: Value = value_text
         .parse()
         .unwrap_or_else(|_| Value::from(value_text));
     let segments: Vec<&str> = path.split('.').collect();
-    let mut item: &mut Item = doc.as_item_mut();
-    let mut walked = String::new();
-    for (i, seg) in segments.iter().enumerate() {
-        let last = i + 1 == segments.len();
-        let here = if walked.is_empty() {
-            seg.to_string()
-        } else {
-            format!("{walked}.{seg}")
-        };
-        item = match item {
-            Item::Table(t) => {
-                if last {
-                    if let Some(old) = t.get_mut(seg).and_then(Item::as_value_mut) {
-                        *new_value.decor_mut() = old.decor().clone();
-                        *old = new_value;
-                    } else if t.get(seg).is_some_and(|i| !i.is_value()) {
-                        return Err(err(format!("`{here}` is a table; set one of its keys")));
-                    } else {
-                        t.insert(seg, Item::Value(new_value));
-                    }
-                    return Ok(());
-                }
-                if !t.contains_key(seg) {
-                    t.insert(seg, Item::Table(toml_edit::Table::new()));
-                }
-                t.get_mut(seg).expect("just inserted")
-            }
-            Item::ArrayOfTables(arr) => {
-                let names: Vec<String> = arr
-                    .iter()
-                    .map(|t| {
-                        t.get("name")
-                            .and_then(Item::as_str)
-                            .unwrap_or("")
-                            .to_string()
-                    })
-                    .collect();
-                let idx = names
-                    .iter()
-                    .position(|n| n == seg)
-                    .or_else(|| seg.parse::<usize>().ok().filter(|&k| k < arr.len()))
-                    .ok_or_else(|| {
-                        err(format!(
-                            "no [[{walked}]] entry named `{seg}` (have: {})",
-                            names.join(", ")
-                        ))
-                    })?;
-                if last {
-                    return Err(err(format!("`{here}` is a table; set one of its keys")));
-                }
-                let t = arr.get_mut(idx).expect("index checked");
-                let key = segments[i + 1];
-                let rest_last = i + 2 == segments.len();
-                if !rest_last {
-                    return Err(err(format!("`{here}.{key}` is not a table")));
-                }
-                if let Some(old) = t.get_mut(key).and_then(Item::as_value_mut) {
-                    *new_value.decor_mut() = old.decor().clone();
-                    *old = new_value;
-                } else {
-                    t.insert(key, Item::Value(new_value));
-                }
-                return Ok(());
-            }
-            Item::Value(Value::InlineTable(it)) if last => {
-                it.insert(*seg, new_value);
-                return Ok(());
-            }
-            _ => return Err(err(format!("`{walked}` is a value, not a table"))),
-        };
-        walked = here;
+    set_in_table(doc.as_table_mut(), &segments, "", new_value).map_err(err)
+}
+
+fn set_value(slot: &mut Item, mut new_value: Value) {
+    if let Some(old) = slot.as_value_mut() {
+        *new_value.decor_mut() = old.decor().clone();
+        *old = new_value;
+    } else {
+        *slot = Item::Value(new_value);
     }
-    Ok(())
+}
+
+/// Walks `segments` from `table` and sets the last one to `value`.
+fn set_in_table(
+    table: &mut toml_edit::Table,
+    segments: &[&str],
+    walked: &str,
+    value: Value,
+) -> Result<(), String> {
+    let seg = segments[0];
+    let here = if walked.is_empty() {
+        seg.to_string()
+    } else {
+        format!("{walked}.{seg}")
+    };
+    if segments.len() == 1 {
+        match table.get_mut(seg) {
+            Some(item) if !item.is_value() => {
+                Err(format!("`{here}` is a table; set one of its keys"))
+            }
+            Some(item) => {
+                set_value(item, value);
+                Ok(())
+            }
+            None => {
+                table.insert(seg, Item::Value(value));
+                Ok(())
+            }
+        }
+    } else {
+        if !table.contains_key(seg) {
+            table.insert(seg, Item::Table(toml_edit::Table::new()));
+        }
+        let item = table.get_mut(seg).expect("present");
+        set_in_item(item, &segments[1..], &here, value)
+    }
+}
+
+fn set_in_item(
+    item: &mut Item,
+    segments: &[&str],
+    walked: &str,
+    value: Value,
+) -> Result<(), String> {
+    match item {
+        Item::Table(t) => set_in_table(t, segments, walked, value),
+        Item::ArrayOfTables(arr) => {
+            let seg = segments[0];
+            let names: Vec<String> = arr
+                .iter()
+                .map(|t| {
+                    t.get("name")
+                        .and_then(Item::as_str)
+                        .unwrap_or("")
+                        .to_string()
+                })
+                .collect();
+            let idx = names
+                .iter()
+                .position(|n| n == seg)
+                .or_else(|| seg.parse::<usize>().ok().filter(|&k| k < arr.len()))
+                .ok_or_else(|| {
+                    format!(
+                        "no [[{walked}]] entry named `{seg}` (have: {})",
+                        names.join(", ")
+                    )
+                })?;
+            if segments.len() == 1 {
+                return Err(format!("`{walked}.{seg}` is a table; set one of its keys"));
+            }
+            let t = arr.get_mut(idx).expect("index checked");
+            set_in_table(t, &segments[1..], &format!("{walked}.{seg}"), value)
+        }
+        Item::Value(Value::InlineTable(it)) if segments.len() == 1 => {
+            it.insert(segments[0], value);
+            Ok(())
+        }
+        _ => Err(format!("`{walked}` is a value, not a table")),
+    }
 }
 
 struct Check<'a> {
@@ -660,6 +842,21 @@ impl Scenario {
                 )
             })?;
 
+        let mut tracker_noise = Vec::new();
+        for t in &raw.trackers {
+            let k = |f: &str| format!("trackers.{}.{f}", t.name);
+            tracker_noise.push(c.tracker_noise(
+                &k(""),
+                &raw::RawTrackerNoise {
+                    sample_period_s: t.sample_period_s,
+                    nea_arcsec_3sigma: t.nea_arcsec_3sigma,
+                    nea_about_boresight_arcsec_3sigma: t.nea_about_boresight_arcsec_3sigma,
+                    bias_arcsec_3sigma: t.bias_arcsec_3sigma,
+                },
+            )?);
+        }
+        let covariance = c.covariance(raw, &orbit, &attitude_cases, &trackers, &tracker_noise)?;
+
         Ok(Scenario {
             name: raw.name.clone(),
             orbit,
@@ -674,6 +871,351 @@ impl Scenario {
             attitude_cases,
             seasons,
             trackers,
+            tracker_noise,
+            covariance,
+        })
+    }
+}
+
+impl Check<'_> {
+    fn nonneg(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        self.finite(key, v)?;
+        if v < 0.0 {
+            return Err(self.invalid(key, v, format!("must be 0 or more {unit}")));
+        }
+        Ok(v)
+    }
+
+    /// `prefix` ends with a dot (or is empty).
+    fn tracker_noise(
+        &self,
+        prefix: &str,
+        n: &raw::RawTrackerNoise,
+    ) -> Result<TrackerNoise, ScenarioError> {
+        let k = |f: &str| format!("{prefix}{f}");
+        let cross = self.nonneg(&k("nea_arcsec_3sigma"), n.nea_arcsec_3sigma, "arcsec")?;
+        let about = match n.nea_about_boresight_arcsec_3sigma {
+            Some(a) => self.nonneg(&k("nea_about_boresight_arcsec_3sigma"), a, "arcsec")?,
+            None => cross,
+        };
+        if cross == 0.0 || about == 0.0 {
+            return Err(self.invalid(
+                k("nea_arcsec_3sigma"),
+                cross.min(about),
+                "a tracker needs some noise: must be greater than 0 arcsec",
+            ));
+        }
+        Ok(TrackerNoise {
+            sample_period_s: self.positive(&k("sample_period_s"), n.sample_period_s, "s")?,
+            nea_cross_rad: arcsec_to_rad(cross / 3.0),
+            nea_about_boresight_rad: arcsec_to_rad(about / 3.0),
+            bias_rad: arcsec_to_rad(
+                self.nonneg(&k("bias_arcsec_3sigma"), n.bias_arcsec_3sigma, "arcsec")? / 3.0,
+            ),
+        })
+    }
+
+    fn multiple(&self, key: &str, long: f64, short: f64, what: &str) -> Result<(), ScenarioError> {
+        let r = long / short;
+        if (r - r.round()).abs() > 1e-9 * r.max(1.0) || r.round() < 1.0 {
+            return Err(self.invalid(
+                key,
+                long,
+                format!("must be a whole multiple of {what} ({short} s)"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn covariance(
+        &self,
+        raw: &RawScenario,
+        orbit: &CircularOrbit,
+        attitude_cases: &[AttitudeCase],
+        trackers: &[TrackerGeometry],
+        tracker_noise: &[TrackerNoise],
+    ) -> Result<CovarianceSettings, ScenarioError> {
+        let g = &raw.gyro;
+        let gyro_period = self.positive("gyro.sample_period_s", g.sample_period_s, "s")?;
+        let arw = match (g.arw_deg_per_sqrt_s_3sigma, g.arw_deg_per_sqrt_hr_3sigma) {
+            (Some(v), None) => deg_per_sqrt_s_to_rad_per_sqrt_s(
+                self.nonneg("gyro.arw_deg_per_sqrt_s_3sigma", v, "deg/sqrt(s)")? / 3.0,
+            ),
+            (None, Some(v)) => deg_per_sqrt_hr_to_rad_per_sqrt_s(
+                self.nonneg("gyro.arw_deg_per_sqrt_hr_3sigma", v, "deg/sqrt(h)")? / 3.0,
+            ),
+            (None, None) => {
+                return Err(self.invalid(
+                    "gyro.arw_deg_per_sqrt_s_3sigma",
+                    "(missing)",
+                    "give arw_deg_per_sqrt_s_3sigma or arw_deg_per_sqrt_hr_3sigma",
+                ))
+            }
+            (Some(_), Some(_)) => {
+                return Err(self.invalid(
+                    "gyro.arw_deg_per_sqrt_hr_3sigma",
+                    "(both given)",
+                    "give one angle-random-walk key",
+                ))
+            }
+        };
+        let rrw = match (g.rrw_deg_per_sqrt_s3_3sigma, g.rrw_deg_per_hr_per_sqrt_hr_3sigma, g.bias_stability_deg_per_hr_3sigma) {
+            (Some(v), None, None) => deg_per_sqrt_s3_to_rad_per_sqrt_s3(self.nonneg("gyro.rrw_deg_per_sqrt_s3_3sigma", v, "deg/sqrt(s^3)")? / 3.0),
+            (None, Some(v), None) => deg_per_hr_per_sqrt_hr_to_rad_per_sqrt_s3(self.nonneg("gyro.rrw_deg_per_hr_per_sqrt_hr_3sigma", v, "deg/h/sqrt(h)")? / 3.0),
+            (None, None, Some(v)) => {
+                let sb = deg_per_hr_to_rad_per_s(self.nonneg("gyro.bias_stability_deg_per_hr_3sigma", v, "deg/h")? / 3.0);
+                let tau = self.positive("gyro.bias_stability_tau_s", g.bias_stability_tau_s.unwrap_or(f64::NAN), "s (required with bias_stability_deg_per_hr_3sigma)")?;
+                GyroModel::rrw_from_bias_stability(sb, tau)
+            }
+            (None, None, None) => return Err(self.invalid("gyro.rrw_deg_per_sqrt_s3_3sigma", "(missing)", "give rrw_deg_per_sqrt_s3_3sigma, rrw_deg_per_hr_per_sqrt_hr_3sigma or bias_stability_deg_per_hr_3sigma")),
+            _ => return Err(self.invalid("gyro.rrw_deg_per_sqrt_s3_3sigma", "(more than one given)", "give one rate-random-walk key")),
+        };
+        let gyro = GyroModel {
+            arw_rad_per_sqrt_s: arw,
+            rrw_rad_per_sqrt_s3: rrw,
+            initial_bias_sigma_rad_per_s: deg_per_hr_to_rad_per_s(
+                self.nonneg(
+                    "gyro.initial_bias_deg_per_hr_3sigma",
+                    g.initial_bias_deg_per_hr_3sigma,
+                    "deg/h",
+                )? / 3.0,
+            ),
+            sample_period_s: gyro_period,
+            scale_factor_sigma: self.nonneg(
+                "gyro.scale_factor_ppm_3sigma",
+                g.scale_factor_ppm_3sigma,
+                "ppm",
+            )? * 1e-6
+                / 3.0,
+            misalignment_sigma_rad: arcsec_to_rad(
+                self.nonneg(
+                    "gyro.misalignment_arcsec_3sigma",
+                    g.misalignment_arcsec_3sigma,
+                    "arcsec",
+                )? / 3.0,
+            ),
+        };
+        let f = &raw.filter;
+        let update = self.positive("filter.update_interval_s", f.update_interval_s, "s")?;
+        let measurement = match f.measurement.as_str() {
+            "fused" => MeasurementMode::Fused,
+            "per-tracker" => MeasurementMode::PerTracker,
+            other => {
+                return Err(self.invalid(
+                    "filter.measurement",
+                    format!("\"{other}\""),
+                    "allowed: \"fused\", \"per-tracker\"",
+                ))
+            }
+        };
+        let partial_windows = match f.partial_windows.as_str() {
+            "skip" => PartialWindowPolicy::Skip,
+            "use-valid-samples" => PartialWindowPolicy::UseValidSamples,
+            other => {
+                return Err(self.invalid(
+                    "filter.partial_windows",
+                    format!("\"{other}\""),
+                    "allowed: \"skip\", \"use-valid-samples\"",
+                ))
+            }
+        };
+        let fused = self.tracker_noise("fused_measurement.", &raw.fused_measurement)?;
+        let periods: Vec<(String, f64)> = match measurement {
+            MeasurementMode::Fused => vec![(
+                "fused_measurement.sample_period_s".into(),
+                fused.sample_period_s,
+            )],
+            MeasurementMode::PerTracker => trackers
+                .iter()
+                .zip(tracker_noise)
+                .map(|(t, n)| {
+                    (
+                        format!("trackers.{}.sample_period_s", t.name),
+                        n.sample_period_s,
+                    )
+                })
+                .collect(),
+        };
+        for (key, p) in &periods {
+            self.multiple(key, *p, gyro_period, "gyro.sample_period_s")?;
+            self.multiple("filter.update_interval_s", update, *p, key)?;
+        }
+        let initial_attitude_sigma_rad = arcsec_to_rad(
+            self.positive(
+                "filter.initial_attitude_arcsec_3sigma",
+                f.initial_attitude_arcsec_3sigma,
+                "arcsec",
+            )? / 3.0,
+        );
+
+        let cv = &raw.covariance;
+        let orbits = self.positive("covariance.orbits", cv.orbits, "orbits")?;
+        let period = orbit.period_s();
+        let duration_s = orbits * period;
+        if duration_s < update {
+            return Err(self.invalid(
+                "covariance.orbits",
+                orbits,
+                format!("the run ({duration_s:.1} s) is shorter than one update ({update} s)"),
+            ));
+        }
+        if orbits > 100_000.0 {
+            return Err(self.invalid("covariance.orbits", orbits, "allowed up to 100000 orbits"));
+        }
+        let attitude = attitude_cases
+            .iter()
+            .position(|a| a.name == cv.attitude)
+            .ok_or_else(|| {
+                self.invalid(
+                    "covariance.attitude",
+                    format!("\"{}\"", cv.attitude),
+                    format!(
+                        "unknown attitude case; have: {}",
+                        attitude_cases
+                            .iter()
+                            .map(|a| a.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+        if cv.cases.is_empty() {
+            return Err(self.invalid(
+                "covariance.cases",
+                "[]",
+                "at least one [[covariance.cases]] entry is required",
+            ));
+        }
+        self.unique_names("covariance.cases", cv.cases.iter().map(|c| c.name.as_str()))?;
+        let mut cases = Vec::new();
+        for case in &cv.cases {
+            let mut outages = Vec::new();
+            let mut intervals_by_tracker: Vec<Vec<Interval>> = vec![Vec::new(); trackers.len()];
+            for (oi, o) in case.outages.iter().enumerate() {
+                let k = |f: &str| format!("covariance.cases.{}.outages[{oi}].{f}", case.name);
+                let tr: Vec<usize> = match &o.trackers {
+                    None => (0..trackers.len()).collect(),
+                    Some(names) => names
+                        .iter()
+                        .map(|n| {
+                            trackers.iter().position(|t| &t.name == n).ok_or_else(|| {
+                                self.invalid(
+                                    k("trackers"),
+                                    format!("\"{n}\""),
+                                    format!(
+                                        "unknown tracker; have: {}",
+                                        trackers
+                                            .iter()
+                                            .map(|t| t.name.as_str())
+                                            .collect::<Vec<_>>()
+                                            .join(", ")
+                                    ),
+                                )
+                            })
+                        })
+                        .collect::<Result<_, _>>()?,
+                };
+                match o.kind.as_str() {
+                    "per-orbit" => {
+                        let count = o.count.ok_or_else(|| {
+                            self.invalid(k("count"), "(missing)", "per-orbit outages need count")
+                        })?;
+                        if count == 0 {
+                            return Err(self.invalid(k("count"), 0, "must be at least 1"));
+                        }
+                        let dur = self.positive(
+                            &k("duration_min"),
+                            o.duration_min.unwrap_or(f64::NAN),
+                            "min",
+                        )? * 60.0;
+                        let first = self.nonneg(
+                            &k("first_start_min"),
+                            o.first_start_min.unwrap_or(0.0),
+                            "min",
+                        )? * 60.0;
+                        if f64::from(count) * dur >= period {
+                            return Err(self.invalid(k("duration_min"), dur / 60.0, format!("{count} gap(s) of this length fill the whole orbit ({:.2} min)", period / 60.0)));
+                        }
+                        if first >= period {
+                            return Err(self.invalid(
+                                k("first_start_min"),
+                                first / 60.0,
+                                format!("must be less than one orbit ({:.2} min)", period / 60.0),
+                            ));
+                        }
+                        for j in 0..count {
+                            let s0 = first + f64::from(j) * period / f64::from(count);
+                            for &t in &tr {
+                                intervals_by_tracker[t].push(Interval::new(s0, s0 + dur));
+                                intervals_by_tracker[t]
+                                    .push(Interval::new(s0 - period, s0 + dur - period));
+                            }
+                        }
+                        outages.push(OutageSpec::PerOrbit {
+                            trackers: tr,
+                            count,
+                            duration_s: dur,
+                            first_start_s: first,
+                        });
+                    }
+                    "interval" => {
+                        let s0 = self.nonneg(&k("start_s"), o.start_s.unwrap_or(f64::NAN), "s")?;
+                        let e0 = self.finite(&k("end_s"), o.end_s.unwrap_or(f64::NAN))?;
+                        if e0 <= s0 {
+                            return Err(self.invalid(
+                                k("end_s"),
+                                e0,
+                                format!("must be after start_s ({s0} s)"),
+                            ));
+                        }
+                        for &t in &tr {
+                            intervals_by_tracker[t].push(Interval::new(s0, e0));
+                        }
+                        outages.push(OutageSpec::Interval {
+                            trackers: tr,
+                            interval: Interval::new(s0, e0),
+                        });
+                    }
+                    other => {
+                        return Err(self.invalid(
+                            k("kind"),
+                            format!("\"{other}\""),
+                            "allowed: \"per-orbit\", \"interval\"",
+                        ))
+                    }
+                }
+            }
+            for (t, iv) in intervals_by_tracker.iter_mut().enumerate() {
+                iv.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+                if let Some(w) = iv.windows(2).find(|w| w[1].start_s < w[0].end_s) {
+                    return Err(self.invalid(
+                        format!("covariance.cases.{}.outages", case.name),
+                        format!(
+                            "[{:.1}, {:.1}] s and [{:.1}, {:.1}] s",
+                            w[0].start_s, w[0].end_s, w[1].start_s, w[1].end_s
+                        ),
+                        format!(
+                            "outages of tracker {} overlap; give them as one outage",
+                            trackers[t].name
+                        ),
+                    ));
+                }
+            }
+            cases.push(CovarianceCase {
+                name: case.name.clone(),
+                outages,
+            });
+        }
+        Ok(CovarianceSettings {
+            gyro,
+            measurement,
+            fused,
+            update_interval_s: update,
+            partial_windows,
+            initial_attitude_sigma_rad,
+            duration_s,
+            attitude,
+            cases,
         })
     }
 }

@@ -22,6 +22,168 @@ pub struct RawScenario {
     pub seasons: Vec<RawSeason>,
     /// Star trackers (`[[trackers]]`).
     pub trackers: Vec<RawTracker>,
+    /// The gyro (`[gyro]`).
+    #[serde(default)]
+    pub gyro: RawGyro,
+    /// Filter timing and measurement model (`[filter]`).
+    #[serde(default)]
+    pub filter: RawFilter,
+    /// The fused attitude measurement (`[fused_measurement]`), used when
+    /// `filter.measurement = "fused"`.
+    #[serde(default)]
+    pub fused_measurement: RawTrackerNoise,
+    /// Covariance analysis cases (`[covariance]`).
+    #[serde(default)]
+    pub covariance: RawCovariance,
+}
+
+/// `[gyro]`: the Farrenkopf gyro (3σ values; alternatives in datasheet units).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawGyro {
+    /// Sample period, s.
+    pub sample_period_s: f64,
+    /// Angle random walk, deg/√s, 3σ.
+    pub arw_deg_per_sqrt_s_3sigma: Option<f64>,
+    /// Angle random walk, deg/√h, 3σ (datasheet unit; alternative).
+    pub arw_deg_per_sqrt_hr_3sigma: Option<f64>,
+    /// Rate random walk, deg/√s³, 3σ.
+    pub rrw_deg_per_sqrt_s3_3sigma: Option<f64>,
+    /// Rate random walk, deg/h/√h, 3σ (datasheet unit; alternative).
+    pub rrw_deg_per_hr_per_sqrt_hr_3sigma: Option<f64>,
+    /// Bias stability, deg/h, 3σ, reached after `bias_stability_tau_s` (alternative to RRW).
+    pub bias_stability_deg_per_hr_3sigma: Option<f64>,
+    /// Time over which the bias stability holds, s.
+    pub bias_stability_tau_s: Option<f64>,
+    /// Initial bias uncertainty, deg/h, 3σ.
+    pub initial_bias_deg_per_hr_3sigma: f64,
+    /// Scale-factor error, ppm, 3σ (truth only).
+    pub scale_factor_ppm_3sigma: f64,
+    /// Misalignment per off-diagonal element, arcsec, 3σ (truth only).
+    pub misalignment_arcsec_3sigma: f64,
+}
+
+impl Default for RawGyro {
+    fn default() -> Self {
+        Self {
+            sample_period_s: 0.25,
+            arw_deg_per_sqrt_s_3sigma: None,
+            arw_deg_per_sqrt_hr_3sigma: None,
+            rrw_deg_per_sqrt_s3_3sigma: None,
+            rrw_deg_per_hr_per_sqrt_hr_3sigma: None,
+            bias_stability_deg_per_hr_3sigma: None,
+            bias_stability_tau_s: None,
+            initial_bias_deg_per_hr_3sigma: 0.1,
+            scale_factor_ppm_3sigma: 0.0,
+            misalignment_arcsec_3sigma: 0.0,
+        }
+    }
+}
+
+/// `[filter]`: timing and measurement model.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawFilter {
+    /// Update interval, s (a whole multiple of every tracker period).
+    pub update_interval_s: f64,
+    /// `"fused"` (one attitude measurement, as the paper) or `"per-tracker"`.
+    pub measurement: String,
+    /// `"skip"` a channel's update when its window touches an outage, or `"use-valid-samples"`.
+    pub partial_windows: String,
+    /// Initial attitude uncertainty per axis, arcsec, 3σ.
+    pub initial_attitude_arcsec_3sigma: f64,
+}
+
+impl Default for RawFilter {
+    fn default() -> Self {
+        Self {
+            update_interval_s: 10.0,
+            measurement: "fused".into(),
+            partial_windows: "skip".into(),
+            initial_attitude_arcsec_3sigma: 30.0,
+        }
+    }
+}
+
+/// Tracker noise keys (in `[fused_measurement]` and in each `[[trackers]]`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawTrackerNoise {
+    /// Sample period, s.
+    pub sample_period_s: f64,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ.
+    pub nea_arcsec_3sigma: f64,
+    /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
+    pub nea_about_boresight_arcsec_3sigma: Option<f64>,
+    /// Constant bias per axis, arcsec, 3σ (not estimated by the filter).
+    pub bias_arcsec_3sigma: f64,
+}
+
+impl Default for RawTrackerNoise {
+    fn default() -> Self {
+        Self {
+            sample_period_s: 0.5,
+            nea_arcsec_3sigma: 15.0,
+            nea_about_boresight_arcsec_3sigma: None,
+            bias_arcsec_3sigma: 10.0,
+        }
+    }
+}
+
+/// `[covariance]`: run length, attitude and cases.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawCovariance {
+    /// Run length, orbits.
+    pub orbits: f64,
+    /// Attitude case whose body rate the analysis uses.
+    pub attitude: String,
+    /// Cases (`[[covariance.cases]]`).
+    pub cases: Vec<RawCovarianceCase>,
+}
+
+impl Default for RawCovariance {
+    fn default() -> Self {
+        Self {
+            orbits: 30.0,
+            attitude: "nominal".into(),
+            cases: vec![RawCovarianceCase {
+                name: "no-gap".into(),
+                outages: vec![],
+            }],
+        }
+    }
+}
+
+/// `[[covariance.cases]]`: a named case with its outages.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCovarianceCase {
+    /// Case name.
+    pub name: String,
+    /// Outages (`[[covariance.cases.outages]]`).
+    #[serde(default)]
+    pub outages: Vec<RawOutage>,
+}
+
+/// An outage: `kind = "per-orbit"` gaps or one `kind = "interval"`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOutage {
+    /// `"per-orbit"` or `"interval"`.
+    pub kind: String,
+    /// Trackers blocked (absent: all).
+    pub trackers: Option<Vec<String>>,
+    /// per-orbit: gaps per orbit, evenly spaced.
+    pub count: Option<u32>,
+    /// per-orbit: length of each gap, min.
+    pub duration_min: Option<f64>,
+    /// per-orbit: start of the first gap after the ascending node, min.
+    pub first_start_min: Option<f64>,
+    /// interval: start, s.
+    pub start_s: Option<f64>,
+    /// interval: end, s.
+    pub end_s: Option<f64>,
 }
 
 /// `[orbit]`: a circular sun-synchronous orbit.
@@ -112,4 +274,25 @@ pub struct RawTracker {
     pub earth_limb_keepout_deg: f64,
     /// Moon exclusion half-angle from the Moon's limb, deg (absent: no Moon rule).
     pub moon_keepout_deg: Option<f64>,
+    /// Sample period, s (per-tracker measurement mode).
+    #[serde(default = "default_tracker_period")]
+    pub sample_period_s: f64,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ.
+    #[serde(default = "default_nea")]
+    pub nea_arcsec_3sigma: f64,
+    /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
+    pub nea_about_boresight_arcsec_3sigma: Option<f64>,
+    /// Constant bias per tracker axis, arcsec, 3σ.
+    #[serde(default = "default_bias")]
+    pub bias_arcsec_3sigma: f64,
+}
+
+fn default_tracker_period() -> f64 {
+    0.5
+}
+fn default_nea() -> f64 {
+    15.0
+}
+fn default_bias() -> f64 {
+    10.0
 }

@@ -1,0 +1,272 @@
+//! Covariance tables (the paper's Tables 4-5), budget, JSON, CSV and Figures 4-5.
+
+use adkit::covariance::EpochVariances;
+use adkit::scenario::Scenario;
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
+use serde_json::{json, Value};
+
+use crate::plot::{LinePlot, LineStyle, Series, Shade};
+use crate::table::{csv_columns, Table};
+use crate::OutputFile;
+
+/// Axis names, in state order.
+pub const AXES: [&str; 3] = ["roll", "pitch", "yaw"];
+
+pub use adkit::covariance::CaseResult as CovarianceCaseResult;
+
+/// 3σ attitude in arcsec and drift in deg/h from 1σ state values.
+pub fn att_drift_3sigma(sigma: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
+    (
+        std::array::from_fn(|i| rad_to_arcsec(3.0 * sigma[i])),
+        std::array::from_fn(|i| rad_per_s_to_deg_per_hr(3.0 * sigma[i + 3])),
+    )
+}
+
+fn var_to_sigma(v: &[f64; 6]) -> [f64; 6] {
+    v.map(|x| x.max(0.0).sqrt())
+}
+
+/// The paper's Table 4/5 layout for one case, with the filter's belief and
+/// the last-orbit peaks beside it.
+pub fn case_table(c: &CovarianceCaseResult) -> Table {
+    let (att, drift) = att_drift_3sigma(&c.result.final_true_sigma());
+    let (patt, pdrift) = att_drift_3sigma(&c.result.peak_true_prior_sigma());
+    let (fatt, fdrift) = att_drift_3sigma(&c.result.final_filter_sigma());
+    let mut t = Table::new(
+        format!("Case {}: 3-sigma errors (true error, end of run; peak = largest a-priori over the last orbit)", c.name),
+        &["axis", "attitude [arcsec]", "drift [deg/h]", "peak attitude [arcsec]", "peak drift [deg/h]", "filter attitude [arcsec]", "filter drift [deg/h]"],
+    );
+    for i in 0..3 {
+        t.row(vec![
+            AXES[i].into(),
+            format!("{:.2}", att[i]),
+            format!("{:.4}", drift[i]),
+            format!("{:.2}", patt[i]),
+            format!("{:.4}", pdrift[i]),
+            format!("{:.2}", fatt[i]),
+            format!("{:.4}", fdrift[i]),
+        ]);
+    }
+    t
+}
+
+/// Error budget: each source's 3σ contribution at the end of the run.
+pub fn budget_table(c: &CovarianceCaseResult) -> Table {
+    let mut t = Table::new(
+        format!("Case {}: error budget at the end of the run (3-sigma; the variances add up to the total)", c.name),
+        &["source", "roll [arcsec]", "pitch [arcsec]", "yaw [arcsec]", "roll [deg/h]", "pitch [deg/h]", "yaw [deg/h]"],
+    );
+    let mut rows: Vec<(String, [f64; 6])> = c
+        .result
+        .budget
+        .iter()
+        .map(|(s, v)| (s.as_str().to_string(), *v))
+        .collect();
+    if let Some(e) = c.result.epochs.last() {
+        rows.push(("total".into(), e.true_post));
+    }
+    for (name, v) in rows {
+        let (a, d) = att_drift_3sigma(&var_to_sigma(&v));
+        let mut row = vec![name];
+        row.extend(a.iter().map(|x| format!("{x:.3}")));
+        row.extend(d.iter().map(|x| format!("{x:.5}")));
+        t.row(row);
+    }
+    t
+}
+
+/// The whole text report of `adkit covariance`.
+pub fn covariance_text(sc: &Scenario, cases: &[CovarianceCaseResult]) -> String {
+    let cs = &sc.covariance;
+    let mut s = format!(
+        "Covariance analysis: {}\nupdate every {} s from {}-sample averages, {} measurement, run {:.1} orbits ({:.2} min each)\n\n",
+        sc.name,
+        cs.update_interval_s,
+        match cs.measurement {
+            adkit::scenario::MeasurementMode::Fused => (cs.update_interval_s / cs.fused.sample_period_s).round().to_string(),
+            adkit::scenario::MeasurementMode::PerTracker => "per-tracker".into(),
+        },
+        match cs.measurement {
+            adkit::scenario::MeasurementMode::Fused => "fused",
+            adkit::scenario::MeasurementMode::PerTracker => "per-tracker",
+        },
+        cs.duration_s / sc.orbit.period_s(),
+        sc.orbit.period_s() / 60.0
+    );
+    for c in cases {
+        s.push_str(&case_table(c).to_text());
+        s.push('\n');
+        s.push_str(&budget_table(c).to_text());
+        s.push('\n');
+    }
+    s
+}
+
+/// The JSON object of `adkit covariance --json`.
+pub fn covariance_json(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Value {
+    let arr = cases
+        .iter()
+        .map(|c| {
+            let (att, drift) = att_drift_3sigma(&c.result.final_true_sigma());
+            let (patt, pdrift) = att_drift_3sigma(&c.result.peak_true_prior_sigma());
+            let (fatt, fdrift) = att_drift_3sigma(&c.result.final_filter_sigma());
+            let (fpatt, fpdrift) = att_drift_3sigma(&c.result.peak_filter_prior_sigma());
+            let budget: serde_json::Map<String, Value> = c
+                .result
+                .budget
+                .iter()
+                .map(|(src, v)| {
+                    let (a, d) = att_drift_3sigma(&var_to_sigma(v));
+                    (src.as_str().to_string(), json!({"attitude_3sigma_arcsec": a, "drift_3sigma_deg_per_hr": d}))
+                })
+                .collect();
+            json!({
+                "name": c.name,
+                "attitude_3sigma_arcsec": att,
+                "drift_3sigma_deg_per_hr": drift,
+                "peak_attitude_3sigma_arcsec": patt,
+                "peak_drift_3sigma_deg_per_hr": pdrift,
+                "filter_attitude_3sigma_arcsec": fatt,
+                "filter_drift_3sigma_deg_per_hr": fdrift,
+                "filter_peak_attitude_3sigma_arcsec": fpatt,
+                "filter_peak_drift_3sigma_deg_per_hr": fpdrift,
+                "budget": budget,
+                "outages": c.outages.iter().map(|o| json!({"start_s": o.start_s, "end_s": o.end_s})).collect::<Vec<_>>(),
+                "epochs": c.result.epochs.len(),
+            })
+        })
+        .collect::<Vec<_>>();
+    json!({
+        "scenario": sc.name,
+        "axes": AXES,
+        "update_interval_s": sc.covariance.update_interval_s,
+        "duration_s": sc.covariance.duration_s,
+        "cases": arr,
+    })
+}
+
+/// Time-series CSV of one case: 3σ per axis at every update epoch.
+pub fn case_csv(c: &CovarianceCaseResult) -> OutputFile {
+    let e = &c.result.epochs;
+    let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
+    let mut header = vec!["time_s".to_string()];
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    type Pick = fn(&EpochVariances) -> [f64; 6];
+    let picks: [(&str, Pick); 4] = [
+        ("true_prior", |x| x.true_prior),
+        ("true_post", |x| x.true_post),
+        ("filter_prior", |x| x.filter_prior),
+        ("filter_post", |x| x.filter_post),
+    ];
+    for (label, f) in picks {
+        for (i, ax) in AXES.iter().enumerate() {
+            header.push(format!("{label}_attitude_{ax}_3sigma_arcsec"));
+            cols.push(
+                e.iter()
+                    .map(|x| rad_to_arcsec(3.0 * f(x)[i].max(0.0).sqrt()))
+                    .collect(),
+            );
+        }
+        for (i, ax) in AXES.iter().enumerate() {
+            header.push(format!("{label}_drift_{ax}_3sigma_deg_per_hr"));
+            cols.push(
+                e.iter()
+                    .map(|x| rad_per_s_to_deg_per_hr(3.0 * f(x)[i + 3].max(0.0).sqrt()))
+                    .collect(),
+            );
+        }
+    }
+    let mut refs: Vec<&[f64]> = vec![&t];
+    refs.extend(cols.iter().map(Vec::as_slice));
+    OutputFile::text(
+        format!("covariance_{}.csv", c.name),
+        csv_columns(&header, &refs, &format!("adkit covariance time series, case {}; prior = just before the update at time_s, post = just after", c.name)),
+    )
+}
+
+/// Figure 4 (`attitude = true`) or Figure 5: 3σ per axis over the last
+/// `orbits` orbits, a priori and a posteriori interleaved (the sawtooth),
+/// outages shaded.
+pub fn case_figure(
+    sc: &Scenario,
+    c: &CovarianceCaseResult,
+    attitude: bool,
+    orbits: f64,
+) -> LinePlot {
+    let period = sc.orbit.period_s();
+    let t_end = c.result.epochs.last().map_or(0.0, |e| e.t_s);
+    let t0 = (t_end - orbits * period).max(0.0);
+    let off = if attitude { 0 } else { 3 };
+    let scale = |v: f64| {
+        if attitude {
+            rad_to_arcsec(3.0 * v.max(0.0).sqrt())
+        } else {
+            rad_per_s_to_deg_per_hr(3.0 * v.max(0.0).sqrt())
+        }
+    };
+    let (what, unit) = if attitude {
+        ("Attitude", "arcsec")
+    } else {
+        ("Gyro drift", "deg/h")
+    };
+    let mut plot = LinePlot::new(
+        format!(
+            "{what} error, 3-sigma true error, case {} (last {orbits:.0} orbits)",
+            c.name
+        ),
+        "time [min]",
+        format!("{} 3-sigma [{unit}]", what.to_lowercase()),
+    );
+    let styles = [LineStyle::Solid, LineStyle::DashDot, LineStyle::Dashed];
+    for (i, ax) in AXES.iter().enumerate() {
+        let mut xs = Vec::new();
+        let mut ys = Vec::new();
+        for e in c.result.epochs.iter().filter(|e| e.t_s >= t0) {
+            xs.push(e.t_s / 60.0);
+            ys.push(scale(e.true_prior[i + off]));
+            xs.push(e.t_s / 60.0);
+            ys.push(scale(e.true_post[i + off]));
+        }
+        plot.push_series(Series::new(*ax, xs, ys).with_style(styles[i]));
+    }
+    let f = c.result.epochs.iter().filter(|e| e.t_s >= t0);
+    let (xs, ys): (Vec<f64>, Vec<f64>) = f
+        .map(|e| (e.t_s / 60.0, scale(e.filter_post[off + 1])))
+        .unzip();
+    plot.push_series(
+        Series::new("filter's own (pitch, post)", xs, ys).with_style(LineStyle::Dotted),
+    );
+    for o in &c.outages {
+        if o.end_s > t0 {
+            plot.push_shade(Shade::new(o.start_s.max(t0) / 60.0, o.end_s / 60.0));
+        }
+    }
+    plot.with_x_range(t0 / 60.0, t_end / 60.0)
+}
+
+/// Every file `adkit covariance --out DIR` writes.
+pub fn covariance_files(
+    sc: &Scenario,
+    cases: &[CovarianceCaseResult],
+) -> Result<Vec<OutputFile>, crate::plot::PlotError> {
+    let mut files = Vec::new();
+    for c in cases {
+        files.push(case_csv(c));
+        for (att, stem) in [(true, "fig4_attitude"), (false, "fig5_drift")] {
+            let p = case_figure(sc, c, att, 2.0);
+            files.push(OutputFile::text(
+                format!("{stem}_{}.svg", c.name),
+                crate::plot::render_svg(&p, 1000, 560)?,
+            ));
+            files.push(OutputFile::binary(
+                format!("{stem}_{}.png", c.name),
+                crate::plot::render_png(&p, 1000, 560)?,
+            ));
+        }
+    }
+    files.push(OutputFile::text(
+        "covariance.json",
+        serde_json::to_string_pretty(&covariance_json(sc, cases)).expect("JSON") + "\n",
+    ));
+    Ok(files)
+}
