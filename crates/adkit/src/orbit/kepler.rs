@@ -1,0 +1,1 @@
+//! Keplerian elements (placeholder; being written).

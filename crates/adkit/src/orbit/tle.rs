@@ -1,0 +1,1 @@
+//! TLE/SGP4 (placeholder; being written).
