@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
-use crate::io::{load, write_outputs};
+use crate::io::{load, write_outputs, InputError};
 
 /// Precision attitude-determination design with gyros and star trackers.
 ///
@@ -34,6 +34,40 @@ enum Command {
     /// truth-only errors, with outages, and the error budget by source (the
     /// paper's Tables 4-5 and Figures 4-5).
     Covariance(AnalysisArgs),
+    /// Sun and Moon unit vectors at epochs, in the inertial frame adkit uses
+    /// for dated analyses: geocentric, mean equator and equinox of date.
+    Ephem(EphemArgs),
+}
+
+#[derive(Debug, Args)]
+struct EphemArgs {
+    /// Epoch, ISO 8601: 2026-03-20T12:00:00 UTC, 2026-03-20T12:00:00Z or 2026-03-20.
+    #[arg(long)]
+    epoch: String,
+    /// Step between samples: seconds, or with a unit: 90s, 10min, 6h, 1d.
+    #[arg(long, default_value = "1h")]
+    step: String,
+    /// Number of samples.
+    #[arg(long, default_value_t = 1)]
+    count: usize,
+    /// JSON to stdout: one object {epoch, sun_eci, moon_eci, ...} for one
+    /// sample, an array of them for several.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Parses a duration such as `90`, `90s`, `10min`, `6h`, `1d` to seconds.
+fn parse_duration_s(s: &str) -> Result<f64, InputError> {
+    let t = s.trim();
+    let (num, scale) = [("min", 60.0), ("ms", 1e-3), ("s", 1.0), ("h", 3600.0), ("d", 86_400.0)]
+        .iter()
+        .find_map(|(u, k)| t.strip_suffix(u).map(|n| (n, *k)))
+        .unwrap_or((t, 1.0));
+    let v: f64 = num.trim().parse().map_err(|_| InputError(format!("--step {s}: not a duration (use seconds, or 90s, 10min, 6h, 1d)")))?;
+    if !v.is_finite() || v <= 0.0 {
+        return Err(InputError(format!("--step {s}: must be greater than zero")));
+    }
+    Ok(v * scale)
 }
 
 /// Arguments shared by the analysis commands.
@@ -124,6 +158,22 @@ pub fn run(cli: Cli) -> Result<()> {
                 )
             } else {
                 print_stdout(&adkit_report::keepout::keepout_text(sc, &study))
+            }
+        }
+        Command::Ephem(a) => {
+            let epoch = adkit::time::parse_epoch(&a.epoch).map_err(|e| InputError(format!("--epoch: {e}")))?;
+            if a.count == 0 {
+                return Err(InputError("--count 0: must be at least 1".into()).into());
+            }
+            let step = if a.count > 1 { parse_duration_s(&a.step)? } else { 0.0 };
+            let epochs: Vec<hifitime::Epoch> = (0..a.count).map(|k| epoch + hifitime::Duration::from_seconds(k as f64 * step)).collect();
+            for e in [epochs[0], *epochs.last().expect("count >= 1")] {
+                adkit::time::check_ephemeris_range(e).map_err(|err| InputError(format!("--epoch/--step/--count: {err}")))?;
+            }
+            if a.json {
+                print_stdout(&(serde_json::to_string_pretty(&adkit_report::ephem::ephem_json(&epochs))? + "\n"))
+            } else {
+                print_stdout(&adkit_report::ephem::ephem_text(&epochs))
             }
         }
         Command::Covariance(a) => {

@@ -327,3 +327,30 @@ fn covariance_bad_input() {
         &["filter.measurement", "fused", "per-tracker"],
     );
 }
+
+#[test]
+fn ephem_json_and_errors() {
+    // Vallado Example 5-1 (2 April 2006 0h UTC): the Sun's unit vector
+    // from the example's r = [146 186 212, 28 788 976, 12 481 064] km.
+    let o = adkit(&["ephem", "--epoch", "2006-04-02T00:00:00 UTC", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = [146_186_212.0f64, 28_788_976.0, 12_481_064.0];
+    let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    for i in 0..3 {
+        assert!((v["sun_eci"][i].as_f64().unwrap() - r[i] / n).abs() < 2e-4);
+    }
+    assert!(v["epoch"].is_string() && v["moon_eci"].as_array().unwrap().len() == 3);
+    let o = adkit(&["ephem", "--epoch", "2026-01-01", "--count", "5", "--step", "6h", "--json"]);
+    assert_eq!(serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap().as_array().unwrap().len(), 5);
+    for (args, needle) in [
+        (vec!["ephem", "--epoch", "2026-13-01"], "cannot parse epoch"),
+        (vec!["ephem", "--epoch", "2300-01-01"], "outside the range"),
+        (vec!["ephem", "--epoch", "2026-01-01", "--count", "3", "--step", "0"], "greater than zero"),
+        (vec!["ephem", "--epoch", "2026-01-01", "--count", "0"], "at least 1"),
+    ] {
+        let o = adkit(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}

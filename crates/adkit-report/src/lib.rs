@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod covariance;
+pub mod ephem;
 pub mod keepout;
 pub mod output;
 pub mod plot;
