@@ -37,6 +37,29 @@ enum Command {
     /// Sun and Moon unit vectors at epochs, in the inertial frame adkit uses
     /// for dated analyses: geocentric, mean equator and equinox of date.
     Ephem(EphemArgs),
+    /// The whole design study as a report: keep-out minima and verdicts,
+    /// covariance tables and budget, a Monte Carlo check and every figure,
+    /// written to DIR as index.html (self-contained), report.md,
+    /// results.json, CSV and PNG. This is adkit's main job.
+    Report(ReportArgs),
+}
+
+#[derive(Debug, Args)]
+struct ReportArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output folder; written atomically.
+    #[arg(long, value_name = "DIR", default_value = "adkit-report")]
+    out: PathBuf,
+    /// Replace an output folder that already holds files.
+    #[arg(long)]
+    force: bool,
+    /// Monte Carlo runs (default: the scenario's montecarlo.runs); 0 skips the check.
+    #[arg(long)]
+    runs: Option<u32>,
+    /// No progress bars or messages on stderr (errors still go there).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Debug, Args)]
@@ -59,11 +82,21 @@ struct EphemArgs {
 /// Parses a duration such as `90`, `90s`, `10min`, `6h`, `1d` to seconds.
 fn parse_duration_s(s: &str) -> Result<f64, InputError> {
     let t = s.trim();
-    let (num, scale) = [("min", 60.0), ("ms", 1e-3), ("s", 1.0), ("h", 3600.0), ("d", 86_400.0)]
-        .iter()
-        .find_map(|(u, k)| t.strip_suffix(u).map(|n| (n, *k)))
-        .unwrap_or((t, 1.0));
-    let v: f64 = num.trim().parse().map_err(|_| InputError(format!("--step {s}: not a duration (use seconds, or 90s, 10min, 6h, 1d)")))?;
+    let (num, scale) = [
+        ("min", 60.0),
+        ("ms", 1e-3),
+        ("s", 1.0),
+        ("h", 3600.0),
+        ("d", 86_400.0),
+    ]
+    .iter()
+    .find_map(|(u, k)| t.strip_suffix(u).map(|n| (n, *k)))
+    .unwrap_or((t, 1.0));
+    let v: f64 = num.trim().parse().map_err(|_| {
+        InputError(format!(
+            "--step {s}: not a duration (use seconds, or 90s, 10min, 6h, 1d)"
+        ))
+    })?;
     if !v.is_finite() || v <= 0.0 {
         return Err(InputError(format!("--step {s}: must be greater than zero")));
     }
@@ -161,21 +194,40 @@ pub fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Ephem(a) => {
-            let epoch = adkit::time::parse_epoch(&a.epoch).map_err(|e| InputError(format!("--epoch: {e}")))?;
+            let epoch = adkit::time::parse_epoch(&a.epoch)
+                .map_err(|e| InputError(format!("--epoch: {e}")))?;
             if a.count == 0 {
                 return Err(InputError("--count 0: must be at least 1".into()).into());
             }
-            let step = if a.count > 1 { parse_duration_s(&a.step)? } else { 0.0 };
-            let epochs: Vec<hifitime::Epoch> = (0..a.count).map(|k| epoch + hifitime::Duration::from_seconds(k as f64 * step)).collect();
+            let step = if a.count > 1 {
+                parse_duration_s(&a.step)?
+            } else {
+                0.0
+            };
+            let epochs: Vec<hifitime::Epoch> = (0..a.count)
+                .map(|k| epoch + hifitime::Duration::from_seconds(k as f64 * step))
+                .collect();
             for e in [epochs[0], *epochs.last().expect("count >= 1")] {
-                adkit::time::check_ephemeris_range(e).map_err(|err| InputError(format!("--epoch/--step/--count: {err}")))?;
+                adkit::time::check_ephemeris_range(e)
+                    .map_err(|err| InputError(format!("--epoch/--step/--count: {err}")))?;
             }
             if a.json {
-                print_stdout(&(serde_json::to_string_pretty(&adkit_report::ephem::ephem_json(&epochs))? + "\n"))
+                print_stdout(
+                    &(serde_json::to_string_pretty(&adkit_report::ephem::ephem_json(&epochs))?
+                        + "\n"),
+                )
             } else {
                 print_stdout(&adkit_report::ephem::ephem_text(&epochs))
             }
         }
+        Command::Report(a) => crate::report::run(
+            a.scenario.scenario.as_deref(),
+            &a.scenario.set,
+            &a.out,
+            a.force,
+            a.runs,
+            a.quiet,
+        ),
         Command::Covariance(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;

@@ -101,3 +101,76 @@ pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
         Ok(())
     })())
 }
+
+/// The marker file every report folder holds.
+pub const REPORT_MARKER: &str = ".adkit-report";
+
+/// Writes a whole report folder atomically: the files are staged in a
+/// sibling temporary folder, which then replaces `dir`. An existing `dir`
+/// holding other files is refused unless `force`.
+pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            return Err(InputError(format!(
+                "output folder {} exists and is not a folder",
+                dir.display()
+            ))
+            .into());
+        }
+        let non_empty = fs::read_dir(dir)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true);
+        // A folder that an earlier `adkit report` wrote is replaced quietly.
+        let ours = dir.join(REPORT_MARKER).is_file();
+        if non_empty && !ours && !force {
+            return Err(InputError(format!(
+                "output folder {} exists and holds other files; use --force to replace it",
+                dir.display()
+            ))
+            .into());
+        }
+    }
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    fs::create_dir_all(&parent).map_err(|e| {
+        InputError(format!(
+            "cannot create output folder {}: {e}",
+            parent.display()
+        ))
+    })?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "report".into());
+    let staging = parent.join(format!(".{name}.adkit-tmp-{}", std::process::id()));
+    let old = parent.join(format!(".{name}.adkit-old-{}", std::process::id()));
+    let result = (|| -> Result<()> {
+        fs::create_dir_all(&staging).map_err(|e| {
+            InputError(format!("cannot write output folder {}: {e}", dir.display()))
+        })?;
+        for f in files {
+            let p = staging.join(&f.name);
+            fs::write(&p, &f.bytes).with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        fs::write(
+            staging.join(REPORT_MARKER),
+            concat!("adkit ", env!("CARGO_PKG_VERSION"), "\n"),
+        )?;
+        if dir.exists() {
+            fs::rename(dir, &old).with_context(|| format!("cannot replace {}", dir.display()))?;
+        }
+        fs::rename(&staging, dir)
+            .with_context(|| format!("cannot move the report into {}", dir.display()))?;
+        let _ = fs::remove_dir_all(&old);
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_dir_all(&staging);
+        if old.exists() && !dir.exists() {
+            let _ = fs::rename(&old, dir);
+        }
+    }
+    result
+}

@@ -5,6 +5,8 @@
 
 mod cli;
 mod io;
+mod mc;
+mod report;
 
 use std::process::ExitCode;
 

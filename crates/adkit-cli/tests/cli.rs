@@ -341,16 +341,125 @@ fn ephem_json_and_errors() {
         assert!((v["sun_eci"][i].as_f64().unwrap() - r[i] / n).abs() < 2e-4);
     }
     assert!(v["epoch"].is_string() && v["moon_eci"].as_array().unwrap().len() == 3);
-    let o = adkit(&["ephem", "--epoch", "2026-01-01", "--count", "5", "--step", "6h", "--json"]);
-    assert_eq!(serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap().as_array().unwrap().len(), 5);
+    let o = adkit(&[
+        "ephem",
+        "--epoch",
+        "2026-01-01",
+        "--count",
+        "5",
+        "--step",
+        "6h",
+        "--json",
+    ]);
+    assert_eq!(
+        serde_json::from_slice::<serde_json::Value>(&o.stdout)
+            .unwrap()
+            .as_array()
+            .unwrap()
+            .len(),
+        5
+    );
     for (args, needle) in [
         (vec!["ephem", "--epoch", "2026-13-01"], "cannot parse epoch"),
         (vec!["ephem", "--epoch", "2300-01-01"], "outside the range"),
-        (vec!["ephem", "--epoch", "2026-01-01", "--count", "3", "--step", "0"], "greater than zero"),
-        (vec!["ephem", "--epoch", "2026-01-01", "--count", "0"], "at least 1"),
+        (
+            vec![
+                "ephem",
+                "--epoch",
+                "2026-01-01",
+                "--count",
+                "3",
+                "--step",
+                "0",
+            ],
+            "greater than zero",
+        ),
+        (
+            vec!["ephem", "--epoch", "2026-01-01", "--count", "0"],
+            "at least 1",
+        ),
     ] {
         let o = adkit(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
     }
+}
+
+#[test]
+fn report_is_atomic_and_refuses_foreign_folders() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    fn args(o: &str) -> Vec<&str> {
+        vec![
+            "report",
+            "--out",
+            o,
+            "--quiet",
+            "--runs",
+            "0",
+            "--set",
+            "covariance.orbits=2",
+            "--set",
+            "keepout.step_s=10",
+        ]
+    }
+    let o = adkit(&args(out.to_str().unwrap()));
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "index.html",
+        "report.md",
+        "results.json",
+        "fig3_sun_angle.png",
+        "fig4_attitude_lunar-gap.png",
+        "covariance_no-gap.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("id=\"verdicts\""));
+    for fetch in [
+        "src=\"http",
+        "href=\"http",
+        "<link",
+        "<script",
+        "url(http",
+        "@import",
+    ] {
+        assert!(!html.contains(fetch), "self-contained: {fetch}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(v["keepout"]["cases"].is_array() && v["covariance"]["cases"].is_array());
+    // Running again replaces our own report.
+    let o = adkit(&args(out.to_str().unwrap()));
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A folder with other files is refused without --force, untouched.
+    let foreign = d.path().join("foreign");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("thesis.tex"), "x").unwrap();
+    let o = adkit(&args(foreign.to_str().unwrap()));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert!(foreign.join("thesis.tex").exists() && !foreign.join("index.html").exists());
+    let mut a = args(foreign.to_str().unwrap());
+    a.push("--force");
+    assert!(adkit(&a).status.success());
+    assert!(foreign.join("index.html").exists() && !foreign.join("thesis.tex").exists());
+    // An analysis error writes nothing.
+    let bad = d.path().join("bad");
+    let o = adkit(&[
+        "report",
+        "--out",
+        bad.to_str().unwrap(),
+        "--set",
+        "orbit.altitude_km=-5",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!bad.exists());
+    // No staging folders are left behind.
+    assert!(std::fs::read_dir(d.path()).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
 }

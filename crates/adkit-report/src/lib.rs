@@ -10,6 +10,7 @@ pub mod ephem;
 pub mod keepout;
 pub mod output;
 pub mod plot;
+pub mod report;
 pub mod table;
 
 pub use output::OutputFile;

@@ -149,6 +149,32 @@ pub struct Scenario {
     pub tracker_noise: Vec<TrackerNoise>,
     /// Covariance-analysis settings.
     pub covariance: CovarianceSettings,
+    /// Monte Carlo settings.
+    pub montecarlo: MonteCarloSettings,
+    /// Knowledge requirements.
+    pub requirements: Requirements,
+}
+
+/// Checked Monte Carlo settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MonteCarloSettings {
+    /// Number of runs.
+    pub runs: u32,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Index of the covariance case whose outages the runs use.
+    pub case: usize,
+}
+
+/// Knowledge requirements per axis (roll, pitch, yaw), 3σ, SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Requirements {
+    /// Attitude knowledge, rad (3σ).
+    pub attitude_knowledge_rad_3sigma: Option<[f64; 3]>,
+    /// Drift knowledge, rad/s (3σ).
+    pub drift_rad_per_s_3sigma: Option<[f64; 3]>,
 }
 
 /// How tracker measurements reach the filter.
@@ -856,6 +882,72 @@ impl Scenario {
             )?);
         }
         let covariance = c.covariance(raw, &orbit, &attitude_cases, &trackers, &tracker_noise)?;
+        let m = &raw.montecarlo;
+        if m.runs == 0 {
+            return Err(c.invalid("montecarlo.runs", 0, "must be at least 1"));
+        }
+        let mc_orbits = c.positive("montecarlo.orbits", m.orbits, "orbits")?;
+        if mc_orbits * orbit.period_s() < covariance.update_interval_s {
+            return Err(c.invalid(
+                "montecarlo.orbits",
+                mc_orbits,
+                "the run is shorter than one update",
+            ));
+        }
+        let mc_case = covariance
+            .cases
+            .iter()
+            .position(|k| k.name == m.case)
+            .ok_or_else(|| {
+                c.invalid(
+                    "montecarlo.case",
+                    format!("\"{}\"", m.case),
+                    format!(
+                        "unknown covariance case; have: {}",
+                        covariance
+                            .cases
+                            .iter()
+                            .map(|k| k.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+        let montecarlo = MonteCarloSettings {
+            runs: m.runs,
+            seed: m.seed,
+            duration_s: mc_orbits * orbit.period_s(),
+            case: mc_case,
+        };
+        let req = &raw.requirements;
+        let per_axis = |key: &str,
+                        v: Option<[f64; 3]>,
+                        to_si: fn(f64) -> f64,
+                        unit: &str|
+         -> Result<Option<[f64; 3]>, ScenarioError> {
+            v.map(|a| {
+                let mut out = [0.0; 3];
+                for (i, x) in a.iter().enumerate() {
+                    out[i] = to_si(c.positive(&format!("{key}[{i}]"), *x, unit)?);
+                }
+                Ok(out)
+            })
+            .transpose()
+        };
+        let requirements = Requirements {
+            attitude_knowledge_rad_3sigma: per_axis(
+                "requirements.attitude_knowledge_arcsec_3sigma",
+                req.attitude_knowledge_arcsec_3sigma,
+                arcsec_to_rad,
+                "arcsec",
+            )?,
+            drift_rad_per_s_3sigma: per_axis(
+                "requirements.drift_deg_per_hr_3sigma",
+                req.drift_deg_per_hr_3sigma,
+                deg_per_hr_to_rad_per_s,
+                "deg/h",
+            )?,
+        };
 
         Ok(Scenario {
             name: raw.name.clone(),
@@ -873,6 +965,8 @@ impl Scenario {
             trackers,
             tracker_noise,
             covariance,
+            montecarlo,
+            requirements,
         })
     }
 }

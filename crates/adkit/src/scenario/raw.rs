@@ -35,6 +35,47 @@ pub struct RawScenario {
     /// Covariance analysis cases (`[covariance]`).
     #[serde(default)]
     pub covariance: RawCovariance,
+    /// Monte Carlo settings (`[montecarlo]`).
+    #[serde(default)]
+    pub montecarlo: RawMonteCarlo,
+    /// Pointing-knowledge requirements (`[requirements]`).
+    #[serde(default)]
+    pub requirements: RawRequirements,
+}
+
+/// `[montecarlo]`: runs of truth simulation plus filter.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawMonteCarlo {
+    /// Number of runs.
+    pub runs: u32,
+    /// Seed of the whole campaign.
+    pub seed: u64,
+    /// Run length, orbits.
+    pub orbits: f64,
+    /// The covariance case whose outages the runs use.
+    pub case: String,
+}
+
+impl Default for RawMonteCarlo {
+    fn default() -> Self {
+        Self {
+            runs: 50,
+            seed: 1,
+            orbits: 10.0,
+            case: "lunar-gap".into(),
+        }
+    }
+}
+
+/// `[requirements]`: optional knowledge requirements, per axis (roll, pitch, yaw).
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRequirements {
+    /// Attitude knowledge, arcsec, 3σ, per axis.
+    pub attitude_knowledge_arcsec_3sigma: Option<[f64; 3]>,
+    /// Gyro drift (bias) knowledge, deg/h, 3σ, per axis.
+    pub drift_deg_per_hr_3sigma: Option<[f64; 3]>,
 }
 
 /// `[gyro]`: the Farrenkopf gyro (3σ values; alternatives in datasheet units).

@@ -1,0 +1,71 @@
+//! `adkit report`: runs the study and writes the report folder.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::io::{load, write_report_dir};
+
+/// A spinner for one stage on stderr (hidden when quiet or not a terminal).
+fn stage(quiet: bool, msg: &str) -> ProgressBar {
+    let pb = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new_spinner()
+    };
+    pb.set_style(ProgressStyle::with_template("{spinner} {msg} ({elapsed})").expect("template"));
+    pb.set_message(msg.to_string());
+    pb.enable_steady_tick(Duration::from_millis(120));
+    pb
+}
+
+/// Runs the whole study and writes the report.
+pub fn run(
+    scenario: Option<&Path>,
+    sets: &[String],
+    out: &Path,
+    force: bool,
+    runs: Option<u32>,
+    quiet: bool,
+) -> Result<()> {
+    let loaded = load(scenario, sets)?;
+    let sc = &loaded.scenario;
+    let pb = stage(quiet, "keep-out study");
+    let keepout = adkit::keepout::analyse_scenario(sc);
+    pb.finish_and_clear();
+    let pb = stage(quiet, "covariance analysis");
+    let covariance = adkit::covariance::analyse_scenario(sc)?;
+    pb.finish_and_clear();
+    let mut warnings = Vec::new();
+    if sc.covariance_setup(0).truth_has_tracker_bias {
+        warnings.push("filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string());
+    }
+    let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
+    if let Some(w) = montecarlo.as_ref().and_then(|m| m.1.clone()) {
+        warnings.push(w);
+    }
+    let inputs = adkit_report::report::ReportInputs {
+        sc,
+        document: &loaded.document,
+        keepout: &keepout,
+        covariance: &covariance,
+        montecarlo: montecarlo.as_ref().map(|m| &m.0),
+    };
+    let files = adkit_report::report::report_files(&inputs)?;
+    write_report_dir(out, &files, force)?;
+    if !quiet {
+        for w in warnings {
+            eprintln!("adkit: warning: {w}");
+        }
+        let v = adkit_report::report::verdicts(&inputs);
+        let fails = v.iter().filter(|x| !x.pass).count();
+        eprintln!("adkit: {} of {} requirements met", v.len() - fails, v.len());
+        eprintln!(
+            "adkit: report written to {}",
+            out.join("index.html").display()
+        );
+    }
+    Ok(())
+}

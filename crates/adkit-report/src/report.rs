@@ -1,0 +1,533 @@
+//! The design-review report: requirement verdicts, every table and figure,
+//! the paper comparison, as `index.html` (self-contained, inline SVG),
+//! `report.md`, `results.json`, CSV and PNG.
+
+use adkit::covariance::CaseResult;
+use adkit::keepout::KeepoutStudy;
+use adkit::scenario::Scenario;
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, rad_to_deg};
+use serde_json::{json, Value};
+
+use crate::covariance::{
+    att_drift_3sigma, budget_table, case_figure, case_table, covariance_json, AXES,
+};
+use crate::keepout::{keepout_csv, keepout_json, limb_table, sun_angle_figure, sun_tables};
+use crate::plot::{render_png, render_svg, LinePlot, PlotError};
+use crate::table::Table;
+use crate::OutputFile;
+
+/// The Monte Carlo part of a report, prepared by the caller.
+#[derive(Debug, Clone, Default)]
+pub struct McSection {
+    /// The `adkit montecarlo --json` object.
+    pub json: Value,
+    /// Summary tables.
+    pub tables: Vec<Table>,
+    /// Figures (file stem, plot).
+    pub figures: Vec<(String, LinePlot)>,
+    /// One-paragraph verdict in words.
+    pub verdict: String,
+    /// CSV files.
+    pub csv: Vec<OutputFile>,
+}
+
+/// Everything a report is made of.
+#[derive(Debug, Clone, Copy)]
+pub struct ReportInputs<'a> {
+    /// The scenario.
+    pub sc: &'a Scenario,
+    /// The resolved scenario file.
+    pub document: &'a str,
+    /// Keep-out study.
+    pub keepout: &'a KeepoutStudy,
+    /// Covariance cases.
+    pub covariance: &'a [CaseResult],
+    /// Monte Carlo check, when run.
+    pub montecarlo: Option<&'a McSection>,
+}
+
+/// One requirement's verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// What is required.
+    pub requirement: String,
+    /// Required value with unit.
+    pub required: String,
+    /// Achieved (worst) value with unit.
+    pub achieved: String,
+    /// Margin with unit (positive = met).
+    pub margin: String,
+    /// Met?
+    pub pass: bool,
+    /// Where the worst case is.
+    pub worst_case: String,
+}
+
+/// The requirement verdicts of a study: Sun and limb keep-outs per tracker,
+/// and attitude and drift knowledge per axis (worst a-priori true error
+/// over the last orbit of every covariance case).
+pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    for tr in &r.sc.trackers {
+        let cases: Vec<_> = r
+            .keepout
+            .cases
+            .iter()
+            .filter(|c| c.tracker == tr.name)
+            .collect();
+        if let Some(w) = cases
+            .iter()
+            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
+        {
+            out.push(Verdict {
+                requirement: format!("{} Sun keep-out", tr.name),
+                required: format!("≥ {:.1} deg", rad_to_deg(tr.sun_keepout_rad)),
+                achieved: format!("{:.1} deg", rad_to_deg(w.min_sun.angle_rad)),
+                margin: format!("{:+.1} deg", rad_to_deg(w.sun_margin_rad)),
+                pass: w.sun_margin_rad >= 0.0,
+                worst_case: format!("{} / {}", w.attitude, w.season),
+            });
+        }
+        if let Some(w) = cases
+            .iter()
+            .min_by(|a, b| a.earth_limb_margin_rad.total_cmp(&b.earth_limb_margin_rad))
+        {
+            out.push(Verdict {
+                requirement: format!("{} Earth-limb keep-out", tr.name),
+                required: format!("≥ {:.1} deg", rad_to_deg(tr.earth_limb_keepout_rad)),
+                achieved: format!("{:.1} deg", rad_to_deg(w.min_earth_limb.angle_rad)),
+                margin: format!("{:+.1} deg", rad_to_deg(w.earth_limb_margin_rad)),
+                pass: w.earth_limb_margin_rad >= 0.0,
+                worst_case: format!("{} / {}", w.attitude, w.season),
+            });
+        }
+        if tr.moon_keepout_rad.is_some() {
+            if let Some(w) = cases
+                .iter()
+                .filter(|c| c.moon_margin_rad.is_some())
+                .min_by(|a, b| {
+                    a.moon_margin_rad
+                        .unwrap()
+                        .total_cmp(&b.moon_margin_rad.unwrap())
+                })
+            {
+                let m = w.moon_margin_rad.unwrap_or(0.0);
+                out.push(Verdict {
+                    requirement: format!("{} Moon keep-out", tr.name),
+                    required: format!(
+                        "≥ {:.1} deg from the limb",
+                        rad_to_deg(tr.moon_keepout_rad.unwrap_or(0.0))
+                    ),
+                    achieved: format!(
+                        "{:.1} deg",
+                        rad_to_deg(w.min_moon.map_or(0.0, |x| x.angle_rad))
+                    ),
+                    margin: format!("{:+.1} deg", rad_to_deg(m)),
+                    pass: m >= 0.0,
+                    worst_case: format!("{} / {}", w.attitude, w.season),
+                });
+            }
+        }
+    }
+    let req = &r.sc.requirements;
+    for (kind, limits) in [
+        ("attitude", req.attitude_knowledge_rad_3sigma),
+        ("drift", req.drift_rad_per_s_3sigma),
+    ] {
+        let Some(limits) = limits else { continue };
+        for (i, ax) in AXES.iter().enumerate() {
+            let worst = r
+                .covariance
+                .iter()
+                .map(|c| {
+                    let s = c.result.peak_true_prior_sigma();
+                    (
+                        3.0 * if kind == "attitude" { s[i] } else { s[i + 3] },
+                        c.name.as_str(),
+                    )
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((v, case)) = worst else { continue };
+            let (conv, unit, digits): (fn(f64) -> f64, &str, usize) = if kind == "attitude" {
+                (rad_to_arcsec, "arcsec", 2)
+            } else {
+                (rad_per_s_to_deg_per_hr, "deg/h", 4)
+            };
+            out.push(Verdict {
+                requirement: format!(
+                    "{} knowledge, {ax} (3σ)",
+                    if kind == "attitude" {
+                        "Attitude"
+                    } else {
+                        "Drift"
+                    }
+                ),
+                required: format!("≤ {:.digits$} {unit}", conv(limits[i])),
+                achieved: format!("{:.digits$} {unit}", conv(v)),
+                margin: format!("{:+.digits$} {unit}", conv(limits[i] - v)),
+                pass: v <= limits[i],
+                worst_case: format!("{case} (peak over the last orbit)"),
+            });
+        }
+    }
+    out
+}
+
+/// The verdict table.
+pub fn verdict_table(v: &[Verdict]) -> Table {
+    let mut t = Table::new(
+        "Requirements",
+        &[
+            "requirement",
+            "required",
+            "achieved (worst)",
+            "margin",
+            "verdict",
+            "worst case",
+        ],
+    );
+    for x in v {
+        t.row(vec![
+            x.requirement.clone(),
+            x.required.clone(),
+            x.achieved.clone(),
+            x.margin.clone(),
+            if x.pass { "PASS".into() } else { "FAIL".into() },
+            x.worst_case.clone(),
+        ]);
+    }
+    t
+}
+
+/// The paper's published numbers beside adkit's (for the embedded default).
+pub fn paper_tables(r: &ReportInputs) -> Vec<Table> {
+    let paper_sun: [(&str, &str, [f64; 3]); 8] = [
+        ("ST1", "roll+30", [40.0, 41.0, 38.0]),
+        ("ST1", "roll-30", [72.0, 72.0, 68.0]),
+        ("ST1", "pitch+30", [58.0, 60.0, 53.0]),
+        ("ST1", "pitch-30", [58.0, 60.0, 53.0]),
+        ("ST2", "roll+30", [41.0, 42.0, 38.0]),
+        ("ST2", "roll-30", [72.0, 73.0, 68.0]),
+        ("ST2", "pitch+30", [58.0, 60.0, 55.0]),
+        ("ST2", "pitch-30", [45.0, 60.0, 55.0]),
+    ];
+    let seasons = ["equinox", "summer", "winter"];
+    let mut t1 = Table::new(
+        "Paper Tables 1-2 (min Sun angle, deg): paper / adkit (unit boresights) / the paper's method (unnormalised boresights)",
+        &["tracker", "attitude", "equinox", "summer", "winter"],
+    );
+    for (tr, att, vals) in paper_sun {
+        let mut row = vec![tr.to_string(), att.to_string()];
+        for (i, s) in seasons.iter().enumerate() {
+            match r.keepout.case(tr, att, s) {
+                Some(c) => {
+                    let a = rad_to_deg(c.min_sun.angle_rad);
+                    let pm = (0.75f64.sqrt() * c.min_sun.angle_rad.cos())
+                        .acos()
+                        .to_degrees();
+                    row.push(format!("{:.0} / {a:.1} / {pm:.1}", vals[i]));
+                }
+                None => row.push(format!("{:.0} / – / –", vals[i])),
+            }
+        }
+        t1.row(row);
+    }
+    t1.notes.push("Table 2 pitch-30 equinox (45) is a misprint: it breaks the mirror and pitch symmetries; see docs/paper-reproduction.md.".into());
+    let mut t2 = Table::new(
+        "Paper Tables 4-5 (3σ): paper / adkit",
+        &["case", "axis", "attitude [arcsec]", "drift [deg/h]"],
+    );
+    let paper_cov = [
+        ("no-gap", [10.8, 10.4, 11.65], [0.012, 0.0044, 0.012]),
+        ("lunar-gap", [12.0, 11.8, 12.0], [0.0122, 0.005, 0.012]),
+    ];
+    for (name, att, drift) in paper_cov {
+        if let Some(c) = r.covariance.iter().find(|c| c.name == name) {
+            let sig = if name == "no-gap" {
+                c.result.final_true_sigma()
+            } else {
+                c.result.peak_true_prior_sigma()
+            };
+            let (a, d) = att_drift_3sigma(&sig);
+            for i in 0..3 {
+                t2.row(vec![
+                    name.into(),
+                    AXES[i].into(),
+                    format!("{} / {:.2}", att[i], a[i]),
+                    format!("{} / {:.4}", drift[i], d[i]),
+                ]);
+            }
+        }
+    }
+    t2.notes.push("no-gap: end of run; lunar-gap: peak a-priori over the last orbit. The stated parameters cannot give roll ≠ yaw; see docs/paper-reproduction.md.".into());
+    vec![t1, t2]
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn html_table(t: &Table, class: &str, id: &str) -> String {
+    let mut s = format!(
+        "<table class=\"{class}\" id=\"{id}\"><caption>{}</caption><thead><tr>",
+        esc(&t.title)
+    );
+    for h in &t.headers {
+        s.push_str(&format!("<th>{}</th>", esc(h)));
+    }
+    s.push_str("</tr></thead><tbody>");
+    for r in &t.rows {
+        s.push_str("<tr>");
+        for c in r {
+            let cls = if c == "PASS" || c.ends_with(" PASS") {
+                " class=\"pass\""
+            } else if c == "FAIL" || c.ends_with(" FAIL") {
+                " class=\"fail\""
+            } else {
+                ""
+            };
+            s.push_str(&format!("<td{cls}>{}</td>", esc(c)));
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</tbody></table>");
+    for n in &t.notes {
+        s.push_str(&format!("<p class=\"note\">{}</p>", esc(n)));
+    }
+    s
+}
+
+/// A rendered figure: SVG text and PNG bytes.
+struct Figure {
+    stem: String,
+    title: String,
+    svg: String,
+    png: Vec<u8>,
+}
+
+fn figure(stem: &str, p: &LinePlot) -> Result<Figure, PlotError> {
+    Ok(Figure {
+        stem: stem.into(),
+        title: p.title.clone(),
+        svg: render_svg(p, 1000, 560)?,
+        png: render_png(p, 1000, 560)?,
+    })
+}
+
+const CSS: &str = "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#111}\
+h1{font-size:1.6em}h2{border-bottom:2px solid #333;padding-bottom:.2em;margin-top:2em}\
+table{border-collapse:collapse;margin:1em 0;font-size:.9em}caption{text-align:left;font-weight:bold;padding:.3em 0}\
+th,td{border:1px solid #999;padding:.25em .6em;text-align:right}th:first-child,td:first-child{text-align:left}\
+th{background:#eee}.pass{background:#d9f2d9;font-weight:bold}.fail{background:#f8d0d0;font-weight:bold}\
+.note{font-size:.85em;color:#444}figure{margin:1em 0}figure svg{width:100%;height:auto;border:1px solid #ccc}\
+figcaption{font-size:.9em;color:#333}pre{background:#f6f6f6;padding:1em;overflow-x:auto;font-size:.8em}\
+@media print{h2{page-break-before:always}figure{page-break-inside:avoid}}";
+
+/// Builds every report file in memory.
+pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
+    let sc = r.sc;
+    let verdict_list = verdicts(r);
+    let vt = verdict_table(&verdict_list);
+    let n_fail = verdict_list.iter().filter(|v| !v.pass).count();
+
+    let mut figures = vec![figure("fig3_sun_angle", &sun_angle_figure(sc, r.keepout))?];
+    for c in r.covariance {
+        figures.push(figure(
+            &format!("fig4_attitude_{}", c.name),
+            &case_figure(sc, c, true, 2.0),
+        )?);
+        figures.push(figure(
+            &format!("fig5_drift_{}", c.name),
+            &case_figure(sc, c, false, 2.0),
+        )?);
+    }
+    let mut mc_figures = Vec::new();
+    if let Some(mc) = r.montecarlo {
+        for (stem, p) in &mc.figures {
+            mc_figures.push(figure(stem, p)?);
+        }
+    }
+
+    let results = json!({
+        "scenario": sc.name,
+        "adkit_version": env!("CARGO_PKG_VERSION"),
+        "verdicts": verdict_list.iter().map(|v| json!({
+            "requirement": v.requirement, "required": v.required, "achieved": v.achieved,
+            "margin": v.margin, "pass": v.pass, "worst_case": v.worst_case,
+        })).collect::<Vec<_>>(),
+        "keepout": keepout_json(sc, r.keepout),
+        "covariance": covariance_json(sc, r.covariance),
+        "montecarlo": r.montecarlo.map(|m| m.json.clone()),
+    });
+
+    // Markdown.
+    let mut md = format!("# adkit design report: {}\n\n", sc.name);
+    md.push_str(&format!(
+        "{} of {} requirements met.\n\n",
+        verdict_list.len() - n_fail,
+        verdict_list.len()
+    ));
+    md.push_str(&vt.to_markdown());
+    md.push_str("\n## Star-tracker keep-out\n\n");
+    for t in sun_tables(sc, r.keepout) {
+        md.push_str(&t.to_markdown());
+        md.push('\n');
+    }
+    md.push_str(&limb_table(sc, r.keepout).to_markdown());
+    md.push_str("\n![Sun angle](fig3_sun_angle.png)\n\n## Covariance analysis\n\n");
+    for c in r.covariance {
+        md.push_str(&case_table(c).to_markdown());
+        md.push('\n');
+        md.push_str(&budget_table(c).to_markdown());
+        md.push_str(&format!(
+            "\n![attitude](fig4_attitude_{0}.png)\n![drift](fig5_drift_{0}.png)\n\n",
+            c.name
+        ));
+    }
+    if let Some(mc) = r.montecarlo {
+        md.push_str("## Monte Carlo check\n\n");
+        md.push_str(&mc.verdict);
+        md.push_str("\n\n");
+        for t in &mc.tables {
+            md.push_str(&t.to_markdown());
+            md.push('\n');
+        }
+        for (stem, _) in &mc.figures {
+            md.push_str(&format!("![{stem}]({stem}.png)\n"));
+        }
+    }
+    md.push_str("\n## Comparison with the paper\n\n");
+    for t in paper_tables(r) {
+        md.push_str(&t.to_markdown());
+        md.push('\n');
+    }
+
+    // HTML.
+    let mut h = String::with_capacity(1 << 20);
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">");
+    h.push_str(&format!(
+        "<title>adkit report: {}</title><style>{CSS}</style></head><body>",
+        esc(&sc.name)
+    ));
+    h.push_str(&format!("<h1>adkit design report: {}</h1>", esc(&sc.name)));
+    h.push_str(&format!(
+        "<p id=\"summary\" class=\"{}\">{} of {} requirements met.</p>",
+        if n_fail == 0 { "pass" } else { "fail" },
+        verdict_list.len() - n_fail,
+        verdict_list.len()
+    ));
+    h.push_str(&html_table(&vt, "verdicts", "verdicts"));
+    h.push_str(&format!(
+        "<p class=\"note\">Orbit {:.0} km, inclination {:.2} deg, period {:.2} min. Knowledge verdicts use the largest a-priori true-error 3σ over the last orbit of every covariance case.</p>",
+        sc.orbit.altitude_km,
+        rad_to_deg(sc.orbit.inclination_rad),
+        sc.orbit.period_s() / 60.0
+    ));
+    let fig_html = |f: &Figure| {
+        format!(
+            "<figure class=\"plot\" id=\"{}\">{}<figcaption>{}</figcaption></figure>",
+            esc(&f.stem),
+            f.svg,
+            esc(&f.title)
+        )
+    };
+    h.push_str("<h2 id=\"keepout\">Star-tracker keep-out</h2>");
+    for (i, t) in sun_tables(sc, r.keepout).iter().enumerate() {
+        h.push_str(&html_table(t, "data", &format!("sun-table-{i}")));
+    }
+    h.push_str(&html_table(
+        &limb_table(sc, r.keepout),
+        "data",
+        "limb-table",
+    ));
+    h.push_str(&fig_html(&figures[0]));
+    let mut vio = Table::new(
+        "Keep-out violation intervals",
+        &[
+            "tracker",
+            "attitude",
+            "season",
+            "body",
+            "start [s]",
+            "end [s]",
+            "duration [s]",
+        ],
+    );
+    for c in &r.keepout.cases {
+        for v in &c.violations {
+            vio.row(vec![
+                c.tracker.clone(),
+                c.attitude.clone(),
+                c.season.clone(),
+                v.body.as_str().into(),
+                format!("{:.1}", v.interval.start_s),
+                format!("{:.1}", v.interval.end_s),
+                format!("{:.1}", v.interval.duration_s()),
+            ]);
+        }
+    }
+    if vio.rows.is_empty() {
+        vio.notes.push("No violations.".into());
+    }
+    h.push_str(&html_table(&vio, "data", "violations"));
+    h.push_str("<h2 id=\"covariance\">Covariance analysis</h2>");
+    for (i, c) in r.covariance.iter().enumerate() {
+        h.push_str(&html_table(
+            &case_table(c),
+            "data",
+            &format!("cov-table-{}", c.name),
+        ));
+        h.push_str(&html_table(
+            &budget_table(c),
+            "data",
+            &format!("budget-{}", c.name),
+        ));
+        h.push_str(&fig_html(&figures[1 + 2 * i]));
+        h.push_str(&fig_html(&figures[2 + 2 * i]));
+    }
+    if let Some(mc) = r.montecarlo {
+        h.push_str("<h2 id=\"montecarlo\">Monte Carlo check</h2>");
+        h.push_str(&format!("<p>{}</p>", esc(&mc.verdict)));
+        for (i, t) in mc.tables.iter().enumerate() {
+            h.push_str(&html_table(t, "data", &format!("mc-table-{i}")));
+        }
+        for f in &mc_figures {
+            h.push_str(&fig_html(f));
+        }
+    }
+    h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
+    for (i, t) in paper_tables(r).iter().enumerate() {
+        h.push_str(&html_table(t, "data", &format!("paper-{i}")));
+    }
+    h.push_str(&format!(
+        "<h2 id=\"scenario\">Scenario</h2><pre>{}</pre>",
+        esc(r.document)
+    ));
+    h.push_str(&format!(
+        "<p class=\"note\">Generated by adkit {}.</p></body></html>\n",
+        env!("CARGO_PKG_VERSION")
+    ));
+
+    let mut files = vec![
+        OutputFile::text("index.html", h),
+        OutputFile::text("report.md", md),
+        OutputFile::text(
+            "results.json",
+            serde_json::to_string_pretty(&results).expect("JSON") + "\n",
+        ),
+        OutputFile::text("scenario.toml", r.document.to_string()),
+    ];
+    files.extend(keepout_csv(sc, r.keepout));
+    files.extend(r.covariance.iter().map(crate::covariance::case_csv));
+    if let Some(mc) = r.montecarlo {
+        files.extend(mc.csv.iter().cloned());
+    }
+    for f in figures.into_iter().chain(mc_figures) {
+        files.push(OutputFile::binary(format!("{}.png", f.stem), f.png));
+        files.push(OutputFile::text(format!("{}.svg", f.stem), f.svg));
+    }
+    Ok(files)
+}
