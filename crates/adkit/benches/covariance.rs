@@ -7,14 +7,19 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn bench(c: &mut Criterion) {
     let sc = Scenario::paper_default();
-    c.bench_function("covariance_default_study_2_cases_30_orbits_with_budget", |b| b.iter(|| analyse_scenario(&sc).unwrap()));
+    c.bench_function(
+        "covariance_default_study_2_cases_30_orbits_with_budget",
+        |b| b.iter(|| analyse_scenario(&sc).unwrap()),
+    );
 
     let mut setup = sc.covariance_setup(1);
     setup.compute_budget = false;
     let windows = (setup.duration_s / setup.update_interval_s).floor() as u64;
     let mut g = c.benchmark_group("covariance_window");
     g.throughput(Throughput::Elements(windows));
-    g.bench_function("lunar_gap_30_orbits_no_budget_per_window", |b| b.iter(|| run(&setup).unwrap()));
+    g.bench_function("lunar_gap_30_orbits_no_budget_per_window", |b| {
+        b.iter(|| run(&setup).unwrap())
+    });
     g.finish();
 }
 
