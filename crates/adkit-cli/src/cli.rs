@@ -42,6 +42,32 @@ enum Command {
     /// written to DIR as index.html (self-contained), report.md,
     /// results.json, CSV and PNG. This is adkit's main job.
     Report(ReportArgs),
+    /// Dated mission study: keep-out timelines over the [mission] span
+    /// (every Sun, Moon and Earth-limb outage per tracker, and when all
+    /// trackers are blind at once), the worst real lunar outage and how
+    /// often it recurs, and the covariance through it beside the paper's
+    /// assumed 25-minute gaps.
+    Mission(AnalysisArgs),
+    /// Search for star-tracker placements: every boresight on a grid of
+    /// body-frame directions, scanned over every attitude case and season,
+    /// ranked by its worst keep-out margin (Sun and Earth limb; the
+    /// keep-out angles of the first tracker).
+    Placement(PlacementArgs),
+}
+
+#[derive(Debug, Args)]
+struct PlacementArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Grid spacing of azimuth and elevation, deg.
+    #[arg(long, default_value_t = 5.0)]
+    grid_deg: f64,
+    /// How many of the best placements to list.
+    #[arg(long, default_value_t = 10)]
+    top: usize,
+    /// JSON to stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -154,6 +180,16 @@ struct KeepoutArgs {
     /// and PNG) into this folder.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Scan a dated mission from this epoch instead (real Sun, Moon and
+    /// orbit; sets mission.start), e.g. 2026-01-01T00:00:00 UTC.
+    #[arg(long, value_name = "EPOCH", requires = "end")]
+    start: Option<String>,
+    /// End of the dated scan (with --start).
+    #[arg(long, value_name = "EPOCH", requires = "start")]
+    end: Option<String>,
+    /// Event-search step of the dated scan, s (sets mission.step_s).
+    #[arg(long, value_name = "S")]
+    step: Option<f64>,
 }
 
 /// Runs the parsed command.
@@ -174,6 +210,109 @@ pub fn run(cli: Cli) -> Result<()> {
                 s.attitude_cases.len(),
                 s.seasons.len()
             ))
+        }
+        Command::Keepout(a) if a.start.is_some() => {
+            let (start, end) = (
+                a.start.as_deref().unwrap_or(""),
+                a.end.as_deref().unwrap_or(""),
+            );
+            let e0 =
+                adkit::time::parse_epoch(start).map_err(|e| InputError(format!("--start: {e}")))?;
+            let e1 =
+                adkit::time::parse_epoch(end).map_err(|e| InputError(format!("--end: {e}")))?;
+            let days = (e1 - e0).to_seconds() / 86_400.0;
+            if days <= 0.0 {
+                return Err(InputError(format!(
+                    "--start {start} --end {end}: the epoch range is empty or reversed"
+                ))
+                .into());
+            }
+            if a.step == Some(0.0) {
+                return Err(
+                    InputError("--step 0: the step must be greater than zero".into()).into(),
+                );
+            }
+            let mut sets = a.scenario.set.clone();
+            sets.push(format!("mission.start={start}"));
+            sets.push(format!("mission.duration_days={days}"));
+            if let Some(s) = a.step {
+                sets.push(format!("mission.step_s={s}"));
+            }
+            let loaded = load(a.scenario.scenario.as_deref(), &sets)?;
+            let sc = &loaded.scenario;
+            let tl = adkit::mission::mission_timeline(sc, None)?;
+            if let Some(dir) = &a.out {
+                let j =
+                    serde_json::to_string_pretty(&adkit_report::mission::timeline_json(sc, &tl))?
+                        + "\n";
+                write_outputs(dir, &[adkit_report::OutputFile::text("timeline.json", j)])?;
+            }
+            if a.json {
+                print_stdout(
+                    &(serde_json::to_string_pretty(&adkit_report::mission::timeline_json(
+                        sc, &tl,
+                    ))? + "\n"),
+                )
+            } else {
+                print_stdout(&adkit_report::mission::timeline_text(sc, &tl))
+            }
+        }
+        Command::Placement(a) => {
+            if !(a.grid_deg >= 0.5 && a.grid_deg <= 90.0) {
+                return Err(InputError(format!(
+                    "--grid-deg {}: allowed 0.5 to 90 deg",
+                    a.grid_deg
+                ))
+                .into());
+            }
+            if a.top == 0 {
+                return Err(InputError("--top 0: must be at least 1".into()).into());
+            }
+            let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
+            let sc = &loaded.scenario;
+            let best = adkit::keepout::placement::search(sc, a.grid_deg, a.top);
+            if a.json {
+                print_stdout(
+                    &(serde_json::to_string_pretty(&adkit_report::keepout::placement_json(&best))?
+                        + "\n"),
+                )
+            } else {
+                print_stdout(
+                    &adkit_report::keepout::placement_table(sc, &best, a.grid_deg).to_text(),
+                )
+            }
+        }
+        Command::Mission(a) => {
+            let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
+            let sc = &loaded.scenario;
+            if sc.mission.is_none() {
+                return Err(InputError(
+                    "the scenario has no [mission] section: add one with start and duration_days"
+                        .into(),
+                )
+                .into());
+            }
+            let st = adkit::mission::mission_study(sc)?;
+            let paper = adkit::covariance::analyse_scenario(sc)?;
+            let paper_case = paper
+                .iter()
+                .find(|c| c.name == "lunar-gap")
+                .or(paper.last());
+            let j = adkit_report::mission::mission_json(sc, &st, paper_case);
+            if let Some(dir) = &a.out {
+                write_outputs(
+                    dir,
+                    &[adkit_report::OutputFile::text(
+                        "mission.json",
+                        serde_json::to_string_pretty(&j)? + "\n",
+                    )],
+                )?;
+            }
+            if a.json {
+                print_stdout(&(serde_json::to_string_pretty(&j)? + "\n"))
+            } else {
+                print_stdout(&adkit_report::mission::mission_text(sc, &st, paper_case))
+            }
         }
         Command::Keepout(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;

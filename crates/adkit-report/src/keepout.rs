@@ -313,3 +313,48 @@ pub fn keepout_files(
     ));
     Ok(files)
 }
+
+/// The placement search's best candidates.
+pub fn placement_table(
+    sc: &Scenario,
+    best: &[adkit::keepout::placement::PlacementCandidate],
+    grid_deg: f64,
+) -> Table {
+    let mut t = Table::new(
+        format!(
+            "Best star-tracker boresights on a {grid_deg} deg grid over {} attitude cases x {} seasons (Sun keep-out {:.0} deg, limb {:.0} deg)",
+            sc.attitude_cases.len(),
+            sc.seasons.len(),
+            rad_to_deg(sc.trackers[0].sun_keepout_rad),
+            rad_to_deg(sc.trackers[0].earth_limb_keepout_rad)
+        ),
+        &["rank", "boresight_body", "azimuth [deg]", "elevation [deg]", "worst Sun margin [deg]", "worst limb margin [deg]", "worst case"],
+    );
+    for (i, c) in best.iter().enumerate() {
+        let b = c.boresight_body;
+        t.row(vec![
+            (i + 1).to_string(),
+            format!("[{:.3}, {:.3}, {:.3}]", b.x, b.y, b.z),
+            format!("{:.1}", rad_to_deg(c.azimuth_rad)),
+            format!("{:.1}", rad_to_deg(c.elevation_rad)),
+            format!("{:+.1}", rad_to_deg(c.worst_sun_margin_rad)),
+            format!("{:+.1}", rad_to_deg(c.worst_limb_margin_rad)),
+            format!("{} / {}", c.worst_case.0, c.worst_case.1),
+        ]);
+    }
+    t.notes.push("A mirror-image pair (x -> -x) of any listed boresight has the same margins over full orbits.".into());
+    t
+}
+
+/// JSON of the placement search.
+pub fn placement_json(best: &[adkit::keepout::placement::PlacementCandidate]) -> Value {
+    json!({"candidates": best.iter().map(|c| json!({
+        "boresight_body": [c.boresight_body.x, c.boresight_body.y, c.boresight_body.z],
+        "azimuth_deg": rad_to_deg(c.azimuth_rad),
+        "elevation_deg": rad_to_deg(c.elevation_rad),
+        "worst_sun_margin_deg": rad_to_deg(c.worst_sun_margin_rad),
+        "worst_limb_margin_deg": rad_to_deg(c.worst_limb_margin_rad),
+        "worst_attitude": c.worst_case.0,
+        "worst_season": c.worst_case.1,
+    })).collect::<Vec<_>>()})
+}

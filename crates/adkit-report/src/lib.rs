@@ -8,6 +8,7 @@
 pub mod covariance;
 pub mod ephem;
 pub mod keepout;
+pub mod mission;
 pub mod output;
 pub mod plot;
 pub mod report;

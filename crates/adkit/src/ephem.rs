@@ -29,6 +29,12 @@ pub trait SunMoonSource: Sync {
     fn sun_eci(&self, t_s: f64) -> Unit<Vector3<f64>>;
     /// Direction to the Moon at `t_s`, when this source models it.
     fn moon(&self, t_s: f64) -> Option<BodyDirection>;
+    /// Geocentric Moon position, km, when the source knows its distance:
+    /// lets a caller form the direction from the spacecraft (parallax up
+    /// to ≈1° in LEO).
+    fn moon_position_eci_km(&self, _t_s: f64) -> Option<Vector3<f64>> {
+        None
+    }
 }
 
 /// The paper's seasonal Sun, eq. 1: `sun_eci = [cos δ, 0, sin δ]`, fixed over

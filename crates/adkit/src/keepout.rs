@@ -17,6 +17,8 @@
 //! ```
 
 pub mod intervals;
+pub mod placement;
+pub mod timeline;
 
 use nalgebra::{Rotation3, Unit, UnitQuaternion, Vector3};
 use rayon::prelude::*;

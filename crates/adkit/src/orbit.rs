@@ -46,6 +46,127 @@ pub enum OrbitError {
         /// The cosine the J2 condition asks for.
         cos_i: f64,
     },
+    /// A Keplerian element (or state component) is NaN or infinite.
+    #[error("Keplerian element {name} is not finite ({value})")]
+    NonFiniteElement {
+        /// Which element.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The semi-major axis does not exceed the Earth's equatorial radius.
+    #[error(
+        "semi-major axis {a_km} km is not above the Earth's equatorial radius \
+         {earth_radius_km} km"
+    )]
+    SemiMajorAxisTooSmall {
+        /// Semi-major axis given, km.
+        a_km: f64,
+        /// The limit, km.
+        earth_radius_km: f64,
+    },
+    /// The eccentricity is outside [0, 1).
+    #[error(
+        "eccentricity {e} is outside [0, 1): only circular and elliptical orbits \
+         are supported"
+    )]
+    EccentricityOutOfRange {
+        /// Eccentricity given.
+        e: f64,
+    },
+    /// The inclination is outside [0°, 180°].
+    #[error("inclination {i_deg}° is outside [0°, 180°]")]
+    InclinationOutOfRange {
+        /// Inclination given, degrees.
+        i_deg: f64,
+    },
+    /// A propagation time is NaN or infinite.
+    #[error("propagation time {t_s} s is not finite")]
+    NonFiniteTime {
+        /// The time asked for, s.
+        t_s: f64,
+    },
+    /// A propagation time is too far from the reference to mean anything.
+    #[error("propagation time {t_s} s is beyond the {max_s} s accepted")]
+    TimeTooFar {
+        /// The time asked for, s.
+        t_s: f64,
+        /// The limit, s.
+        max_s: f64,
+    },
+    /// A time step is not positive.
+    #[error("time step {step_s} s must be positive")]
+    InvalidTimeStep {
+        /// The step given, s.
+        step_s: f64,
+    },
+    /// A TLE line does not have the 69 columns of the format.
+    #[error(
+        "TLE line {line} has {length} characters (after removing trailing white \
+         space); a TLE line has exactly 69, the checksum in column 69"
+    )]
+    TleLineLength {
+        /// 1 or 2.
+        line: u8,
+        /// Characters found.
+        length: usize,
+    },
+    /// The modulo-10 checksum in column 69 does not match columns 1–68.
+    #[error(
+        "TLE line {line} fails its checksum: column 69 holds '{found}' but the \
+         modulo-10 checksum of columns 1-68 (digits, plus 1 for each '-') is {expected}"
+    )]
+    TleChecksum {
+        /// 1 or 2.
+        line: u8,
+        /// The checksum computed from columns 1–68.
+        expected: u8,
+        /// The character in column 69.
+        found: char,
+    },
+    /// A TLE field cannot be read, or the line's layout is wrong.
+    #[error("TLE line {line}, columns {first}-{last} ({field}): {reason}; found \"{text}\"")]
+    TleField {
+        /// 1 or 2.
+        line: u8,
+        /// First column (1-based, as in the format's definition).
+        first: usize,
+        /// Last column (1-based, inclusive).
+        last: usize,
+        /// The field's name.
+        field: &'static str,
+        /// The columns' content.
+        text: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A TLE text does not have 2 lines (or 3 with a name line).
+    #[error("expected 2 TLE lines (or 3, the first a name), found {count} non-blank lines")]
+    TleLineCount {
+        /// Non-blank lines found.
+        count: usize,
+    },
+    /// The sgp4 crate refused the TLE or could not initialise SGP4 from it
+    /// (after our own checks passed).
+    #[error("SGP4 cannot use TLE of NORAD {norad_id}: {message}")]
+    TleRejected {
+        /// Catalogue number from line 1 (0 if unreadable).
+        norad_id: u64,
+        /// The sgp4 crate's message.
+        message: String,
+    },
+    /// SGP4 propagation failed (Vallado et al. 2006 error codes 1, 3, 4, 6).
+    #[error(
+        "SGP4 propagation of NORAD {norad_id} failed {t_min} min after the TLE epoch: {failure}"
+    )]
+    Sgp4Propagation {
+        /// Catalogue number.
+        norad_id: u64,
+        /// Minutes since the TLE epoch (SGP4's time argument).
+        t_min: f64,
+        /// What went wrong.
+        failure: tle::Sgp4Failure,
+    },
 }
 
 impl Trajectory for CircularOrbit {

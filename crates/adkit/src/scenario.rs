@@ -153,6 +153,46 @@ pub struct Scenario {
     pub montecarlo: MonteCarloSettings,
     /// Knowledge requirements.
     pub requirements: Requirements,
+    /// A dated mission, when given.
+    pub mission: Option<Mission>,
+}
+
+/// How the dated mission's orbit is given.
+#[derive(Debug, Clone)]
+pub enum MissionOrbit {
+    /// The `[orbit]` circle placed at the start epoch (node from LTAN and the mean Sun).
+    Circular(crate::orbit::kepler::KeplerianElements),
+    /// A TLE through SGP4.
+    Tle(Box<crate::orbit::tle::TleOrbit>),
+}
+
+impl PartialEq for MissionOrbit {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (MissionOrbit::Circular(a), MissionOrbit::Circular(b)) => a == b,
+            (MissionOrbit::Tle(a), MissionOrbit::Tle(b)) => {
+                a.norad_id() == b.norad_id() && a.epoch() == b.epoch()
+            }
+            _ => false,
+        }
+    }
+}
+
+/// A checked dated mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// Start epoch.
+    pub start: hifitime::Epoch,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Event-search step, s.
+    pub step_s: f64,
+    /// Attitude case index.
+    pub attitude: usize,
+    /// The orbit; time 0 is `start`.
+    pub orbit: MissionOrbit,
+    /// Seconds from the orbit's own epoch to `start` (TLE epochs differ).
+    pub orbit_offset_s: f64,
 }
 
 /// Checked Monte Carlo settings.
@@ -913,6 +953,89 @@ impl Scenario {
                     ),
                 )
             })?;
+        let mission = match &raw.mission {
+            None => None,
+            Some(m) => {
+                let start = crate::time::parse_epoch(&m.start).map_err(|e| {
+                    c.invalid("mission.start", format!("\"{}\"", m.start), e.to_string())
+                })?;
+                crate::time::check_ephemeris_range(start).map_err(|e| {
+                    c.invalid("mission.start", format!("\"{}\"", m.start), e.to_string())
+                })?;
+                let days = c.positive("mission.duration_days", m.duration_days, "days")?;
+                if days > 3660.0 {
+                    return Err(c.invalid(
+                        "mission.duration_days",
+                        days,
+                        "allowed up to 3660 days",
+                    ));
+                }
+                let end = start + hifitime::Duration::from_seconds(days * 86_400.0);
+                crate::time::check_ephemeris_range(end)
+                    .map_err(|e| c.invalid("mission.duration_days", days, e.to_string()))?;
+                let step_s = c.positive("mission.step_s", m.step_s, "s")?;
+                if step_s > 600.0 {
+                    return Err(c.invalid(
+                        "mission.step_s",
+                        step_s,
+                        "allowed up to 600 s (events shorter than the step can be missed)",
+                    ));
+                }
+                let attitude = attitude_cases
+                    .iter()
+                    .position(|a| a.name == m.attitude)
+                    .ok_or_else(|| {
+                        c.invalid(
+                            "mission.attitude",
+                            format!("\"{}\"", m.attitude),
+                            format!(
+                                "unknown attitude case; have: {}",
+                                attitude_cases
+                                    .iter()
+                                    .map(|a| a.name.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        )
+                    })?;
+                let (orbit_m, offset) = match &m.tle {
+                    Some([l1, l2]) => {
+                        let tle = crate::orbit::tle::TleOrbit::from_lines(l1, l2).map_err(|e| {
+                            c.invalid("mission.tle", "(the two lines)", e.to_string())
+                        })?;
+                        let offset = (start - tle.epoch()).to_seconds();
+                        tle.check_span(offset, offset + days * 86_400.0, 3600.0)
+                            .map_err(|e| {
+                                c.invalid("mission.tle", "(the two lines)", e.to_string())
+                            })?;
+                        (MissionOrbit::Tle(Box::new(tle)), offset)
+                    }
+                    None => {
+                        let raan = crate::orbit::kepler::mean_sun_right_ascension_rad(start)
+                            + (ltan - 12.0) * 15f64.to_radians();
+                        let el = crate::orbit::kepler::KeplerianElements::new(
+                            start,
+                            orbit.radius_km(),
+                            0.0,
+                            orbit.inclination_rad,
+                            raan.rem_euclid(std::f64::consts::TAU),
+                            0.0,
+                            0.0,
+                        )
+                        .map_err(|e| c.invalid("orbit", "(at mission.start)", e.to_string()))?;
+                        (MissionOrbit::Circular(el), 0.0)
+                    }
+                };
+                Some(Mission {
+                    start,
+                    duration_s: days * 86_400.0,
+                    step_s,
+                    attitude,
+                    orbit: orbit_m,
+                    orbit_offset_s: offset,
+                })
+            }
+        };
         let montecarlo = MonteCarloSettings {
             runs: m.runs,
             seed: m.seed,
@@ -967,6 +1090,7 @@ impl Scenario {
             covariance,
             montecarlo,
             requirements,
+            mission,
         })
     }
 }

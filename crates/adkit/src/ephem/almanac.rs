@@ -188,6 +188,10 @@ impl AlmanacSunMoon {
 }
 
 impl SunMoonSource for AlmanacSunMoon {
+    fn moon_position_eci_km(&self, t_s: f64) -> Option<Vector3<f64>> {
+        Some(moon_position_mod_km(self.t_tt_centuries(t_s)))
+    }
+
     fn sun_eci(&self, t_s: f64) -> Unit<Vector3<f64>> {
         sun_direction_mod(self.t_tt_centuries(t_s))
     }

@@ -1,1 +1,881 @@
-//! TLE/SGP4 (placeholder; being written).
+//! Two-line element sets propagated with SGP4/SDP4 (the `sgp4` crate 2.4).
+//!
+//! # Mode
+//!
+//! SGP4 runs in the sgp4 crate's **AFSPC-compatibility mode**
+//! (`Constants::from_elements_afspc_compatibility_mode` and
+//! `propagate_afspc_compatibility_mode`): WGS-72 constants, the AFSPC
+//! sidereal-time and epoch expressions, and the AFSPC handling of the Lyddane
+//! deep-space branch. That is the configuration of the standard verification
+//! results, `tcppver.out` of Vallado, Crawford, Hujsak & Kelso, "Revisiting
+//! Spacetrack Report #3", AIAA 2006-6753, checked in
+//! `tests/validation/orbit.rs`.
+//!
+//! # Validation
+//!
+//! Before the sgp4 crate sees them, both lines are checked here, so that a
+//! bad line gives an error naming the line, the columns and the field, never
+//! a panic: ASCII only; exactly 69 columns once trailing white space
+//! (including `\r`) is removed; line number in column 1; the modulo-10
+//! checksum in column 69 ([`tle_checksum`]); the blank separator columns;
+//! and every field's syntax and range (epoch day valid for its year,
+//! inclination 0–180°, angles 0–360°, mean motion > 0, ...). Propagation
+//! failures are reported as [`OrbitError::Sgp4Propagation`] with an
+//! [`Sgp4Failure`] that mirrors the error codes of Vallado et al. (2006):
+//! 1 (mean eccentricity out of range), 3 (perturbed eccentricity out of
+//! range), 4 (negative semi-latus rectum) and 6 (decayed: radius below the
+//! WGS-72 Earth radius, which the sgp4 crate does not check itself).
+//!
+//! Like Vallado's code 6, the decay check looks at the requested instant
+//! only: SGP4 happily "orbits" a sub-orbital object through the Earth, so
+//! for 28872 (decayed 2005-11-29) it fails at 55–60 min and 145–150 min but
+//! returns a (meaningless) state at 120 min. Use [`TleOrbit::check_span`]
+//! once over the span of interest to find the first failure.
+//!
+//! # Frame
+//!
+//! States are in **TEME** (true equator, mean equinox), km and km/s. TEME
+//! differs from the mean equator and equinox of date (MOD, the frame of
+//! [`crate::ephem::almanac`]) only through nutation: the TEME pole is the
+//! true (nutated) pole, and its x axis is the mean equinox projected on the
+//! true equator (the equation of the equinoxes), so the two frames are
+//! within ≈ 12″ of each other (nutation in obliquity ≤ 9.2″, and in
+//! longitude ≤ 17.2″ × sin ε ≈ 6.9″ out of the equator) — always < 20″,
+//! negligible for keep-out work, and far below SGP4's own km-level error.
+//! Vallado et al. (2006) take TEME *of date* (the propagated instant); the
+//! sgp4 crate's documentation says "of epoch": over a TLE's useful life
+//! (days to weeks) the two differ by precession, ≈ 1″ per week.
+//!
+//! # Time
+//!
+//! For [`Trajectory::state_eci`], `t_s` is SI seconds after the TLE epoch
+//! ([`TleOrbit::epoch`], UTC). SGP4's own argument is minutes of UTC
+//! since the epoch, which skips leap seconds: [`TleOrbit::tsince_minutes`]
+//! removes any leap second inserted between the epoch and `epoch + t_s`
+//! (none since 2017), so that `t_s = (instant − epoch).to_seconds()` with
+//! hifitime gives the right state. [`TleOrbit::propagate_minutes`] takes
+//! SGP4's minutes directly.
+
+use hifitime::Epoch;
+use nalgebra::Vector3;
+use sgp4::chrono::{Datelike, Timelike};
+
+use super::{OrbitError, Trajectory};
+
+/// Equatorial radius of the WGS-72 model that SGP4 uses, km. A propagated
+/// radius below it is Vallado's error 6 ("satellite has decayed").
+pub const WGS72_EARTH_RADIUS_KM: f64 = 6378.135;
+
+/// Largest |time| from the TLE epoch accepted, minutes (100 Julian years).
+/// SGP4 means nothing there; the limit only keeps the deep-space resonance
+/// integrator, which steps 720 min at a time from the epoch on every call,
+/// from running for hours on an absurd time.
+pub const MAX_TSINCE_MIN: f64 = 100.0 * 365.25 * 1440.0;
+
+/// Why SGP4 could not give a state (the error codes of Vallado et al. 2006).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Sgp4Failure {
+    /// Code 1: the drag-perturbed mean eccentricity left [0, 1), typically a
+    /// decaying orbit.
+    EccentricityOutOfRange {
+        /// The eccentricity reached.
+        eccentricity: f64,
+    },
+    /// Code 3: the eccentricity after the deep-space (lunar-solar) periodic
+    /// terms left [0, 1].
+    PerturbedEccentricityOutOfRange {
+        /// The eccentricity reached.
+        eccentricity: f64,
+    },
+    /// Code 4: the semi-latus rectum became negative.
+    NegativeSemiLatusRectum,
+    /// Code 6: the satellite has decayed, its radius is below the WGS-72
+    /// Earth radius.
+    Decayed {
+        /// The propagated radius, km.
+        radius_km: f64,
+    },
+    /// SGP4 returned NaN or infinite components.
+    NonFinite,
+}
+
+impl std::fmt::Display for Sgp4Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::EccentricityOutOfRange { eccentricity } => write!(
+                f,
+                "the mean eccentricity {eccentricity:.6} left [0, 1) (SGP4 error 1: the \
+                 drag model has decayed the orbit)"
+            ),
+            Self::PerturbedEccentricityOutOfRange { eccentricity } => write!(
+                f,
+                "the perturbed eccentricity {eccentricity:.6} left [0, 1] (SGP4 error 3)"
+            ),
+            Self::NegativeSemiLatusRectum => {
+                f.write_str("the semi-latus rectum became negative (SGP4 error 4)")
+            }
+            Self::Decayed { radius_km } => write!(
+                f,
+                "the satellite has decayed: radius {radius_km:.3} km is below the WGS-72 \
+                 Earth radius {WGS72_EARTH_RADIUS_KM} km (SGP4 error 6)"
+            ),
+            Self::NonFinite => f.write_str("SGP4 returned a non-finite state"),
+        }
+    }
+}
+
+/// The TLE checksum of a line: the sum of the digits of columns 1–68, plus
+/// one for each minus sign, modulo 10. Columns past 68 are ignored; a shorter
+/// line is summed as it is.
+pub fn tle_checksum(line: &str) -> u8 {
+    let sum: u32 = line
+        .bytes()
+        .take(68)
+        .map(|b| match b {
+            b'0'..=b'9' => u32::from(b - b'0'),
+            b'-' => 1,
+            _ => 0,
+        })
+        .sum();
+    (sum % 10) as u8
+}
+
+/// A TLE ready for SGP4 propagation; see the module docs.
+#[derive(Debug, Clone)]
+pub struct TleOrbit {
+    elements: sgp4::Elements,
+    constants: sgp4::Constants,
+    epoch: Epoch,
+}
+
+impl TleOrbit {
+    /// Parses and checks the two lines of a TLE (trailing white space,
+    /// including `\r`, is ignored) and initialises SGP4.
+    pub fn from_lines(line1: &str, line2: &str) -> Result<Self, OrbitError> {
+        Self::build(None, line1, line2)
+    }
+
+    /// Parses a 2-line TLE, or a 3-line one whose first line is the object's
+    /// name (a leading `"0 "` on it, as in the 3LE format, is dropped).
+    /// Blank lines are ignored.
+    pub fn parse(text: &str) -> Result<Self, OrbitError> {
+        let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+        match lines.as_slice() {
+            [l1, l2] => Self::build(None, l1, l2),
+            [name, l1, l2] => {
+                let name = name.trim();
+                let name = name.strip_prefix("0 ").unwrap_or(name).trim();
+                Self::build(Some(name.to_string()), l1, l2)
+            }
+            _ => Err(OrbitError::TleLineCount { count: lines.len() }),
+        }
+    }
+
+    fn build(name: Option<String>, line1: &str, line2: &str) -> Result<Self, OrbitError> {
+        let l1 = check_line(1, line1)?;
+        let l2 = check_line(2, line2)?;
+        check_fields(1, l1, LINE1_FIELDS)?;
+        check_fields(2, l2, LINE2_FIELDS)?;
+        if l1[2..7].trim_start() != l2[2..7].trim_start() {
+            return Err(field_error(
+                2,
+                3,
+                7,
+                "satellite catalogue number",
+                l2,
+                format!("does not match line 1's \"{}\"", &l1[2..7]),
+            ));
+        }
+        let norad_guess = l1[2..7].trim().parse().unwrap_or(0);
+        let rejected = |message: String| OrbitError::TleRejected {
+            norad_id: norad_guess,
+            message,
+        };
+        let elements = sgp4::Elements::from_tle(name, l1.as_bytes(), l2.as_bytes())
+            .map_err(|e| rejected(e.to_string()))?;
+        let constants = sgp4::Constants::from_elements_afspc_compatibility_mode(&elements)
+            .map_err(|e| rejected(e.to_string()))?;
+        let dt = elements.datetime;
+        let epoch = Epoch::maybe_from_gregorian_utc(
+            dt.year(),
+            dt.month() as u8,
+            dt.day() as u8,
+            dt.hour() as u8,
+            dt.minute() as u8,
+            dt.second() as u8,
+            dt.nanosecond(),
+        )
+        .map_err(|e| rejected(format!("epoch {dt} is not a valid UTC date: {e}")))?;
+        Ok(Self {
+            elements,
+            constants,
+            epoch,
+        })
+    }
+
+    /// The TLE epoch (UTC), `t_s = 0` of [`Trajectory::state_eci`]. It is
+    /// the epoch field (year, day of year with 8 decimals, i.e. 0.864 ms
+    /// resolution) rounded to the nanosecond.
+    pub fn epoch(&self) -> Epoch {
+        self.epoch
+    }
+
+    /// NORAD catalogue number (Alpha-5 numbers decoded).
+    pub fn norad_id(&self) -> u64 {
+        self.elements.norad_id
+    }
+
+    /// The object's name, for a 3-line TLE.
+    pub fn name(&self) -> Option<&str> {
+        self.elements.object_name.as_deref()
+    }
+
+    /// The parsed element set (degrees, rev/day, as in the TLE).
+    pub fn elements(&self) -> &sgp4::Elements {
+        &self.elements
+    }
+
+    /// SGP4's time argument for `t_s` SI seconds after the epoch: minutes of
+    /// UTC, i.e. `(t_s − leap seconds inserted in between) / 60`.
+    pub fn tsince_minutes(&self, t_s: f64) -> f64 {
+        let later = self.epoch + hifitime::Duration::from_seconds(t_s);
+        let leaps = match (later.leap_seconds(true), self.epoch.leap_seconds(true)) {
+            (Some(a), Some(b)) => a - b,
+            _ => 0.0,
+        };
+        (t_s - leaps) / 60.0
+    }
+
+    /// TEME position (km) and velocity (km/s) `t_min` minutes (SGP4's own
+    /// time argument) after the epoch.
+    pub fn propagate_minutes(
+        &self,
+        t_min: f64,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
+        if !t_min.is_finite() {
+            return Err(OrbitError::NonFiniteTime { t_s: t_min * 60.0 });
+        }
+        if t_min.abs() > MAX_TSINCE_MIN {
+            return Err(OrbitError::TimeTooFar {
+                t_s: t_min * 60.0,
+                max_s: MAX_TSINCE_MIN * 60.0,
+            });
+        }
+        let fail = |failure| OrbitError::Sgp4Propagation {
+            norad_id: self.norad_id(),
+            t_min,
+            failure,
+        };
+        let p = self
+            .constants
+            .propagate_afspc_compatibility_mode(sgp4::MinutesSinceEpoch(t_min))
+            .map_err(|e| {
+                fail(match e {
+                    sgp4::Error::OutOfRangeEccentricity { eccentricity, .. } => {
+                        Sgp4Failure::EccentricityOutOfRange { eccentricity }
+                    }
+                    sgp4::Error::OutOfRangePerturbedEccentricity { eccentricity, .. } => {
+                        Sgp4Failure::PerturbedEccentricityOutOfRange { eccentricity }
+                    }
+                    sgp4::Error::NegativeSemiLatusRectum { .. } => {
+                        Sgp4Failure::NegativeSemiLatusRectum
+                    }
+                })
+            })?;
+        let r = Vector3::from(p.position);
+        let v = Vector3::from(p.velocity);
+        if !(r.iter().chain(v.iter()).all(|x| x.is_finite())) {
+            return Err(fail(Sgp4Failure::NonFinite));
+        }
+        let radius_km = r.norm();
+        if radius_km < WGS72_EARTH_RADIUS_KM {
+            return Err(fail(Sgp4Failure::Decayed { radius_km }));
+        }
+        Ok((r, v))
+    }
+}
+
+impl TleOrbit {
+    /// Propagates from `t0_s` to `t1_s` (seconds after the epoch, either
+    /// order) every `step_s` seconds and at `t1_s`, and returns the first
+    /// error, if any: a cheap way to refuse a TLE that decays (or otherwise
+    /// fails) during a mission span before scanning it. A 60 s step catches
+    /// a LEO dip below the surface lasting more than a minute.
+    pub fn check_span(&self, t0_s: f64, t1_s: f64, step_s: f64) -> Result<(), OrbitError> {
+        for t in [t0_s, t1_s, step_s] {
+            if !t.is_finite() {
+                return Err(OrbitError::NonFiniteTime { t_s: t });
+            }
+        }
+        if step_s <= 0.0 {
+            return Err(OrbitError::InvalidTimeStep { step_s });
+        }
+        let n = ((t1_s - t0_s).abs() / step_s).ceil() as u64;
+        let dir = (t1_s - t0_s).signum();
+        for k in 0..n {
+            self.state_eci(t0_s + dir * k as f64 * step_s)?;
+        }
+        self.state_eci(t1_s).map(|_| ())
+    }
+}
+
+impl Trajectory for TleOrbit {
+    /// TEME state `t_s` SI seconds after the TLE epoch (module docs).
+    fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
+        if !t_s.is_finite() {
+            return Err(OrbitError::NonFiniteTime { t_s });
+        }
+        self.propagate_minutes(self.tsince_minutes(t_s))
+    }
+}
+
+/// Trims trailing white space and checks ASCII, length, line number and
+/// checksum. Returns the 69-column line.
+fn check_line(line: u8, raw: &str) -> Result<&str, OrbitError> {
+    let text = raw.trim_end();
+    if let Some((idx, c)) = text.chars().enumerate().find(|(_, c)| !c.is_ascii()) {
+        return Err(OrbitError::TleField {
+            line,
+            first: idx + 1,
+            last: idx + 1,
+            field: "character",
+            text: c.to_string(),
+            reason: "a TLE is ASCII only".into(),
+        });
+    }
+    if text.len() != 69 {
+        return Err(OrbitError::TleLineLength {
+            line,
+            length: text.len(),
+        });
+    }
+    let expected_number = (b'0' + line) as char;
+    if !text.starts_with(expected_number) {
+        return Err(field_error(
+            line,
+            1,
+            1,
+            "line number",
+            text,
+            format!("expected '{expected_number}'"),
+        ));
+    }
+    let found = text.as_bytes()[68] as char;
+    let expected = tle_checksum(text);
+    if found.to_digit(10) != Some(u32::from(expected)) {
+        return Err(OrbitError::TleChecksum {
+            line,
+            expected,
+            found,
+        });
+    }
+    Ok(text)
+}
+
+/// The syntax of a TLE field.
+#[derive(Clone, Copy)]
+enum Kind {
+    /// A blank separator column.
+    Space,
+    /// NORAD number: 5 digits, or Alpha-5 (a letter other than I and O,
+    /// then 4 digits); leading blanks allowed.
+    Catalogue,
+    /// U, C or S.
+    Classification,
+    /// Blank, or 2-digit launch year then anything.
+    Designator,
+    /// Exactly 2 digits.
+    Year,
+    /// Day of year with fraction, in [1, days in year + 1).
+    Day,
+    /// Decimal number (optional leading blanks and sign, digits, at most one
+    /// point), within [min, max].
+    Decimal { min: f64, max: f64 },
+    /// "Assumed decimal point" number with exponent: `±NNNNN±N` (the last
+    /// two columns are the exponent's sign and digit).
+    Exponential,
+    /// Unsigned integer, leading blanks allowed, not empty.
+    Integer,
+    /// Digits only (eccentricity with its assumed leading decimal point).
+    Digits,
+}
+
+/// (first column, last column, name, kind), columns 1-based inclusive.
+type Field = (usize, usize, &'static str, Kind);
+
+const LINE1_FIELDS: &[Field] = &[
+    (2, 2, "separator", Kind::Space),
+    (3, 7, "satellite catalogue number", Kind::Catalogue),
+    (8, 8, "classification", Kind::Classification),
+    (9, 9, "separator", Kind::Space),
+    (10, 17, "international designator", Kind::Designator),
+    (18, 18, "separator", Kind::Space),
+    (19, 20, "epoch year", Kind::Year),
+    (21, 32, "epoch day of year", Kind::Day),
+    (33, 33, "separator", Kind::Space),
+    (
+        34,
+        43,
+        "first derivative of mean motion",
+        Kind::Decimal {
+            min: -1.0,
+            max: 1.0,
+        },
+    ),
+    (44, 44, "separator", Kind::Space),
+    (
+        45,
+        52,
+        "second derivative of mean motion",
+        Kind::Exponential,
+    ),
+    (53, 53, "separator", Kind::Space),
+    (54, 61, "B* drag term", Kind::Exponential),
+    (62, 62, "separator", Kind::Space),
+    (63, 63, "ephemeris type", Kind::Integer),
+    (64, 64, "separator", Kind::Space),
+    (65, 68, "element set number", Kind::Integer),
+];
+
+const LINE2_FIELDS: &[Field] = &[
+    (2, 2, "separator", Kind::Space),
+    (3, 7, "satellite catalogue number", Kind::Catalogue),
+    (8, 8, "separator", Kind::Space),
+    (
+        9,
+        16,
+        "inclination (deg)",
+        Kind::Decimal {
+            min: 0.0,
+            max: 180.0,
+        },
+    ),
+    (17, 17, "separator", Kind::Space),
+    (
+        18,
+        25,
+        "right ascension of the ascending node (deg)",
+        Kind::Decimal {
+            min: 0.0,
+            max: 360.0,
+        },
+    ),
+    (26, 26, "separator", Kind::Space),
+    (
+        27,
+        33,
+        "eccentricity (leading decimal point assumed)",
+        Kind::Digits,
+    ),
+    (34, 34, "separator", Kind::Space),
+    (
+        35,
+        42,
+        "argument of perigee (deg)",
+        Kind::Decimal {
+            min: 0.0,
+            max: 360.0,
+        },
+    ),
+    (43, 43, "separator", Kind::Space),
+    (
+        44,
+        51,
+        "mean anomaly (deg)",
+        Kind::Decimal {
+            min: 0.0,
+            max: 360.0,
+        },
+    ),
+    (52, 52, "separator", Kind::Space),
+    (
+        53,
+        63,
+        "mean motion (rev/day)",
+        Kind::Decimal {
+            min: f64::MIN_POSITIVE,
+            max: 100.0,
+        },
+    ),
+    (64, 68, "revolution number at epoch", Kind::Integer),
+];
+
+fn field_error(
+    line: u8,
+    first: usize,
+    last: usize,
+    field: &'static str,
+    text: &str,
+    reason: String,
+) -> OrbitError {
+    OrbitError::TleField {
+        line,
+        first,
+        last,
+        field,
+        text: text[first - 1..last].to_string(),
+        reason,
+    }
+}
+
+fn check_fields(line: u8, text: &str, fields: &[Field]) -> Result<(), OrbitError> {
+    for &(first, last, name, kind) in fields {
+        let s = &text[first - 1..last];
+        if let Err(reason) = check_field(s, kind, text) {
+            return Err(field_error(line, first, last, name, text, reason));
+        }
+    }
+    Ok(())
+}
+
+fn all_digits(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// A decimal numeral: optional sign, digits with at most one point, at
+/// least one digit (no exponent, no "inf"/"NaN").
+fn parse_decimal(s: &str) -> Option<f64> {
+    let body = s.strip_prefix(['+', '-']).unwrap_or(s);
+    let digits = body.bytes().filter(u8::is_ascii_digit).count();
+    let points = body.bytes().filter(|&b| b == b'.').count();
+    if digits == 0 || points > 1 || digits + points != body.len() {
+        return None;
+    }
+    s.parse().ok()
+}
+
+fn check_field(s: &str, kind: Kind, line: &str) -> Result<(), String> {
+    let t = s.trim_start();
+    match kind {
+        Kind::Space => {
+            if s != " " {
+                return Err("expected a blank column".into());
+            }
+        }
+        Kind::Catalogue => {
+            let b = t.as_bytes();
+            let ok = match b.len() {
+                5 => {
+                    (b[0].is_ascii_digit()
+                        || (b[0].is_ascii_uppercase() && b[0] != b'I' && b[0] != b'O'))
+                        && all_digits(&t[1..])
+                }
+                _ => all_digits(t),
+            };
+            if !ok {
+                return Err(
+                    "expected 5 digits, or Alpha-5 (a letter other than I or O, then 4 digits)"
+                        .into(),
+                );
+            }
+        }
+        Kind::Classification => {
+            if !matches!(s, "U" | "C" | "S") {
+                return Err("expected U, C or S".into());
+            }
+        }
+        Kind::Designator => {
+            if !s.trim().is_empty() && !all_digits(&s[..2]) {
+                return Err("expected blank, or a 2-digit launch year first".into());
+            }
+        }
+        Kind::Year => {
+            if !all_digits(s) {
+                return Err("expected 2 digits".into());
+            }
+        }
+        Kind::Day => {
+            let day = parse_decimal(t)
+                .filter(|_| !t.starts_with(['+', '-']))
+                .ok_or("expected a day of year such as 179.78495062")?;
+            // The year field was checked before (columns 19-20).
+            let yy: i32 = line[18..20].parse().map_err(|_| "unreadable epoch year")?;
+            let year = if yy < 57 { 2000 + yy } else { 1900 + yy };
+            let leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+            let days = if leap { 366.0 } else { 365.0 };
+            if !(1.0..days + 1.0).contains(&day) {
+                return Err(format!(
+                    "day of year must be in [1, {}) for {year}",
+                    days + 1.0
+                ));
+            }
+        }
+        Kind::Decimal { min, max } => {
+            if t.len() != t.trim_end().len() {
+                return Err("trailing blank inside a right-aligned field".into());
+            }
+            let x = parse_decimal(t).ok_or("expected a decimal number")?;
+            if !(min..=max).contains(&x) {
+                return Err(format!("{x} is outside [{min}, {max}]"));
+            }
+        }
+        Kind::Exponential => {
+            // Mantissa (all but the last two columns), exponent (last two).
+            let (mantissa, exponent) = s.split_at(s.len() - 2);
+            let m = mantissa.trim_start();
+            let m = m.strip_prefix(['+', '-']).unwrap_or(m);
+            let e = exponent.as_bytes();
+            let exponent_ok = matches!(e[0], b'+' | b'-') && e[1].is_ascii_digit();
+            if !all_digits(m) || !exponent_ok {
+                return Err(
+                    "expected an assumed-decimal-point number such as \" 28098-4\" \
+                            (mantissa digits, then exponent sign and digit)"
+                        .into(),
+                );
+            }
+        }
+        Kind::Integer => {
+            if !all_digits(t) {
+                return Err("expected an unsigned integer".into());
+            }
+        }
+        Kind::Digits => {
+            if !all_digits(s) {
+                return Err("expected digits only".into());
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Vallado et al. (2006), SGP4-VER.TLE: the "TEME example" satellite.
+    const L1: &str = "1 00005U 58002B   00179.78495062  .00000023  00000-0  28098-4 0  4753";
+    const L2: &str = "2 00005  34.2682 348.7242 1859667 331.7664  19.3264 10.82419157413667";
+
+    /// Replaces columns `first..=last` (1-based) and fixes the checksum.
+    fn edit(line: &str, first: usize, text: &str) -> String {
+        let mut s = line.to_string();
+        s.replace_range(first - 1..first - 1 + text.len(), text);
+        let c = tle_checksum(&s);
+        s.replace_range(68..69, &c.to_string());
+        s
+    }
+
+    #[test]
+    fn checksum_of_known_lines() {
+        assert_eq!(tle_checksum(L1), 3);
+        assert_eq!(tle_checksum(L2), 7);
+        // ISS, as printed in the sgp4 crate's docs.
+        assert_eq!(
+            tle_checksum("1 25544U 98067A   20194.88612269 -.00002218  00000-0 -31515-4 0  9992"),
+            2
+        );
+    }
+
+    #[test]
+    fn parses_and_exposes_epoch_and_ids() {
+        let tle = TleOrbit::from_lines(L1, L2).unwrap();
+        assert_eq!(tle.norad_id(), 5);
+        assert_eq!(tle.name(), None);
+        // Day 179.78495062 of 2000 = 27 June 2000 18:50:19.733568 UTC
+        // (0.78495062 d = 67 819.733 568 s).
+        let expected = Epoch::from_gregorian_utc(2000, 6, 27, 18, 50, 19, 733_568_000);
+        assert!((tle.epoch() - expected).to_seconds().abs() < 1e-6);
+        let named = TleOrbit::parse(&format!("0 VANGUARD 1\n{L1}\r\n{L2}\r\n\n")).unwrap();
+        assert_eq!(named.name(), Some("VANGUARD 1"));
+        assert!(matches!(
+            TleOrbit::parse(L1),
+            Err(OrbitError::TleLineCount { count: 1 })
+        ));
+        // Trailing blanks and CR are fine.
+        assert!(TleOrbit::from_lines(&format!("{L1}  \r"), L2).is_ok());
+    }
+
+    #[test]
+    fn bad_checksum_names_line_and_digits() {
+        let bad = format!("{}5", &L1[..68]);
+        let err = TleOrbit::from_lines(&bad, L2).unwrap_err();
+        assert_eq!(
+            err,
+            OrbitError::TleChecksum {
+                line: 1,
+                expected: 3,
+                found: '5'
+            }
+        );
+        let msg = err.to_string();
+        assert!(
+            msg.contains("line 1") && msg.contains("'5'") && msg.contains("is 3"),
+            "{msg}"
+        );
+        // A changed element with the old checksum.
+        let bad2 = L2.replacen("34.2682", "34.2683", 1);
+        assert!(matches!(
+            TleOrbit::from_lines(L1, &bad2),
+            Err(OrbitError::TleChecksum {
+                line: 2,
+                expected: 8,
+                found: '7'
+            })
+        ));
+        // A blank checksum column: an error, not a panic (the sgp4 crate
+        // would underflow on it).
+        let blank = format!("{} ", &L1[..68]);
+        assert!(matches!(
+            TleOrbit::from_lines(&blank, L2),
+            Err(OrbitError::TleLineLength {
+                line: 1,
+                length: 68
+            })
+        ));
+        let letter = format!("{}X", &L1[..68]);
+        assert!(matches!(
+            TleOrbit::from_lines(&letter, L2),
+            Err(OrbitError::TleChecksum { found: 'X', .. })
+        ));
+    }
+
+    #[test]
+    fn short_long_and_non_ascii_lines() {
+        let err = TleOrbit::from_lines(&L1[..60], L2).unwrap_err();
+        assert_eq!(
+            err,
+            OrbitError::TleLineLength {
+                line: 1,
+                length: 60
+            }
+        );
+        assert!(err.to_string().contains("exactly 69"), "{err}");
+        // Vallado's SGP4-VER.TLE appends start/stop/step to line 2.
+        let long = format!("{L2}     0.00      4320.0        360.00");
+        assert!(matches!(
+            TleOrbit::from_lines(L1, &long),
+            Err(OrbitError::TleLineLength { line: 2, .. })
+        ));
+        assert!(matches!(
+            TleOrbit::from_lines("", L2),
+            Err(OrbitError::TleLineLength { line: 1, length: 0 })
+        ));
+        let accented = L1.replacen("U", "É", 1);
+        assert!(matches!(
+            TleOrbit::from_lines(&accented, L2),
+            Err(OrbitError::TleField {
+                line: 1,
+                first: 8,
+                ..
+            })
+        ));
+        // Lines swapped.
+        assert!(matches!(
+            TleOrbit::from_lines(L2, L1),
+            Err(OrbitError::TleField {
+                line: 1,
+                first: 1,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn unparsable_fields_name_their_columns() {
+        let cases: &[(u8, usize, &str, &str)] = &[
+            (1, 34, " .0000X023", "first derivative of mean motion"),
+            (1, 21, "179.7849506X", "epoch day of year"),
+            (1, 21, "367.00000000", "epoch day of year"),
+            (1, 19, "0A", "epoch year"),
+            (1, 54, "28098*4", "B* drag term"),
+            (1, 8, "X", "classification"),
+            (1, 33, "x", "separator"),
+            (2, 9, " 34.2.82", "inclination (deg)"),
+            (2, 9, "190.0000", "inclination (deg)"),
+            (
+                2,
+                27,
+                "18596 7",
+                "eccentricity (leading decimal point assumed)",
+            ),
+            (2, 53, " 0.00000000", "mean motion (rev/day)"),
+            (2, 53, "       inf ", "mean motion (rev/day)"),
+            (2, 44, " 1e1    ", "mean anomaly (deg)"),
+        ];
+        for &(line, col, text, field) in cases {
+            let (l1, l2) = if line == 1 {
+                (edit(L1, col, text), L2.to_string())
+            } else {
+                (L1.to_string(), edit(L2, col, text))
+            };
+            match TleOrbit::from_lines(&l1, &l2) {
+                Err(OrbitError::TleField {
+                    line: l,
+                    first,
+                    field: f,
+                    ref reason,
+                    ..
+                }) => {
+                    assert_eq!((l, f), (line, field), "{text}: {reason}");
+                    assert!(first <= col + text.len(), "{text}");
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        // 2000 is a leap year: day 366.5 is valid, but not in 2001.
+        assert!(TleOrbit::from_lines(&edit(L1, 21, "366.50000000"), L2).is_ok());
+        let l1 = edit(&edit(L1, 19, "01"), 21, "366.50000000");
+        let err = TleOrbit::from_lines(&l1, L2).unwrap_err();
+        assert!(err.to_string().contains("[1, 366) for 2001"), "{err}");
+        // Mismatched catalogue numbers.
+        let err = TleOrbit::from_lines(L1, &edit(L2, 3, "00006")).unwrap_err();
+        assert!(err.to_string().contains("does not match line 1"), "{err}");
+        // Full message form.
+        let err = TleOrbit::from_lines(&edit(L1, 34, " .0000X023"), L2).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "TLE line 1, columns 34-43 (first derivative of mean motion): expected a \
+             decimal number; found \" .0000X023\""
+        );
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        // Every printable ASCII character in every column of both lines,
+        // checksum fixed so that the field checks (and the sgp4 crate) run.
+        let chars: Vec<char> = (0x20u8..0x7f).map(char::from).collect();
+        for col in 1..=68 {
+            for &c in &chars {
+                let l1 = edit(L1, col, &c.to_string());
+                let l2 = edit(L2, col, &c.to_string());
+                let _ = TleOrbit::from_lines(&l1, L2).map(|t| t.state_eci(600.0));
+                let _ = TleOrbit::from_lines(L1, &l2).map(|t| t.state_eci(600.0));
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_times_are_errors() {
+        let tle = TleOrbit::from_lines(L1, L2).unwrap();
+        assert!(matches!(
+            tle.state_eci(f64::NAN),
+            Err(OrbitError::NonFiniteTime { .. })
+        ));
+        assert!(tle.propagate_minutes(f64::INFINITY).is_err());
+        assert!(matches!(
+            tle.state_eci(1e20),
+            Err(OrbitError::TimeTooFar { .. })
+        ));
+        // A resonant deep-space TLE (08195, Molniya) 100 years out: an
+        // answer or an error, quickly.
+        let molniya = TleOrbit::from_lines(
+            "1 08195U 75081A   06176.33215444  .00000099  00000-0  11873-3 0   813",
+            "2 08195  64.1586 279.0717 6877146 264.7651  20.2257  2.00491383225656",
+        )
+        .unwrap();
+        let _ = molniya.propagate_minutes(-MAX_TSINCE_MIN);
+    }
+
+    #[test]
+    fn leap_seconds_are_removed_from_sgp4_time() {
+        // A TLE at 2016-12-31 12:00 UTC (day 366.5): one leap second was
+        // inserted at the end of that day.
+        let l1 = edit(&edit(L1, 19, "16"), 21, "366.50000000");
+        let tle = TleOrbit::from_lines(&l1, L2).unwrap();
+        assert_eq!(tle.tsince_minutes(3600.0), 60.0);
+        assert!((tle.tsince_minutes(86_400.0) - (86_400.0 - 1.0) / 60.0).abs() < 1e-12);
+        // None inserted around the 00005 epoch (2000).
+        let tle = TleOrbit::from_lines(L1, L2).unwrap();
+        assert_eq!(tle.tsince_minutes(86_400.0 * 3.0), 4320.0);
+    }
+}

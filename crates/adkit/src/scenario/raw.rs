@@ -41,6 +41,34 @@ pub struct RawScenario {
     /// Pointing-knowledge requirements (`[requirements]`).
     #[serde(default)]
     pub requirements: RawRequirements,
+    /// A dated mission (`[mission]`): real Sun, Moon and orbit.
+    pub mission: Option<RawMission>,
+}
+
+/// `[mission]`: dated keep-out timelines.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMission {
+    /// Start epoch (ISO 8601, UTC unless a time scale is given).
+    pub start: String,
+    /// Length, days.
+    pub duration_days: f64,
+    /// Sampling step of the event search, s.
+    #[serde(default = "default_mission_step")]
+    pub step_s: f64,
+    /// Attitude case flown.
+    #[serde(default = "default_mission_attitude")]
+    pub attitude: String,
+    /// Two-line elements; absent: the `[orbit]` circle at `start`, its node
+    /// advancing at the J2 rate.
+    pub tle: Option<[String; 2]>,
+}
+
+fn default_mission_step() -> f64 {
+    10.0
+}
+fn default_mission_attitude() -> String {
+    "nominal".into()
 }
 
 /// `[montecarlo]`: runs of truth simulation plus filter.

@@ -325,3 +325,52 @@ fn val_moon_angle_fixed_direction() {
     }
     let _ = Vector3::<f64>::zeros();
 }
+
+#[test]
+fn val_placement_search() {
+    // The search evaluates each boresight with the same engine as the study:
+    // the paper's ST1 evaluated alone reproduces the study's worst margins.
+    let sc = Scenario::paper_default();
+    let study = analyse_scenario(&sc);
+    let paper = adkit::keepout::placement::evaluate(
+        &sc,
+        &sc.trackers[0],
+        sc.trackers[0].boresight_body,
+        1.0,
+    );
+    let worst_sun = study
+        .cases
+        .iter()
+        .filter(|c| c.tracker == "ST1")
+        .map(|c| c.sun_margin_rad)
+        .fold(f64::INFINITY, f64::min);
+    assert!((paper.worst_sun_margin_rad - worst_sun).abs() < 1e-9);
+    assert_eq!(
+        paper.worst_case,
+        ("roll+30".to_string(), "winter".to_string())
+    );
+    // A 10° grid finds placements that meet both keep-outs, and the best is
+    // better than the paper's by more than the grid can err (a margin moves
+    // by at most the boresight's displacement, ≤ 10°/√2·√2 = 10° here).
+    let best = adkit::keepout::placement::search(&sc, 10.0, 5);
+    assert_eq!(best.len(), 5);
+    assert!(best.windows(2).all(|w| w[0].score() >= w[1].score()));
+    assert!(best[0].score() > 0.0);
+    assert!(best[0].score() > paper.score());
+    // Refining around the best on a 1° grid cannot gain more than 10°.
+    let b = best[0].boresight_body.into_inner();
+    let mut refined = best[0].score();
+    for dx in -5..=5 {
+        for dy in -5..=5 {
+            let d = Vector3::new(b.x + dx as f64 * 0.0175, b.y + dy as f64 * 0.0175, b.z);
+            let c = adkit::keepout::placement::evaluate(
+                &sc,
+                &sc.trackers[0],
+                nalgebra::Unit::new_normalize(d),
+                30.0,
+            );
+            refined = refined.max(c.score());
+        }
+    }
+    assert!(refined - best[0].score() < 10f64.to_radians());
+}

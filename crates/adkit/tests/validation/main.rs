@@ -2,4 +2,6 @@
 mod covariance;
 mod ephem;
 mod keepout;
+mod mission;
+mod orbit;
 mod scenario;

@@ -1,0 +1,186 @@
+//! Dated keep-out timelines and the mission study (real outages feeding the
+//! covariance analysis).
+
+use adkit::covariance::CaseResult;
+use adkit::keepout::timeline::{OutageStats, Timeline};
+use adkit::mission::MissionStudy;
+use adkit::scenario::Scenario;
+use serde_json::{json, Value};
+
+use crate::covariance::att_drift_3sigma;
+use crate::table::Table;
+
+fn epoch_at(sc: &Scenario, t_s: f64) -> String {
+    sc.mission.as_ref().map_or_else(String::new, |m| {
+        (m.start + hifitime::Duration::from_seconds(t_s))
+            .round(hifitime::Duration::from_seconds(1.0))
+            .to_gregorian_str(hifitime::TimeScale::UTC)
+    })
+}
+
+/// Outage statistics per tracker and body, and for all trackers at once.
+pub fn timeline_table(sc: &Scenario, tl: &Timeline) -> Table {
+    let period = sc.orbit.period_s();
+    let mut t = Table::new(
+        "Keep-out outages over the mission",
+        &[
+            "tracker",
+            "body",
+            "outages",
+            "per orbit",
+            "longest [s]",
+            "longest starts (UTC)",
+            "availability",
+        ],
+    );
+    let mut row = |who: &str, body: &str, iv: &[adkit::keepout::Interval]| {
+        let s = OutageStats::of(iv, tl.duration_s, period);
+        t.row(vec![
+            who.into(),
+            body.into(),
+            s.count.to_string(),
+            format!("{:.3}", s.per_orbit),
+            format!("{:.1}", s.longest_s),
+            if s.count > 0 {
+                epoch_at(sc, s.longest_start_s)
+            } else {
+                "-".into()
+            },
+            format!("{:.5}", s.availability),
+        ]);
+    };
+    for tr in &tl.trackers {
+        for (b, iv) in &tr.by_body {
+            row(&tr.tracker, b.as_str(), iv);
+        }
+        row(&tr.tracker, "any", &tr.blind);
+    }
+    for (b, iv) in &tl.all_blind_by_body {
+        row("all at once", b.as_str(), iv);
+    }
+    row("all at once", "any", &tl.all_blind);
+    t
+}
+
+/// Text of `adkit keepout --start .. --end ..`.
+pub fn timeline_text(sc: &Scenario, tl: &Timeline) -> String {
+    let m = sc.mission.as_ref();
+    format!(
+        "Keep-out timeline: {} + {:.2} days, event search every {} s (edges to 1 ms), attitude {}\n\n{}",
+        m.map_or(String::new(), |m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
+        tl.duration_s / 86_400.0,
+        tl.step_s,
+        m.map_or("", |m| sc.attitude_cases[m.attitude].name.as_str()),
+        timeline_table(sc, tl).to_text()
+    )
+}
+
+/// JSON of a timeline: every interval per tracker and body, and all-blind ones.
+pub fn timeline_json(sc: &Scenario, tl: &Timeline) -> Value {
+    let iv = |v: &[adkit::keepout::Interval]| -> Vec<Value> {
+        v.iter().map(|i| json!({"start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s(), "start_utc": epoch_at(sc, i.start_s)})).collect()
+    };
+    let period = sc.orbit.period_s();
+    let stats = |v: &[adkit::keepout::Interval]| {
+        let s = OutageStats::of(v, tl.duration_s, period);
+        json!({"count": s.count, "per_orbit": s.per_orbit, "longest_s": s.longest_s, "availability": s.availability})
+    };
+    json!({
+        "start": sc.mission.as_ref().map(|m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
+        "duration_s": tl.duration_s,
+        "step_s": tl.step_s,
+        "trackers": tl.trackers.iter().map(|t| json!({
+            "tracker": t.tracker,
+            "bodies": t.by_body.iter().map(|(b, v)| json!({"body": b.as_str(), "stats": stats(v), "intervals": iv(v)})).collect::<Vec<_>>(),
+            "blind": {"stats": stats(&t.blind), "intervals": iv(&t.blind)},
+        })).collect::<Vec<_>>(),
+        "all_blind": {"stats": stats(&tl.all_blind), "intervals": iv(&tl.all_blind)},
+        "all_blind_by_body": tl.all_blind_by_body.iter().map(|(b, v)| json!({"body": b.as_str(), "stats": stats(v), "intervals": iv(v)})).collect::<Vec<_>>(),
+    })
+}
+
+fn three(v: [f64; 3], d: usize) -> String {
+    v.iter()
+        .map(|x| format!("{x:.d$}"))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// The mission study beside the paper's assumed gap.
+pub fn mission_text(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseResult>) -> String {
+    let mut s = timeline_text(sc, &st.timeline);
+    s.push('\n');
+    match &st.worst_tracker_moon {
+        Some((tr, i)) => s.push_str(&format!(
+            "Worst single-tracker Moon outage: {tr}, {:.1} min from {}; that tracker has {} Moon episodes (mean spacing {:.1} days), at most {} outages per episode, {} outages within 10% of the worst.\n",
+            i.duration_s() / 60.0,
+            epoch_at(sc, i.start_s),
+            st.tracker_moon_recurrence.episodes,
+            st.tracker_moon_recurrence.mean_episode_spacing_days.unwrap_or(0.0),
+            st.tracker_moon_recurrence.max_per_episode,
+            st.tracker_moon_recurrence.near_worst
+        )),
+        None => s.push_str("The Moon never blinds a tracker.\n"),
+    }
+    if st.all_blind.count > 0 {
+        s.push_str(&format!(
+            "All trackers blind at once: {} outages ({:.3} per orbit), worst {:.1} min from {}; {} episodes, {} outages within 10% of the worst. Blind by the Moon at once: {} outages, worst {:.1} min.\n",
+            st.all_blind.count,
+            st.all_blind.per_orbit,
+            st.all_blind.longest_s / 60.0,
+            epoch_at(sc, st.all_blind.longest_start_s),
+            st.all_blind_recurrence.episodes,
+            st.all_blind_recurrence.near_worst,
+            st.all_blind_moon.count,
+            st.all_blind_moon.longest_s / 60.0
+        ));
+    } else {
+        s.push_str("All trackers are never blind at once: the fused measurement is never lost.\n");
+    }
+    let (att, drift) = att_drift_3sigma(&st.covariance_real.result.peak_true_prior_sigma());
+    s.push_str(&format!(
+        "\nCovariance through the worst real outage ({} to {}, {} measurement):\n  peak 3-sigma attitude {} arcsec, drift {} deg/h\n",
+        epoch_at(sc, st.covariance_window.start_s),
+        epoch_at(sc, st.covariance_window.end_s),
+        match sc.covariance.measurement {
+            adkit::scenario::MeasurementMode::Fused => "fused",
+            adkit::scenario::MeasurementMode::PerTracker => "per-tracker",
+        },
+        three(att, 2),
+        three(drift, 4)
+    ));
+    if let Some(p) = paper_case {
+        let (pa, pd) = att_drift_3sigma(&p.result.peak_true_prior_sigma());
+        s.push_str(&format!(
+            "Covariance with the paper's assumed gaps (case {}):\n  peak 3-sigma attitude {} arcsec, drift {} deg/h\n",
+            p.name,
+            three(pa, 2),
+            three(pd, 4)
+        ));
+    }
+    s
+}
+
+/// JSON of the mission study.
+pub fn mission_json(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseResult>) -> Value {
+    let (att, drift) = att_drift_3sigma(&st.covariance_real.result.peak_true_prior_sigma());
+    let paper = paper_case.map(|p| {
+        let (a, d) = att_drift_3sigma(&p.result.peak_true_prior_sigma());
+        json!({"name": p.name, "peak_attitude_3sigma_arcsec": a, "peak_drift_3sigma_deg_per_hr": d})
+    });
+    json!({
+        "timeline": timeline_json(sc, &st.timeline),
+        "worst_tracker_moon_outage": st.worst_tracker_moon.as_ref().map(|(t, i)| json!({"tracker": t, "start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s(), "start_utc": epoch_at(sc, i.start_s)})),
+        "tracker_moon_recurrence": {
+            "episodes": st.tracker_moon_recurrence.episodes,
+            "mean_episode_spacing_days": st.tracker_moon_recurrence.mean_episode_spacing_days,
+            "max_per_episode": st.tracker_moon_recurrence.max_per_episode,
+            "near_worst": st.tracker_moon_recurrence.near_worst,
+        },
+        "all_blind": {"count": st.all_blind.count, "longest_s": st.all_blind.longest_s, "per_orbit": st.all_blind.per_orbit},
+        "all_blind_moon": {"count": st.all_blind_moon.count, "longest_s": st.all_blind_moon.longest_s},
+        "covariance_window": {"start_s": st.covariance_window.start_s, "end_s": st.covariance_window.end_s},
+        "real_outages": {"peak_attitude_3sigma_arcsec": att, "peak_drift_3sigma_deg_per_hr": drift},
+        "paper_assumed_gap": paper,
+    })
+}

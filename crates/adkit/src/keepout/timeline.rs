@@ -1,0 +1,225 @@
+//! Keep-out timelines over a dated mission: every interval in which each
+//! tracker is blinded by the Sun, the Moon (from the spacecraft, with its
+//! angular radius) or the Earth limb; the intervals in which all trackers
+//! are blind at once; availability, longest outage and outages per orbit.
+//!
+//! Intervals come from event finding: sampling at the scan step, then
+//! bisection of the signed margin on the exact geometry to a tolerance
+//! (1 ms), so they agree with dense sampling far below 0.1 s.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+
+use super::{intervals, Angles, Body, Interval, TrackerGeometry};
+use crate::attitude::dcm_eci_from_lvlh;
+use crate::ephem::{BodyDirection, SunMoonSource, MOON_RADIUS_KM};
+use crate::keepout::Snapshot;
+use crate::orbit::{OrbitError, Trajectory};
+
+/// A dated scene: a trajectory, LVLH hold with constant offsets, and a
+/// Sun/Moon source. The Moon direction is taken from the spacecraft when
+/// the source gives the Moon's position.
+pub struct DatedScene<'a> {
+    /// The orbit.
+    pub trajectory: &'a dyn Trajectory,
+    /// Constant body offsets from LVLH.
+    pub dcm_lvlh_from_body: Rotation3<f64>,
+    /// Sun and Moon, with `t_s` on the trajectory's time axis.
+    pub ephem: &'a dyn SunMoonSource,
+}
+
+impl DatedScene<'_> {
+    /// The geometry at `t_s`.
+    pub fn snapshot(&self, t_s: f64) -> Result<Snapshot, OrbitError> {
+        let (r, v) = self.trajectory.state_eci(t_s)?;
+        let moon = match self.ephem.moon_position_eci_km(t_s) {
+            Some(m) => {
+                let rel = m - r;
+                let d = rel.norm();
+                Some(BodyDirection {
+                    dir_eci: Unit::new_unchecked(rel / d),
+                    angular_radius_rad: (MOON_RADIUS_KM / d).asin(),
+                })
+            }
+            None => self.ephem.moon(t_s),
+        };
+        Ok(Snapshot {
+            r_eci_km: r,
+            dcm_eci_from_body: dcm_eci_from_lvlh(&r, &v) * self.dcm_lvlh_from_body,
+            sun_eci: self.ephem.sun_eci(t_s),
+            moon,
+        })
+    }
+}
+
+/// One tracker's blindness over the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerTimeline {
+    /// Tracker name.
+    pub tracker: String,
+    /// Per body, the violation intervals.
+    pub by_body: Vec<(Body, Vec<Interval>)>,
+    /// Union over bodies: when the tracker is blind.
+    pub blind: Vec<Interval>,
+}
+
+/// Summary statistics of a set of outage intervals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutageStats {
+    /// Fraction of the span without outage.
+    pub availability: f64,
+    /// Longest outage, s (0 if none).
+    pub longest_s: f64,
+    /// When the longest outage starts, s.
+    pub longest_start_s: f64,
+    /// Number of outages.
+    pub count: usize,
+    /// Outages per orbit.
+    pub per_orbit: f64,
+}
+
+impl OutageStats {
+    /// Statistics of `iv` over a span of `duration_s` with orbit period `period_s`.
+    pub fn of(iv: &[Interval], duration_s: f64, period_s: f64) -> Self {
+        let total: f64 = iv.iter().map(Interval::duration_s).sum();
+        let longest = iv
+            .iter()
+            .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()));
+        OutageStats {
+            availability: if duration_s > 0.0 {
+                1.0 - total / duration_s
+            } else {
+                1.0
+            },
+            longest_s: longest.map_or(0.0, Interval::duration_s),
+            longest_start_s: longest.map_or(0.0, |i| i.start_s),
+            count: iv.len(),
+            per_orbit: if duration_s > 0.0 {
+                iv.len() as f64 * period_s / duration_s
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The timeline of every tracker, and when all are blind at once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timeline {
+    /// Span, s from the trajectory's reference.
+    pub duration_s: f64,
+    /// Sampling step, s.
+    pub step_s: f64,
+    /// Per tracker.
+    pub trackers: Vec<TrackerTimeline>,
+    /// All trackers blind at once, any body.
+    pub all_blind: Vec<Interval>,
+    /// All trackers blind at once by the same body, per body.
+    pub all_blind_by_body: Vec<(Body, Vec<Interval>)>,
+}
+
+/// Scans a dated scene over `[0, duration_s]` at `step_s` for every tracker.
+pub fn timeline(
+    scene: &DatedScene,
+    trackers: &[TrackerGeometry],
+    duration_s: f64,
+    step_s: f64,
+    atmosphere_km: f64,
+    tolerance_s: f64,
+) -> Result<Timeline, OrbitError> {
+    let n = (duration_s / step_s).ceil() as usize + 1;
+    let bodies = [Body::Sun, Body::EarthLimb, Body::Moon];
+    // Per tracker, per body: the open interval start, and the finished intervals.
+    let mut open: Vec<[Option<f64>; 3]> = vec![[None; 3]; trackers.len()];
+    let mut done: Vec<[Vec<Interval>; 3]> = (0..trackers.len())
+        .map(|_| [Vec::new(), Vec::new(), Vec::new()])
+        .collect();
+    let mut prev: Vec<[Option<f64>; 3]> = vec![[None; 3]; trackers.len()];
+    let margin_at = |tr: &TrackerGeometry, body: Body, t: f64| -> f64 {
+        scene
+            .snapshot(t)
+            .ok()
+            .and_then(|s| Angles::at(tr, &s, atmosphere_km).margin(tr, body))
+            .unwrap_or(f64::NAN)
+    };
+    let mut t_prev = 0.0;
+    for k in 0..n {
+        let t = (k as f64 * step_s).min(duration_s);
+        let snap = scene.snapshot(t)?;
+        for (ti, tr) in trackers.iter().enumerate() {
+            let a = Angles::at(tr, &snap, atmosphere_km);
+            for (bi, body) in bodies.iter().enumerate() {
+                let Some(m) = a.margin(tr, *body) else {
+                    continue;
+                };
+                match prev[ti][bi] {
+                    None if m < 0.0 => open[ti][bi] = Some(t),
+                    Some(p) if p >= 0.0 && m < 0.0 => {
+                        open[ti][bi] = Some(super::bisect(
+                            &|x| margin_at(tr, *body, x),
+                            t_prev,
+                            t,
+                            tolerance_s,
+                        ));
+                    }
+                    Some(p) if p < 0.0 && m >= 0.0 => {
+                        let end =
+                            super::bisect(&|x| margin_at(tr, *body, x), t_prev, t, tolerance_s);
+                        done[ti][bi].push(Interval::new(open[ti][bi].take().unwrap_or(0.0), end));
+                    }
+                    _ => {}
+                }
+                prev[ti][bi] = Some(m);
+            }
+        }
+        t_prev = t;
+    }
+    let mut out = Vec::new();
+    for (ti, tr) in trackers.iter().enumerate() {
+        let mut by_body = Vec::new();
+        for (bi, body) in bodies.iter().enumerate() {
+            if let Some(s) = open[ti][bi] {
+                done[ti][bi].push(Interval::new(s, duration_s));
+            }
+            by_body.push((*body, std::mem::take(&mut done[ti][bi])));
+        }
+        let blind = intervals::union(
+            by_body
+                .iter()
+                .flat_map(|(_, v)| v.iter().copied())
+                .collect(),
+        );
+        out.push(TrackerTimeline {
+            tracker: tr.name.clone(),
+            by_body,
+            blind,
+        });
+    }
+    let all = |pick: &dyn Fn(&TrackerTimeline) -> Vec<Interval>| -> Vec<Interval> {
+        out.iter()
+            .skip(1)
+            .fold(out.first().map(pick).unwrap_or_default(), |acc, t| {
+                intervals::intersection(acc, pick(t))
+            })
+    };
+    let all_blind = all(&|t| t.blind.clone());
+    let all_blind_by_body = bodies
+        .iter()
+        .enumerate()
+        .map(|(bi, b)| (*b, all(&|t: &TrackerTimeline| t.by_body[bi].1.clone())))
+        .collect();
+    Ok(Timeline {
+        duration_s,
+        step_s,
+        trackers: out,
+        all_blind,
+        all_blind_by_body,
+    })
+}
+
+/// The unit vector from the spacecraft to the Moon at `t_s` (for tests and reports).
+pub fn moon_direction_from_spacecraft(
+    scene: &DatedScene,
+    t_s: f64,
+) -> Result<Option<Unit<Vector3<f64>>>, OrbitError> {
+    Ok(scene.snapshot(t_s)?.moon.map(|m| m.dir_eci))
+}
