@@ -463,3 +463,42 @@ fn report_is_atomic_and_refuses_foreign_folders() {
         .to_string_lossy()
         .starts_with('.')));
 }
+
+#[test]
+fn dated_keepout_and_mission() {
+    let o = adkit(&["keepout", "--start", "2026-04-10T00:00:00 UTC", "--end", "2026-04-12T00:00:00 UTC", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["trackers"].as_array().unwrap().len(), 2);
+    assert!(v["all_blind"]["intervals"].is_array());
+    let moon = &v["trackers"][1]["bodies"].as_array().unwrap().iter().find(|b| b["body"] == "moon").unwrap()["intervals"];
+    assert!(!moon.as_array().unwrap().is_empty(), "ST2 meets the Moon in this window");
+    let o = adkit(&["mission", "--set", "mission.duration_days=3", "--set", "mission.start=2026-04-10T00:00:00 UTC", "--set", "covariance.orbits=3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8(o.stdout).unwrap();
+    assert!(s.contains("Worst single-tracker Moon outage") && s.contains("paper's assumed gaps"), "{s}");
+}
+
+#[test]
+fn dated_bad_input() {
+    let e = |args: &[&str], needles: &[&str]| {
+        let o = adkit(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
+        }
+        assert!(!err.contains("panicked"));
+    };
+    e(&["keepout", "--start", "2026-02-30", "--end", "2026-03-02"], &["--start", "cannot parse epoch"]);
+    e(&["keepout", "--start", "2026-03-02", "--end", "2026-03-01"], &["empty or reversed"]);
+    e(&["keepout", "--start", "2026-03-02", "--end", "2026-03-02"], &["empty or reversed"]);
+    e(&["keepout", "--start", "2026-03-01", "--end", "2026-03-02", "--step", "0"], &["--step 0"]);
+    e(&["keepout", "--start", "2140-01-01", "--end", "2140-01-02"], &["mission.start", "outside the range"]);
+    // ISS TLE with its last checksum digit changed.
+    let l1 = "1 25544U 98067A   08264.51782528 -.00002182  00000-0 -11606-4 0  2927";
+    let l2 = "2 25544  51.6416 247.4627 0006703 130.5360 325.0288 15.72125391563538";
+    e(&["mission", "--set", &format!("mission.tle=[\"{l1}\", \"{l2}\"]")], &["mission.tle", "checksum"]);
+    let short = &l1[..60];
+    e(&["mission", "--set", &format!("mission.tle=[\"{short}\", \"{l2}\"]")], &["mission.tle"]);
+}

@@ -531,9 +531,11 @@ fn apply_override(doc: &mut DocumentMut, spec: &str) -> Result<(), ScenarioError
             "`{path}` is not a key path (dotted keys, e.g. orbit.altitude_km)"
         )));
     }
-    let new_value: Value = value_text
-        .parse()
-        .unwrap_or_else(|_| Value::from(value_text));
+    // TOML dates and times are kept as strings: epochs are parsed by hifitime.
+    let new_value: Value = match value_text.parse::<Value>() {
+        Ok(Value::Datetime(_)) | Err(_) => Value::from(value_text),
+        Ok(v) => v,
+    };
     let segments: Vec<&str> = path.split('.').collect();
     set_in_table(doc.as_table_mut(), &segments, "", new_value).map_err(err)
 }
