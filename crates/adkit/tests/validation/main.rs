@@ -1,7 +1,9 @@
 //! Validation tests against independent results. Modules mirror `src/`.
 mod covariance;
 mod ephem;
+mod filter;
 mod keepout;
 mod mission;
+mod montecarlo;
 mod orbit;
 mod scenario;

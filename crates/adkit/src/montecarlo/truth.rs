@@ -1,0 +1,137 @@
+//! Truth models: the exactly sampled Farrenkopf gyro and the star tracker.
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+use crate::filter::{renormalise_product, small_rotation};
+use crate::sensors::{GyroModel, TrackerNoise};
+
+#[inline]
+fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    Vector3::new(
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+    )
+}
+
+/// The gyro, sampled exactly (Crassidis & Markley's discrete form of the
+/// Farrenkopf model): over a period Δt,
+///
+/// ```text
+/// b_{k+1} = b_k + σu √Δt · N₁
+/// ω_meas  = (I + S + M) ω + ½ (b_k + b_{k+1}) + √(σv²/Δt + σu² Δt/12) · N₂
+/// ```
+///
+/// which is the exact average over the period of the continuous model
+/// `ω + b(t) + η_v(t)`, `ḃ = η_u` (the bridge term σu²Δt/12 is the part of
+/// the mean bias not explained by its end points). `S = diag(s)` and the
+/// off-diagonal `M` are drawn once per gyro (truth only).
+#[derive(Debug, Clone)]
+pub struct GyroSim {
+    omega_sensed: Vector3<f64>,
+    bias: Vector3<f64>,
+    rrw_step: f64,
+    noise: f64,
+    scale_misalignment: Matrix3<f64>,
+}
+
+impl GyroSim {
+    /// Draws, in this order, the initial bias `b₀ ~ N(0, σ_b0²)` (3), the
+    /// scale factors (3) and the misalignments `m_xy, m_xz, m_yx, m_yz,
+    /// m_zx, m_zy` (6), and prepares sampling at `model.sample_period_s` for
+    /// the constant true rate `omega_body`.
+    pub fn new<R: Rng + ?Sized>(model: &GyroModel, omega_body: &Vector3<f64>, rng: &mut R) -> Self {
+        let dt = model.sample_period_s;
+        let bias = normal3(rng) * model.initial_bias_sigma_rad_per_s;
+        let s = normal3(rng) * model.scale_factor_sigma;
+        let m: [f64; 6] = std::array::from_fn(|_| {
+            rng.sample::<f64, _>(StandardNormal) * model.misalignment_sigma_rad
+        });
+        let sm = Matrix3::new(s.x, m[0], m[1], m[2], s.y, m[3], m[4], m[5], s.z);
+        let (su, sv) = (model.rrw_rad_per_sqrt_s3, model.arw_rad_per_sqrt_s);
+        Self {
+            omega_sensed: omega_body + sm * omega_body,
+            bias,
+            rrw_step: su * dt.sqrt(),
+            noise: (sv * sv / dt + su * su * dt / 12.0).sqrt(),
+            scale_misalignment: sm,
+        }
+    }
+
+    /// The next sample: the measured rate averaged over one period, rad/s.
+    #[inline]
+    pub fn sample<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Vector3<f64> {
+        let b_next = self.bias + normal3(rng) * self.rrw_step;
+        let w = self.omega_sensed + (self.bias + b_next) * 0.5 + normal3(rng) * self.noise;
+        self.bias = b_next;
+        w
+    }
+
+    /// The true bias at the end of the last sample period, rad/s.
+    pub fn bias(&self) -> Vector3<f64> {
+        self.bias
+    }
+
+    /// The drawn `S + M`.
+    pub fn scale_misalignment(&self) -> Matrix3<f64> {
+        self.scale_misalignment
+    }
+}
+
+/// A star tracker: `q_meas = q_eci_from_body ⊗ q_body_from_tracker ⊗ δq(β)
+/// ⊗ δq(ν)`, β constant per run, ν white, both in tracker axes, with
+/// `δq(v) = [1, v/2]` normalised ([`small_rotation`]).
+#[derive(Debug, Clone)]
+pub struct TrackerSim {
+    q_bt_beta: UnitQuaternion<f64>,
+    sigma: Vector3<f64>,
+    beta: Vector3<f64>,
+}
+
+impl TrackerSim {
+    /// Draws β ~ N(0, bias_rad² I) (3 numbers, always drawn so the random
+    /// stream does not depend on `with_bias`), used only when `with_bias`.
+    pub fn new<R: Rng + ?Sized>(
+        dcm_body_from_tracker: &Matrix3<f64>,
+        noise: &TrackerNoise,
+        with_bias: bool,
+        rng: &mut R,
+    ) -> Self {
+        let draw = normal3(rng) * noise.bias_rad;
+        let beta = if with_bias { draw } else { Vector3::zeros() };
+        let q_bt = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            *dcm_body_from_tracker,
+        ));
+        Self {
+            q_bt_beta: q_bt * small_rotation(&beta),
+            sigma: Vector3::new(
+                noise.nea_cross_rad,
+                noise.nea_cross_rad,
+                noise.nea_about_boresight_rad,
+            ),
+            beta,
+        }
+    }
+
+    /// One measurement of the true attitude `q_eci_from_body`.
+    #[inline]
+    pub fn measure<R: Rng + ?Sized>(
+        &self,
+        q_eci_from_body: &UnitQuaternion<f64>,
+        rng: &mut R,
+    ) -> UnitQuaternion<f64> {
+        let nu = normal3(rng).component_mul(&self.sigma);
+        renormalise_product(
+            q_eci_from_body.quaternion()
+                * self.q_bt_beta.quaternion()
+                * small_rotation(&nu).quaternion(),
+        )
+    }
+
+    /// The drawn constant bias (zero when the truth has none), tracker axes.
+    pub fn bias(&self) -> Vector3<f64> {
+        self.beta
+    }
+}
