@@ -53,6 +53,59 @@ enum Command {
     /// ranked by its worst keep-out margin (Sun and Earth limb; the
     /// keep-out angles of the first tracker).
     Placement(PlacementArgs),
+    /// Monte Carlo: truth simulation plus the flight-style filter, many runs
+    /// in parallel, bit-reproducible from the seed; sample statistics and
+    /// NEES against the covariance analysis. `--shard K/N` runs a slice for a
+    /// batch scheduler; `adkit montecarlo merge DIR...` combines slices
+    /// exactly.
+    Montecarlo(MonteCarloArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct MonteCarloArgs {
+    #[command(subcommand)]
+    merge: Option<MonteCarloCommand>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Number of runs (default: montecarlo.runs of the scenario).
+    #[arg(long)]
+    runs: Option<u32>,
+    /// Campaign seed (default: montecarlo.seed). Run i uses a stream derived
+    /// from (seed, i) only.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Run only slice K of N (runs i with i mod N = K); needs --out.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// JSON to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write stats.json (mergeable), CSV, figures and JSON into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum MonteCarloCommand {
+    /// Combine shard folders into the result of one run of all the runs.
+    Merge {
+        /// Shard folders written by `adkit montecarlo --shard K/N --out DIR`.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// JSON to stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write the merged statistics, CSV, figures and JSON here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No messages.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -257,6 +310,24 @@ pub fn run(cli: Cli) -> Result<()> {
                 print_stdout(&adkit_report::mission::timeline_text(sc, &tl))
             }
         }
+        Command::Montecarlo(a) => match a.merge {
+            Some(MonteCarloCommand::Merge {
+                dirs,
+                json,
+                out,
+                quiet,
+            }) => crate::mc::merge_command(&dirs, json, out.as_deref(), quiet),
+            None => crate::mc::run_command(
+                a.scenario.scenario.as_deref(),
+                &a.scenario.set,
+                a.runs,
+                a.seed,
+                a.shard.as_deref(),
+                a.json,
+                a.out.as_deref(),
+                a.quiet,
+            ),
+        },
         Command::Placement(a) => {
             if !(a.grid_deg >= 0.5 && a.grid_deg <= 90.0) {
                 return Err(InputError(format!(
@@ -391,7 +462,7 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 /// Writes to stdout, treating a closed pipe as success.
-fn print_stdout(s: &str) -> Result<()> {
+pub fn print_stdout(s: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
     match out.write_all(s.as_bytes()).and_then(|_| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),

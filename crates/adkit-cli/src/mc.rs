@@ -1,12 +1,300 @@
-//! Monte Carlo glue for the CLI (filled in when the Monte Carlo engine lands).
+//! `adkit montecarlo`, its shards and merge, and the report's Monte Carlo section.
 
-use anyhow::Result;
+use std::path::{Path, PathBuf};
+
+use adkit::attitude::LvlhHold;
+use adkit::covariance::{CovarianceResult, CovarianceSetup};
+use adkit::montecarlo::stats::{MonteCarloStats, NeesCriteria};
+use adkit::montecarlo::RunPlan;
+use adkit::scenario::Scenario;
+use adkit_report::montecarlo::{
+    montecarlo_csv, montecarlo_figure, montecarlo_json, montecarlo_section, montecarlo_table,
+    McInputs,
+};
+use adkit_report::report::McSection;
+use adkit_report::OutputFile;
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::io::{load, write_outputs, InputError};
+
+/// How many runs' error histories are drawn in the figures.
+const SAMPLE_RUNS: u64 = 5;
+
+fn setup_and_profile(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
+    let mut setup = sc.covariance_setup(sc.montecarlo.case);
+    setup.duration_s = sc.montecarlo.duration_s;
+    setup.compute_budget = false;
+    let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
+    (setup, profile)
+}
+
+fn progress_bar(quiet: bool, runs: u64) -> ProgressBar {
+    let pb = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(runs), ProgressDrawTarget::stderr())
+    };
+    pb.set_style(
+        ProgressStyle::with_template(
+            "Monte Carlo {bar:30} {pos}/{len} runs ({elapsed}, eta {eta})",
+        )
+        .expect("template"),
+    );
+    pb
+}
+
+/// Runs (a shard of) the scenario's Monte Carlo.
+fn run_stats(
+    sc: &Scenario,
+    runs: u64,
+    seed: u64,
+    shard: (u64, u64),
+    quiet: bool,
+) -> Result<MonteCarloStats> {
+    let (setup, profile) = setup_and_profile(sc);
+    let n_here = (0..runs).filter(|i| i % shard.1 == shard.0).count() as u64;
+    let pb = progress_bar(quiet, n_here);
+    let tick = |n: usize| pb.set_position(n as u64);
+    let stats =
+        adkit::montecarlo::run_shard(&setup, &profile, runs, seed, shard.0, shard.1, Some(&tick))?;
+    pb.finish_and_clear();
+    Ok(stats)
+}
+
+/// The error histories of the first few runs (for the figures).
+fn sample_histories(sc: &Scenario, seed: u64, runs: u64) -> Result<Vec<(Vec<f64>, Vec<[f64; 6]>)>> {
+    let (setup, profile) = setup_and_profile(sc);
+    let plan = RunPlan::new(
+        &setup,
+        adkit::attitude::AttitudeProfile::q_eci_from_body(&profile, 0.0),
+    )?;
+    let mut out = Vec::new();
+    for r in 0..runs.min(SAMPLE_RUNS) {
+        let (mut ts, mut es) = (Vec::new(), Vec::new());
+        plan.simulate(seed, r, &mut |e| {
+            ts.push(e.t_s);
+            es.push(e.post_errors());
+        });
+        out.push((ts, es));
+    }
+    Ok(out)
+}
+
+fn predicted(sc: &Scenario) -> Result<CovarianceResult> {
+    Ok(adkit::covariance::run(&setup_and_profile(sc).0)?)
+}
+
+/// Builds the outputs of a complete (merged) Monte Carlo.
+fn finished_outputs(
+    sc: &Scenario,
+    stats: &MonteCarloStats,
+) -> Result<(serde_json::Value, String, Vec<OutputFile>, McSection)> {
+    let summary = stats.summary(&NeesCriteria::default());
+    let pred = predicted(sc)?;
+    let samples = sample_histories(sc, stats.seed, stats.runs_total)?;
+    let setup = setup_and_profile(sc).0;
+    let name = sc.covariance.cases[sc.montecarlo.case].name.clone();
+    let m = McInputs {
+        name: &name,
+        stats,
+        summary: &summary,
+        predicted: &pred,
+        samples: &samples,
+        period_s: sc.orbit.period_s(),
+        truth_has_bias: setup.truth_has_tracker_bias,
+    };
+    let json = montecarlo_json(&m);
+    let section = montecarlo_section(&m);
+    let mut text = montecarlo_table(&m).to_text();
+    text.push('\n');
+    text.push_str(&section.verdict);
+    text.push('\n');
+    let mut files = vec![montecarlo_csv(&m)];
+    for (stem, state) in [
+        ("mc_attitude_roll", 0),
+        ("mc_attitude_pitch", 1),
+        ("mc_drift_roll", 3),
+        ("mc_drift_pitch", 4),
+    ] {
+        let p = montecarlo_figure(&m, state);
+        files.push(OutputFile::text(
+            format!("{stem}.svg"),
+            adkit_report::plot::render_svg(&p, 1000, 560)?,
+        ));
+        files.push(OutputFile::binary(
+            format!("{stem}.png"),
+            adkit_report::plot::render_png(&p, 1000, 560)?,
+        ));
+    }
+    files.push(OutputFile::text(
+        "montecarlo.json",
+        serde_json::to_string_pretty(&json)? + "\n",
+    ));
+    Ok((json, text, files, section))
+}
+
+fn overconfidence_warning(json: &serde_json::Value) -> Option<String> {
+    let v = json["cases"][0]["nees"]["verdict"].as_str()?;
+    let above = json["cases"][0]["nees"]["fraction_above"]
+        .as_f64()
+        .unwrap_or(0.0);
+    (v == "Overconfident").then(|| {
+        format!("filter is overconfident: the truth model has an unestimated tracker bias (NEES above its 99% chi-square interval at {:.0}% of the epochs)", 100.0 * above)
+    })
+}
+
+/// Parses `K/N`.
+pub fn parse_shard(s: &str) -> Result<(u64, u64), InputError> {
+    let bad = || {
+        InputError(format!(
+            "--shard {s}: expected K/N with 0 <= K < N, e.g. 0/4"
+        ))
+    };
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u64, u64) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || k >= n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+/// `adkit montecarlo`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_command(
+    scenario: Option<&Path>,
+    sets: &[String],
+    runs: Option<u32>,
+    seed: Option<u64>,
+    shard: Option<&str>,
+    json_out: bool,
+    out: Option<&Path>,
+    quiet: bool,
+) -> Result<()> {
+    let loaded = load(scenario, sets)?;
+    let sc = &loaded.scenario;
+    let runs = u64::from(runs.unwrap_or(sc.montecarlo.runs));
+    if runs == 0 {
+        return Err(InputError("--runs 0: at least one run is needed".into()).into());
+    }
+    let seed = seed.unwrap_or(sc.montecarlo.seed);
+    let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
+    let stats = run_stats(sc, runs, seed, shard, quiet)?;
+    let mut files = vec![
+        OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
+        OutputFile::text("scenario.toml", loaded.document.clone()),
+    ];
+    if shard.1 > 1 {
+        // A shard: statistics to merge, no summary.
+        let dir = out.ok_or_else(|| {
+            InputError("--shard needs --out DIR for the shard's statistics".into())
+        })?;
+        write_outputs(dir, &files)?;
+        if !quiet {
+            eprintln!("adkit: shard {}/{} ({} runs) written to {}; combine with `adkit montecarlo merge DIR...`", shard.0, shard.1, stats.runs, dir.display());
+        }
+        return Ok(());
+    }
+    let (json, text, more, _) = finished_outputs(sc, &stats)?;
+    files.extend(more);
+    if let Some(dir) = out {
+        write_outputs(dir, &files)?;
+    }
+    if !quiet {
+        if let Some(w) = overconfidence_warning(&json) {
+            eprintln!("adkit: warning: {w}");
+        }
+    }
+    crate::cli::print_stdout(&if json_out {
+        serde_json::to_string_pretty(&json)? + "\n"
+    } else {
+        text
+    })
+}
+
+/// `adkit montecarlo merge DIR...`.
+pub fn merge_command(
+    dirs: &[PathBuf],
+    json_out: bool,
+    out: Option<&Path>,
+    quiet: bool,
+) -> Result<()> {
+    let mut merged: Option<(MonteCarloStats, String)> = None;
+    for d in dirs {
+        let read = |f: &str| {
+            std::fs::read_to_string(d.join(f)).map_err(|e| InputError(format!("{}: cannot read {f}: {e} (is it a shard folder of `adkit montecarlo --shard K/N --out DIR`?)", d.display())))
+        };
+        let stats: MonteCarloStats = serde_json::from_str(&read("stats.json")?).map_err(|e| {
+            InputError(format!(
+                "{}: stats.json is not Monte Carlo statistics: {e}",
+                d.display()
+            ))
+        })?;
+        let doc = read("scenario.toml")?;
+        match &mut merged {
+            None => merged = Some((stats, doc)),
+            Some((m, first_doc)) => {
+                if *first_doc != doc {
+                    return Err(InputError(format!(
+                        "{}: refusing to merge: it was run with a different scenario than {}",
+                        d.display(),
+                        dirs[0].display()
+                    ))
+                    .into());
+                }
+                m.merge(&stats)
+                    .map_err(|e| InputError(format!("{}: refusing to merge: {e}", d.display())))?;
+            }
+        }
+    }
+    let (stats, doc) =
+        merged.ok_or_else(|| InputError("merge needs at least one folder".into()))?;
+    if stats.shards.len() as u64 != stats.shard_count {
+        return Err(InputError(format!(
+            "refusing to merge: {} of {} shards given",
+            stats.shards.len(),
+            stats.shard_count
+        ))
+        .into());
+    }
+    let sc = adkit::scenario::load_scenario("merged shards' scenario.toml", &doc, &[])
+        .context("the shards' scenario")?
+        .scenario;
+    let (json, text, more, _) = finished_outputs(&sc, &stats)?;
+    if let Some(dir) = out {
+        let mut files = vec![
+            OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
+            OutputFile::text("scenario.toml", doc.clone()),
+        ];
+        files.extend(more);
+        write_outputs(dir, &files)?;
+    }
+    if !quiet {
+        if let Some(w) = overconfidence_warning(&json) {
+            eprintln!("adkit: warning: {w}");
+        }
+    }
+    crate::cli::print_stdout(&if json_out {
+        serde_json::to_string_pretty(&json)? + "\n"
+    } else {
+        text
+    })
+}
 
 /// The report's Monte Carlo section and an optional warning.
 pub fn report_section(
-    _sc: &adkit::scenario::Scenario,
-    _runs: Option<u32>,
-    _quiet: bool,
-) -> Result<Option<(adkit_report::report::McSection, Option<String>)>> {
-    Ok(None)
+    sc: &Scenario,
+    runs: Option<u32>,
+    quiet: bool,
+) -> Result<Option<(McSection, Option<String>)>> {
+    let runs = u64::from(runs.unwrap_or(sc.montecarlo.runs));
+    if runs == 0 {
+        return Ok(None);
+    }
+    let stats = run_stats(sc, runs, sc.montecarlo.seed, (0, 1), quiet)?;
+    let (json, _, _, section) = finished_outputs(sc, &stats)?;
+    Ok(Some((section, overconfidence_warning(&json))))
 }

@@ -466,17 +466,43 @@ fn report_is_atomic_and_refuses_foreign_folders() {
 
 #[test]
 fn dated_keepout_and_mission() {
-    let o = adkit(&["keepout", "--start", "2026-04-10T00:00:00 UTC", "--end", "2026-04-12T00:00:00 UTC", "--json"]);
+    let o = adkit(&[
+        "keepout",
+        "--start",
+        "2026-04-10T00:00:00 UTC",
+        "--end",
+        "2026-04-12T00:00:00 UTC",
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["trackers"].as_array().unwrap().len(), 2);
     assert!(v["all_blind"]["intervals"].is_array());
-    let moon = &v["trackers"][1]["bodies"].as_array().unwrap().iter().find(|b| b["body"] == "moon").unwrap()["intervals"];
-    assert!(!moon.as_array().unwrap().is_empty(), "ST2 meets the Moon in this window");
-    let o = adkit(&["mission", "--set", "mission.duration_days=3", "--set", "mission.start=2026-04-10T00:00:00 UTC", "--set", "covariance.orbits=3"]);
+    let moon = &v["trackers"][1]["bodies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["body"] == "moon")
+        .unwrap()["intervals"];
+    assert!(
+        !moon.as_array().unwrap().is_empty(),
+        "ST2 meets the Moon in this window"
+    );
+    let o = adkit(&[
+        "mission",
+        "--set",
+        "mission.duration_days=3",
+        "--set",
+        "mission.start=2026-04-10T00:00:00 UTC",
+        "--set",
+        "covariance.orbits=3",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let s = String::from_utf8(o.stdout).unwrap();
-    assert!(s.contains("Worst single-tracker Moon outage") && s.contains("paper's assumed gaps"), "{s}");
+    assert!(
+        s.contains("Worst single-tracker Moon outage") && s.contains("paper's assumed gaps"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -490,15 +516,135 @@ fn dated_bad_input() {
         }
         assert!(!err.contains("panicked"));
     };
-    e(&["keepout", "--start", "2026-02-30", "--end", "2026-03-02"], &["--start", "cannot parse epoch"]);
-    e(&["keepout", "--start", "2026-03-02", "--end", "2026-03-01"], &["empty or reversed"]);
-    e(&["keepout", "--start", "2026-03-02", "--end", "2026-03-02"], &["empty or reversed"]);
-    e(&["keepout", "--start", "2026-03-01", "--end", "2026-03-02", "--step", "0"], &["--step 0"]);
-    e(&["keepout", "--start", "2140-01-01", "--end", "2140-01-02"], &["mission.start", "outside the range"]);
+    e(
+        &["keepout", "--start", "2026-02-30", "--end", "2026-03-02"],
+        &["--start", "cannot parse epoch"],
+    );
+    e(
+        &["keepout", "--start", "2026-03-02", "--end", "2026-03-01"],
+        &["empty or reversed"],
+    );
+    e(
+        &["keepout", "--start", "2026-03-02", "--end", "2026-03-02"],
+        &["empty or reversed"],
+    );
+    e(
+        &[
+            "keepout",
+            "--start",
+            "2026-03-01",
+            "--end",
+            "2026-03-02",
+            "--step",
+            "0",
+        ],
+        &["--step 0"],
+    );
+    e(
+        &["keepout", "--start", "2140-01-01", "--end", "2140-01-02"],
+        &["mission.start", "outside the range"],
+    );
     // ISS TLE with its last checksum digit changed.
     let l1 = "1 25544U 98067A   08264.51782528 -.00002182  00000-0 -11606-4 0  2927";
     let l2 = "2 25544  51.6416 247.4627 0006703 130.5360 325.0288 15.72125391563538";
-    e(&["mission", "--set", &format!("mission.tle=[\"{l1}\", \"{l2}\"]")], &["mission.tle", "checksum"]);
+    e(
+        &[
+            "mission",
+            "--set",
+            &format!("mission.tle=[\"{l1}\", \"{l2}\"]"),
+        ],
+        &["mission.tle", "checksum"],
+    );
     let short = &l1[..60];
-    e(&["mission", "--set", &format!("mission.tle=[\"{short}\", \"{l2}\"]")], &["mission.tle"]);
+    e(
+        &[
+            "mission",
+            "--set",
+            &format!("mission.tle=[\"{short}\", \"{l2}\"]"),
+        ],
+        &["mission.tle"],
+    );
+}
+
+#[test]
+fn montecarlo_json_shards_and_merge() {
+    let d = tempfile::tempdir().unwrap();
+    let base = [
+        "montecarlo",
+        "--runs",
+        "8",
+        "--set",
+        "montecarlo.orbits=1",
+        "--quiet",
+    ];
+    let mut a = base.to_vec();
+    a.push("--json");
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = &v["cases"][0];
+    for k in [
+        "attitude_3sigma_arcsec",
+        "drift_3sigma_deg_per_hr",
+        "predicted_attitude_3sigma_arcsec",
+        "predicted_drift_3sigma_deg_per_hr",
+    ] {
+        assert_eq!(c[k].as_array().unwrap().len(), 3, "{k}");
+    }
+    assert_eq!(c["runs"], 8);
+    assert_eq!(c["seed"], 1);
+    assert!(c["nees"]["verdict"].is_string());
+    // Two shards merged give the single-process result exactly.
+    let mut dirs = Vec::new();
+    for k in 0..2 {
+        let dir = d.path().join(format!("shard{k}"));
+        let shard = format!("{k}/2");
+        let mut a = base.to_vec();
+        a.extend(["--shard", &shard, "--out", dir.to_str().unwrap()]);
+        assert!(adkit(&a).status.success());
+        dirs.push(dir.to_str().unwrap().to_string());
+    }
+    let o = adkit(&[
+        "montecarlo",
+        "merge",
+        &dirs[1],
+        &dirs[0],
+        "--json",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        String::from_utf8(o.stdout).unwrap(),
+        serde_json::to_string_pretty(&v).unwrap() + "\n"
+    );
+    // Refusals.
+    let o = adkit(&["montecarlo", "merge", &dirs[0], &dirs[0]]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("refusing to merge"));
+    let o = adkit(&["montecarlo", "merge", &dirs[0]]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("1 of 2 shards"));
+    let other = d.path().join("other");
+    let mut a = base.to_vec();
+    a.extend([
+        "--shard",
+        "1/2",
+        "--set",
+        "gyro.arw_deg_per_sqrt_s_3sigma=1e-5",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert!(adkit(&a).status.success());
+    let o = adkit(&["montecarlo", "merge", &dirs[0], other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("different scenario"), "{}", stderr(&o));
+    for (args, needle) in [
+        (vec!["montecarlo", "--runs", "0"], "at least one run"),
+        (vec!["montecarlo", "--shard", "2/2", "--out", "x"], "K/N"),
+        (vec!["montecarlo", "--shard", "a"], "K/N"),
+    ] {
+        let o = adkit(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
 }

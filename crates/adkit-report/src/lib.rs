@@ -9,6 +9,7 @@ pub mod covariance;
 pub mod ephem;
 pub mod keepout;
 pub mod mission;
+pub mod montecarlo;
 pub mod output;
 pub mod plot;
 pub mod report;

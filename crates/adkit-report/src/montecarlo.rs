@@ -1,0 +1,319 @@
+//! Monte Carlo tables, JSON, CSV and the error-sample figure.
+
+use adkit::covariance::CovarianceResult;
+use adkit::montecarlo::stats::{
+    chi_square_quantile, MonteCarloStats, MonteCarloSummary, NeesVerdict,
+};
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
+use serde_json::{json, Value};
+
+use crate::covariance::{att_drift_3sigma, AXES};
+use crate::plot::{Band, LinePlot, LineStyle, Series};
+use crate::report::McSection;
+use crate::table::{csv_columns, Table};
+use crate::OutputFile;
+
+/// Everything a Monte Carlo result needs to be reported.
+#[derive(Debug, Clone, Copy)]
+pub struct McInputs<'a> {
+    /// Case name.
+    pub name: &'a str,
+    /// Merged statistics.
+    pub stats: &'a MonteCarloStats,
+    /// Their summary.
+    pub summary: &'a MonteCarloSummary,
+    /// The covariance prediction for the same setup and run length.
+    pub predicted: &'a CovarianceResult,
+    /// A few runs' a-posteriori error histories: (epoch times, per-state errors).
+    pub samples: &'a [(Vec<f64>, Vec<[f64; 6]>)],
+    /// Orbit period, s (for the peak window).
+    pub period_s: f64,
+    /// Whether the truth has an unestimated tracker bias.
+    pub truth_has_bias: bool,
+}
+
+/// The 99 % interval of the ratio of a sample σ over the true σ for `n` runs:
+/// `√(χ²_{n−1}(p)/(n−1))` at p = 0.005 and 0.995 (Wilson–Hilferty quantiles).
+pub fn sigma_ratio_bounds(n: u64) -> (f64, f64) {
+    let k = (n.max(2) - 1) as f64;
+    let z = 2.575_829_303_548_900_4;
+    (
+        (chi_square_quantile(k, -z) / k).sqrt(),
+        (chi_square_quantile(k, z) / k).sqrt(),
+    )
+}
+
+fn verdict_words(m: &McInputs) -> String {
+    let v = m.summary.verdict;
+    let base = match v {
+        NeesVerdict::Consistent => "NEES is within its 99% chi-square interval: the filter's covariance is consistent with its errors.".to_string(),
+        NeesVerdict::Overconfident => format!(
+            "NEES is above its 99% chi-square interval at {:.0}% of the epochs: the filter is overconfident{}.",
+            100.0 * m.summary.fraction_above,
+            if m.truth_has_bias { " because the truth model has an unestimated tracker bias" } else { "" }
+        ),
+        NeesVerdict::Underconfident => format!("NEES is below its 99% chi-square interval at {:.0}% of the epochs: the filter is underconfident.", 100.0 * m.summary.fraction_below),
+    };
+    let (lo, hi) = sigma_ratio_bounds(m.stats.runs);
+    let pred = m.predicted.final_true_sigma();
+    let ratios: Vec<f64> = (0..6)
+        .map(|i| {
+            m.summary
+                .attitude_3sigma
+                .get(i)
+                .copied()
+                .unwrap_or_else(|| m.summary.drift_3sigma[i - 3])
+                / (3.0 * pred[i])
+        })
+        .collect();
+    let inside = ratios.iter().all(|r| (lo..=hi).contains(r));
+    format!(
+        "{base} Sample 3σ / predicted true-error 3σ at the end: {} (99% interval for {} runs: {lo:.2} to {hi:.2}); the covariance analysis is {}.",
+        ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(", "),
+        m.stats.runs,
+        if inside { "confirmed" } else { "NOT confirmed on every state" }
+    )
+}
+
+fn peak_prior_sample_3sigma(m: &McInputs) -> [f64; 6] {
+    let t_end = m.summary.epochs.last().map_or(0.0, |e| e.t_s);
+    let mut out = [0.0f64; 6];
+    for e in m
+        .summary
+        .epochs
+        .iter()
+        .filter(|e| e.t_s > t_end - m.period_s)
+    {
+        for i in 0..6 {
+            out[i] = out[i].max(e.prior_sigma3[i]);
+        }
+    }
+    out
+}
+
+/// The JSON object of `adkit montecarlo --json`.
+pub fn montecarlo_json(m: &McInputs) -> Value {
+    let s = m.summary;
+    let att = s.attitude_3sigma.map(rad_to_arcsec);
+    let drift = s.drift_3sigma.map(rad_per_s_to_deg_per_hr);
+    let pk = peak_prior_sample_3sigma(m);
+    let (pa, pd) = att_drift_3sigma(&m.predicted.final_true_sigma());
+    let (ppa, ppd) = att_drift_3sigma(&m.predicted.peak_true_prior_sigma());
+    let (fa, fd) = att_drift_3sigma(&m.predicted.final_filter_sigma());
+    let last = s.epochs.last();
+    let (lo, hi) = sigma_ratio_bounds(m.stats.runs);
+    json!({
+        "cases": [{
+            "name": m.name,
+            "runs": m.stats.runs,
+            "seed": m.stats.seed,
+            "attitude_3sigma_arcsec": att,
+            "drift_3sigma_deg_per_hr": drift,
+            "peak_attitude_3sigma_arcsec": [rad_to_arcsec(pk[0]), rad_to_arcsec(pk[1]), rad_to_arcsec(pk[2])],
+            "peak_drift_3sigma_deg_per_hr": [rad_per_s_to_deg_per_hr(pk[3]), rad_per_s_to_deg_per_hr(pk[4]), rad_per_s_to_deg_per_hr(pk[5])],
+            "mean_attitude_error_arcsec": last.map(|e| [rad_to_arcsec(e.mean[0]), rad_to_arcsec(e.mean[1]), rad_to_arcsec(e.mean[2])]),
+            "predicted_attitude_3sigma_arcsec": pa,
+            "predicted_drift_3sigma_deg_per_hr": pd,
+            "predicted_peak_attitude_3sigma_arcsec": ppa,
+            "predicted_peak_drift_3sigma_deg_per_hr": ppd,
+            "filter_attitude_3sigma_arcsec": fa,
+            "filter_drift_3sigma_deg_per_hr": fd,
+            "sigma_ratio_99_interval": [lo, hi],
+            "nees": {
+                "final_mean": last.map(|e| e.nees),
+                "final_bounds_99": last.map(|e| [e.nees_bounds.0, e.nees_bounds.1]),
+                "fraction_above": s.fraction_above,
+                "fraction_below": s.fraction_below,
+                "verdict": format!("{:?}", s.verdict),
+            },
+            "verdict": verdict_words(m),
+            "failures": m.stats.failures.len(),
+        }],
+    })
+}
+
+/// Per-state table: measured vs predicted.
+pub fn montecarlo_table(m: &McInputs) -> Table {
+    let s = m.summary;
+    let pred = m.predicted.final_true_sigma();
+    let (lo, hi) = sigma_ratio_bounds(m.stats.runs);
+    let mut t = Table::new(
+        format!(
+            "Monte Carlo ({} runs, seed {}) against the covariance analysis, end of run, 3-sigma",
+            m.stats.runs, m.stats.seed
+        ),
+        &[
+            "state",
+            "Monte Carlo",
+            "predicted (true error)",
+            "ratio",
+            "within 99%",
+        ],
+    );
+    for i in 0..6 {
+        let (mc, pr, unit) = if i < 3 {
+            (
+                rad_to_arcsec(s.attitude_3sigma[i]),
+                rad_to_arcsec(3.0 * pred[i]),
+                "arcsec",
+            )
+        } else {
+            (
+                rad_per_s_to_deg_per_hr(s.drift_3sigma[i - 3]),
+                rad_per_s_to_deg_per_hr(3.0 * pred[i]),
+                "deg/h",
+            )
+        };
+        let r = mc / pr;
+        t.row(vec![
+            format!(
+                "{} {}",
+                if i < 3 { "attitude" } else { "drift" },
+                AXES[i % 3]
+            ),
+            format!("{mc:.4} {unit}"),
+            format!("{pr:.4} {unit}"),
+            format!("{r:.3}"),
+            if (lo..=hi).contains(&r) {
+                "PASS".into()
+            } else {
+                "FAIL".into()
+            },
+        ]);
+    }
+    t.notes.push(format!(
+        "99% interval of the ratio for {} runs: {lo:.3} to {hi:.3}.",
+        m.stats.runs
+    ));
+    t
+}
+
+/// Per-epoch CSV of the statistics.
+pub fn montecarlo_csv(m: &McInputs) -> OutputFile {
+    let e = &m.summary.epochs;
+    let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
+    let mut header = vec!["time_s".to_string()];
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    for (i, ax) in AXES.iter().enumerate() {
+        header.push(format!("mean_attitude_{ax}_arcsec"));
+        cols.push(e.iter().map(|x| rad_to_arcsec(x.mean[i])).collect());
+        header.push(format!("sample_attitude_{ax}_3sigma_arcsec"));
+        cols.push(e.iter().map(|x| rad_to_arcsec(x.sigma3[i])).collect());
+        header.push(format!("predicted_attitude_{ax}_3sigma_arcsec"));
+        cols.push(
+            m.predicted
+                .epochs
+                .iter()
+                .map(|x| rad_to_arcsec(3.0 * x.true_post[i].max(0.0).sqrt()))
+                .collect(),
+        );
+    }
+    for (i, ax) in AXES.iter().enumerate() {
+        header.push(format!("mean_drift_{ax}_deg_per_hr"));
+        cols.push(
+            e.iter()
+                .map(|x| rad_per_s_to_deg_per_hr(x.mean[i + 3]))
+                .collect(),
+        );
+        header.push(format!("sample_drift_{ax}_3sigma_deg_per_hr"));
+        cols.push(
+            e.iter()
+                .map(|x| rad_per_s_to_deg_per_hr(x.sigma3[i + 3]))
+                .collect(),
+        );
+        header.push(format!("predicted_drift_{ax}_3sigma_deg_per_hr"));
+        cols.push(
+            m.predicted
+                .epochs
+                .iter()
+                .map(|x| rad_per_s_to_deg_per_hr(3.0 * x.true_post[i + 3].max(0.0).sqrt()))
+                .collect(),
+        );
+    }
+    header.push("nees_mean".into());
+    cols.push(e.iter().map(|x| x.nees).collect());
+    header.push("nees_lower_99".into());
+    cols.push(e.iter().map(|x| x.nees_bounds.0).collect());
+    header.push("nees_upper_99".into());
+    cols.push(e.iter().map(|x| x.nees_bounds.1).collect());
+    let mut refs: Vec<&[f64]> = vec![&t];
+    refs.extend(cols.iter().map(Vec::as_slice));
+    OutputFile::text(
+        format!("montecarlo_{}.csv", m.name),
+        csv_columns(&header, &refs, "adkit Monte Carlo statistics per update epoch (a posteriori); predicted = covariance analysis true error"),
+    )
+}
+
+/// Error samples of a few runs, the Monte Carlo ±3σ envelope and the
+/// predicted ±3σ, for one state.
+pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
+    let (conv, unit, what): (fn(f64) -> f64, &str, &str) = if state < 3 {
+        (rad_to_arcsec, "arcsec", "attitude")
+    } else {
+        (rad_per_s_to_deg_per_hr, "deg/h", "drift")
+    };
+    let mut p = LinePlot::new(
+        format!(
+            "Monte Carlo {what} error, {} ({} runs) against the predicted 3-sigma",
+            AXES[state % 3],
+            m.stats.runs
+        ),
+        "time [min]",
+        format!("{what} error, estimate minus truth [{unit}]"),
+    );
+    let t: Vec<f64> = m.summary.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    p.push_band(Band::new(
+        "Monte Carlo mean ± sample 3-sigma",
+        t.clone(),
+        m.summary
+            .epochs
+            .iter()
+            .map(|e| conv(e.mean[state] - e.sigma3[state]))
+            .collect(),
+        m.summary
+            .epochs
+            .iter()
+            .map(|e| conv(e.mean[state] + e.sigma3[state]))
+            .collect(),
+    ));
+    for (k, (ts, errs)) in m.samples.iter().enumerate() {
+        p.push_series(Series::new(
+            format!("run {k}"),
+            ts.iter().map(|x| x / 60.0).collect(),
+            errs.iter().map(|e| conv(e[state])).collect(),
+        ));
+    }
+    let pt: Vec<f64> = m.predicted.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    let ps: Vec<f64> = m
+        .predicted
+        .epochs
+        .iter()
+        .map(|e| conv(3.0 * e.true_post[state].max(0.0).sqrt()))
+        .collect();
+    p.push_series(
+        Series::new("predicted +3-sigma (covariance)", pt.clone(), ps.clone())
+            .with_style(LineStyle::Dashed),
+    );
+    p.push_series(
+        Series::new("predicted -3-sigma", pt, ps.iter().map(|x| -x).collect())
+            .with_style(LineStyle::Dashed),
+    );
+    p
+}
+
+/// The report's Monte Carlo section.
+pub fn montecarlo_section(m: &McInputs) -> McSection {
+    McSection {
+        json: montecarlo_json(m),
+        tables: vec![montecarlo_table(m)],
+        figures: vec![
+            (
+                format!("mc_attitude_roll_{}", m.name),
+                montecarlo_figure(m, 0),
+            ),
+            (format!("mc_drift_roll_{}", m.name), montecarlo_figure(m, 3)),
+        ],
+        verdict: verdict_words(m),
+        csv: vec![montecarlo_csv(m)],
+    }
+}
