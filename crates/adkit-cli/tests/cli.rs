@@ -581,6 +581,7 @@ fn montecarlo_json_shards_and_merge() {
     a.push("--json");
     let o = adkit(&a);
     assert!(o.status.success(), "{}", stderr(&o));
+    let single = String::from_utf8(o.stdout.clone()).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let c = &v["cases"][0];
     for k in [
@@ -615,7 +616,8 @@ fn montecarlo_json_shards_and_merge() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         String::from_utf8(o.stdout).unwrap(),
-        serde_json::to_string_pretty(&v).unwrap() + "\n"
+        single,
+        "merged == single process, to the last digit"
     );
     // Refusals.
     let o = adkit(&["montecarlo", "merge", &dirs[0], &dirs[0]]);
