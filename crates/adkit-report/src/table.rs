@@ -125,7 +125,7 @@ mod tests {
         t.row(vec!["x".into(), "1.0".into()]);
         t.row(vec!["longer".into(), "22.5".into()]);
         let s = t.to_text();
-        assert!(s.contains("x          1.0\n"), "{s}");
+        assert!(s.contains("\nx        1.0\n"), "{s}");
         assert!(t.to_markdown().contains("| longer | 22.5 |"));
         let c = csv_columns(
             &["t_s".into(), "v".into()],
