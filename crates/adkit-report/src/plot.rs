@@ -1130,35 +1130,6 @@ mod tests {
         render_svg(&tiny, 300, 200).unwrap();
     }
 
-    /// Writes /tmp/plot_example.png (run with `--ignored`).
-    #[test]
-    #[ignore]
-    fn write_example_png() {
-        let png = render_png(&sample_plot(), 1000, 560).unwrap();
-        std::fs::write("/tmp/plot_example.png", png).unwrap();
-        let svg = render_svg(&sample_plot(), 1000, 560).unwrap();
-        std::fs::write("/tmp/plot_example.svg", svg).unwrap();
-        // Busy plot: no free corner, every line style.
-        let xs: Vec<f64> = (0..200).map(|i| f64::from(i) * 0.1).collect();
-        let mut p = LinePlot::new("Busy", "t [s]", "v [m/s]");
-        let styles = [
-            LineStyle::Solid,
-            LineStyle::Dashed,
-            LineStyle::DashDot,
-            LineStyle::Dotted,
-            LineStyle::Points,
-        ];
-        for (k, st) in styles.into_iter().enumerate() {
-            let ys = xs
-                .iter()
-                .map(|x| (x * (1.0 + k as f64 * 0.3)).sin() * 4.0)
-                .collect();
-            p.push_series(Series::new(format!("{st:?}"), xs.clone(), ys).with_style(st));
-        }
-        p.push_hline(HLine::new(3.0, "limit"));
-        let png = render_png(&p, 1000, 560).unwrap();
-        std::fs::write("/tmp/plot_example2.png", png).unwrap();
-    }
 
     #[test]
     fn clipping_and_ranges() {
