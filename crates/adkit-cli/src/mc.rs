@@ -63,7 +63,11 @@ fn run_stats(
 }
 
 /// The error histories of the first few runs (for the figures).
-fn sample_histories(sc: &Scenario, seed: u64, runs: u64) -> Result<Vec<(Vec<f64>, Vec<[f64; 6]>)>> {
+fn sample_histories(
+    sc: &Scenario,
+    seed: u64,
+    runs: u64,
+) -> Result<Vec<adkit_report::montecarlo::ErrorHistory>> {
     let (setup, profile) = setup_and_profile(sc);
     let plan = RunPlan::new(
         &setup,

@@ -13,6 +13,9 @@ use crate::report::McSection;
 use crate::table::{csv_columns, Table};
 use crate::OutputFile;
 
+/// One run's a-posteriori error history: epoch times and per-state errors.
+pub type ErrorHistory = (Vec<f64>, Vec<[f64; 6]>);
+
 /// Everything a Monte Carlo result needs to be reported.
 #[derive(Debug, Clone, Copy)]
 pub struct McInputs<'a> {
@@ -25,7 +28,7 @@ pub struct McInputs<'a> {
     /// The covariance prediction for the same setup and run length.
     pub predicted: &'a CovarianceResult,
     /// A few runs' a-posteriori error histories: (epoch times, per-state errors).
-    pub samples: &'a [(Vec<f64>, Vec<[f64; 6]>)],
+    pub samples: &'a [ErrorHistory],
     /// Orbit period, s (for the peak window).
     pub period_s: f64,
     /// Whether the truth has an unestimated tracker bias.
@@ -84,8 +87,8 @@ fn peak_prior_sample_3sigma(m: &McInputs) -> [f64; 6] {
         .iter()
         .filter(|e| e.t_s > t_end - m.period_s)
     {
-        for i in 0..6 {
-            out[i] = out[i].max(e.prior_sigma3[i]);
+        for (o, v) in out.iter_mut().zip(e.prior_sigma3) {
+            *o = o.max(v);
         }
     }
     out
