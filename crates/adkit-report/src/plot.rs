@@ -1130,7 +1130,6 @@ mod tests {
         render_svg(&tiny, 300, 200).unwrap();
     }
 
-
     #[test]
     fn clipping_and_ranges() {
         let s = Series::new("s", vec![0.0, 1.0, 2.0], vec![0.0, 10.0, 0.0]);
