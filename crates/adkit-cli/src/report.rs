@@ -38,13 +38,16 @@ pub fn run(
     let pb = stage(quiet, "covariance analysis");
     let covariance = adkit::covariance::analyse_scenario(sc)?;
     pb.finish_and_clear();
-    let mut warnings = Vec::new();
-    if sc.covariance_setup(0).truth_has_tracker_bias {
-        warnings.push("filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string());
-    }
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
-    if let Some(w) = montecarlo.as_ref().and_then(|m| m.1.clone()) {
-        warnings.push(w);
+    let mut warnings = Vec::new();
+    match &montecarlo {
+        // The Monte Carlo's NEES test says it with evidence.
+        Some((_, Some(w))) => warnings.push(w.clone()),
+        Some((_, None)) => {}
+        None if sc.covariance_setup(0).truth_has_tracker_bias => warnings.push(
+            "filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string(),
+        ),
+        None => {}
     }
     let inputs = adkit_report::report::ReportInputs {
         sc,

@@ -301,6 +301,12 @@ pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
         Series::new("predicted -3-sigma", pt, ps.iter().map(|x| -x).collect())
             .with_style(LineStyle::Dashed),
     );
+    // Scale to the steady state: the start-up transient (and a gap at the
+    // start) would otherwise flatten everything after it.
+    let top = ps[ps.len() / 10..].iter().copied().fold(0.0, f64::max);
+    if top > 0.0 {
+        p = p.with_y_range(-1.8 * top, 1.8 * top);
+    }
     p
 }
 
