@@ -57,3 +57,45 @@
 //!     the Earth disk.
 //! 12. **Time** in the library is seconds since the scenario's reference
 //!     (the ascending node in seasonal mode).
+
+#[cfg(test)]
+mod tests {
+    //! Worked examples of the quaternion convention (points 7-9).
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+    #[test]
+    fn val_hamilton_active_worked_example() {
+        // Hamilton: i·j = k (Shuster's convention would give i·j = −k).
+        let i = Quaternion::new(0.0, 1.0, 0.0, 0.0);
+        let j = Quaternion::new(0.0, 0.0, 1.0, 0.0);
+        assert_eq!(i * j, Quaternion::new(0.0, 0.0, 0.0, 1.0));
+        // Active: a +90° turn about z, [w, x, y, z] = [cos 45°, 0, 0, sin 45°],
+        // takes the x axis to the y axis.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let q_a_from_b = UnitQuaternion::from_quaternion(Quaternion::new(h, 0.0, 0.0, h));
+        assert!((q_a_from_b * Vector3::x() - Vector3::y()).norm() < 1e-15);
+        // Destination-first composition reads as a product.
+        let q_b_from_c = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.3);
+        let v_c = Vector3::new(0.2, -0.4, 0.9);
+        assert!(((q_a_from_b * q_b_from_c) * v_c - q_a_from_b * (q_b_from_c * v_c)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn val_error_quaternion_worked_example() {
+        // q_true = q_est ⊗ δq with δq a 10″ turn about body x: the error is in
+        // body axes, recovered as 2·vec(q_est* ⊗ q_true), and the reported
+        // estimate-minus-truth error is its negative.
+        let q_est = UnitQuaternion::from_euler_angles(0.4, -1.1, 2.0);
+        let dtheta = Vector3::new(crate::units::arcsec_to_rad(10.0), 0.0, 0.0);
+        let q_true = q_est * UnitQuaternion::from_scaled_axis(dtheta);
+        let d = q_est.inverse() * q_true;
+        // (2 sin(θ/2) differs from θ by θ³/24 ≈ 5e-15 rad here.)
+        assert!((2.0 * d.imag() - dtheta).norm() < 1e-13);
+        let e = crate::montecarlo::estimate_errors(&q_est, &Vector3::zeros(), &q_true, &Vector3::zeros());
+        assert!((Vector3::new(e[0], e[1], e[2]) + dtheta).norm() < 1e-13);
+        // The same error seen in ECI is the body error rotated by the attitude.
+        let v_body = Vector3::new(0.0, 1.0, 0.0);
+        let seen = q_true * v_body - q_est * v_body;
+        assert!((seen - q_est * dtheta.cross(&v_body)).norm() < 1e-9 * dtheta.norm());
+    }
+}
