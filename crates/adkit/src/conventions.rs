@@ -96,6 +96,7 @@ mod tests {
         // The same error seen in ECI is the body error rotated by the attitude.
         let v_body = Vector3::new(0.0, 1.0, 0.0);
         let seen = q_true * v_body - q_est * v_body;
-        assert!((seen - q_est * dtheta.cross(&v_body)).norm() < 1e-9 * dtheta.norm());
+        // First order in δθ: the second-order term is |δθ|²/2.
+        assert!((seen - q_est * dtheta.cross(&v_body)).norm() < dtheta.norm().powi(2));
     }
 }
