@@ -47,7 +47,7 @@ enum Command {
     /// trackers are blind at once), the worst real lunar outage and how
     /// often it recurs, and the covariance through it beside the paper's
     /// assumed 25-minute gaps.
-    Mission(AnalysisArgs),
+    Mission(MissionArgs),
     /// Search for star-tracker placements: every boresight on a grid of
     /// body-frame directions, scanned over every attitude case and season,
     /// ranked by its worst keep-out margin (Sun and Earth limb; the
@@ -59,6 +59,75 @@ enum Command {
     /// batch scheduler; `adkit montecarlo merge DIR...` combines slices
     /// exactly.
     Montecarlo(MonteCarloArgs),
+    /// Run the flight-style attitude filter (MEKF) over recorded gyro and
+    /// star-tracker files; the estimate, bias and 3-sigma at every update.
+    #[command(long_about = FILTER_LONG_ABOUT)]
+    Filter(FilterArgs),
+}
+
+const FILTER_LONG_ABOUT: &str = "\
+Run the flight-style attitude filter (MEKF) over recorded gyro and
+star-tracker files; the estimate, bias and 3-sigma at every update.
+
+The filter is the one of `adkit montecarlo`, configured from the scenario's
+first covariance case: gyro noise and initial bias sigma ([gyro]), update
+interval, window policy, measurement mode and initial attitude sigma
+([filter]), and the tracker noise ([fused_measurement], or each tracker's
+noise keys and mounting in per-tracker mode). It initialises from the first
+tracker sample with a zero bias estimate. Gyro and tracker rows are merged by
+time (gyro first on equal times). Tracker rows before the first gyro sample
+are not used.
+
+Gyro CSV (the average body rate over the gyro period that ends at time_s,
+body axes):
+
+  time_s,wx_rad_per_s,wy_rad_per_s,wz_rad_per_s
+  0.25,0.0000012,-0.0010640,0.0000008
+
+Tracker CSV (tracker: \"fused\" when filter.measurement = \"fused\", else a
+tracker name of the scenario; the quaternion is q_eci_from_tracker, which for
+\"fused\" is the body attitude q_eci_from_body; Hamilton, scalar first):
+
+  time_s,tracker,qw,qx,qy,qz
+  0.5,fused,0.7071,0.0,0.7071,0.0
+
+Lines starting with # are comments. Timestamps must increase strictly within
+each file; quaternions must have unit norm within 1e-3 (they are then
+normalised).
+
+Output, estimate.csv: one row per update epoch (window end), the state after
+the update; q = q_eci_from_body estimate, scalar first; 3-sigma from the
+filter's covariance; channels_used names the channels that updated (joined
+by +), or none when the window had no usable samples and only propagated:
+
+  time_s,qw,qx,qy,qz,bias_x_deg_per_hr,bias_y_deg_per_hr,bias_z_deg_per_hr,
+  attitude_roll_3sigma_arcsec,attitude_pitch_3sigma_arcsec,
+  attitude_yaw_3sigma_arcsec,bias_x_3sigma_deg_per_hr,
+  bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used
+
+Without --out the CSV goes to stdout; with --out DIR it is written to
+DIR/estimate.csv and a one-line summary of the final estimate is printed.
+Bad input (unreadable files, malformed rows, unknown tracker names, a
+non-unit quaternion) exits with code 2 naming the file and line, and nothing
+is written.
+
+Example: adkit filter --gyro examples/filter/gyro.csv \\
+  --tracker examples/filter/tracker.csv \\
+  --scenario examples/filter/scenario.toml --out filter-out";
+
+#[derive(Debug, Args)]
+struct FilterArgs {
+    /// Gyro CSV: time_s,wx_rad_per_s,wy_rad_per_s,wz_rad_per_s.
+    #[arg(long, value_name = "G.csv")]
+    gyro: PathBuf,
+    /// Tracker CSV: time_s,tracker,qw,qx,qy,qz (tracker = fused or a tracker name).
+    #[arg(long, value_name = "T.csv")]
+    tracker: PathBuf,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Write DIR/estimate.csv and print a one-line summary instead of the CSV.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -180,6 +249,16 @@ fn parse_duration_s(s: &str) -> Result<f64, InputError> {
         return Err(InputError(format!("--step {s}: must be greater than zero")));
     }
     Ok(v * scale)
+}
+
+#[derive(Debug, Args)]
+struct MissionArgs {
+    #[command(flatten)]
+    analysis: AnalysisArgs,
+    /// Also run this many Monte Carlo runs through the worst real outage
+    /// (with the timeline's outages) and check the covariance there.
+    #[arg(long, default_value_t = 0)]
+    runs: u32,
 }
 
 /// Arguments shared by the analysis commands.
@@ -354,6 +433,8 @@ pub fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Mission(a) => {
+            let a_runs = a.runs;
+            let a = a.analysis;
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
             if sc.mission.is_none() {
@@ -369,7 +450,14 @@ pub fn run(cli: Cli) -> Result<()> {
                 .iter()
                 .find(|c| c.name == "lunar-gap")
                 .or(paper.last());
-            let j = adkit_report::mission::mission_json(sc, &st, paper_case);
+            let mut j = adkit_report::mission::mission_json(sc, &st, paper_case);
+            let mc_text = if a_runs > 0 {
+                let (mj, mt) = crate::mc::mission_montecarlo(sc, &st, a_runs, a.json)?;
+                j["montecarlo"] = mj;
+                mt
+            } else {
+                String::new()
+            };
             if let Some(dir) = &a.out {
                 write_outputs(
                     dir,
@@ -382,7 +470,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.json {
                 print_stdout(&(serde_json::to_string_pretty(&j)? + "\n"))
             } else {
-                print_stdout(&adkit_report::mission::mission_text(sc, &st, paper_case))
+                print_stdout(&(adkit_report::mission::mission_text(sc, &st, paper_case) + &mc_text))
             }
         }
         Command::Keepout(a) => {
@@ -430,6 +518,13 @@ pub fn run(cli: Cli) -> Result<()> {
                 print_stdout(&adkit_report::ephem::ephem_text(&epochs))
             }
         }
+        Command::Filter(a) => crate::filter_cmd::run(
+            &a.gyro,
+            &a.tracker,
+            a.scenario.scenario.as_deref(),
+            &a.scenario.set,
+            a.out.as_deref(),
+        ),
         Command::Report(a) => crate::report::run(
             a.scenario.scenario.as_deref(),
             &a.scenario.set,

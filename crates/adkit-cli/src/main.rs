@@ -4,8 +4,10 @@
 //! `adkit-report`.
 
 mod cli;
+mod filter_cmd;
 mod io;
 mod mc;
+mod measurements;
 mod report;
 
 use std::process::ExitCode;

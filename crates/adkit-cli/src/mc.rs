@@ -302,3 +302,40 @@ pub fn report_section(
     let (json, _, _, section) = finished_outputs(sc, &stats)?;
     Ok(Some((section, overconfidence_warning(&json))))
 }
+
+/// A Monte Carlo through a mission study's worst real outage, against the
+/// covariance analysis of the same window.
+pub fn mission_montecarlo(
+    sc: &Scenario,
+    st: &adkit::mission::MissionStudy,
+    runs: u32,
+    quiet: bool,
+) -> Result<(serde_json::Value, String)> {
+    let runs = u64::from(runs);
+    let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
+    let pb = progress_bar(quiet, runs);
+    let tick = |n: usize| pb.set_position(n as u64);
+    let stats = adkit::montecarlo::run(
+        &st.window_setup,
+        &profile,
+        runs,
+        sc.montecarlo.seed,
+        Some(&tick),
+    )?;
+    pb.finish_and_clear();
+    let summary = stats.summary(&NeesCriteria::default());
+    let m = McInputs {
+        name: "real-outages",
+        stats: &stats,
+        summary: &summary,
+        predicted: &st.covariance_real.result,
+        samples: &[],
+        period_s: sc.orbit.period_s(),
+        truth_has_bias: st.window_setup.truth_has_tracker_bias,
+    };
+    let text = format!(
+        "\nMonte Carlo through the same window:\n{}\n",
+        montecarlo_table(&m).to_text()
+    );
+    Ok((montecarlo_json(&m), text))
+}

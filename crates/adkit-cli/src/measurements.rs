@@ -28,6 +28,8 @@ use crate::io::InputError;
 /// One gyro sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GyroRow {
+    /// Line number in the file (1-based).
+    pub line: usize,
     /// Time, s.
     pub t_s: f64,
     /// Average body rate over the preceding period, rad/s.
@@ -37,6 +39,8 @@ pub struct GyroRow {
 /// One tracker sample.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerRow {
+    /// Line number in the file (1-based).
+    pub line: usize,
     /// Time, s.
     pub t_s: f64,
     /// Tracker name or `fused`.
@@ -50,18 +54,40 @@ pub const GYRO_HEADER: &str = "time_s,wx_rad_per_s,wy_rad_per_s,wz_rad_per_s";
 /// Header of the tracker file.
 pub const TRACKER_HEADER: &str = "time_s,tracker,qw,qx,qy,qz";
 
-fn rows<'a>(path: &Path, text: &'a str, header: &str) -> Result<Vec<(usize, Vec<&'a str>)>, InputError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (hl, h) = lines.next().ok_or_else(|| InputError(format!("{}: empty file; expected the header {header}", path.display())))?;
+fn rows<'a>(
+    path: &Path,
+    text: &'a str,
+    header: &str,
+) -> Result<Vec<(usize, Vec<&'a str>)>, InputError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (hl, h) = lines.next().ok_or_else(|| {
+        InputError(format!(
+            "{}: empty file; expected the header {header}",
+            path.display()
+        ))
+    })?;
     if h.trim().replace(' ', "") != header {
-        return Err(InputError(format!("{}:{}: header is \"{}\"; expected {header}", path.display(), hl + 1, h.trim())));
+        return Err(InputError(format!(
+            "{}:{}: header is \"{}\"; expected {header}",
+            path.display(),
+            hl + 1,
+            h.trim()
+        )));
     }
     let n = header.split(',').count();
     let mut out = Vec::new();
     for (i, l) in lines {
         let f: Vec<&str> = l.split(',').map(str::trim).collect();
         if f.len() != n {
-            return Err(InputError(format!("{}:{}: {} columns; expected {n} ({header})", path.display(), i + 1, f.len())));
+            return Err(InputError(format!(
+                "{}:{}: {} columns; expected {n} ({header})",
+                path.display(),
+                i + 1,
+                f.len()
+            )));
         }
         out.push((i + 1, f));
     }
@@ -69,9 +95,17 @@ fn rows<'a>(path: &Path, text: &'a str, header: &str) -> Result<Vec<(usize, Vec<
 }
 
 fn num(path: &Path, line: usize, col: &str, s: &str) -> Result<f64, InputError> {
-    let v: f64 = s.parse().map_err(|_| InputError(format!("{}:{line}: {col} = \"{s}\" is not a number", path.display())))?;
+    let v: f64 = s.parse().map_err(|_| {
+        InputError(format!(
+            "{}:{line}: {col} = \"{s}\" is not a number",
+            path.display()
+        ))
+    })?;
     if !v.is_finite() {
-        return Err(InputError(format!("{}:{line}: {col} = {s} is not finite", path.display())));
+        return Err(InputError(format!(
+            "{}:{line}: {col} = {s} is not finite",
+            path.display()
+        )));
     }
     Ok(v)
 }
@@ -88,15 +122,21 @@ fn check_time(path: &Path, line: usize, t: f64, prev: &mut Option<f64>) -> Resul
 
 /// Reads a gyro CSV.
 pub fn read_gyro(path: &Path) -> Result<Vec<GyroRow>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError(format!("cannot read gyro file {}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError(format!("cannot read gyro file {}: {e}", path.display())))?;
     let mut prev = None;
     let mut out = Vec::new();
     for (line, f) in rows(path, &text, GYRO_HEADER)? {
         let t = num(path, line, "time_s", f[0])?;
         check_time(path, line, t, &mut prev)?;
         out.push(GyroRow {
+            line,
             t_s: t,
-            omega_body: [num(path, line, "wx_rad_per_s", f[1])?, num(path, line, "wy_rad_per_s", f[2])?, num(path, line, "wz_rad_per_s", f[3])?],
+            omega_body: [
+                num(path, line, "wx_rad_per_s", f[1])?,
+                num(path, line, "wy_rad_per_s", f[2])?,
+                num(path, line, "wz_rad_per_s", f[3])?,
+            ],
         });
     }
     if out.is_empty() {
@@ -107,18 +147,32 @@ pub fn read_gyro(path: &Path) -> Result<Vec<GyroRow>, InputError> {
 
 /// Reads a tracker CSV.
 pub fn read_tracker(path: &Path) -> Result<Vec<TrackerRow>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError(format!("cannot read tracker file {}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError(format!("cannot read tracker file {}: {e}", path.display())))?;
     let mut prev = None;
     let mut out = Vec::new();
     for (line, f) in rows(path, &text, TRACKER_HEADER)? {
         let t = num(path, line, "time_s", f[0])?;
         check_time(path, line, t, &mut prev)?;
-        let q = [num(path, line, "qw", f[2])?, num(path, line, "qx", f[3])?, num(path, line, "qy", f[4])?, num(path, line, "qz", f[5])?];
+        let q = [
+            num(path, line, "qw", f[2])?,
+            num(path, line, "qx", f[3])?,
+            num(path, line, "qy", f[4])?,
+            num(path, line, "qz", f[5])?,
+        ];
         let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
         if (n - 1.0).abs() > 1e-3 {
-            return Err(InputError(format!("{}:{line}: quaternion norm {n:.6} is not 1 (tolerance 1e-3)", path.display())));
+            return Err(InputError(format!(
+                "{}:{line}: quaternion norm {n:.6} is not 1 (tolerance 1e-3)",
+                path.display()
+            )));
         }
-        out.push(TrackerRow { t_s: t, tracker: f[1].to_string(), q: q.map(|x| x / n) });
+        out.push(TrackerRow {
+            line,
+            t_s: t,
+            tracker: f[1].to_string(),
+            q: q.map(|x| x / n),
+        });
     }
     if out.is_empty() {
         return Err(InputError(format!("{}: no samples", path.display())));

@@ -91,7 +91,12 @@ mod tests {
         let d = q_est.inverse() * q_true;
         // (2 sin(θ/2) differs from θ by θ³/24 ≈ 5e-15 rad here.)
         assert!((2.0 * d.imag() - dtheta).norm() < 1e-13);
-        let e = crate::montecarlo::estimate_errors(&q_est, &Vector3::zeros(), &q_true, &Vector3::zeros());
+        let e = crate::montecarlo::estimate_errors(
+            &q_est,
+            &Vector3::zeros(),
+            &q_true,
+            &Vector3::zeros(),
+        );
         assert!((Vector3::new(e[0], e[1], e[2]) + dtheta).norm() < 1e-13);
         // The same error seen in ECI is the body error rotated by the attitude.
         let v_body = Vector3::new(0.0, 1.0, 0.0);

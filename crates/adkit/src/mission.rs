@@ -119,6 +119,9 @@ pub struct MissionStudy {
     pub covariance_window: Interval,
     /// Covariance through the worst all-blind outage with the real outages.
     pub covariance_real: CaseResult,
+    /// The setup of that run (window-relative outages), for a Monte Carlo
+    /// through the same window.
+    pub window_setup: crate::covariance::CovarianceSetup,
 }
 
 /// Runs the mission study of a scenario.
@@ -228,6 +231,7 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
             .collect(),
     );
     let result = covariance::run(&setup)?;
+    let window_setup = setup.clone();
     Ok(MissionStudy {
         all_blind_recurrence: recurrence(&tl.all_blind),
         all_blind: all_stats,
@@ -243,5 +247,6 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
         },
         period_s: period,
         timeline: tl,
+        window_setup,
     })
 }
