@@ -882,33 +882,18 @@ impl Scenario {
             1000.0,
             "km",
         )?;
-        let names = |v: Vec<&str>| v.join(", ");
-        let figure_attitude = attitude_cases
-            .iter()
-            .position(|a| a.name == ks.figure_attitude)
-            .ok_or_else(|| {
-                c.invalid(
-                    "keepout.figure_attitude",
-                    format!("\"{}\"", ks.figure_attitude),
-                    format!(
-                        "unknown attitude case; have: {}",
-                        names(attitude_cases.iter().map(|a| a.name.as_str()).collect())
-                    ),
-                )
-            })?;
-        let figure_season = seasons
-            .iter()
-            .position(|a| a.name == ks.figure_season)
-            .ok_or_else(|| {
-                c.invalid(
-                    "keepout.figure_season",
-                    format!("\"{}\"", ks.figure_season),
-                    format!(
-                        "unknown season; have: {}",
-                        names(seasons.iter().map(|a| a.name.as_str()).collect())
-                    ),
-                )
-            })?;
+        let figure_attitude = c.lookup(
+            "keepout.figure_attitude",
+            &ks.figure_attitude,
+            attitude_cases.iter().map(|x| x.name.as_str()),
+            "attitude case",
+        )?;
+        let figure_season = c.lookup(
+            "keepout.figure_season",
+            &ks.figure_season,
+            seasons.iter().map(|x| x.name.as_str()),
+            "season",
+        )?;
 
         let mut tracker_noise = Vec::new();
         for t in &raw.trackers {
@@ -936,25 +921,12 @@ impl Scenario {
                 "the run is shorter than one update",
             ));
         }
-        let mc_case = covariance
-            .cases
-            .iter()
-            .position(|k| k.name == m.case)
-            .ok_or_else(|| {
-                c.invalid(
-                    "montecarlo.case",
-                    format!("\"{}\"", m.case),
-                    format!(
-                        "unknown covariance case; have: {}",
-                        covariance
-                            .cases
-                            .iter()
-                            .map(|k| k.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-            })?;
+        let mc_case = c.lookup(
+            "montecarlo.case",
+            &m.case,
+            covariance.cases.iter().map(|x| x.name.as_str()),
+            "covariance case",
+        )?;
         let mission = match &raw.mission {
             None => None,
             Some(m) => {
@@ -983,23 +955,12 @@ impl Scenario {
                         "allowed up to 600 s (events shorter than the step can be missed)",
                     ));
                 }
-                let attitude = attitude_cases
-                    .iter()
-                    .position(|a| a.name == m.attitude)
-                    .ok_or_else(|| {
-                        c.invalid(
-                            "mission.attitude",
-                            format!("\"{}\"", m.attitude),
-                            format!(
-                                "unknown attitude case; have: {}",
-                                attitude_cases
-                                    .iter()
-                                    .map(|a| a.name.as_str())
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
-                            ),
-                        )
-                    })?;
+                let attitude = c.lookup(
+                    "mission.attitude",
+                    &m.attitude,
+                    attitude_cases.iter().map(|x| x.name.as_str()),
+                    "attitude case",
+                )?;
                 let (orbit_m, offset) = match &m.tle {
                     Some([l1, l2]) => {
                         let tle = crate::orbit::tle::TleOrbit::from_lines(l1, l2).map_err(|e| {
@@ -1098,6 +1059,27 @@ impl Scenario {
 }
 
 impl Check<'_> {
+    /// The index of the entry called `name` among `names`, or an error
+    /// listing them.
+    fn lookup<'n>(
+        &self,
+        key: &str,
+        name: &str,
+        names: impl Iterator<Item = &'n str> + Clone,
+        what: &str,
+    ) -> Result<usize, ScenarioError> {
+        names.clone().position(|n| n == name).ok_or_else(|| {
+            self.invalid(
+                key,
+                format!("\"{name}\""),
+                format!(
+                    "unknown {what}; have: {}",
+                    names.collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })
+    }
+
     fn nonneg(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
         self.finite(key, v)?;
         if v < 0.0 {
@@ -1282,23 +1264,12 @@ impl Check<'_> {
         if orbits > 100_000.0 {
             return Err(self.invalid("covariance.orbits", orbits, "allowed up to 100000 orbits"));
         }
-        let attitude = attitude_cases
-            .iter()
-            .position(|a| a.name == cv.attitude)
-            .ok_or_else(|| {
-                self.invalid(
-                    "covariance.attitude",
-                    format!("\"{}\"", cv.attitude),
-                    format!(
-                        "unknown attitude case; have: {}",
-                        attitude_cases
-                            .iter()
-                            .map(|a| a.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-            })?;
+        let attitude = self.lookup(
+            "covariance.attitude",
+            &cv.attitude,
+            attitude_cases.iter().map(|x| x.name.as_str()),
+            "attitude case",
+        )?;
         if cv.cases.is_empty() {
             return Err(self.invalid(
                 "covariance.cases",
@@ -1318,20 +1289,12 @@ impl Check<'_> {
                     Some(names) => names
                         .iter()
                         .map(|n| {
-                            trackers.iter().position(|t| &t.name == n).ok_or_else(|| {
-                                self.invalid(
-                                    k("trackers"),
-                                    format!("\"{n}\""),
-                                    format!(
-                                        "unknown tracker; have: {}",
-                                        trackers
-                                            .iter()
-                                            .map(|t| t.name.as_str())
-                                            .collect::<Vec<_>>()
-                                            .join(", ")
-                                    ),
-                                )
-                            })
+                            self.lookup(
+                                &k("trackers"),
+                                n,
+                                trackers.iter().map(|t| t.name.as_str()),
+                                "tracker",
+                            )
                         })
                         .collect::<Result<_, _>>()?,
                 };
