@@ -44,14 +44,10 @@ pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
     Ok(load_scenario(&origin, &text, sets)?)
 }
 
-/// Writes `files` into `dir` all or nothing: everything is staged in a
-/// sibling temporary folder first and then renamed into place, so an
-/// interrupted or failed run leaves no partial set of results.
-pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+/// Checks that `dir` is a folder or absent, creates its parent, and writes
+/// `files` into a fresh sibling staging folder, which is returned (the
+/// caller moves it into place). The staging folder is removed on error.
+fn stage(dir: &Path, files: &[OutputFile], extra: &[(&str, &[u8])]) -> Result<(PathBuf, PathBuf)> {
     if dir.exists() && !dir.is_dir() {
         return Err(InputError(format!(
             "output folder {} exists and is not a folder",
@@ -59,6 +55,10 @@ pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
         ))
         .into());
     }
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
     fs::create_dir_all(&parent).map_err(|e| {
         InputError(format!(
             "cannot create output folder {}: {e}",
@@ -70,36 +70,53 @@ pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let staging = parent.join(format!(".{name}.adkit-tmp-{}", std::process::id()));
-    let cleanup = |r: Result<()>| -> Result<()> {
-        if r.is_err() {
-            let _ = fs::remove_dir_all(&staging);
-        }
-        r
-    };
-    cleanup((|| {
+    let written = (|| -> Result<()> {
         fs::create_dir_all(&staging).map_err(|e| {
             InputError(format!("cannot write output folder {}: {e}", dir.display()))
         })?;
-        for f in files {
-            let p = staging.join(&f.name);
-            fs::write(&p, &f.bytes).with_context(|| format!("cannot write {}", p.display()))?;
+        let all = files
+            .iter()
+            .map(|f| (f.name.as_str(), f.bytes.as_slice()))
+            .chain(extra.iter().copied());
+        for (name, bytes) in all {
+            let p = staging.join(name);
+            fs::write(&p, bytes).with_context(|| format!("cannot write {}", p.display()))?;
         }
+        Ok(())
+    })();
+    match written {
+        Ok(()) => Ok((parent, staging)),
+        Err(e) => {
+            let _ = fs::remove_dir_all(&staging);
+            Err(e)
+        }
+    }
+}
+
+/// Writes `files` into `dir` all or nothing: everything is staged in a
+/// sibling temporary folder first and then renamed into place, so an
+/// interrupted or failed run leaves no partial set of results. Files
+/// already in `dir` with other names are kept.
+pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
+    let (_, staging) = stage(dir, files, &[])?;
+    let moved = (|| -> Result<()> {
         if !dir.exists() {
             fs::rename(&staging, dir)
                 .with_context(|| format!("cannot move results into {}", dir.display()))?;
-        } else {
-            for f in files {
-                fs::rename(staging.join(&f.name), dir.join(&f.name)).map_err(|e| {
-                    InputError(format!(
-                        "cannot write into output folder {}: {e}",
-                        dir.display()
-                    ))
-                })?;
-            }
-            fs::remove_dir_all(&staging).ok();
+            return Ok(());
+        }
+        for f in files {
+            fs::rename(staging.join(&f.name), dir.join(&f.name)).map_err(|e| {
+                InputError(format!(
+                    "cannot write into output folder {}: {e}",
+                    dir.display()
+                ))
+            })?;
         }
         Ok(())
-    })())
+    })();
+    let _ = fs::remove_dir_all(&staging);
+    moved
 }
 
 /// The marker file every report folder holds.
@@ -130,34 +147,14 @@ pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result
             .into());
         }
     }
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&parent).map_err(|e| {
-        InputError(format!(
-            "cannot create output folder {}: {e}",
-            parent.display()
-        ))
-    })?;
+    let marker = concat!("adkit ", env!("CARGO_PKG_VERSION"), "\n");
+    let (parent, staging) = stage(dir, files, &[(REPORT_MARKER, marker.as_bytes())])?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "report".into());
-    let staging = parent.join(format!(".{name}.adkit-tmp-{}", std::process::id()));
     let old = parent.join(format!(".{name}.adkit-old-{}", std::process::id()));
     let result = (|| -> Result<()> {
-        fs::create_dir_all(&staging).map_err(|e| {
-            InputError(format!("cannot write output folder {}: {e}", dir.display()))
-        })?;
-        for f in files {
-            let p = staging.join(&f.name);
-            fs::write(&p, &f.bytes).with_context(|| format!("cannot write {}", p.display()))?;
-        }
-        fs::write(
-            staging.join(REPORT_MARKER),
-            concat!("adkit ", env!("CARGO_PKG_VERSION"), "\n"),
-        )?;
         if dir.exists() {
             fs::rename(dir, &old).with_context(|| format!("cannot replace {}", dir.display()))?;
         }
