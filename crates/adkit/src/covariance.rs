@@ -438,13 +438,13 @@ fn diag6(m: &DMatrix<f64>) -> [f64; 6] {
     std::array::from_fn(|i| m[(i, i)])
 }
 
-/// `[I, −K̃]` over the truth's augmented state, and its transpose.
-type UpdateMap = (DMatrix<f64>, DMatrix<f64>);
+/// The gain on the window's residual sums, `K = P_xs P_ss⁻¹` (6 × m).
+type UpdateMap = DMatrix<f64>;
 
 /// The per-window schedule: which window map applies, and the gain.
 struct Schedule {
     maps: Vec<WindowMap>,
-    /// Per window: (map index, `[I, −K̃]` over the truth's augmented state and its transpose, or None).
+    /// Per window: (map index, the gain when the window updates).
     windows: Vec<(usize, Option<UpdateMap>)>,
     /// Truth maps, parallel to `maps`.
     truth_maps: Vec<WindowMap>,
@@ -597,11 +597,7 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
             tf.view_mut((0, 0), (6, 6)).fill_with_identity();
             tf.view_mut((0, 6), (6, m)).copy_from(&(-&k));
             p = &tf * &y * tf.transpose();
-            let mut tt = DMatrix::<f64>::zeros(nx_t, nx_t + m);
-            tt.view_mut((0, 0), (nx_t, nx_t)).fill_with_identity();
-            tt.view_mut((0, nx_t), (6, m)).copy_from(&(-&k));
-            let ttt = tt.transpose();
-            Some((tt, ttt))
+            Some(k)
         } else {
             p = y.view((0, 0), (6, 6)).into_owned();
             None
@@ -695,7 +691,10 @@ fn propagate_truth(
     // Work buffers, sized once: no allocation inside the loop.
     let mut tmp = DMatrix::<f64>::zeros(max_n, nx);
     let mut y = DMatrix::<f64>::zeros(max_n, max_n);
-    let mut tmp2 = DMatrix::<f64>::zeros(nx, max_n);
+    let max_m = max_n - nx;
+    let mut kys = DMatrix::<f64>::zeros(6, nx); // K·Y_sx
+    let mut kss = DMatrix::<f64>::zeros(6, max_m.max(1)); // K·Y_ss
+    let mut c = DMatrix::<f64>::zeros(6, 6); // K·Y_ss·Kᵀ
     for (w, (idx, gain)) in sched.windows.iter().enumerate() {
         let map = &sched.truth_maps[*idx];
         let n = map.b.nrows();
@@ -710,10 +709,30 @@ fn propagate_truth(
         yv.gemm(1.0, &tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
         let prior: [f64; 6] = std::array::from_fn(|i| y[(i, i)]);
         match gain {
-            Some((tt, ttt)) => {
-                let mut t2 = tmp2.view_mut((0, 0), (nx, n));
-                t2.gemm(1.0, tt, &y.view((0, 0), (n, n)), 0.0);
-                z.gemm(1.0, &tmp2.view((0, 0), (nx, n)), ttt, 0.0);
+            Some(k) => {
+                // e⁺ = e − K̃ s with K̃ = [K; 0] (only the filter's six states
+                // are corrected): Z⁺ = Y_xx − K̃Y_sx − (K̃Y_sx)ᵀ + K̃ Y_ss K̃ᵀ.
+                let m = n - nx;
+                kys.gemm(1.0, k, &y.view((nx, 0), (m, nx)), 0.0);
+                let mut ks = kss.view_mut((0, 0), (6, m));
+                ks.gemm(1.0, k, &y.view((nx, nx), (m, m)), 0.0);
+                for i in 0..6 {
+                    for j in 0..6 {
+                        c[(i, j)] = (0..m).map(|l| kss[(i, l)] * k[(j, l)]).sum();
+                    }
+                }
+                z.copy_from(&y.view((0, 0), (nx, nx)));
+                for j in 0..nx {
+                    for i in 0..6 {
+                        z[(i, j)] -= kys[(i, j)];
+                        z[(j, i)] -= kys[(i, j)];
+                    }
+                }
+                for j in 0..6 {
+                    for i in 0..6 {
+                        z[(i, j)] += c[(i, j)];
+                    }
+                }
             }
             None => z.copy_from(&y.view((0, 0), (nx, nx))),
         }
