@@ -865,6 +865,13 @@ impl Scenario {
         let orbits = c.range("keepout.orbits", ks.orbits, 1e-3, 10_000.0, "orbits")?;
         let duration_s = orbits * orbit.period_s();
         let step_s = c.positive("keepout.step_s", ks.step_s, "s")?;
+        if duration_s / step_s > 2.0e7 {
+            return Err(c.invalid(
+                "keepout.step_s",
+                step_s,
+                format!("the scan would take {:.3e} samples (at most 2e7): use a larger step or fewer orbits", duration_s / step_s),
+            ));
+        }
         if step_s > duration_s / 8.0 {
             return Err(c.invalid(
                 "keepout.step_s",
@@ -914,6 +921,20 @@ impl Scenario {
             return Err(c.invalid("montecarlo.runs", 0, "must be at least 1"));
         }
         let mc_orbits = c.positive("montecarlo.orbits", m.orbits, "orbits")?;
+        if mc_orbits > 1000.0 {
+            return Err(c.invalid(
+                "montecarlo.orbits",
+                mc_orbits,
+                "allowed up to 1000 orbits per run",
+            ));
+        }
+        if u64::from(m.runs) > crate::montecarlo::stats::MAX_RUNS {
+            return Err(c.invalid(
+                "montecarlo.runs",
+                m.runs,
+                format!("allowed up to {}", crate::montecarlo::stats::MAX_RUNS),
+            ));
+        }
         if mc_orbits * orbit.period_s() < covariance.update_interval_s {
             return Err(c.invalid(
                 "montecarlo.orbits",
@@ -1261,8 +1282,8 @@ impl Check<'_> {
                 format!("the run ({duration_s:.1} s) is shorter than one update ({update} s)"),
             ));
         }
-        if orbits > 100_000.0 {
-            return Err(self.invalid("covariance.orbits", orbits, "allowed up to 100000 orbits"));
+        if orbits > 20_000.0 {
+            return Err(self.invalid("covariance.orbits", orbits, "allowed up to 20000 orbits"));
         }
         let attitude = self.lookup(
             "covariance.attitude",
