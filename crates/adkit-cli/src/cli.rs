@@ -494,6 +494,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ephem(a) => {
             let epoch = adkit::time::parse_epoch(&a.epoch)
                 .map_err(|e| InputError(format!("--epoch: {e}")))?;
+            if a.count > 1_000_000 {
+                return Err(
+                    InputError(format!("--count {}: at most 1000000 samples", a.count)).into(),
+                );
+            }
             if a.count == 0 {
                 return Err(InputError("--count 0: must be at least 1".into()).into());
             }

@@ -56,6 +56,31 @@ pub fn run(
 
     let gyro = read_gyro(gyro_path)?;
     let tracker = read_tracker(tracker_path)?;
+    // Each gyro row is the average rate over the period before it: a gap
+    // would be integrated as one long constant-rate step, silently wrong.
+    let period = sc.covariance.gyro.sample_period_s;
+    if let Some(w) = gyro.windows(2).find(|w| w[1].t_s - w[0].t_s > 2.5 * period) {
+        return Err(InputError(format!(
+            "{}:{}: gap of {:.3} s in the gyro data after time_s = {} (gyro.sample_period_s is {period} s); the filter needs every gyro sample",
+            gyro_path.display(),
+            w[1].line,
+            w[1].t_s - w[0].t_s,
+            w[0].t_s
+        ))
+        .into());
+    }
+    if let (Some(g), Some(t)) = (gyro.last(), tracker.last()) {
+        if t.t_s > g.t_s + 2.5 * period {
+            return Err(InputError(format!(
+                "{}:{}: tracker data run to time_s = {} but the gyro data end at {}; the filter needs gyro samples over the whole span",
+                tracker_path.display(),
+                t.line,
+                t.t_s,
+                g.t_s
+            ))
+            .into());
+        }
+    }
 
     // Channels: "fused" in fused mode, tracker names in per-tracker mode.
     let mut samples: Vec<Sample> = Vec::with_capacity(gyro.len() + tracker.len());

@@ -181,8 +181,18 @@ pub fn run_command(
     let loaded = load(scenario, sets)?;
     let sc = &loaded.scenario;
     let runs = u64::from(runs.unwrap_or(sc.montecarlo.runs));
-    if runs == 0 {
-        return Err(InputError("--runs 0: at least one run is needed".into()).into());
+    if runs < 3 {
+        return Err(InputError(format!(
+            "--runs {runs}: at least 3 runs are needed for sample statistics"
+        ))
+        .into());
+    }
+    if runs > adkit::montecarlo::stats::MAX_RUNS {
+        return Err(InputError(format!(
+            "--runs {runs}: at most {} runs",
+            adkit::montecarlo::stats::MAX_RUNS
+        ))
+        .into());
     }
     let seed = seed.unwrap_or(sc.montecarlo.seed);
     let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
@@ -298,6 +308,13 @@ pub fn report_section(
     if runs == 0 {
         return Ok(None);
     }
+    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
+        return Err(InputError(format!(
+            "--runs {runs}: 0 (no Monte Carlo) or 3 to {} runs",
+            adkit::montecarlo::stats::MAX_RUNS
+        ))
+        .into());
+    }
     let stats = run_stats(sc, runs, sc.montecarlo.seed, (0, 1), quiet)?;
     let (json, _, _, section) = finished_outputs(sc, &stats)?;
     Ok(Some((section, overconfidence_warning(&json))))
@@ -312,6 +329,13 @@ pub fn mission_montecarlo(
     quiet: bool,
 ) -> Result<(serde_json::Value, String)> {
     let runs = u64::from(runs);
+    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
+        return Err(InputError(format!(
+            "--runs {runs}: allowed 3 to {} runs",
+            adkit::montecarlo::stats::MAX_RUNS
+        ))
+        .into());
+    }
     let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
     let pb = progress_bar(quiet, runs);
     let tick = |n: usize| pb.set_position(n as u64);

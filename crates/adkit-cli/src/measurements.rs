@@ -59,6 +59,8 @@ fn rows<'a>(
     text: &'a str,
     header: &str,
 ) -> Result<Vec<(usize, Vec<&'a str>)>, InputError> {
+    // A UTF-8 byte-order mark (spreadsheet exports) is not part of the header.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text
         .lines()
         .enumerate()

@@ -641,12 +641,27 @@ fn montecarlo_json_shards_and_merge() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("different scenario"), "{}", stderr(&o));
     for (args, needle) in [
-        (vec!["montecarlo", "--runs", "0"], "at least one run"),
+        (vec!["montecarlo", "--runs", "2"], "at least 3 runs"),
         (vec!["montecarlo", "--shard", "2/2", "--out", "x"], "K/N"),
         (vec!["montecarlo", "--shard", "a"], "K/N"),
     ] {
         let o = adkit(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn examples_are_valid_and_the_paper_example_is_the_default() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let paper = std::fs::read_to_string(root.join("examples/paper/scenario.toml")).unwrap();
+    assert_eq!(
+        paper, DEFAULT,
+        "examples/paper/scenario.toml is `adkit scenario show`"
+    );
+    for e in ["paper", "paper-fixed-placement", "low-grade", "filter"] {
+        let p = root.join(format!("examples/{e}/scenario.toml"));
+        let o = adkit(&["scenario", "check", p.to_str().unwrap()]);
+        assert!(o.status.success(), "{e}: {}", stderr(&o));
     }
 }

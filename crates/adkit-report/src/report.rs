@@ -98,7 +98,8 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                 achieved: format!("{:.1} deg", rad_to_deg(w.min_earth_limb.angle_rad)),
                 margin: format!("{:+.1} deg", rad_to_deg(w.earth_limb_margin_rad)),
                 pass: w.earth_limb_margin_rad >= 0.0,
-                worst_case: format!("{} / {}", w.attitude, w.season),
+                // In LVLH hold the limb angle does not depend on the season.
+                worst_case: format!("{} (every season)", w.attitude),
             });
         }
         if tr.moon_keepout_rad.is_some() {

@@ -676,8 +676,15 @@ impl Check<'_> {
         if v.iter().any(|c| !c.is_finite()) {
             return Err(self.invalid(key, show, "components must be finite numbers"));
         }
-        let vec = Vector3::from(v);
-        if vec.norm() < 1e-9 {
+        // Scale by the largest component first: [1e308, 1e308, 0] must not
+        // overflow, and [1e-10, 0, 0] is a valid direction.
+        let big = v.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        let vec = if big > 0.0 {
+            Vector3::from(v) / big
+        } else {
+            Vector3::zeros()
+        };
+        if big == 0.0 || vec.norm() < 1e-12 {
             return Err(self.invalid(
                 key,
                 show,
@@ -917,8 +924,12 @@ impl Scenario {
         }
         let covariance = c.covariance(raw, &orbit, &attitude_cases, &trackers, &tracker_noise)?;
         let m = &raw.montecarlo;
-        if m.runs == 0 {
-            return Err(c.invalid("montecarlo.runs", 0, "must be at least 1"));
+        if m.runs < 3 {
+            return Err(c.invalid(
+                "montecarlo.runs",
+                m.runs,
+                "must be at least 3 (sample statistics)",
+            ));
         }
         let mc_orbits = c.positive("montecarlo.orbits", m.orbits, "orbits")?;
         if mc_orbits > 1000.0 {
@@ -958,6 +969,16 @@ impl Scenario {
                     c.invalid("mission.start", format!("\"{}\"", m.start), e.to_string())
                 })?;
                 let days = c.positive("mission.duration_days", m.duration_days, "days")?;
+                if days * 86_400.0 < 2.0 * orbit.period_s() {
+                    return Err(c.invalid(
+                        "mission.duration_days",
+                        days,
+                        format!(
+                            "must cover at least two orbits ({:.3} days)",
+                            2.0 * orbit.period_s() / 86_400.0
+                        ),
+                    ));
+                }
                 if days > 3660.0 {
                     return Err(c.invalid(
                         "mission.duration_days",
@@ -969,6 +990,16 @@ impl Scenario {
                 crate::time::check_ephemeris_range(end)
                     .map_err(|e| c.invalid("mission.duration_days", days, e.to_string()))?;
                 let step_s = c.positive("mission.step_s", m.step_s, "s")?;
+                if step_s < 0.1 {
+                    return Err(c.invalid(
+                        "mission.step_s",
+                        step_s,
+                        "allowed 0.1 to 600 s (edges are refined to 1 ms below the step)",
+                    ));
+                }
+                if days * 86_400.0 / step_s > 5.0e7 {
+                    return Err(c.invalid("mission.step_s", step_s, format!("the scan would take {:.3e} samples (at most 5e7): use a larger step or a shorter span", days * 86_400.0 / step_s)));
+                }
                 if step_s > 600.0 {
                     return Err(c.invalid(
                         "mission.step_s",
@@ -1159,7 +1190,7 @@ impl Check<'_> {
         tracker_noise: &[TrackerNoise],
     ) -> Result<CovarianceSettings, ScenarioError> {
         let g = &raw.gyro;
-        let gyro_period = self.positive("gyro.sample_period_s", g.sample_period_s, "s")?;
+        let gyro_period = self.range("gyro.sample_period_s", g.sample_period_s, 1e-3, 10.0, "s")?;
         let arw = match (g.arw_deg_per_sqrt_s_3sigma, g.arw_deg_per_sqrt_hr_3sigma) {
             (Some(v), None) => deg_per_sqrt_s_to_rad_per_sqrt_s(
                 self.nonneg("gyro.arw_deg_per_sqrt_s_3sigma", v, "deg/sqrt(s)")? / 3.0,
@@ -1409,6 +1440,71 @@ impl Check<'_> {
                 name: case.name.clone(),
                 outages,
             });
+        }
+        // Bounds past which the small-angle error model (and the numbers) stop
+        // meaning anything; each is far beyond any real sensor.
+        let limits: [(&str, f64, f64, &str); 6] = [
+            (
+                "gyro.arw_deg_per_sqrt_s_3sigma",
+                gyro.arw_rad_per_sqrt_s,
+                deg_to_rad(1.0) / 3.0,
+                "at most 1 deg/sqrt(s) (3-sigma)",
+            ),
+            (
+                "gyro.rrw_deg_per_sqrt_s3_3sigma",
+                gyro.rrw_rad_per_sqrt_s3,
+                deg_to_rad(0.1) / 3.0,
+                "at most 0.1 deg/sqrt(s^3)",
+            ),
+            (
+                "gyro.initial_bias_deg_per_hr_3sigma",
+                gyro.initial_bias_sigma_rad_per_s,
+                deg_per_hr_to_rad_per_s(36_000.0) / 3.0,
+                "at most 36000 deg/h",
+            ),
+            (
+                "gyro.scale_factor_ppm_3sigma",
+                gyro.scale_factor_sigma,
+                0.1 / 3.0,
+                "at most 100000 ppm",
+            ),
+            (
+                "gyro.misalignment_arcsec_3sigma",
+                gyro.misalignment_sigma_rad,
+                deg_to_rad(5.0) / 3.0,
+                "at most 18000 arcsec (the error model is small-angle)",
+            ),
+            (
+                "filter.initial_attitude_arcsec_3sigma",
+                initial_attitude_sigma_rad,
+                deg_to_rad(30.0) / 3.0,
+                "at most 108000 arcsec (30 deg; the filter is small-angle)",
+            ),
+        ];
+        for (key, v, max, why) in limits {
+            if v > max {
+                return Err(self.invalid(key, format!("{:.6e} (1-sigma, SI)", v), why));
+            }
+        }
+        let noises: Vec<(String, &TrackerNoise)> =
+            std::iter::once(("fused_measurement".to_string(), &fused))
+                .chain(
+                    trackers
+                        .iter()
+                        .map(|t| format!("trackers.{}", t.name))
+                        .zip(tracker_noise.iter()),
+                )
+                .collect();
+        for (key, n) in noises {
+            if n.nea_cross_rad.max(n.nea_about_boresight_rad) > deg_to_rad(10.0) / 3.0
+                || n.bias_rad > deg_to_rad(10.0) / 3.0
+            {
+                return Err(self.invalid(
+                    format!("{key}.nea_arcsec_3sigma"),
+                    "(noise or bias above 36000 arcsec)",
+                    "at most 36000 arcsec (the error model is small-angle)",
+                ));
+            }
         }
         Ok(CovarianceSettings {
             gyro,
