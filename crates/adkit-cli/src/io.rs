@@ -122,10 +122,10 @@ pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
 /// The marker file every report folder holds.
 pub const REPORT_MARKER: &str = ".adkit-report";
 
-/// Writes a whole report folder atomically: the files are staged in a
-/// sibling temporary folder, which then replaces `dir`. An existing `dir`
-/// holding other files is refused unless `force`.
-pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()> {
+/// Refuses a report folder that exists and holds files an earlier report
+/// did not write, unless `force` (checked before any work is done, and again
+/// when writing).
+pub fn check_report_dir(dir: &Path, force: bool) -> Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
             return Err(InputError(format!(
@@ -147,6 +147,14 @@ pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result
             .into());
         }
     }
+    Ok(())
+}
+
+/// Writes a whole report folder atomically: the files are staged in a
+/// sibling temporary folder, which then replaces `dir`. An existing `dir`
+/// holding other files is refused unless `force`.
+pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()> {
+    check_report_dir(dir, force)?;
     let marker = concat!("adkit ", env!("CARGO_PKG_VERSION"), "\n");
     let (parent, staging) = stage(dir, files, &[(REPORT_MARKER, marker.as_bytes())])?;
     let name = dir

@@ -32,6 +32,7 @@ pub fn run(
 ) -> Result<()> {
     let loaded = load(scenario, sets)?;
     let sc = &loaded.scenario;
+    crate::io::check_report_dir(out, force)?;
     let pb = stage(quiet, "keep-out study");
     let keepout = adkit::keepout::analyse_scenario(sc);
     pb.finish_and_clear();
@@ -39,6 +40,15 @@ pub fn run(
     let covariance = adkit::covariance::analyse_scenario(sc)?;
     pb.finish_and_clear();
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
+    let mission = match sc.mission {
+        Some(_) => {
+            let pb = stage(quiet, "dated mission: keep-out timeline");
+            let st = adkit::mission::mission_study(sc)?;
+            pb.finish_and_clear();
+            Some(st)
+        }
+        None => None,
+    };
     let mut warnings = Vec::new();
     match &montecarlo {
         // The Monte Carlo's NEES test says it with evidence.
@@ -55,6 +65,15 @@ pub fn run(
         keepout: &keepout,
         covariance: &covariance,
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
+        mission: mission.as_ref().map(|st| {
+            (
+                st,
+                covariance
+                    .iter()
+                    .find(|c| c.name == "lunar-gap")
+                    .or(covariance.last()),
+            )
+        }),
     };
     let files = adkit_report::report::report_files(&inputs)?;
     write_report_dir(out, &files, force)?;

@@ -401,6 +401,8 @@ fn report_is_atomic_and_refuses_foreign_folders() {
             "covariance.orbits=2",
             "--set",
             "keepout.step_s=10",
+            "--set",
+            "mission.duration_days=1",
         ]
     }
     let o = adkit(&args(out.to_str().unwrap()));
@@ -430,6 +432,10 @@ fn report_is_atomic_and_refuses_foreign_folders() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert!(v["keepout"]["cases"].is_array() && v["covariance"]["cases"].is_array());
+    assert!(
+        v["mission"]["timeline"]["trackers"].is_array(),
+        "the dated study is in the report"
+    );
     // Running again replaces our own report.
     let o = adkit(&args(out.to_str().unwrap()));
     assert!(o.status.success(), "{}", stderr(&o));

@@ -110,6 +110,18 @@ fn three(v: [f64; 3], d: usize) -> String {
 pub fn mission_text(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseResult>) -> String {
     let mut s = timeline_text(sc, &st.timeline);
     s.push('\n');
+    s.push_str(&mission_summary(sc, st, paper_case));
+    s
+}
+
+/// The study's findings in sentences: worst outages, recurrence, and the
+/// covariance through the worst one beside the paper's assumed gaps.
+pub fn mission_summary(
+    sc: &Scenario,
+    st: &MissionStudy,
+    paper_case: Option<&CaseResult>,
+) -> String {
+    let mut s = String::new();
     match &st.worst_tracker_moon {
         Some((tr, i)) => s.push_str(&format!(
             "Worst single-tracker Moon outage: {tr}, {:.1} min from {}; that tracker has {} Moon episodes (mean spacing {:.1} days), at most {} outages per episode, {} outages within 10% of the worst.\n",

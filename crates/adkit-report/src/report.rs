@@ -44,6 +44,8 @@ pub struct ReportInputs<'a> {
     pub covariance: &'a [CaseResult],
     /// Monte Carlo check, when run.
     pub montecarlo: Option<&'a McSection>,
+    /// Dated mission study, when the scenario has a `[mission]`.
+    pub mission: Option<(&'a adkit::mission::MissionStudy, Option<&'a CaseResult>)>,
 }
 
 /// One requirement's verdict.
@@ -362,6 +364,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         "keepout": keepout_json(sc, r.keepout),
         "covariance": covariance_json(sc, r.covariance),
         "montecarlo": r.montecarlo.map(|m| m.json.clone()),
+        "mission": r.mission.map(|(st, paper)| crate::mission::mission_json(sc, st, paper)),
     });
 
     // Markdown.
@@ -399,6 +402,13 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         for (stem, _) in &mc.figures {
             md.push_str(&format!("![{stem}]({stem}.png)\n"));
         }
+    }
+    if let Some((st, paper)) = r.mission {
+        md.push_str("\n## Dated mission: real keep-out outages\n\n");
+        md.push_str(&crate::mission::timeline_table(sc, &st.timeline).to_markdown());
+        md.push_str("\n```\n");
+        md.push_str(&crate::mission::mission_summary(sc, st, paper));
+        md.push_str("```\n");
     }
     md.push_str("\n## Comparison with the paper\n\n");
     for t in paper_tables(r) {
@@ -498,6 +508,18 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         for f in &mc_figures {
             h.push_str(&fig_html(f));
         }
+    }
+    if let Some((st, paper)) = r.mission {
+        h.push_str("<h2 id=\"mission\">Dated mission: real keep-out outages</h2>");
+        h.push_str(&html_table(
+            &crate::mission::timeline_table(sc, &st.timeline),
+            "data",
+            "mission-table",
+        ));
+        h.push_str(&format!(
+            "<pre>{}</pre>",
+            esc(&crate::mission::mission_summary(sc, st, paper))
+        ));
     }
     h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
     for (i, t) in paper_tables(r).iter().enumerate() {
