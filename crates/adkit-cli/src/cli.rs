@@ -359,10 +359,13 @@ pub fn run(cli: Cli) -> Result<()> {
                 ))
                 .into());
             }
-            if a.step == Some(0.0) {
-                return Err(
-                    InputError("--step 0: the step must be greater than zero".into()).into(),
-                );
+            if let Some(step) = a.step {
+                if !(step.is_finite() && step > 0.0) {
+                    return Err(InputError(format!(
+                        "--step {step}: the step must be a number of seconds greater than zero"
+                    ))
+                    .into());
+                }
             }
             let mut sets = a.scenario.set.clone();
             sets.push(format!("mission.start={start}"));
