@@ -8,55 +8,30 @@
 //! - `mekf_mc/…_threads`: 8 runs × 1 orbit with statistics on a 1- and a
 //!   2-thread rayon pool (the speed-up is the ratio of the two times).
 
-use adkit::attitude::{AttitudeProfile, EulerOffsets, LvlhHold};
-use adkit::covariance::{Channel, CovarianceSetup, PartialWindowPolicy};
+use adkit::attitude::{AttitudeProfile, LvlhHold};
+use adkit::covariance::CovarianceSetup;
 use adkit::filter::{Filter, FilterConfig};
 use adkit::montecarlo::{self, rng::run_rng, GyroSim, RunPlan, TrackerSim};
-use adkit::orbit::CircularOrbit;
-use adkit::sensors::{GyroModel, TrackerNoise};
-use adkit::units::*;
+use adkit::scenario::Scenario;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::hint::black_box;
 use std::time::Duration;
 
+/// The paper's scenario: its LVLH hold and its lunar-gap covariance case,
+/// with the unestimated tracker bias in the truth.
 fn profile() -> LvlhHold {
-    LvlhHold::new(
-        CircularOrbit::from_ltan(685.0, 98.13f64.to_radians(), 10.5),
-        EulerOffsets::default(),
-    )
+    let sc = Scenario::paper_default();
+    LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets)
 }
 
 fn setup(duration_s: f64) -> CovarianceSetup {
-    CovarianceSetup {
-        gyro: GyroModel {
-            arw_rad_per_sqrt_s: deg_to_rad(5.8903e-6 / 3.0),
-            rrw_rad_per_sqrt_s3: deg_to_rad(2.5305e-8 / 3.0),
-            initial_bias_sigma_rad_per_s: deg_per_hr_to_rad_per_s(0.1),
-            sample_period_s: 0.25,
-            scale_factor_sigma: 0.0,
-            misalignment_sigma_rad: 0.0,
-        },
-        channels: vec![Channel {
-            name: "fused".into(),
-            dcm_body_from_sensor: Matrix3::identity(),
-            noise: TrackerNoise {
-                sample_period_s: 0.5,
-                nea_cross_rad: arcsec_to_rad(5.0),
-                nea_about_boresight_rad: arcsec_to_rad(5.0),
-                bias_rad: arcsec_to_rad(10.0 / 3.0),
-            },
-            outages: vec![],
-        }],
-        update_interval_s: 10.0,
-        partial_windows: PartialWindowPolicy::Skip,
-        initial_attitude_sigma_rad: arcsec_to_rad(30.0),
-        duration_s,
-        body_rate_body: profile().body_rate_body(0.0),
-        peak_window_s: duration_s,
-        truth_has_tracker_bias: true,
-        compute_budget: false,
-    }
+    let sc = Scenario::paper_default();
+    let mut s = sc.covariance_setup(0);
+    s.duration_s = duration_s;
+    s.peak_window_s = duration_s;
+    s.compute_budget = false;
+    s
 }
 
 fn bench(c: &mut Criterion) {

@@ -9,7 +9,11 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 const W0: f64 = 2.0 * std::f64::consts::PI / (98.0 * 60.0);
 
 /// The paper's sensors (section 5), 1σ.
-fn paper_setup(rate: Vector3<f64>, tracker_period_s: f64, bias: bool) -> CovarianceSetup {
+pub(crate) fn paper_setup(
+    rate: Vector3<f64>,
+    tracker_period_s: f64,
+    bias: bool,
+) -> CovarianceSetup {
     CovarianceSetup {
         gyro: GyroModel {
             arw_rad_per_sqrt_s: deg_to_rad(5.8903e-6 / 3.0),

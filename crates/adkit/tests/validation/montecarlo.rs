@@ -4,16 +4,16 @@
 use std::sync::OnceLock;
 
 use adkit::attitude::{AttitudeProfile, EulerOffsets, LvlhHold};
-use adkit::covariance::{self, Channel, CovarianceSetup, PartialWindowPolicy};
+use adkit::covariance::{self, CovarianceSetup};
 use adkit::keepout::Interval;
 use adkit::montecarlo::{
     self, chi_square_quantile, GyroSim, MonteCarloStats, NeesCriteria, NeesVerdict, RunOutcome,
     RunPlan,
 };
 use adkit::orbit::CircularOrbit;
-use adkit::sensors::{GyroModel, TrackerNoise};
+use adkit::sensors::GyroModel;
 use adkit::units::*;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 /// The paper's LVLH hold: 685 km sun-synchronous orbit, no offsets.
 pub(crate) fn paper_profile() -> LvlhHold {
@@ -24,37 +24,13 @@ pub(crate) fn paper_profile() -> LvlhHold {
 }
 
 /// The paper's sensors (section 5, 1σ), fused channel, on the profile's
-/// body rate (−n about pitch).
+/// body rate (−n about pitch): the covariance tests' setup.
 pub(crate) fn paper_setup(bias_in_truth: bool, duration_s: f64) -> CovarianceSetup {
-    CovarianceSetup {
-        gyro: GyroModel {
-            arw_rad_per_sqrt_s: deg_to_rad(5.8903e-6 / 3.0),
-            rrw_rad_per_sqrt_s3: deg_to_rad(2.5305e-8 / 3.0),
-            initial_bias_sigma_rad_per_s: deg_per_hr_to_rad_per_s(0.1),
-            sample_period_s: 0.25,
-            scale_factor_sigma: 0.0,
-            misalignment_sigma_rad: 0.0,
-        },
-        channels: vec![Channel {
-            name: "fused".into(),
-            dcm_body_from_sensor: Matrix3::identity(),
-            noise: TrackerNoise {
-                sample_period_s: 0.5,
-                nea_cross_rad: arcsec_to_rad(5.0),
-                nea_about_boresight_rad: arcsec_to_rad(5.0),
-                bias_rad: arcsec_to_rad(10.0 / 3.0),
-            },
-            outages: vec![],
-        }],
-        update_interval_s: 10.0,
-        partial_windows: PartialWindowPolicy::Skip,
-        initial_attitude_sigma_rad: arcsec_to_rad(30.0),
-        duration_s,
-        body_rate_body: paper_profile().body_rate_body(0.0),
-        peak_window_s: paper_profile().orbit.period_s(),
-        truth_has_tracker_bias: bias_in_truth,
-        compute_budget: false,
-    }
+    let mut s =
+        super::covariance::paper_setup(paper_profile().body_rate_body(0.0), 0.5, bias_in_truth);
+    s.duration_s = duration_s;
+    s.peak_window_s = paper_profile().orbit.period_s();
+    s
 }
 
 struct Case {
