@@ -197,7 +197,7 @@ pub fn run_command(
     let seed = seed.unwrap_or(sc.montecarlo.seed);
     let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
     let stats = run_stats(sc, runs, seed, shard, quiet)?;
-    let mut files = vec![
+    let files = vec![
         OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
         OutputFile::text("scenario.toml", loaded.document.clone()),
     ];
@@ -212,7 +212,20 @@ pub fn run_command(
         }
         return Ok(());
     }
-    let (json, text, more, _) = finished_outputs(sc, &stats)?;
+    finish(sc, &stats, files, out, json_out, quiet)
+}
+
+/// Summarises a complete set of statistics: writes `files` plus the
+/// summary files to `out`, warns on stderr, prints the table or JSON.
+fn finish(
+    sc: &Scenario,
+    stats: &MonteCarloStats,
+    mut files: Vec<OutputFile>,
+    out: Option<&Path>,
+    json_out: bool,
+    quiet: bool,
+) -> Result<()> {
+    let (json, text, more, _) = finished_outputs(sc, stats)?;
     files.extend(more);
     if let Some(dir) = out {
         write_outputs(dir, &files)?;
@@ -277,25 +290,11 @@ pub fn merge_command(
     let sc = adkit::scenario::load_scenario("merged shards' scenario.toml", &doc, &[])
         .context("the shards' scenario")?
         .scenario;
-    let (json, text, more, _) = finished_outputs(&sc, &stats)?;
-    if let Some(dir) = out {
-        let mut files = vec![
-            OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
-            OutputFile::text("scenario.toml", doc.clone()),
-        ];
-        files.extend(more);
-        write_outputs(dir, &files)?;
-    }
-    if !quiet {
-        if let Some(w) = overconfidence_warning(&json) {
-            eprintln!("adkit: warning: {w}");
-        }
-    }
-    crate::cli::print_stdout(&if json_out {
-        serde_json::to_string_pretty(&json)? + "\n"
-    } else {
-        text
-    })
+    let files = vec![
+        OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
+        OutputFile::text("scenario.toml", doc.clone()),
+    ];
+    finish(&sc, &stats, files, out, json_out, quiet)
 }
 
 /// The report's Monte Carlo section and an optional warning.
