@@ -39,6 +39,26 @@ impl Trajectory for Shifted<'_> {
 /// The keep-out timeline of the scenario's mission (time 0 = mission start).
 pub fn mission_timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeline, MissionError> {
     let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
+    with_mission_scene(sc, |scene| {
+        timeline(
+            scene,
+            &sc.trackers,
+            duration_s.unwrap_or(m.duration_s),
+            m.step_s,
+            sc.keepout.atmosphere_height_km,
+            1e-3,
+        )
+    })?
+    .map_err(MissionError::from)
+}
+
+/// Calls `f` with the scenario mission's dated scene: its orbit (time 0 at
+/// the mission start), attitude and the almanac Sun and Moon.
+pub fn with_mission_scene<R>(
+    sc: &Scenario,
+    f: impl FnOnce(&DatedScene) -> R,
+) -> Result<R, MissionError> {
+    let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
     let inner: &dyn Trajectory = match &m.orbit {
         MissionOrbit::Circular(el) => el,
         MissionOrbit::Tle(t) => t.as_ref(),
@@ -50,14 +70,7 @@ pub fn mission_timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeli
         dcm_lvlh_from_body: sc.attitude_cases[m.attitude].offsets.dcm_lvlh_from_body(),
         ephem: &ephem,
     };
-    Ok(timeline(
-        &scene,
-        &sc.trackers,
-        duration_s.unwrap_or(m.duration_s),
-        m.step_s,
-        sc.keepout.atmosphere_height_km,
-        1e-3,
-    )?)
+    Ok(f(&scene))
 }
 
 /// How a worst outage recurs.

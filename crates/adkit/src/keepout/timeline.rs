@@ -7,7 +7,7 @@
 //! bisection of the signed margin on the exact geometry to a tolerance
 //! (1 ms), so they agree with dense sampling far below 0.1 s.
 
-use nalgebra::{Rotation3, Unit, Vector3};
+use nalgebra::{Rotation3, Unit};
 
 use super::{intervals, Angles, Body, Interval, TrackerGeometry};
 use crate::attitude::dcm_eci_from_lvlh;
@@ -214,12 +214,4 @@ pub fn timeline(
         all_blind,
         all_blind_by_body,
     })
-}
-
-/// The unit vector from the spacecraft to the Moon at `t_s` (for tests and reports).
-pub fn moon_direction_from_spacecraft(
-    scene: &DatedScene,
-    t_s: f64,
-) -> Result<Option<Unit<Vector3<f64>>>, OrbitError> {
-    Ok(scene.snapshot(t_s)?.moon.map(|m| m.dir_eci))
 }

@@ -3,9 +3,9 @@
 
 use adkit::ephem::almanac::AlmanacSunMoon;
 use adkit::ephem::SunMoonSource;
-use adkit::keepout::timeline::{timeline, DatedScene};
+use adkit::keepout::timeline::timeline;
 use adkit::keepout::{Angles, Body};
-use adkit::scenario::{load_scenario, MissionOrbit, Scenario, DEFAULT_SCENARIO_TOML};
+use adkit::scenario::{load_scenario, Scenario, DEFAULT_SCENARIO_TOML};
 
 fn scenario(days: f64) -> Scenario {
     load_scenario(
@@ -27,54 +27,48 @@ fn val_timeline_edges_agree_with_dense_sampling() {
     // with edges within 0.1 s of a 1 ms brute-force scan around each edge.
     let sc = scenario(4.0);
     let m = sc.mission.as_ref().unwrap();
-    let MissionOrbit::Circular(el) = &m.orbit else {
-        panic!()
-    };
-    let ephem = AlmanacSunMoon { epoch: m.start };
-    let scene = DatedScene {
-        trajectory: el,
-        dcm_lvlh_from_body: sc.attitude_cases[0].offsets.dcm_lvlh_from_body(),
-        ephem: &ephem,
-    };
-    let coarse = timeline(&scene, &sc.trackers, m.duration_s, 10.0, 0.0, 1e-3).unwrap();
-    let fine = timeline(&scene, &sc.trackers, m.duration_s, 0.5, 0.0, 1e-3).unwrap();
-    let moon = |tl: &adkit::keepout::timeline::Timeline, k: usize| {
-        tl.trackers[k]
-            .by_body
-            .iter()
-            .find(|(b, _)| *b == Body::Moon)
-            .unwrap()
-            .1
-            .clone()
-    };
-    let mut checked = 0;
-    for k in 0..2 {
-        let (c, f) = (moon(&coarse, k), moon(&fine, k));
-        assert_eq!(c.len(), f.len(), "tracker {k}");
-        for (a, b) in c.iter().zip(&f) {
-            assert!((a.start_s - b.start_s).abs() < 0.01 && (a.end_s - b.end_s).abs() < 0.01);
-        }
-        // Brute force around a few edges.
-        for iv in c.iter().take(3) {
-            for edge in [iv.start_s, iv.end_s] {
-                let tr = &sc.trackers[k];
-                let sign = |t: f64| {
-                    Angles::at(tr, &scene.snapshot(t).unwrap(), 0.0)
-                        .margin(tr, Body::Moon)
-                        .unwrap()
-                        < 0.0
-                };
-                let mut t = edge - 0.2;
-                let s0 = sign(t);
-                while t < edge + 0.2 && sign(t) == s0 {
-                    t += 1e-3;
+    adkit::mission::with_mission_scene(&sc, |scene| {
+        let coarse = timeline(scene, &sc.trackers, m.duration_s, 10.0, 0.0, 1e-3).unwrap();
+        let fine = timeline(scene, &sc.trackers, m.duration_s, 0.5, 0.0, 1e-3).unwrap();
+        let moon = |tl: &adkit::keepout::timeline::Timeline, k: usize| {
+            tl.trackers[k]
+                .by_body
+                .iter()
+                .find(|(b, _)| *b == Body::Moon)
+                .unwrap()
+                .1
+                .clone()
+        };
+        let mut checked = 0;
+        for k in 0..2 {
+            let (c, f) = (moon(&coarse, k), moon(&fine, k));
+            assert_eq!(c.len(), f.len(), "tracker {k}");
+            for (a, b) in c.iter().zip(&f) {
+                assert!((a.start_s - b.start_s).abs() < 0.01 && (a.end_s - b.end_s).abs() < 0.01);
+            }
+            // Brute force around a few edges.
+            for iv in c.iter().take(3) {
+                for edge in [iv.start_s, iv.end_s] {
+                    let tr = &sc.trackers[k];
+                    let sign = |t: f64| {
+                        Angles::at(tr, &scene.snapshot(t).unwrap(), 0.0)
+                            .margin(tr, Body::Moon)
+                            .unwrap()
+                            < 0.0
+                    };
+                    let mut t = edge - 0.2;
+                    let s0 = sign(t);
+                    while t < edge + 0.2 && sign(t) == s0 {
+                        t += 1e-3;
+                    }
+                    assert!((t - edge).abs() < 0.1, "edge {edge} vs brute {t}");
+                    checked += 1;
                 }
-                assert!((t - edge).abs() < 0.1, "edge {edge} vs brute {t}");
-                checked += 1;
             }
         }
-    }
-    assert!(checked >= 6, "the episode has Moon outages to check");
+        assert!(checked >= 6, "the episode has Moon outages to check");
+    })
+    .unwrap();
 }
 
 #[test]
@@ -115,26 +109,21 @@ fn val_moon_parallax_from_leo() {
     // up to asin(7063/363 000) ≈ 1.1°; the scene must use the spacecraft's.
     let sc = scenario(1.0);
     let m = sc.mission.as_ref().unwrap();
-    let MissionOrbit::Circular(el) = &m.orbit else {
-        panic!()
-    };
     let ephem = AlmanacSunMoon { epoch: m.start };
-    let scene = DatedScene {
-        trajectory: el,
-        dcm_lvlh_from_body: sc.attitude_cases[0].offsets.dcm_lvlh_from_body(),
-        ephem: &ephem,
-    };
-    let mut max_deg: f64 = 0.0;
-    for k in 0..100 {
-        let t = k as f64 * 60.0;
-        let topo = scene.snapshot(t).unwrap().moon.unwrap().dir_eci;
-        let geo = ephem.moon(t).unwrap().dir_eci;
-        max_deg = max_deg.max(topo.angle(&geo).to_degrees());
-    }
-    let moon_km = ephem.moon_position_eci_km(0.0).unwrap().norm();
-    let bound = (sc.orbit.radius_km() / moon_km).asin().to_degrees();
-    assert!(
-        max_deg > 0.5 * bound && max_deg <= bound * 1.001,
-        "{max_deg} vs {bound}"
-    );
+    adkit::mission::with_mission_scene(&sc, |scene| {
+        let mut max_deg: f64 = 0.0;
+        for k in 0..100 {
+            let t = k as f64 * 60.0;
+            let topo = scene.snapshot(t).unwrap().moon.unwrap().dir_eci;
+            let geo = ephem.moon(t).unwrap().dir_eci;
+            max_deg = max_deg.max(topo.angle(&geo).to_degrees());
+        }
+        let moon_km = ephem.moon_position_eci_km(0.0).unwrap().norm();
+        let bound = (sc.orbit.radius_km() / moon_km).asin().to_degrees();
+        assert!(
+            max_deg > 0.5 * bound && max_deg <= bound * 1.001,
+            "{max_deg} vs {bound}"
+        );
+    })
+    .unwrap();
 }
