@@ -126,6 +126,9 @@ pub struct CovarianceSetup {
     pub truth_has_tracker_bias: bool,
     /// Whether to compute the per-source error budget (one more pass per source).
     pub compute_budget: bool,
+    /// At most about this many update epochs are kept in the result (usually
+    /// [`MAX_STORED_EPOCHS`]); see [`epoch_stride`].
+    pub max_stored_epochs: usize,
 }
 
 /// An error source of the budget.
@@ -438,16 +441,26 @@ fn diag6(m: &DMatrix<f64>) -> [f64; 6] {
     std::array::from_fn(|i| m[(i, i)])
 }
 
-/// The gain on the window's residual sums, `K = P_xs P_ss⁻¹` (6 × m).
-type UpdateMap = DMatrix<f64>;
-
-/// The per-window schedule: which window map applies, and the gain.
+/// The window maps met so far, cached by sample pattern: the filter's and
+/// the truth's, parallel.
 struct Schedule {
     maps: Vec<WindowMap>,
-    /// Per window: (map index, the gain when the window updates).
-    windows: Vec<(usize, Option<UpdateMap>)>,
-    /// Truth maps, parallel to `maps`.
     truth_maps: Vec<WindowMap>,
+}
+
+/// The usual bound on the update epochs kept per case (about 200 MB).
+pub const MAX_STORED_EPOCHS: usize = 1_000_000;
+
+/// The stride at which epochs before the final peak window are kept, for a
+/// run of `n_windows` windows whose last `n_peak` windows are all kept and
+/// at most `max_stored` epochs are wanted. A run longer than that keeps
+/// every stride-th epoch before the peak window and every epoch inside it,
+/// so memory stays bounded while the peaks and the final values stay exact
+/// (the decimated epochs are exact values too, only fewer of them).
+pub fn epoch_stride(n_windows: usize, n_peak: usize, max_stored: usize) -> usize {
+    let before = n_windows.saturating_sub(n_peak);
+    let room = max_stored.saturating_sub(n_peak).max(1);
+    before.div_ceil(room).max(1)
 }
 
 /// Runs one covariance case.
@@ -529,14 +542,60 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
         z
     };
 
-    // Filter pass: window maps (cached by sample pattern) and gains.
+    // The truth passes, stepped in lockstep with the filter so that no gain
+    // is stored: the total first, then each budget source alone.
+    let total_init = {
+        let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
+        for s in [
+            Source::InitialAttitude,
+            Source::InitialBias,
+            Source::TrackerBias,
+            Source::ScaleFactor,
+            Source::Misalignment,
+        ] {
+            z += initial_blocks(s);
+        }
+        z
+    };
+    let max_n = nx_t + 3 * nch;
+    let mut passes = vec![TruthPass::new(total_init, None, max_n)];
+    let mut budget_sources = Vec::new();
+    for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
+        let present = match src {
+            Source::TrackerBias => {
+                setup.truth_has_tracker_bias
+                    && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
+            }
+            Source::ScaleFactor => g.scale_factor_sigma > 0.0,
+            Source::Misalignment => g.misalignment_sigma_rad > 0.0,
+            Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
+            Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
+            Source::TrackerNoise => true,
+            Source::InitialAttitude => var_att > 0.0,
+            Source::InitialBias => var_bias > 0.0,
+        };
+        if !present {
+            continue;
+        }
+        let noise = NOISE_SOURCES.iter().position(|s| *s == src);
+        let init = if noise.is_some() {
+            DMatrix::zeros(nx_t, nx_t)
+        } else {
+            initial_blocks(src)
+        };
+        passes.push(TruthPass::new(init, Some(noise), max_n));
+        budget_sources.push(src);
+    }
+
+    // Window maps are cached by sample pattern.
     let mut cache: HashMap<Vec<Vec<u32>>, usize> = HashMap::new();
     let mut sched = Schedule {
         maps: Vec::new(),
-        windows: Vec::with_capacity(n_windows),
         truth_maps: Vec::new(),
     };
-    let mut epochs = Vec::with_capacity(n_windows);
+    let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
+    let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
+    let mut epochs = Vec::with_capacity(n_windows.min(setup.max_stored_epochs + n_peak));
     let mut samples: Vec<Vec<f64>> = vec![Vec::new(); nch];
     let mut key: Vec<Vec<u32>> = vec![Vec::new(); nch];
     let outage_index: Vec<OutageIndex> = setup
@@ -609,59 +668,40 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
                 t_s: t0 + t_up,
             });
         }
-        epochs.push(EpochVariances {
-            t_s: t0 + t_up,
-            updated: gain_t.is_some(),
-            filter_prior: prior,
-            filter_post: diag6(&p),
-            true_prior: [0.0; 6],
-            true_post: [0.0; 6],
-        });
-        sched.windows.push((idx, gain_t));
+        let truth_map = &sched.truth_maps[idx];
+        let mut true_prior = [0.0; 6];
+        for (i, pass) in passes.iter_mut().enumerate() {
+            let pr = pass.step(truth_map, gain_t.as_ref());
+            if i == 0 {
+                true_prior = pr;
+            }
+        }
+        let true_post = diag6(&passes[0].z);
+        if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
+            return Err(CovarianceError::NotPositiveDefinite {
+                which: "true-error",
+                t_s: t0 + t_up,
+            });
+        }
+        if w % stride == 0 || w + n_peak >= n_windows {
+            epochs.push(EpochVariances {
+                t_s: t0 + t_up,
+                updated: gain_t.is_some(),
+                filter_prior: prior,
+                filter_post: diag6(&p),
+                true_prior,
+                true_post,
+            });
+        }
     }
 
-    // Truth passes: the total, then each source alone.
-    let total_init = {
-        let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
-        for s in [
-            Source::InitialAttitude,
-            Source::InitialBias,
-            Source::TrackerBias,
-            Source::ScaleFactor,
-            Source::Misalignment,
-        ] {
-            z += initial_blocks(s);
-        }
-        z
-    };
-    let final_true = propagate_truth(&sched, total_init, None, Some(&mut epochs))?;
-    let mut budget = Vec::new();
-    for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
-        let present = match src {
-            Source::TrackerBias => {
-                setup.truth_has_tracker_bias
-                    && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
-            }
-            Source::ScaleFactor => g.scale_factor_sigma > 0.0,
-            Source::Misalignment => g.misalignment_sigma_rad > 0.0,
-            Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
-            Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
-            Source::TrackerNoise => true,
-            Source::InitialAttitude => var_att > 0.0,
-            Source::InitialBias => var_bias > 0.0,
-        };
-        if !present {
-            continue;
-        }
-        let noise = NOISE_SOURCES.iter().position(|s| *s == src);
-        let init = if noise.is_some() {
-            DMatrix::zeros(nx_t, nx_t)
-        } else {
-            initial_blocks(src)
-        };
-        let z = propagate_truth(&sched, init, Some(noise), None)?;
-        budget.push((src, diag6(&z)));
-    }
+    let mut passes = passes.into_iter();
+    let final_true = passes.next().map(|t| t.z).unwrap_or_default();
+    let budget = budget_sources
+        .into_iter()
+        .zip(passes)
+        .map(|(src, t)| (src, diag6(&t.z)))
+        .collect();
     let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     Ok(CovarianceResult {
         epochs,
@@ -672,41 +712,56 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
     })
 }
 
-/// Propagates the truth's joint covariance through the schedule. `noise`:
-/// `None` uses every noise source; `Some(None)` none; `Some(Some(k))` only
-/// source k. Fills the true variances of `epochs` when given.
-fn propagate_truth(
-    sched: &Schedule,
-    mut z: DMatrix<f64>,
+/// One propagation of the truth's joint covariance along the filter's gain
+/// sequence. `noise`: `None` uses every noise source; `Some(None)` none;
+/// `Some(Some(k))` only source k.
+struct TruthPass {
+    z: DMatrix<f64>,
     noise: Option<Option<usize>>,
-    mut epochs: Option<&mut Vec<EpochVariances>>,
-) -> Result<DMatrix<f64>, CovarianceError> {
-    let nx = z.nrows();
-    let max_n = sched
-        .truth_maps
-        .iter()
-        .map(|m| m.b.nrows())
-        .max()
-        .unwrap_or(nx);
-    // Work buffers, sized once: no allocation inside the loop.
-    let mut tmp = DMatrix::<f64>::zeros(max_n, nx);
-    let mut y = DMatrix::<f64>::zeros(max_n, max_n);
-    let max_m = max_n - nx;
-    let mut kys = DMatrix::<f64>::zeros(6, nx); // K·Y_sx
-    let mut kss = DMatrix::<f64>::zeros(6, max_m.max(1)); // K·Y_ss
-    let mut c = DMatrix::<f64>::zeros(6, 6); // K·Y_ss·Kᵀ
-    for (w, (idx, gain)) in sched.windows.iter().enumerate() {
-        let map = &sched.truth_maps[*idx];
+    // Work buffers, sized once for the largest window: no allocation per step.
+    tmp: DMatrix<f64>,
+    y: DMatrix<f64>,
+    kys: DMatrix<f64>,
+    kss: DMatrix<f64>,
+    c: DMatrix<f64>,
+}
+
+impl TruthPass {
+    fn new(z: DMatrix<f64>, noise: Option<Option<usize>>, max_n: usize) -> Self {
+        let nx = z.nrows();
+        let max_m = max_n - nx;
+        Self {
+            tmp: DMatrix::zeros(max_n, nx),
+            y: DMatrix::zeros(max_n, max_n),
+            kys: DMatrix::zeros(6, nx),           // K·Y_sx
+            kss: DMatrix::zeros(6, max_m.max(1)), // K·Y_ss
+            c: DMatrix::zeros(6, 6),              // K·Y_ss·Kᵀ
+            z,
+            noise,
+        }
+    }
+
+    /// One window: propagates through `map` and applies `gain` when the
+    /// window updates. Returns the prior variances of the six filter states.
+    fn step(&mut self, map: &WindowMap, gain: Option<&DMatrix<f64>>) -> [f64; 6] {
+        let nx = self.z.nrows();
         let n = map.b.nrows();
-        let mut tv = tmp.view_mut((0, 0), (n, nx));
-        tv.gemm(1.0, &map.b, &z, 0.0);
+        let (z, y, c, kys, kss) = (
+            &mut self.z,
+            &mut self.y,
+            &mut self.c,
+            &mut self.kys,
+            &mut self.kss,
+        );
+        let mut tv = self.tmp.view_mut((0, 0), (n, nx));
+        tv.gemm(1.0, &map.b, &*z, 0.0);
         let mut yv = y.view_mut((0, 0), (n, n));
-        match noise {
+        match self.noise {
             None => yv.copy_from(&map.q_total),
             Some(Some(k)) => yv.copy_from(&map.q[k]),
             Some(None) => yv.fill(0.0),
         }
-        yv.gemm(1.0, &tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
+        yv.gemm(1.0, &self.tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
         let prior: [f64; 6] = std::array::from_fn(|i| y[(i, i)]);
         match gain {
             Some(k) => {
@@ -736,19 +791,9 @@ fn propagate_truth(
             }
             None => z.copy_from(&y.view((0, 0), (nx, nx))),
         }
-        symmetrize(&mut z);
-        if let Some(e) = epochs.as_deref_mut() {
-            e[w].true_prior = prior;
-            e[w].true_post = diag6(&z);
-            if e[w].true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
-                return Err(CovarianceError::NotPositiveDefinite {
-                    which: "true-error",
-                    t_s: e[w].t_s,
-                });
-            }
-        }
+        symmetrize(z);
+        prior
     }
-    Ok(z)
 }
 
 /// One named case of a scenario study.

@@ -369,6 +369,7 @@ impl Scenario {
             peak_window_s: self.orbit.period_s(),
             truth_has_tracker_bias,
             compute_budget: true,
+            max_stored_epochs: crate::covariance::MAX_STORED_EPOCHS,
         }
     }
 }

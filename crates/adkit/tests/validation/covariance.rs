@@ -42,6 +42,7 @@ pub(crate) fn paper_setup(
         peak_window_s: 98.0 * 60.0,
         truth_has_tracker_bias: bias,
         compute_budget: false,
+        max_stored_epochs: adkit::covariance::MAX_STORED_EPOCHS,
     }
 }
 
@@ -379,5 +380,51 @@ fn val_symmetric_psd_over_1000_orbits() {
                 .chain(&e.true_post)
                 .all(|v| *v > 0.0 && v.is_finite()));
         }
+    }
+}
+
+/// A run longer than the stored-epoch bound keeps a decimated series whose
+/// epochs, peaks and final values equal the full run's exactly.
+#[test]
+fn decimated_epochs_are_exact_subset_of_full_run() {
+    let mut full = paper_setup(Vector3::new(0.0, -0.00106, 0.0), 0.5, true);
+    full.duration_s = 6.0 * 98.0 * 60.0;
+    full.compute_budget = true;
+    // An outage so the series is not monotone and the peak window matters.
+    full.channels[0].outages = vec![Interval::new(5.2 * 5880.0, 5.2 * 5880.0 + 750.0)];
+    let reference = run(&full).unwrap();
+    let mut small = full.clone();
+    small.max_stored_epochs = 800;
+    let dec = run(&small).unwrap();
+    let n = reference.epochs.len();
+    assert_eq!(n, 3528);
+    // Bounded: the peak window (an orbit, 589 windows) plus at most the cap.
+    assert!(dec.epochs.len() <= 800 + 600, "{}", dec.epochs.len());
+    assert!(dec.epochs.len() < n / 2);
+    // Every kept epoch is the full run's epoch at the same time, bit for bit.
+    for e in &dec.epochs {
+        let k = ((e.t_s / 10.0).round() as usize) - 1;
+        assert_eq!(*e, reference.epochs[k]);
+    }
+    // The whole final orbit is kept, so peaks and finals are unchanged.
+    assert_eq!(dec.peak_true_prior_sigma(), reference.peak_true_prior_sigma());
+    assert_eq!(dec.peak_filter_prior_sigma(), reference.peak_filter_prior_sigma());
+    assert_eq!(dec.final_true_sigma(), reference.final_true_sigma());
+    assert_eq!(dec.budget, reference.budget);
+    assert_eq!(dec.epochs.last(), reference.epochs.last());
+    let peak_start = reference.peak_window_start_s;
+    let kept_peak = dec.epochs.iter().filter(|e| e.t_s > peak_start).count();
+    let full_peak = reference.epochs.iter().filter(|e| e.t_s > peak_start).count();
+    assert_eq!(kept_peak, full_peak);
+}
+
+#[test]
+fn epoch_stride_bounds_the_series() {
+    use adkit::covariance::epoch_stride;
+    assert_eq!(epoch_stride(17_730, 590, 1_000_000), 1);
+    for (n, peak, cap) in [(11_800_000, 590, 1_000_000), (5_000, 10, 100), (101, 1, 100)] {
+        let s = epoch_stride(n, peak, cap);
+        let kept = (n - peak).div_ceil(s) + peak;
+        assert!(kept <= cap + peak, "{n} {peak} {cap}: stride {s} keeps {kept}");
     }
 }
