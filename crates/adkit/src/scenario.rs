@@ -12,6 +12,9 @@
 //! ```
 
 pub mod raw;
+mod resources;
+
+pub use resources::ResourceEstimate;
 
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use toml_edit::{DocumentMut, Item, Value};
@@ -725,6 +728,7 @@ impl Scenario {
     /// The single validating step from the raw file to a checked scenario.
     pub fn from_raw(origin: &str, raw: &RawScenario) -> Result<Scenario, ScenarioError> {
         let c = Check { origin };
+        c.counts(raw)?;
         let o = &raw.orbit;
         let altitude_km = c.range("orbit.altitude_km", o.altitude_km, 150.0, 50_000.0, "km")?;
         let ltan = c.range("orbit.ltan_hours", o.ltan_hours, 0.0, 24.0, "h")?;
@@ -1088,7 +1092,7 @@ impl Scenario {
             )?,
         };
 
-        Ok(Scenario {
+        let scenario = Scenario {
             name: raw.name.clone(),
             orbit,
             inclination_from_j2,
@@ -1107,7 +1111,9 @@ impl Scenario {
             montecarlo,
             requirements,
             mission,
-        })
+        };
+        c.resources(&scenario)?;
+        Ok(scenario)
     }
 }
 

@@ -407,14 +407,24 @@ fn decimated_epochs_are_exact_subset_of_full_run() {
         assert_eq!(*e, reference.epochs[k]);
     }
     // The whole final orbit is kept, so peaks and finals are unchanged.
-    assert_eq!(dec.peak_true_prior_sigma(), reference.peak_true_prior_sigma());
-    assert_eq!(dec.peak_filter_prior_sigma(), reference.peak_filter_prior_sigma());
+    assert_eq!(
+        dec.peak_true_prior_sigma(),
+        reference.peak_true_prior_sigma()
+    );
+    assert_eq!(
+        dec.peak_filter_prior_sigma(),
+        reference.peak_filter_prior_sigma()
+    );
     assert_eq!(dec.final_true_sigma(), reference.final_true_sigma());
     assert_eq!(dec.budget, reference.budget);
     assert_eq!(dec.epochs.last(), reference.epochs.last());
     let peak_start = reference.peak_window_start_s;
     let kept_peak = dec.epochs.iter().filter(|e| e.t_s > peak_start).count();
-    let full_peak = reference.epochs.iter().filter(|e| e.t_s > peak_start).count();
+    let full_peak = reference
+        .epochs
+        .iter()
+        .filter(|e| e.t_s > peak_start)
+        .count();
     assert_eq!(kept_peak, full_peak);
 }
 
@@ -422,9 +432,16 @@ fn decimated_epochs_are_exact_subset_of_full_run() {
 fn epoch_stride_bounds_the_series() {
     use adkit::covariance::epoch_stride;
     assert_eq!(epoch_stride(17_730, 590, 1_000_000), 1);
-    for (n, peak, cap) in [(11_800_000, 590, 1_000_000), (5_000, 10, 100), (101, 1, 100)] {
+    for (n, peak, cap) in [
+        (11_800_000, 590, 1_000_000),
+        (5_000, 10, 100),
+        (101, 1, 100),
+    ] {
         let s = epoch_stride(n, peak, cap);
         let kept = (n - peak).div_ceil(s) + peak;
-        assert!(kept <= cap + peak, "{n} {peak} {cap}: stride {s} keeps {kept}");
+        assert!(
+            kept <= cap + peak,
+            "{n} {peak} {cap}: stride {s} keeps {kept}"
+        );
     }
 }

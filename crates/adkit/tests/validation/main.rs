@@ -6,4 +6,5 @@ mod keepout;
 mod mission;
 mod montecarlo;
 mod orbit;
+mod resources;
 mod scenario;
