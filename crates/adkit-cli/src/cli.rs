@@ -1,12 +1,13 @@
 //! Argument definitions and dispatch.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
-use crate::io::{load, write_outputs, InputError};
+use crate::io::{check_out_dir, load, write_out_dir, InputError};
+use crate::report::stage;
 
 /// Precision attitude-determination design with gyros and star trackers.
 ///
@@ -128,6 +129,9 @@ struct FilterArgs {
     /// Write DIR/estimate.csv and print a one-line summary instead of the CSV.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
 }
 
 #[derive(Debug, Args)]
@@ -153,6 +157,9 @@ struct MonteCarloArgs {
     /// Write stats.json (mergeable), CSV, figures and JSON into this folder.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -171,6 +178,9 @@ enum MonteCarloCommand {
         /// Write the merged statistics, CSV, figures and JSON here.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// With --out: replace a folder holding files adkit did not write there.
+        #[arg(long, requires = "out")]
+        force: bool,
         /// No messages.
         #[arg(long)]
         quiet: bool,
@@ -272,6 +282,9 @@ struct AnalysisArgs {
     /// Write time-series CSV, figures (SVG and PNG) and JSON into this folder.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -312,6 +325,9 @@ struct KeepoutArgs {
     /// and PNG) into this folder.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
     /// Scan a dated mission from this epoch instead (real Sun, Moon and
     /// orbit; sets mission.start), e.g. 2026-01-01T00:00:00 UTC.
     #[arg(long, value_name = "EPOCH", requires = "end")]
@@ -375,12 +391,19 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let loaded = load(a.scenario.scenario.as_deref(), &sets)?;
             let sc = &loaded.scenario;
+            check_out(a.out.as_deref(), a.force)?;
+            let pb = stage(false, "dated keep-out timeline");
             let tl = adkit::mission::mission_timeline(sc, None)?;
+            pb.finish_and_clear();
             if let Some(dir) = &a.out {
                 let j =
                     serde_json::to_string_pretty(&adkit_report::mission::timeline_json(sc, &tl))?
                         + "\n";
-                write_outputs(dir, &[adkit_report::OutputFile::text("timeline.json", j)])?;
+                write_out_dir(
+                    dir,
+                    &[adkit_report::OutputFile::text("timeline.json", j)],
+                    a.force,
+                )?;
             }
             if a.json {
                 print_stdout(
@@ -397,8 +420,9 @@ pub fn run(cli: Cli) -> Result<()> {
                 dirs,
                 json,
                 out,
+                force,
                 quiet,
-            }) => crate::mc::merge_command(&dirs, json, out.as_deref(), quiet),
+            }) => crate::mc::merge_command(&dirs, json, out.as_deref(), force, quiet),
             None => crate::mc::run_command(
                 a.scenario.scenario.as_deref(),
                 &a.scenario.set,
@@ -407,6 +431,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 a.shard.as_deref(),
                 a.json,
                 a.out.as_deref(),
+                a.force,
                 a.quiet,
             ),
         },
@@ -423,7 +448,9 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
+            let pb = stage(false, "placement search");
             let best = adkit::keepout::placement::search(sc, a.grid_deg, a.top);
+            pb.finish_and_clear();
             if a.json {
                 print_stdout(
                     &(serde_json::to_string_pretty(&adkit_report::keepout::placement_json(&best))?
@@ -447,8 +474,16 @@ pub fn run(cli: Cli) -> Result<()> {
                 )
                 .into());
             }
+            if a_runs > 0 {
+                crate::mc::check_mission_runs(a_runs)?;
+            }
+            check_out(a.out.as_deref(), a.force)?;
+            let pb = stage(false, "dated mission: keep-out timeline and covariance");
             let st = adkit::mission::mission_study(sc)?;
+            pb.finish_and_clear();
+            let pb = stage(false, "covariance analysis");
             let paper = adkit::covariance::analyse_scenario(sc)?;
+            pb.finish_and_clear();
             let paper_case = paper
                 .iter()
                 .find(|c| c.name == "lunar-gap")
@@ -462,12 +497,13 @@ pub fn run(cli: Cli) -> Result<()> {
                 String::new()
             };
             if let Some(dir) = &a.out {
-                write_outputs(
+                write_out_dir(
                     dir,
                     &[adkit_report::OutputFile::text(
                         "mission.json",
                         serde_json::to_string_pretty(&j)? + "\n",
                     )],
+                    a.force,
                 )?;
             }
             if a.json {
@@ -479,10 +515,15 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Keepout(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
+            check_out(a.out.as_deref(), a.force)?;
+            let pb = stage(false, "keep-out study");
             let study = adkit::keepout::analyse_scenario(sc);
+            pb.finish_and_clear();
             if let Some(dir) = &a.out {
+                let pb = stage(false, "figures");
                 let files = adkit_report::keepout::keepout_files(sc, &study)?;
-                write_outputs(dir, &files)?;
+                pb.finish_and_clear();
+                write_out_dir(dir, &files, a.force)?;
             }
             if a.json {
                 print_stdout(
@@ -532,6 +573,7 @@ pub fn run(cli: Cli) -> Result<()> {
             a.scenario.scenario.as_deref(),
             &a.scenario.set,
             a.out.as_deref(),
+            a.force,
         ),
         Command::Report(a) => crate::report::run(
             a.scenario.scenario.as_deref(),
@@ -544,12 +586,15 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Covariance(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
+            check_out(a.out.as_deref(), a.force)?;
+            let pb = stage(false, "covariance analysis");
             let cases = adkit::covariance::analyse_scenario(sc)?;
+            pb.finish_and_clear();
             if let Some(dir) = &a.out {
-                write_outputs(
-                    dir,
-                    &adkit_report::covariance::covariance_files(sc, &cases)?,
-                )?;
+                let pb = stage(false, "figures");
+                let files = adkit_report::covariance::covariance_files(sc, &cases)?;
+                pb.finish_and_clear();
+                write_out_dir(dir, &files, a.force)?;
             }
             if a.json {
                 print_stdout(
@@ -561,6 +606,14 @@ pub fn run(cli: Cli) -> Result<()> {
                 print_stdout(&adkit_report::covariance::covariance_text(sc, &cases))
             }
         }
+    }
+}
+
+/// Checks an `--out` folder before any work is done.
+pub fn check_out(out: Option<&Path>, force: bool) -> Result<()> {
+    match out {
+        Some(dir) => check_out_dir(dir, force),
+        None => Ok(()),
     }
 }
 

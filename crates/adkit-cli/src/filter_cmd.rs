@@ -11,7 +11,7 @@ use adkit_report::filter::{estimate_csv, estimate_files, estimate_summary, Estim
 use anyhow::Result;
 
 use crate::cli::print_stdout;
-use crate::io::{load, write_outputs, InputError};
+use crate::io::{load, write_out_dir, InputError};
 use crate::measurements::{read_gyro, read_tracker, GyroRow};
 
 /// One sample of the merged stream.
@@ -41,9 +41,11 @@ pub fn run(
     scenario: Option<&Path>,
     sets: &[String],
     out: Option<&Path>,
+    force: bool,
 ) -> Result<()> {
     let loaded = load(scenario, sets)?;
     let sc = &loaded.scenario;
+    crate::cli::check_out(out, force)?;
     if sc.covariance.cases.is_empty() {
         return Err(InputError(
             "the scenario has no [[covariance.cases]]: the filter is built from case 0".into(),
@@ -123,7 +125,10 @@ pub fn run(
     // first, so on equal times the gyro sample is fed first.
     samples.sort_by(|a, b| a.t_s().total_cmp(&b.t_s()));
 
-    let rows = run_filter(&config, &names, &samples, gyro_path, tracker_path)?;
+    let pb = crate::report::stage(false, "filter");
+    let rows = run_filter(&config, &names, &samples, gyro_path, tracker_path);
+    pb.finish_and_clear();
+    let rows = rows?;
     if rows.is_empty() {
         return Err(InputError(format!(
             "no update epoch: the tracker data ({} from {} s) must span at least one update \
@@ -141,7 +146,7 @@ pub fn run(
     }
     match out {
         Some(dir) => {
-            write_outputs(dir, &estimate_files(&rows))?;
+            write_out_dir(dir, &estimate_files(&rows), force)?;
             print_stdout(&format!(
                 "wrote {}: {}",
                 dir.join(adkit_report::filter::ESTIMATE_FILE).display(),

@@ -1,13 +1,18 @@
-//! File input and atomic output.
+//! File input and atomic output folders.
 
+use std::collections::HashMap;
+use std::ffi::OsString;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::io::{ErrorKind, Write};
+use std::path::{Component, Path, PathBuf};
+use std::time::{Duration, SystemTime};
 
 use adkit::scenario::{
     load_scenario, LoadedScenario, ScenarioError, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN,
 };
 use adkit_report::OutputFile;
-use anyhow::{Context, Result};
+use anyhow::Result;
+use sha2::{Digest, Sha256};
 
 /// An error caused by the user's input (exit code 2).
 #[derive(Debug)]
@@ -44,138 +49,422 @@ pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
     Ok(load_scenario(&origin, &text, sets)?)
 }
 
-/// Checks that `dir` is a folder or absent, creates its parent, and writes
-/// `files` into a fresh sibling staging folder, which is returned (the
-/// caller moves it into place). The staging folder is removed on error.
-fn stage(dir: &Path, files: &[OutputFile], extra: &[(&str, &[u8])]) -> Result<(PathBuf, PathBuf)> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(InputError(format!(
+/// The manifest every output folder holds: each file adkit wrote there,
+/// with its size and SHA-256. A folder is replaced without `--force` only
+/// when it holds exactly these files, unchanged (or a subset of them).
+pub const MANIFEST: &str = ".adkit-manifest.json";
+
+/// The marker inside a staging folder (`.NAME.adkit-tmp-XXXXXX`); it names
+/// the process that owns the folder and never reaches the output.
+const STAGING_MARKER: &str = ".adkit-staging";
+const STAGING_TAG: &str = ".adkit-tmp-";
+/// Older versions moved the replaced folder to `.NAME.adkit-old-PID`.
+const LEGACY_OLD_TAG: &str = ".adkit-old-";
+/// A staging folder whose owner cannot be shown dead is stale after a day
+/// (a run keeps its staging folder for the seconds its writing takes).
+const STALE_AGE: Duration = Duration::from_secs(24 * 3600);
+/// How many offending names an error lists.
+const LISTED: usize = 8;
+
+/// An output folder: its parent and its last component.
+struct Target {
+    parent: PathBuf,
+    name: OsString,
+    path: PathBuf,
+}
+
+fn target(dir: &Path) -> Result<Target, InputError> {
+    match dir.components().next_back() {
+        Some(Component::Normal(n)) => {
+            let parent = match dir.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            Ok(Target {
+                path: parent.join(n),
+                parent,
+                name: n.to_owned(),
+            })
+        }
+        _ => Err(InputError(format!(
+            "output folder {}: give a folder name (the folder is replaced as a whole)",
+            dir.display()
+        ))),
+    }
+}
+
+/// Checks, before any work is done, that `dir` can be written: absent (its
+/// nearest existing ancestor a writable folder), or a real folder (not a
+/// link) in a writable parent that is empty, holds only what adkit wrote
+/// there (its manifest), or `force` is given.
+pub fn check_out_dir(dir: &Path, force: bool) -> Result<()> {
+    check_target(dir, &target(dir)?, force)?;
+    Ok(())
+}
+
+/// [`check_out_dir`]; true when the folder exists.
+fn check_target(dir: &Path, t: &Target, force: bool) -> Result<bool, InputError> {
+    match fs::symlink_metadata(&t.path) {
+        Ok(m) if m.file_type().is_symlink() => Err(InputError(format!(
+            "output folder {} is a symbolic link: adkit does not write through links; give the folder it points to, or remove the link",
+            dir.display()
+        ))),
+        Ok(m) if !m.is_dir() => Err(InputError(format!(
             "output folder {} exists and is not a folder",
+            dir.display()
+        ))),
+        Ok(_) => {
+            probe_writable(dir, &t.parent)?;
+            if !force {
+                refuse_foreign(dir, &t.path)?;
+            }
+            Ok(true)
+        }
+        Err(e) if missing(&e) => {
+            let mut a = t.parent.as_path();
+            loop {
+                match fs::metadata(a) {
+                    Ok(m) if m.is_dir() => break,
+                    Ok(_) => {
+                        return Err(InputError(format!(
+                            "cannot create output folder {}: {} is not a folder",
+                            dir.display(),
+                            a.display()
+                        )))
+                    }
+                    Err(e) if missing(&e) && a != Path::new(".") => {
+                        a = match a.parent() {
+                            Some(p) if !p.as_os_str().is_empty() => p,
+                            _ => Path::new("."),
+                        };
+                    }
+                    Err(e) => {
+                        return Err(InputError(format!(
+                            "cannot create output folder {}: {}: {e}",
+                            dir.display(),
+                            a.display()
+                        )))
+                    }
+                }
+            }
+            probe_writable(dir, a)?;
+            Ok(false)
+        }
+        Err(e) => Err(InputError(format!(
+            "cannot read output folder {}: {e}",
+            dir.display()
+        ))),
+    }
+}
+
+/// True when the error says a path (or one of its ancestors) is absent.
+fn missing(e: &std::io::Error) -> bool {
+    matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory)
+}
+
+/// Creates and removes an empty folder in `folder`.
+fn probe_writable(dir: &Path, folder: &Path) -> Result<(), InputError> {
+    tempfile::Builder::new()
+        .prefix(".adkit-probe-")
+        .tempdir_in(folder)
+        .map(drop)
+        .map_err(|e| {
+            InputError(format!(
+                "cannot write output folder {}: {}: {e}",
+                dir.display(),
+                folder.display()
+            ))
+        })
+}
+
+/// The files the manifest of `folder` lists: name to (size, SHA-256 hex).
+/// None when it is absent, not a regular file, or not a manifest.
+fn read_manifest(folder: &Path) -> Option<HashMap<String, (u64, String)>> {
+    let p = folder.join(MANIFEST);
+    if !fs::symlink_metadata(&p).ok()?.is_file() {
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_slice(&fs::read(&p).ok()?).ok()?;
+    v["files"]
+        .as_array()?
+        .iter()
+        .map(|f| {
+            Some((
+                f["name"].as_str()?.to_string(),
+                (f["bytes"].as_u64()?, f["sha256"].as_str()?.to_string()),
+            ))
+        })
+        .collect()
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Refuses a non-empty folder holding anything its manifest does not list
+/// with the same size and hash, naming those entries.
+fn refuse_foreign(dir: &Path, folder: &Path) -> Result<(), InputError> {
+    let unreadable =
+        |e: std::io::Error| InputError(format!("cannot read output folder {}: {e}", dir.display()));
+    let mut entries = Vec::new();
+    for e in fs::read_dir(folder).map_err(unreadable)? {
+        let e = e.map_err(unreadable)?;
+        entries.push((e.file_name(), e.file_type().map_err(unreadable)?));
+    }
+    if entries.is_empty() {
+        return Ok(());
+    }
+    entries.sort_by(|a, b| a.0.cmp(&b.0));
+    let manifest = read_manifest(folder);
+    let mut problems = Vec::new();
+    for (name, ft) in &entries {
+        let shown = name.to_string_lossy();
+        if manifest.is_some() && name == MANIFEST {
+            continue;
+        }
+        if ft.is_dir() {
+            problems.push(format!("{shown}/"));
+            continue;
+        }
+        let listed = manifest
+            .as_ref()
+            .and_then(|m| m.get(name.to_str()?))
+            .filter(|_| ft.is_file());
+        match listed {
+            None => problems.push(shown.into_owned()),
+            Some((bytes, sha)) => {
+                let p = folder.join(name);
+                let data = fs::read(&p).map_err(|e| {
+                    InputError(format!(
+                        "cannot read output folder {}: {}: {e}",
+                        dir.display(),
+                        p.display()
+                    ))
+                })?;
+                if data.len() as u64 != *bytes || sha256_hex(&data) != *sha {
+                    problems.push(format!("{shown} (modified)"));
+                }
+            }
+        }
+    }
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let more = problems.len().saturating_sub(LISTED);
+    problems.truncate(LISTED);
+    let mut list = problems.join(", ");
+    if more > 0 {
+        list.push_str(&format!(" and {more} more"));
+    }
+    let what = if manifest.is_some() {
+        "holds files adkit did not write there, or changed since"
+    } else {
+        "was not written by adkit (it has no valid .adkit-manifest.json) and holds"
+    };
+    Err(InputError(format!(
+        "output folder {} {what}: {list}; use --force to replace the folder and delete them",
+        dir.display()
+    )))
+}
+
+/// A file name that stays inside the output folder.
+fn check_file_name(name: &str) -> Result<(), InputError> {
+    let mut c = Path::new(name).components();
+    let plain = matches!((c.next(), c.next()), (Some(Component::Normal(n)), None) if n == name)
+        && !name.contains(['/', '\\'])
+        && name != MANIFEST;
+    if plain {
+        Ok(())
+    } else {
+        Err(InputError(format!(
+            "output file {name:?} is not a plain file name (a name in the scenario that becomes a file name must not hold / or \\)"
+        )))
+    }
+}
+
+/// Creates `path` (never through an existing file or link) with `bytes`.
+fn create_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)?;
+    f.write_all(bytes)
+}
+
+/// Writes `files` and their manifest as the whole folder `dir`, all or
+/// nothing. They are written into a fresh staging folder made under an
+/// unpredictable name in the parent (created exclusively, files created
+/// new, so no planted link is followed), which then replaces `dir` by a
+/// rename. An existing `dir` must pass [`check_out_dir`] (checked again
+/// here). Stale staging folders of killed runs in the parent are removed
+/// first.
+pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()> {
+    let t = target(dir)?;
+    for f in files {
+        check_file_name(&f.name)?;
+    }
+    check_target(dir, &t, force)?;
+    fs::create_dir_all(&t.parent).map_err(|e| {
+        InputError(format!(
+            "cannot create output folder {}: {}: {e}",
+            dir.display(),
+            t.parent.display()
+        ))
+    })?;
+    clean_stale(&t.parent);
+    let cant_write = |e: std::io::Error| {
+        InputError(format!("cannot write output folder {}: {e}", dir.display()))
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{}{STAGING_TAG}", t.name.to_string_lossy()))
+        .tempdir_in(&t.parent)
+        .map_err(cant_write)?;
+    let marker = format!("adkit staging folder\npid={}\n", std::process::id());
+    create_new(&tmp.path().join(STAGING_MARKER), marker.as_bytes()).map_err(cant_write)?;
+    let new = tmp.path().join("new");
+    fs::create_dir(&new).map_err(cant_write)?;
+    let mut listed = Vec::with_capacity(files.len());
+    for f in files {
+        create_new(&new.join(&f.name), &f.bytes).map_err(|e| {
+            InputError(format!(
+                "cannot write output folder {}: {}: {e}",
+                dir.display(),
+                f.name
+            ))
+        })?;
+        listed.push(serde_json::json!({
+            "name": f.name,
+            "bytes": f.bytes.len(),
+            "sha256": sha256_hex(&f.bytes),
+        }));
+    }
+    let manifest = serde_json::json!({
+        "written_by": concat!("adkit ", env!("CARGO_PKG_VERSION")),
+        "files": listed,
+    });
+    create_new(
+        &new.join(MANIFEST),
+        (serde_json::to_string_pretty(&manifest)? + "\n").as_bytes(),
+    )
+    .map_err(cant_write)?;
+    // Again: the folder may have changed while the results were computed.
+    let exists = check_target(dir, &t, force)?;
+    let old = tmp.path().join("old");
+    if exists {
+        fs::rename(&t.path, &old).map_err(|e| {
+            InputError(format!(
+                "cannot replace output folder {}: {e}",
+                dir.display()
+            ))
+        })?;
+    }
+    if let Err(e) = fs::rename(&new, &t.path) {
+        if exists {
+            let _ = fs::rename(&old, &t.path);
+        }
+        return Err(InputError(format!(
+            "cannot move the results into {}: {e}",
             dir.display()
         ))
         .into());
     }
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&parent).map_err(|e| {
-        InputError(format!(
-            "cannot create output folder {}: {e}",
-            parent.display()
-        ))
-    })?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let staging = parent.join(format!(".{name}.adkit-tmp-{}", std::process::id()));
-    let written = (|| -> Result<()> {
-        fs::create_dir_all(&staging).map_err(|e| {
-            InputError(format!("cannot write output folder {}: {e}", dir.display()))
-        })?;
-        let all = files
-            .iter()
-            .map(|f| (f.name.as_str(), f.bytes.as_slice()))
-            .chain(extra.iter().copied());
-        for (name, bytes) in all {
-            let p = staging.join(name);
-            fs::write(&p, bytes).with_context(|| format!("cannot write {}", p.display()))?;
-        }
-        Ok(())
-    })();
-    match written {
-        Ok(()) => Ok((parent, staging)),
-        Err(e) => {
-            let _ = fs::remove_dir_all(&staging);
-            Err(e)
-        }
-    }
-}
-
-/// Writes `files` into `dir` all or nothing: everything is staged in a
-/// sibling temporary folder first and then renamed into place, so an
-/// interrupted or failed run leaves no partial set of results. Files
-/// already in `dir` with other names are kept.
-pub fn write_outputs(dir: &Path, files: &[OutputFile]) -> Result<()> {
-    let (_, staging) = stage(dir, files, &[])?;
-    let moved = (|| -> Result<()> {
-        if !dir.exists() {
-            fs::rename(&staging, dir)
-                .with_context(|| format!("cannot move results into {}", dir.display()))?;
-            return Ok(());
-        }
-        for f in files {
-            fs::rename(staging.join(&f.name), dir.join(&f.name)).map_err(|e| {
-                InputError(format!(
-                    "cannot write into output folder {}: {e}",
-                    dir.display()
-                ))
-            })?;
-        }
-        Ok(())
-    })();
-    let _ = fs::remove_dir_all(&staging);
-    moved
-}
-
-/// The marker file every report folder holds.
-pub const REPORT_MARKER: &str = ".adkit-report";
-
-/// Refuses a report folder that exists and holds files an earlier report
-/// did not write, unless `force` (checked before any work is done, and again
-/// when writing).
-pub fn check_report_dir(dir: &Path, force: bool) -> Result<()> {
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(InputError(format!(
-                "output folder {} exists and is not a folder",
-                dir.display()
-            ))
-            .into());
-        }
-        let non_empty = fs::read_dir(dir)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(true);
-        // A folder that an earlier `adkit report` wrote is replaced quietly.
-        let ours = dir.join(REPORT_MARKER).is_file();
-        if non_empty && !ours && !force {
-            return Err(InputError(format!(
-                "output folder {} exists and holds other files; use --force to replace it",
-                dir.display()
-            ))
-            .into());
-        }
-    }
+    // Dropping the staging folder removes the marker and the replaced folder.
+    drop(tmp);
     Ok(())
 }
 
-/// Writes a whole report folder atomically: the files are staged in a
-/// sibling temporary folder, which then replaces `dir`. An existing `dir`
-/// holding other files is refused unless `force`.
-pub fn write_report_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()> {
-    check_report_dir(dir, force)?;
-    let marker = concat!("adkit ", env!("CARGO_PKG_VERSION"), "\n");
-    let (parent, staging) = stage(dir, files, &[(REPORT_MARKER, marker.as_bytes())])?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "report".into());
-    let old = parent.join(format!(".{name}.adkit-old-{}", std::process::id()));
-    let result = (|| -> Result<()> {
-        if dir.exists() {
-            fs::rename(dir, &old).with_context(|| format!("cannot replace {}", dir.display()))?;
+/// Removes the staging folders in `parent` that killed runs left behind,
+/// only those provably adkit's and stale:
+/// - `.NAME.adkit-tmp-*` holding this version's marker, whose owner process
+///   is dead or which is older than a day; a replaced folder found in it
+///   whose NAME is absent is moved back first;
+/// - older versions' `.NAME.adkit-tmp-PID` and `.NAME.adkit-old-PID`
+///   holding only regular files, whose PID is dead or which are older than
+///   a day.
+///
+/// Links are never followed (a link is not a folder here, and
+/// `remove_dir_all` removes links, not their targets). Errors are ignored.
+fn clean_stale(parent: &Path) {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file_name = e.file_name();
+        let Some(name) = file_name.to_str() else {
+            continue;
+        };
+        let path = e.path();
+        if !name.starts_with('.')
+            || !(name.contains(STAGING_TAG) || name.contains(LEGACY_OLD_TAG))
+            || !fs::symlink_metadata(&path).is_ok_and(|m| m.is_dir())
+        {
+            continue;
         }
-        fs::rename(&staging, dir)
-            .with_context(|| format!("cannot move the report into {}", dir.display()))?;
-        let _ = fs::remove_dir_all(&old);
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_dir_all(&staging);
-        if old.exists() && !dir.exists() {
-            let _ = fs::rename(&old, dir);
+        if let Some(pid) = staging_owner(&path) {
+            if is_stale(pid, &path.join(STAGING_MARKER)) {
+                let target = name[1..]
+                    .rsplit_once(STAGING_TAG)
+                    .map(|(n, _)| parent.join(n));
+                let old = path.join("old");
+                if let Some(target) = target {
+                    if fs::symlink_metadata(&old).is_ok_and(|m| m.is_dir())
+                        && fs::symlink_metadata(&target).is_err()
+                    {
+                        let _ = fs::rename(&old, &target);
+                    }
+                }
+                let _ = fs::remove_dir_all(&path);
+            }
+        } else if let Some(pid) = legacy_owner(name) {
+            let flat = fs::read_dir(&path).is_ok_and(|d| {
+                d.flatten()
+                    .all(|f| f.file_type().is_ok_and(|t| t.is_file()))
+            });
+            if flat && is_stale(pid, &path) {
+                let _ = fs::remove_dir_all(&path);
+            }
         }
     }
-    result
+}
+
+/// The owner PID in the marker of a staging folder of this version.
+fn staging_owner(folder: &Path) -> Option<u32> {
+    let p = folder.join(STAGING_MARKER);
+    let m = fs::symlink_metadata(&p).ok()?;
+    if !m.is_file() || m.len() > 256 {
+        return None;
+    }
+    let text = fs::read_to_string(&p).ok()?;
+    text.strip_prefix("adkit staging folder\npid=")?
+        .trim_end()
+        .parse()
+        .ok()
+}
+
+/// The PID of an older version's `.NAME.adkit-tmp-PID` or `.NAME.adkit-old-PID`.
+fn legacy_owner(name: &str) -> Option<u32> {
+    [STAGING_TAG, LEGACY_OLD_TAG].iter().find_map(|tag| {
+        let (stem, pid) = name[1..].rsplit_once(tag)?;
+        (!stem.is_empty() && !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| pid.parse().ok())
+            .flatten()
+    })
+}
+
+/// True when `pid` (not this process) is shown dead, or `path` was last
+/// modified more than [`STALE_AGE`] ago.
+fn is_stale(pid: u32, path: &Path) -> bool {
+    if pid == std::process::id() {
+        return false;
+    }
+    let dead = Path::new("/proc/self").is_dir() && !Path::new(&format!("/proc/{pid}")).exists();
+    let old = fs::symlink_metadata(path)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| SystemTime::now().duration_since(t).ok())
+        .is_some_and(|age| age > STALE_AGE);
+    dead || old
 }

@@ -16,7 +16,7 @@ use adkit_report::OutputFile;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::io::{load, write_outputs, InputError};
+use crate::io::{load, write_out_dir, InputError};
 
 /// How many runs' error histories are drawn in the figures.
 const SAMPLE_RUNS: u64 = 5;
@@ -176,6 +176,7 @@ pub fn run_command(
     shard: Option<&str>,
     json_out: bool,
     out: Option<&Path>,
+    force: bool,
     quiet: bool,
 ) -> Result<()> {
     let loaded = load(scenario, sets)?;
@@ -196,6 +197,10 @@ pub fn run_command(
     }
     let seed = seed.unwrap_or(sc.montecarlo.seed);
     let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
+    if shard.1 > 1 && out.is_none() {
+        return Err(InputError("--shard needs --out DIR for the shard's statistics".into()).into());
+    }
+    crate::cli::check_out(out, force)?;
     let stats = run_stats(sc, runs, seed, shard, quiet)?;
     let files = vec![
         OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
@@ -206,13 +211,13 @@ pub fn run_command(
         let dir = out.ok_or_else(|| {
             InputError("--shard needs --out DIR for the shard's statistics".into())
         })?;
-        write_outputs(dir, &files)?;
+        write_out_dir(dir, &files, force)?;
         if !quiet {
             eprintln!("adkit: shard {}/{} ({} runs) written to {}; combine with `adkit montecarlo merge DIR...`", shard.0, shard.1, stats.runs, dir.display());
         }
         return Ok(());
     }
-    finish(sc, &stats, files, out, json_out, quiet)
+    finish(sc, &stats, files, out, force, json_out, quiet)
 }
 
 /// Summarises a complete set of statistics: writes `files` plus the
@@ -222,13 +227,16 @@ fn finish(
     stats: &MonteCarloStats,
     mut files: Vec<OutputFile>,
     out: Option<&Path>,
+    force: bool,
     json_out: bool,
     quiet: bool,
 ) -> Result<()> {
+    let pb = crate::report::stage(quiet, "prediction and figures");
     let (json, text, more, _) = finished_outputs(sc, stats)?;
+    pb.finish_and_clear();
     files.extend(more);
     if let Some(dir) = out {
-        write_outputs(dir, &files)?;
+        write_out_dir(dir, &files, force)?;
     }
     if !quiet {
         if let Some(w) = overconfidence_warning(&json) {
@@ -247,8 +255,10 @@ pub fn merge_command(
     dirs: &[PathBuf],
     json_out: bool,
     out: Option<&Path>,
+    force: bool,
     quiet: bool,
 ) -> Result<()> {
+    crate::cli::check_out(out, force)?;
     let mut merged: Option<(MonteCarloStats, String)> = None;
     for d in dirs {
         let read = |f: &str| {
@@ -294,7 +304,7 @@ pub fn merge_command(
         OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
         OutputFile::text("scenario.toml", doc.clone()),
     ];
-    finish(&sc, &stats, files, out, json_out, quiet)
+    finish(&sc, &stats, files, out, force, json_out, quiet)
 }
 
 /// The report's Monte Carlo section and an optional warning.
@@ -319,6 +329,18 @@ pub fn report_section(
     Ok(Some((section, overconfidence_warning(&json))))
 }
 
+/// Checks `adkit mission --runs` (before any work is done).
+pub fn check_mission_runs(runs: u32) -> Result<u64, InputError> {
+    let runs = u64::from(runs);
+    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
+        return Err(InputError(format!(
+            "--runs {runs}: allowed 3 to {} runs",
+            adkit::montecarlo::stats::MAX_RUNS
+        )));
+    }
+    Ok(runs)
+}
+
 /// A Monte Carlo through a mission study's worst real outage, against the
 /// covariance analysis of the same window.
 pub fn mission_montecarlo(
@@ -327,14 +349,7 @@ pub fn mission_montecarlo(
     runs: u32,
     quiet: bool,
 ) -> Result<(serde_json::Value, String)> {
-    let runs = u64::from(runs);
-    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
-        return Err(InputError(format!(
-            "--runs {runs}: allowed 3 to {} runs",
-            adkit::montecarlo::stats::MAX_RUNS
-        ))
-        .into());
-    }
+    let runs = check_mission_runs(runs)?;
     let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
     let pb = progress_bar(quiet, runs);
     let tick = |n: usize| pb.set_position(n as u64);

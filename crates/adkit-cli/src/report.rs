@@ -4,17 +4,19 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressFinish, ProgressStyle};
 
-use crate::io::{load, write_report_dir};
+use crate::io::{check_out_dir, load, write_out_dir};
 
-/// A spinner for one stage on stderr (hidden when quiet or not a terminal).
-fn stage(quiet: bool, msg: &str) -> ProgressBar {
+/// A spinner for one stage on stderr (hidden when quiet or not a terminal;
+/// cleared when dropped, also on an error).
+pub(crate) fn stage(quiet: bool, msg: &str) -> ProgressBar {
     let pb = if quiet {
         ProgressBar::hidden()
     } else {
         ProgressBar::new_spinner()
-    };
+    }
+    .with_finish(ProgressFinish::AndClear);
     pb.set_style(ProgressStyle::with_template("{spinner} {msg} ({elapsed})").expect("template"));
     pb.set_message(msg.to_string());
     pb.enable_steady_tick(Duration::from_millis(120));
@@ -32,7 +34,7 @@ pub fn run(
 ) -> Result<()> {
     let loaded = load(scenario, sets)?;
     let sc = &loaded.scenario;
-    crate::io::check_report_dir(out, force)?;
+    check_out_dir(out, force)?;
     let pb = stage(quiet, "keep-out study");
     let keepout = adkit::keepout::analyse_scenario(sc);
     pb.finish_and_clear();
@@ -75,8 +77,10 @@ pub fn run(
             )
         }),
     };
+    let pb = stage(quiet, "figures and report");
     let files = adkit_report::report::report_files(&inputs)?;
-    write_report_dir(out, &files, force)?;
+    pb.finish_and_clear();
+    write_out_dir(out, &files, force)?;
     if !quiet {
         for w in warnings {
             eprintln!("adkit: warning: {w}");
