@@ -671,3 +671,539 @@ fn examples_are_valid_and_the_paper_example_is_the_default() {
         assert!(o.status.success(), "{e}: {}", stderr(&o));
     }
 }
+
+// ---- Output folders: staging, manifest, --force, checks before computing.
+
+/// The cheap report used by the output-folder tests.
+fn quick_report(out: &Path) -> Vec<String> {
+    [
+        "report",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--runs",
+        "0",
+        "--set",
+        "covariance.orbits=2",
+        "--set",
+        "keepout.step_s=10",
+        "--set",
+        "mission.duration_days=1",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn run_s(args: &[String]) -> Output {
+    adkit(&args.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
+/// The PID of a process that has just exited: the next PIDs are the ones
+/// the next process is likely to get.
+fn dead_pid() -> u32 {
+    let mut c = Command::new("true").spawn().expect("run true");
+    let pid = c.id();
+    c.wait().unwrap();
+    pid
+}
+
+/// Names of the entries of `dir`, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[cfg(unix)]
+#[test]
+fn links_planted_at_staging_names_are_not_followed() {
+    let d = tempfile::tempdir().unwrap();
+    let victim = d.path().join("victim");
+    std::fs::create_dir(&victim).unwrap();
+    std::fs::write(victim.join("index.html"), "precious").unwrap();
+    // Every name the staging or replaced folder could plausibly get: the
+    // bare tags and the PIDs the next process may be given.
+    let p = dead_pid();
+    let mut planted = vec![".rep.adkit-tmp".to_string(), ".rep.adkit-tmp-".into()];
+    for pid in p..p + 3000 {
+        planted.push(format!(".rep.adkit-tmp-{pid}"));
+        planted.push(format!(".rep.adkit-old-{pid}"));
+    }
+    for n in &planted {
+        std::os::unix::fs::symlink(&victim, d.path().join(n)).unwrap();
+    }
+    let out = d.path().join("rep");
+    let o = run_s(&quick_report(&out));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("index.html").is_file());
+    assert_eq!(
+        names(&victim),
+        ["index.html"],
+        "nothing written through a link"
+    );
+    assert_eq!(
+        std::fs::read_to_string(victim.join("index.html")).unwrap(),
+        "precious"
+    );
+    for n in &planted {
+        let m = std::fs::symlink_metadata(d.path().join(n)).unwrap();
+        assert!(m.file_type().is_symlink(), "{n}: links are left alone");
+    }
+    // An --out that is itself a link is refused, with --force too.
+    let link = d.path().join("link");
+    std::os::unix::fs::symlink(&victim, &link).unwrap();
+    for force in [false, true] {
+        let mut a = quick_report(&link);
+        if force {
+            a.push("--force".into());
+        }
+        let o = run_s(&a);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("symbolic link"), "{}", stderr(&o));
+        assert_eq!(names(&victim), ["index.html"]);
+    }
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn stale_staging_folders_do_not_leak_and_are_removed() {
+    let d = tempfile::tempdir().unwrap();
+    let mk = |rel: &str, files: &[(&str, &str)]| {
+        let p = d.path().join(rel);
+        std::fs::create_dir_all(&p).unwrap();
+        for (n, t) in files {
+            std::fs::write(p.join(n), t).unwrap();
+        }
+    };
+    // Older versions' staging and replaced folders, named by PID, for the
+    // PIDs the next process may be given (one of them would be ours).
+    let p = dead_pid();
+    for pid in p..p + 3000 {
+        mk(&format!(".ko.adkit-tmp-{pid}"), &[("leak.txt", "stale")]);
+    }
+    mk(
+        &format!(".ko.adkit-old-{p}"),
+        &[(".adkit-report", ""), ("index.html", "old")],
+    );
+    // This version's staging folder of a killed run (owner dead) ...
+    let marker = format!("adkit staging folder\npid={p}\n");
+    mk(".ko.adkit-tmp-Ab3xYz", &[(".adkit-staging", &marker)]);
+    mk(".ko.adkit-tmp-Ab3xYz/new", &[("leak.txt", "stale")]);
+    // ... and one killed after it moved the folder it replaced away: that
+    // folder is put back.
+    mk(".prev.adkit-tmp-Qw7rTy", &[(".adkit-staging", &marker)]);
+    mk(".prev.adkit-tmp-Qw7rTy/old", &[("index.html", "previous")]);
+    // Not provably adkit's: no marker, a marker naming a live process, a
+    // subfolder in an old-style folder.
+    mk(".ko.adkit-tmp-nomark", &[("notes.txt", "mine")]);
+    let live = format!("adkit staging folder\npid={}\n", std::process::id());
+    mk(".ko.adkit-tmp-Live01", &[(".adkit-staging", &live)]);
+    mk(&format!(".ko.adkit-old-{p}1/sub"), &[("notes.txt", "mine")]);
+
+    let out = d.path().join("ko");
+    let o = adkit(&[
+        "keepout",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "keepout.step_s=10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("sun_angle.png").is_file());
+    assert!(
+        !out.join("leak.txt").exists(),
+        "no stale file in the output"
+    );
+    assert!(!out.join("new").exists() && !out.join(".adkit-staging").exists());
+    let left = names(d.path());
+    for gone in [
+        format!(".ko.adkit-tmp-{p}"),
+        format!(".ko.adkit-old-{p}"),
+        ".ko.adkit-tmp-Ab3xYz".into(),
+        ".prev.adkit-tmp-Qw7rTy".into(),
+    ] {
+        assert!(!left.contains(&gone), "{gone} removed: {left:?}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(d.path().join("prev/index.html")).unwrap(),
+        "previous"
+    );
+    for kept in [
+        ".ko.adkit-tmp-nomark".to_string(),
+        ".ko.adkit-tmp-Live01".into(),
+        format!(".ko.adkit-old-{p}1"),
+    ] {
+        assert!(left.contains(&kept), "{kept} kept: {left:?}");
+    }
+}
+
+#[test]
+fn report_folder_with_user_files_is_refused_naming_them() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    let a = quick_report(&out);
+    assert!(run_s(&a).status.success());
+    let html = std::fs::read(out.join("index.html")).unwrap();
+    std::fs::write(out.join("my_notes.txt"), "mine").unwrap();
+    std::fs::create_dir(out.join("my_sub")).unwrap();
+    std::fs::write(out.join("my_sub/data.csv"), "1,2").unwrap();
+    let o = run_s(&a);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    for n in ["my_notes.txt", "my_sub/", "--force"] {
+        assert!(e.contains(n), "{n} in {e}");
+    }
+    assert!(!e.contains("index.html"), "{e}");
+    assert!(out.join("my_notes.txt").is_file() && out.join("my_sub/data.csv").is_file());
+    assert_eq!(std::fs::read(out.join("index.html")).unwrap(), html);
+    // A file of the report that was changed is named too.
+    std::fs::remove_file(out.join("my_notes.txt")).unwrap();
+    std::fs::remove_dir_all(out.join("my_sub")).unwrap();
+    std::fs::write(out.join("report.md"), "my edits").unwrap();
+    let o = run_s(&a);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("report.md (modified)"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.md")).unwrap(),
+        "my edits"
+    );
+    // A file of the report that was deleted loses nothing: replaced.
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    assert!(run_s(&a).status.success());
+    assert!(out.join("report.md").is_file());
+    // --force replaces it all.
+    std::fs::write(out.join("my_notes.txt"), "mine").unwrap();
+    let mut f = a.clone();
+    f.push("--force".into());
+    let o = run_s(&f);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("my_notes.txt").exists() && out.join("index.html").is_file());
+}
+
+#[test]
+fn a_marker_or_a_forged_manifest_does_not_make_a_folder_replaceable() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("rep");
+    std::fs::create_dir(&out).unwrap();
+    // Older versions took an empty .adkit-report as proof.
+    std::fs::write(out.join(".adkit-report"), "").unwrap();
+    let o = run_s(&quick_report(&out));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(".adkit-report"), "{}", stderr(&o));
+    std::fs::write(out.join("thesis.tex"), "x").unwrap();
+    let o = run_s(&quick_report(&out));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("thesis.tex"), "{}", stderr(&o));
+    // A manifest that lists the file with another size or hash.
+    for (bytes, sha) in [(1, "00"), (9, "00")] {
+        let m =
+            serde_json::json!({"files": [{"name": "thesis.tex", "bytes": bytes, "sha256": sha}]});
+        std::fs::write(out.join(".adkit-manifest.json"), m.to_string()).unwrap();
+        let o = run_s(&quick_report(&out));
+        assert_eq!(o.status.code(), Some(2));
+        assert!(
+            stderr(&o).contains("thesis.tex (modified)"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    std::fs::write(out.join(".adkit-manifest.json"), "").unwrap();
+    let o = run_s(&quick_report(&out));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("thesis.tex"), "{}", stderr(&o));
+    assert!(out.join("thesis.tex").is_file() && !out.join("index.html").exists());
+}
+
+/// `adkit montecarlo` shard arguments (cheap).
+const MC_SHARD: [&str; 6] = [
+    "montecarlo",
+    "--runs",
+    "4",
+    "--set",
+    "montecarlo.orbits=0.2",
+    "--quiet",
+];
+
+#[test]
+fn every_out_command_refuses_foreign_folders_and_replaces_its_own() {
+    let d = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/filter");
+    let ex = |f: &str| root.join(f).to_str().unwrap().to_string();
+    let (gyro, tracker, filter_sc) = (ex("gyro.csv"), ex("tracker.csv"), ex("scenario.toml"));
+    let s0 = d.path().join("s0").to_str().unwrap().to_string();
+    let s1 = d.path().join("s1").to_str().unwrap().to_string();
+    for (k, s) in [(0, &s0), (1, &s1)] {
+        let shard = format!("{k}/2");
+        let mut a = MC_SHARD.to_vec();
+        a.extend(["--shard", &shard, "--out", s]);
+        let o = adkit(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let commands: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["keepout", "--set", "keepout.step_s=10"],
+            "sun_angle.png",
+        ),
+        (
+            vec![
+                "keepout",
+                "--start",
+                "2026-04-10",
+                "--end",
+                "2026-04-10T06:00:00",
+            ],
+            "timeline.json",
+        ),
+        (
+            vec!["covariance", "--set", "covariance.orbits=2"],
+            "covariance_no-gap.csv",
+        ),
+        (
+            vec![
+                "mission",
+                "--set",
+                "mission.duration_days=0.5",
+                "--set",
+                "covariance.orbits=2",
+            ],
+            "mission.json",
+        ),
+        (
+            [MC_SHARD.as_slice(), &["--shard", "0/2"]].concat(),
+            "stats.json",
+        ),
+        (MC_SHARD.to_vec(), "montecarlo.json"),
+        (
+            vec!["montecarlo", "merge", &s0, &s1, "--quiet"],
+            "montecarlo.json",
+        ),
+        (
+            vec![
+                "filter",
+                "--gyro",
+                &gyro,
+                "--tracker",
+                &tracker,
+                "--scenario",
+                &filter_sc,
+            ],
+            "estimate.csv",
+        ),
+    ];
+    for (i, (args, file)) in commands.iter().enumerate() {
+        let out = d.path().join(format!("out{i}"));
+        let run = |force: bool| {
+            let mut a = args.clone();
+            a.extend(["--out", out.to_str().unwrap()]);
+            if force {
+                a.push("--force");
+            }
+            adkit(&a)
+        };
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("thesis.tex"), "x").unwrap();
+        let o = run(false);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("thesis.tex") && e.contains("--force"),
+            "{args:?}: {e}"
+        );
+        assert_eq!(names(&out), ["thesis.tex"], "{args:?}: untouched");
+        let o = run(true);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let n = names(&out);
+        assert!(n.contains(&file.to_string()), "{args:?}: {n:?}");
+        assert!(
+            n.contains(&".adkit-manifest.json".to_string()),
+            "{args:?}: {n:?}"
+        );
+        assert!(!n.contains(&"thesis.tex".to_string()), "{args:?}: replaced");
+        let o = run(false);
+        assert!(
+            o.status.success(),
+            "{args:?}: its own folder: {}",
+            stderr(&o)
+        );
+    }
+    // Shard folders with a manifest still merge.
+    let o = adkit(&["montecarlo", "merge", &s0, &s1, "--json", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // --force needs --out.
+    let o = adkit(&["covariance", "--force"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+}
+
+/// Runs adkit, killing it if it is still running after `limit_s`.
+fn adkit_within(args: &[&str], limit_s: u64) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_adkit"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run adkit");
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() >= limit_s {
+            child.kill().unwrap();
+            let _ = child.wait();
+            panic!("{args:?}: still running after {limit_s} s: it computed before checking");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn out_problems_are_found_before_computing() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let foreign = d.path().join("foreign");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("thesis.tex"), "x").unwrap();
+    let (file_s, foreign_s) = (file.to_str().unwrap(), foreign.to_str().unwrap());
+    let nested = file.join("sub");
+    let nested_s = nested.to_str().unwrap();
+    // A scenario whose studies take hours (105 attitude cases, 402
+    // trackers); each command below computes for many minutes once started,
+    // on any machine.
+    let mut text = DEFAULT.to_string();
+    for i in 0..100 {
+        text += &format!(
+            "\n[[attitude]]\nname = \"extra{i}\"\nroll_deg = {}\n",
+            0.3 * i as f64
+        );
+    }
+    for i in 0..400 {
+        text += &format!(
+            "\n[[trackers]]\nname = \"X{i}\"\nboresight_body = [0.5, {}, -0.5]\nsun_keepout_deg = 30.0\nearth_limb_keepout_deg = 20.0\nmoon_keepout_deg = 15.0\n",
+            0.0025 * i as f64 - 0.5
+        );
+    }
+    let heavy_sc = write(d.path(), "heavy.toml", &text);
+    let sc = ["--scenario", heavy_sc.as_str()];
+    let heavy: Vec<Vec<&str>> = vec![
+        [
+            &["keepout"][..],
+            &sc,
+            &["--set", "keepout.orbits=3000", "--set", "keepout.step_s=1"],
+        ]
+        .concat(),
+        [
+            &["keepout"][..],
+            &sc,
+            &[
+                "--start",
+                "2026-01-01",
+                "--end",
+                "2027-07-01",
+                "--step",
+                "1",
+            ],
+        ]
+        .concat(),
+        vec!["covariance", "--set", "covariance.orbits=20000"],
+        [
+            &["mission"][..],
+            &sc,
+            &[
+                "--set",
+                "mission.duration_days=570",
+                "--set",
+                "mission.step_s=1",
+                "--set",
+                "covariance.orbits=20000",
+            ],
+        ]
+        .concat(),
+        vec![
+            "montecarlo",
+            "--runs",
+            "4000000",
+            "--set",
+            "montecarlo.orbits=1000",
+        ],
+        [
+            &["report"][..],
+            &sc,
+            &["--runs", "4000000", "--set", "montecarlo.orbits=1000"],
+        ]
+        .concat(),
+    ];
+    for args in &heavy {
+        for (out, needle) in [
+            (file_s, "not a folder"),
+            (nested_s, "not a folder"),
+            (foreign_s, "thesis.tex"),
+        ] {
+            let mut a = args.clone();
+            a.extend(["--out", out]);
+            let o = adkit_within(&a, 30);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{a:?}: {e}");
+            assert!(e.contains(needle), "{a:?}: {e}");
+            assert!(o.stdout.is_empty());
+        }
+    }
+    // A shard needs --out.
+    let o = adkit_within(
+        &[
+            "montecarlo",
+            "--runs",
+            "4000000",
+            "--set",
+            "montecarlo.orbits=1000",
+            "--shard",
+            "0/2",
+        ],
+        30,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--shard needs --out"), "{}", stderr(&o));
+    // Mission --runs is checked first too.
+    let o = adkit_within(
+        &[
+            &["mission"][..],
+            &sc,
+            &[
+                "--set",
+                "mission.duration_days=570",
+                "--set",
+                "mission.step_s=1",
+                "--runs",
+                "2",
+            ],
+        ]
+        .concat(),
+        30,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--runs 2"), "{}", stderr(&o));
+    // The output folder is checked before the input files are read.
+    let o = adkit(&[
+        "filter",
+        "--gyro",
+        "/nonexistent/g.csv",
+        "--tracker",
+        "/nonexistent/t.csv",
+        "--out",
+        file_s,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a folder"), "{}", stderr(&o));
+    let o = adkit(&["montecarlo", "merge", "/nonexistent/s0", "--out", foreign_s]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("thesis.tex"), "{}", stderr(&o));
+    assert_eq!(names(&foreign), ["thesis.tex"]);
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
