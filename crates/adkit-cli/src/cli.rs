@@ -209,7 +209,7 @@ struct ReportArgs {
     /// Output folder; written atomically.
     #[arg(long, value_name = "DIR", default_value = "adkit-report")]
     out: PathBuf,
-    /// Replace an output folder that already holds files.
+    /// Replace an output folder holding files adkit did not write there.
     #[arg(long)]
     force: bool,
     /// Monte Carlo runs (default: the scenario's montecarlo.runs); 0 skips the check.

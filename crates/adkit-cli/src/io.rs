@@ -468,3 +468,51 @@ fn is_stale(pid: u32, path: &Path) -> bool {
         .is_some_and(|age| age > STALE_AGE);
     dead || old
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_plain_names_stay_in_the_folder() {
+        for ok in [
+            "index.html",
+            "covariance_no-gap.csv",
+            "keepout_roll+30_winter.csv",
+            "a..b",
+        ] {
+            assert!(check_file_name(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", ".", "..", "a/b", "../x", "/etc/x", "a\\b", MANIFEST] {
+            assert!(check_file_name(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn legacy_staging_names_give_their_pid() {
+        assert_eq!(legacy_owner(".rep.adkit-tmp-123"), Some(123));
+        assert_eq!(legacy_owner(".rep.adkit-old-45"), Some(45));
+        assert_eq!(legacy_owner(".a.b.adkit-tmp-7"), Some(7));
+        for no in [
+            ".rep.adkit-tmp-",
+            ".rep.adkit-tmp-12a",
+            ".adkit-tmp-12",
+            ".rep.adkit-tmp-Ab3xYz",
+        ] {
+            assert_eq!(legacy_owner(no), None, "{no}");
+        }
+    }
+
+    #[test]
+    fn the_last_component_is_the_folder() {
+        let t = target(Path::new("a/b/rep/")).unwrap();
+        assert_eq!(
+            (t.parent, t.name),
+            (PathBuf::from("a/b"), OsString::from("rep"))
+        );
+        assert_eq!(target(Path::new("rep")).unwrap().parent, PathBuf::from("."));
+        for bad in [".", "..", "/", "a/.."] {
+            assert!(target(Path::new(bad)).is_err(), "{bad}");
+        }
+    }
+}

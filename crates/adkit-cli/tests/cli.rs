@@ -1207,3 +1207,25 @@ fn out_problems_are_found_before_computing() {
     assert_eq!(names(&foreign), ["thesis.tex"]);
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
 }
+
+#[test]
+fn scenario_names_that_would_leave_the_output_folder_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("cov");
+    let o = adkit(&[
+        "covariance",
+        "--set",
+        "covariance.orbits=2",
+        "--set",
+        "covariance.cases.0.name=\"../x\"",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("covariance_../x.csv") && e.contains("not a plain file name"),
+        "{e}"
+    );
+    assert_eq!(names(d.path()), Vec::<String>::new(), "nothing written");
+}
