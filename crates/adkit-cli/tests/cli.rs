@@ -1074,29 +1074,16 @@ fn out_problems_are_found_before_computing() {
     let (file_s, foreign_s) = (file.to_str().unwrap(), foreign.to_str().unwrap());
     let nested = file.join("sub");
     let nested_s = nested.to_str().unwrap();
-    // A scenario whose studies take hours (105 attitude cases, 402
-    // trackers); each command below computes for many minutes once started,
-    // on any machine.
-    let mut text = DEFAULT.to_string();
-    for i in 0..100 {
-        text += &format!(
-            "\n[[attitude]]\nname = \"extra{i}\"\nroll_deg = {}\n",
-            0.3 * i as f64
-        );
-    }
-    for i in 0..400 {
-        text += &format!(
-            "\n[[trackers]]\nname = \"X{i}\"\nboresight_body = [0.5, {}, -0.5]\nsun_keepout_deg = 30.0\nearth_limb_keepout_deg = 20.0\nmoon_keepout_deg = 15.0\n",
-            0.0025 * i as f64 - 0.5
-        );
-    }
+    // Studies that take minutes to hours once started, yet pass the
+    // scenario's resource bounds: the --out problem must come first.
+    let text = DEFAULT.to_string();
     let heavy_sc = write(d.path(), "heavy.toml", &text);
     let sc = ["--scenario", heavy_sc.as_str()];
     let heavy: Vec<Vec<&str>> = vec![
         [
             &["keepout"][..],
             &sc,
-            &["--set", "keepout.orbits=3000", "--set", "keepout.step_s=1"],
+            &["--set", "keepout.orbits=250", "--set", "keepout.step_s=1"],
         ]
         .concat(),
         [
@@ -1129,14 +1116,14 @@ fn out_problems_are_found_before_computing() {
         vec![
             "montecarlo",
             "--runs",
-            "4000000",
+            "400000",
             "--set",
-            "montecarlo.orbits=1000",
+            "montecarlo.orbits=10",
         ],
         [
             &["report"][..],
             &sc,
-            &["--runs", "4000000", "--set", "montecarlo.orbits=1000"],
+            &["--runs", "400000", "--set", "montecarlo.orbits=10"],
         ]
         .concat(),
     ];
@@ -1160,9 +1147,9 @@ fn out_problems_are_found_before_computing() {
         &[
             "montecarlo",
             "--runs",
-            "4000000",
+            "400000",
             "--set",
-            "montecarlo.orbits=1000",
+            "montecarlo.orbits=10",
             "--shard",
             "0/2",
         ],
