@@ -45,8 +45,9 @@ enum Command {
     /// Dated mission study: keep-out timelines over the [mission] span
     /// (every Sun, Moon and Earth-limb outage per tracker, and when all
     /// trackers are blind at once), the worst real lunar outage and how
-    /// often it recurs, and the covariance through it beside the paper's
-    /// assumed 25-minute gaps.
+    /// often it recurs, and the covariance through it beside the scenario's
+    /// assumed outage case (`lunar-gap` if there is one, else the last case
+    /// with an outage).
     Mission(MissionArgs),
     /// Search for star-tracker placements: every boresight on a grid of
     /// body-frame directions, scanned over every attitude case and season,
@@ -448,12 +449,9 @@ pub fn run(cli: Cli) -> Result<()> {
                 .into());
             }
             let st = adkit::mission::mission_study(sc)?;
-            let paper = adkit::covariance::analyse_scenario(sc)?;
-            let paper_case = paper
-                .iter()
-                .find(|c| c.name == "lunar-gap")
-                .or(paper.last());
-            let mut j = adkit_report::mission::mission_json(sc, &st, paper_case);
+            let cases = adkit::covariance::analyse_scenario(sc)?;
+            let assumed = adkit_report::mission::assumed_outage_case(&cases);
+            let mut j = adkit_report::mission::mission_json(sc, &st, assumed);
             let mc_text = if a_runs > 0 {
                 let (mj, mt) = crate::mc::mission_montecarlo(sc, &st, a_runs, a.json)?;
                 j["montecarlo"] = mj;
@@ -473,7 +471,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.json {
                 print_stdout(&(serde_json::to_string_pretty(&j)? + "\n"))
             } else {
-                print_stdout(&(adkit_report::mission::mission_text(sc, &st, paper_case) + &mc_text))
+                print_stdout(&(adkit_report::mission::mission_text(sc, &st, assumed) + &mc_text))
             }
         }
         Command::Keepout(a) => {

@@ -114,7 +114,7 @@ fn finished_outputs(
     text.push('\n');
     text.push_str(&section.verdict);
     text.push('\n');
-    let mut files = vec![montecarlo_csv(&m)];
+    let mut files = montecarlo_csv(&m).to_vec();
     for (stem, state) in [
         ("mc_attitude_roll", 0),
         ("mc_attitude_pitch", 1),

@@ -65,15 +65,9 @@ pub fn run(
         keepout: &keepout,
         covariance: &covariance,
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
-        mission: mission.as_ref().map(|st| {
-            (
-                st,
-                covariance
-                    .iter()
-                    .find(|c| c.name == "lunar-gap")
-                    .or(covariance.last()),
-            )
-        }),
+        mission: mission
+            .as_ref()
+            .map(|st| (st, adkit_report::mission::assumed_outage_case(&covariance))),
     };
     let files = adkit_report::report::report_files(&inputs)?;
     write_report_dir(out, &files, force)?;

@@ -6,7 +6,8 @@ use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
 use serde_json::{json, Value};
 
 use crate::plot::{LinePlot, LineStyle, Series, Shade};
-use crate::table::{csv_columns, Table};
+use crate::escape::file_part;
+use crate::table::{csv_files, Table};
 use crate::OutputFile;
 
 /// Axis names, in state order.
@@ -145,8 +146,9 @@ pub fn covariance_json(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Value {
     })
 }
 
-/// Time-series CSV of one case: 3σ per axis at every update epoch.
-pub fn case_csv(c: &CovarianceCaseResult) -> OutputFile {
+/// Time-series CSV of one case: 3σ per axis at every update epoch, and its
+/// `.csv.json` metadata sidecar.
+pub fn case_csv(c: &CovarianceCaseResult) -> [OutputFile; 2] {
     let e = &c.result.epochs;
     let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
     let mut header = vec!["time_s".to_string()];
@@ -178,9 +180,11 @@ pub fn case_csv(c: &CovarianceCaseResult) -> OutputFile {
     }
     let mut refs: Vec<&[f64]> = vec![&t];
     refs.extend(cols.iter().map(Vec::as_slice));
-    OutputFile::text(
-        format!("covariance_{}.csv", c.name),
-        csv_columns(&header, &refs, &format!("adkit covariance time series, case {}; prior = just before the update at time_s, post = just after", c.name)),
+    csv_files(
+        &format!("covariance_{}.csv", file_part(&c.name)),
+        &header,
+        &refs,
+        &format!("adkit covariance time series, case {}; prior = just before the update at time_s, post = just after", c.name),
     )
 }
 
@@ -251,15 +255,15 @@ pub fn covariance_files(
 ) -> Result<Vec<OutputFile>, crate::plot::PlotError> {
     let mut files = Vec::new();
     for c in cases {
-        files.push(case_csv(c));
+        files.extend(case_csv(c));
         for (att, stem) in [(true, "fig4_attitude"), (false, "fig5_drift")] {
             let p = case_figure(sc, c, att, 2.0);
             files.push(OutputFile::text(
-                format!("{stem}_{}.svg", c.name),
+                format!("{stem}_{}.svg", file_part(&c.name)),
                 crate::plot::render_svg(&p, 1000, 560)?,
             ));
             files.push(OutputFile::binary(
-                format!("{stem}_{}.png", c.name),
+                format!("{stem}_{}.png", file_part(&c.name)),
                 crate::plot::render_png(&p, 1000, 560)?,
             ));
         }

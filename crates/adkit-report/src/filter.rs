@@ -66,7 +66,7 @@ pub fn estimate_csv(rows: &[EstimateRow]) -> String {
             s.push_str(&format!(",{:.6}", rad_per_s_to_deg_per_hr(3.0 * b)));
         }
         s.push(',');
-        s.push_str(&r.channels_cell());
+        s.push_str(&crate::escape::csv_field(&r.channels_cell()));
         s.push('\n');
     }
     s

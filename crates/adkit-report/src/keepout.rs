@@ -5,7 +5,8 @@ use adkit::scenario::Scenario;
 use adkit::units::rad_to_deg;
 use serde_json::{json, Value};
 
-use crate::table::{csv_columns, Table};
+use crate::escape::file_part;
+use crate::table::{csv_files, Table};
 use crate::OutputFile;
 
 fn deg1(rad: f64) -> String {
@@ -199,7 +200,7 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
 }
 
 /// CSV time series: one file per (attitude, season), every tracker's angle
-/// to every body, in degrees.
+/// to every body, in degrees, each with its `.csv.json` metadata sidecar.
 pub fn keepout_csv(sc: &Scenario, study: &KeepoutStudy) -> Vec<OutputFile> {
     let mut files = Vec::new();
     let lat: Vec<f64> = study
@@ -230,9 +231,11 @@ pub fn keepout_csv(sc: &Scenario, study: &KeepoutStudy) -> Vec<OutputFile> {
                 "adkit keep-out time series: attitude {}, season {}; time from the ascending node; angles from each boresight",
                 a.name, s.name
             );
-            files.push(OutputFile::text(
-                format!("keepout_{}_{}.csv", a.name, s.name),
-                csv_columns(&header, &refs, &comment),
+            files.extend(csv_files(
+                &format!("keepout_{}_{}.csv", file_part(&a.name), file_part(&s.name)),
+                &header,
+                &refs,
+                &comment,
             ));
         }
     }

@@ -7,6 +7,7 @@
 
 pub mod covariance;
 pub mod ephem;
+pub mod escape;
 pub mod filter;
 pub mod keepout;
 pub mod mission;

@@ -106,20 +106,35 @@ fn three(v: [f64; 3], d: usize) -> String {
         .join(" / ")
 }
 
-/// The mission study beside the paper's assumed gap.
-pub fn mission_text(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseResult>) -> String {
+/// The covariance case the mission study is set beside: the one called
+/// `lunar-gap` (the embedded default's assumed gaps) when there is one,
+/// else the last case with an outage; none when no case has an outage.
+pub fn assumed_outage_case(cases: &[CaseResult]) -> Option<&CaseResult> {
+    cases
+        .iter()
+        .find(|c| c.name == "lunar-gap")
+        .or_else(|| cases.iter().rev().find(|c| !c.outages.is_empty()))
+}
+
+/// The mission study beside the scenario's assumed outage case.
+pub fn mission_text(
+    sc: &Scenario,
+    st: &MissionStudy,
+    assumed_case: Option<&CaseResult>,
+) -> String {
     let mut s = timeline_text(sc, &st.timeline);
     s.push('\n');
-    s.push_str(&mission_summary(sc, st, paper_case));
+    s.push_str(&mission_summary(sc, st, assumed_case));
     s
 }
 
 /// The study's findings in sentences: worst outages, recurrence, and the
-/// covariance through the worst one beside the paper's assumed gaps.
+/// covariance through the worst one beside the scenario's assumed outage
+/// case ([`assumed_outage_case`]).
 pub fn mission_summary(
     sc: &Scenario,
     st: &MissionStudy,
-    paper_case: Option<&CaseResult>,
+    assumed_case: Option<&CaseResult>,
 ) -> String {
     let mut s = String::new();
     match &st.worst_tracker_moon {
@@ -161,10 +176,10 @@ pub fn mission_summary(
         three(att, 2),
         three(drift, 4)
     ));
-    if let Some(p) = paper_case {
+    if let Some(p) = assumed_case {
         let (pa, pd) = att_drift_3sigma(&p.result.peak_true_prior_sigma());
         s.push_str(&format!(
-            "Covariance with the paper's assumed gaps (case {}):\n  peak 3-sigma attitude {} arcsec, drift {} deg/h\n",
+            "Covariance with the scenario's assumed outage case ({}):\n  peak 3-sigma attitude {} arcsec, drift {} deg/h\n",
             p.name,
             three(pa, 2),
             three(pd, 4)
@@ -174,9 +189,11 @@ pub fn mission_summary(
 }
 
 /// JSON of the mission study.
-pub fn mission_json(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseResult>) -> Value {
+/// `assumed_gap_case` is the covariance case it is set beside
+/// ([`assumed_outage_case`]), or null.
+pub fn mission_json(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&CaseResult>) -> Value {
     let (att, drift) = att_drift_3sigma(&st.covariance_real.result.peak_true_prior_sigma());
-    let paper = paper_case.map(|p| {
+    let assumed = assumed_case.map(|p| {
         let (a, d) = att_drift_3sigma(&p.result.peak_true_prior_sigma());
         json!({"name": p.name, "peak_attitude_3sigma_arcsec": a, "peak_drift_3sigma_deg_per_hr": d})
     });
@@ -193,6 +210,6 @@ pub fn mission_json(sc: &Scenario, st: &MissionStudy, paper_case: Option<&CaseRe
         "all_blind_moon": {"count": st.all_blind_moon.count, "longest_s": st.all_blind_moon.longest_s},
         "covariance_window": {"start_s": st.covariance_window.start_s, "end_s": st.covariance_window.end_s},
         "real_outages": {"peak_attitude_3sigma_arcsec": att, "peak_drift_3sigma_deg_per_hr": drift},
-        "paper_assumed_gap": paper,
+        "assumed_gap_case": assumed,
     })
 }

@@ -10,7 +10,8 @@ use serde_json::{json, Value};
 use crate::covariance::{att_drift_3sigma, AXES};
 use crate::plot::{Band, LinePlot, LineStyle, Series};
 use crate::report::McSection;
-use crate::table::{csv_columns, Table};
+use crate::escape::file_part;
+use crate::table::{csv_files, Table};
 use crate::OutputFile;
 
 /// One run's a-posteriori error history: epoch times and per-state errors.
@@ -191,8 +192,8 @@ pub fn montecarlo_table(m: &McInputs) -> Table {
     t
 }
 
-/// Per-epoch CSV of the statistics.
-pub fn montecarlo_csv(m: &McInputs) -> OutputFile {
+/// Per-epoch CSV of the statistics, and its `.csv.json` metadata sidecar.
+pub fn montecarlo_csv(m: &McInputs) -> [OutputFile; 2] {
     let e = &m.summary.epochs;
     let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
     let mut header = vec!["time_s".to_string()];
@@ -241,9 +242,11 @@ pub fn montecarlo_csv(m: &McInputs) -> OutputFile {
     cols.push(e.iter().map(|x| x.nees_bounds.1).collect());
     let mut refs: Vec<&[f64]> = vec![&t];
     refs.extend(cols.iter().map(Vec::as_slice));
-    OutputFile::text(
-        format!("montecarlo_{}.csv", m.name),
-        csv_columns(&header, &refs, "adkit Monte Carlo statistics per update epoch (a posteriori); predicted = covariance analysis true error"),
+    csv_files(
+        &format!("montecarlo_{}.csv", file_part(m.name)),
+        &header,
+        &refs,
+        "adkit Monte Carlo statistics per update epoch (a posteriori); predicted = covariance analysis true error",
     )
 }
 
@@ -317,12 +320,15 @@ pub fn montecarlo_section(m: &McInputs) -> McSection {
         tables: vec![montecarlo_table(m)],
         figures: vec![
             (
-                format!("mc_attitude_roll_{}", m.name),
+                format!("mc_attitude_roll_{}", file_part(m.name)),
                 montecarlo_figure(m, 0),
             ),
-            (format!("mc_drift_roll_{}", m.name), montecarlo_figure(m, 3)),
+            (
+                format!("mc_drift_roll_{}", file_part(m.name)),
+                montecarlo_figure(m, 3),
+            ),
         ],
         verdict: verdict_words(m),
-        csv: vec![montecarlo_csv(m)],
+        csv: montecarlo_csv(m).to_vec(),
     }
 }

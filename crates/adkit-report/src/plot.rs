@@ -269,10 +269,37 @@ impl LinePlot {
     }
 }
 
+/// `plot` with every piece of text through [`crate::escape::svg_text`]
+/// (no control characters, which are invalid in SVG); borrowed when no
+/// text needs it. Plotters escapes markup characters itself.
+fn clean_text(plot: &LinePlot) -> std::borrow::Cow<'_, LinePlot> {
+    use crate::escape::svg_text;
+    let dirty = |s: &String| s.chars().any(char::is_control);
+    let texts = [&plot.title, &plot.x_label, &plot.y_label]
+        .into_iter()
+        .chain(plot.series.iter().map(|s| &s.name))
+        .chain(plot.bands.iter().map(|b| &b.name))
+        .chain(plot.hlines.iter().map(|h| &h.label));
+    if !texts.into_iter().any(dirty) {
+        return std::borrow::Cow::Borrowed(plot);
+    }
+    let mut p = plot.clone();
+    for t in [&mut p.title, &mut p.x_label, &mut p.y_label]
+        .into_iter()
+        .chain(p.series.iter_mut().map(|s| &mut s.name))
+        .chain(p.bands.iter_mut().map(|b| &mut b.name))
+        .chain(p.hlines.iter_mut().map(|h| &mut h.label))
+    {
+        *t = svg_text(t);
+    }
+    std::borrow::Cow::Owned(p)
+}
+
 /// Renders `plot` as an SVG document of `width` x `height` pixels.
 pub fn render_svg(plot: &LinePlot, width: u32, height: u32) -> Result<String, PlotError> {
     check_size(width, height)?;
     ensure_font()?;
+    let plot = &*clean_text(plot);
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, (width, height)).into_drawing_area();
@@ -289,6 +316,7 @@ pub fn render_png(plot: &LinePlot, width: u32, height: u32) -> Result<Vec<u8>, P
 
     check_size(width, height)?;
     ensure_font()?;
+    let plot = &*clean_text(plot);
     let len = (width as usize) * (height as usize) * 3;
     let mut buf = vec![0u8; len];
     {
@@ -1060,6 +1088,19 @@ mod tests {
         ] {
             assert!(svg.contains(text), "missing {text}");
         }
+    }
+
+    #[test]
+    fn svg_text_is_escaped() {
+        let h = "x\"><img src=x onerror=alert(1)></script>&\0\n";
+        let p = LinePlot::new(h, h, h)
+            .with_series(Series::new(h, vec![0.0, 1.0], vec![0.0, 1.0]))
+            .with_hline(HLine::new(0.5, h));
+        let svg = render_svg(&p, 400, 300).unwrap();
+        assert!(!svg.contains("<img") && !svg.contains("</script"), "{svg}");
+        assert!(!svg.contains('\0'));
+        assert!(svg.contains("x&quot;&gt;&lt;img src=x onerror=alert(1)&gt;&lt;/script&gt;&amp;"));
+        render_png(&p, 400, 300).unwrap();
     }
 
     #[test]

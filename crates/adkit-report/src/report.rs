@@ -13,6 +13,7 @@ use crate::covariance::{
 };
 use crate::keepout::{keepout_csv, keepout_json, limb_table, sun_angle_figure, sun_tables};
 use crate::plot::{render_png, render_svg, LinePlot, PlotError};
+use crate::escape::{file_part, html_attr, html_id, html_text, md_code_block, md_inline, md_line};
 use crate::table::Table;
 use crate::OutputFile;
 
@@ -63,6 +64,38 @@ pub struct Verdict {
     pub pass: bool,
     /// Where the worst case is.
     pub worst_case: String,
+    /// Unit of the numbers below, as it appears in the JSON key names:
+    /// `deg`, `arcsec_3sigma` or `deg_per_hr_3sigma`.
+    pub unit: &'static str,
+    /// True when the achieved value must be at least the required one (a
+    /// keep-out angle), false when at most (a knowledge error).
+    pub at_least: bool,
+    /// Required value, in `unit`.
+    pub required_value: f64,
+    /// Achieved (worst) value, in `unit`.
+    pub achieved_value: f64,
+    /// Margin in `unit`, positive when met.
+    pub margin_value: f64,
+}
+
+impl Verdict {
+    /// The `results.json` object: numbers with the unit in the key names
+    /// (`required_deg`, `achieved_arcsec_3sigma`, `margin_deg_per_hr_3sigma`).
+    pub fn to_json(&self) -> Value {
+        let u = self.unit;
+        let mut m = serde_json::Map::new();
+        m.insert("requirement".into(), json!(self.requirement));
+        m.insert(
+            "limit".into(),
+            json!(if self.at_least { "at_least" } else { "at_most" }),
+        );
+        m.insert(format!("required_{u}"), json!(self.required_value));
+        m.insert(format!("achieved_{u}"), json!(self.achieved_value));
+        m.insert(format!("margin_{u}"), json!(self.margin_value));
+        m.insert("pass".into(), json!(self.pass));
+        m.insert("worst_case".into(), json!(self.worst_case));
+        Value::Object(m)
+    }
 }
 
 /// The requirement verdicts of a study: Sun and limb keep-outs per tracker,
@@ -88,6 +121,11 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                 margin: format!("{:+.1} deg", rad_to_deg(w.sun_margin_rad)),
                 pass: w.sun_margin_rad >= 0.0,
                 worst_case: format!("{} / {}", w.attitude, w.season),
+                unit: "deg",
+                at_least: true,
+                required_value: rad_to_deg(tr.sun_keepout_rad),
+                achieved_value: rad_to_deg(w.min_sun.angle_rad),
+                margin_value: rad_to_deg(w.sun_margin_rad),
             });
         }
         if let Some(w) = cases
@@ -102,6 +140,11 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                 pass: w.earth_limb_margin_rad >= 0.0,
                 // In LVLH hold the limb angle does not depend on the season.
                 worst_case: format!("{} (every season)", w.attitude),
+                unit: "deg",
+                at_least: true,
+                required_value: rad_to_deg(tr.earth_limb_keepout_rad),
+                achieved_value: rad_to_deg(w.min_earth_limb.angle_rad),
+                margin_value: rad_to_deg(w.earth_limb_margin_rad),
             });
         }
         if tr.moon_keepout_rad.is_some() {
@@ -128,6 +171,11 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                     margin: format!("{:+.1} deg", rad_to_deg(m)),
                     pass: m >= 0.0,
                     worst_case: format!("{} / {}", w.attitude, w.season),
+                    unit: "deg",
+                    at_least: true,
+                    required_value: rad_to_deg(tr.moon_keepout_rad.unwrap_or(0.0)),
+                    achieved_value: rad_to_deg(w.min_moon.map_or(0.0, |x| x.angle_rad)),
+                    margin_value: rad_to_deg(m),
                 });
             }
         }
@@ -151,10 +199,11 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                 })
                 .max_by(|a, b| a.0.total_cmp(&b.0));
             let Some((v, case)) = worst else { continue };
-            let (conv, unit, digits): (fn(f64) -> f64, &str, usize) = if kind == "attitude" {
-                (rad_to_arcsec, "arcsec", 2)
+            type Conv = (fn(f64) -> f64, &'static str, &'static str, usize);
+            let (conv, unit, json_unit, digits): Conv = if kind == "attitude" {
+                (rad_to_arcsec, "arcsec", "arcsec_3sigma", 2)
             } else {
-                (rad_per_s_to_deg_per_hr, "deg/h", 4)
+                (rad_per_s_to_deg_per_hr, "deg/h", "deg_per_hr_3sigma", 4)
             };
             out.push(Verdict {
                 requirement: format!(
@@ -170,6 +219,11 @@ pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
                 margin: format!("{:+.digits$} {unit}", conv(limits[i] - v)),
                 pass: v <= limits[i],
                 worst_case: format!("{case} (peak over the last orbit)"),
+                unit: json_unit,
+                at_least: false,
+                required_value: conv(limits[i]),
+                achieved_value: conv(v),
+                margin_value: conv(limits[i] - v),
             });
         }
     }
@@ -202,7 +256,26 @@ pub fn verdict_table(v: &[Verdict]) -> Table {
     t
 }
 
-/// The paper's published numbers beside adkit's (for the embedded default).
+/// True when the scenario sets up the paper's study, so that the paper's
+/// published numbers can be set beside it: everything they depend on (the
+/// orbit, the keep-out scan, the attitude cases, seasons and trackers, and
+/// the covariance analysis) equals the embedded default's. The title,
+/// requirements, figure case, Monte Carlo and mission settings may differ.
+pub fn is_paper_scenario(sc: &Scenario) -> bool {
+    let p = Scenario::paper_default();
+    sc.orbit == p.orbit
+        && sc.keepout.duration_s == p.keepout.duration_s
+        && sc.keepout.step_s == p.keepout.step_s
+        && sc.keepout.atmosphere_height_km == p.keepout.atmosphere_height_km
+        && sc.attitude_cases == p.attitude_cases
+        && sc.seasons == p.seasons
+        && sc.trackers == p.trackers
+        && sc.tracker_noise == p.tracker_noise
+        && sc.covariance == p.covariance
+}
+
+/// The paper's published numbers beside adkit's (for the paper's scenario,
+/// [`is_paper_scenario`]).
 pub fn paper_tables(r: &ReportInputs) -> Vec<Table> {
     let paper_sun: [(&str, &str, [f64; 3]); 8] = [
         ("ST1", "roll+30", [40.0, 41.0, 38.0]),
@@ -267,15 +340,14 @@ pub fn paper_tables(r: &ReportInputs) -> Vec<Table> {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    html_text(s)
 }
 
 fn html_table(t: &Table, class: &str, id: &str) -> String {
     let mut s = format!(
-        "<table class=\"{class}\" id=\"{id}\"><caption>{}</caption><thead><tr>",
+        "<table class=\"{}\" id=\"{}\"><caption>{}</caption><thead><tr>",
+        html_attr(class),
+        html_id(id),
         esc(&t.title)
     );
     for h in &t.headers {
@@ -336,39 +408,38 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     let vt = verdict_table(&verdict_list);
     let n_fail = verdict_list.iter().filter(|v| !v.pass).count();
 
+    let paper = is_paper_scenario(sc);
     let mut figures = vec![figure("fig3_sun_angle", &sun_angle_figure(sc, r.keepout))?];
     for c in r.covariance {
         figures.push(figure(
-            &format!("fig4_attitude_{}", c.name),
+            &format!("fig4_attitude_{}", file_part(&c.name)),
             &case_figure(sc, c, true, 2.0),
         )?);
         figures.push(figure(
-            &format!("fig5_drift_{}", c.name),
+            &format!("fig5_drift_{}", file_part(&c.name)),
             &case_figure(sc, c, false, 2.0),
         )?);
     }
     let mut mc_figures = Vec::new();
     if let Some(mc) = r.montecarlo {
         for (stem, p) in &mc.figures {
-            mc_figures.push(figure(stem, p)?);
+            mc_figures.push(figure(&file_part(stem), p)?);
         }
     }
 
     let results = json!({
         "scenario": sc.name,
         "adkit_version": env!("CARGO_PKG_VERSION"),
-        "verdicts": verdict_list.iter().map(|v| json!({
-            "requirement": v.requirement, "required": v.required, "achieved": v.achieved,
-            "margin": v.margin, "pass": v.pass, "worst_case": v.worst_case,
-        })).collect::<Vec<_>>(),
+        "verdicts": verdict_list.iter().map(Verdict::to_json).collect::<Vec<_>>(),
+        "paper_comparison": paper,
         "keepout": keepout_json(sc, r.keepout),
         "covariance": covariance_json(sc, r.covariance),
         "montecarlo": r.montecarlo.map(|m| m.json.clone()),
-        "mission": r.mission.map(|(st, paper)| crate::mission::mission_json(sc, st, paper)),
+        "mission": r.mission.map(|(st, case)| crate::mission::mission_json(sc, st, case)),
     });
 
     // Markdown.
-    let mut md = format!("# adkit design report: {}\n\n", sc.name);
+    let mut md = format!("# adkit design report: {}\n\n", md_inline(&sc.name));
     md.push_str(&format!(
         "{} of {} requirements met.\n\n",
         verdict_list.len() - n_fail,
@@ -388,32 +459,36 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         md.push_str(&budget_table(c).to_markdown());
         md.push_str(&format!(
             "\n![attitude](fig4_attitude_{0}.png)\n![drift](fig5_drift_{0}.png)\n\n",
-            c.name
+            file_part(&c.name)
         ));
     }
     if let Some(mc) = r.montecarlo {
         md.push_str("## Monte Carlo check\n\n");
-        md.push_str(&mc.verdict);
+        md.push_str(&md_line(&mc.verdict));
         md.push_str("\n\n");
         for t in &mc.tables {
             md.push_str(&t.to_markdown());
             md.push('\n');
         }
         for (stem, _) in &mc.figures {
-            md.push_str(&format!("![{stem}]({stem}.png)\n"));
+            let stem = file_part(stem);
+            md.push_str(&format!("![{}]({stem}.png)\n", md_inline(&stem)));
         }
     }
-    if let Some((st, paper)) = r.mission {
+    if let Some((st, case)) = r.mission {
         md.push_str("\n## Dated mission: real keep-out outages\n\n");
         md.push_str(&crate::mission::timeline_table(sc, &st.timeline).to_markdown());
-        md.push_str("\n```\n");
-        md.push_str(&crate::mission::mission_summary(sc, st, paper));
-        md.push_str("```\n");
-    }
-    md.push_str("\n## Comparison with the paper\n\n");
-    for t in paper_tables(r) {
-        md.push_str(&t.to_markdown());
         md.push('\n');
+        md.push_str(&md_code_block(&crate::mission::mission_summary(
+            sc, st, case,
+        )));
+    }
+    if paper {
+        md.push_str("\n## Comparison with the paper\n\n");
+        for t in paper_tables(r) {
+            md.push_str(&t.to_markdown());
+            md.push('\n');
+        }
     }
 
     // HTML.
@@ -440,7 +515,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     let fig_html = |f: &Figure| {
         format!(
             "<figure class=\"plot\" id=\"{}\">{}<figcaption>{}</figcaption></figure>",
-            esc(&f.stem),
+            html_id(&f.stem),
             f.svg,
             esc(&f.title)
         )
@@ -509,7 +584,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             h.push_str(&fig_html(f));
         }
     }
-    if let Some((st, paper)) = r.mission {
+    if let Some((st, case)) = r.mission {
         h.push_str("<h2 id=\"mission\">Dated mission: real keep-out outages</h2>");
         h.push_str(&html_table(
             &crate::mission::timeline_table(sc, &st.timeline),
@@ -518,12 +593,14 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         ));
         h.push_str(&format!(
             "<pre>{}</pre>",
-            esc(&crate::mission::mission_summary(sc, st, paper))
+            esc(&crate::mission::mission_summary(sc, st, case))
         ));
     }
-    h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
-    for (i, t) in paper_tables(r).iter().enumerate() {
-        h.push_str(&html_table(t, "data", &format!("paper-{i}")));
+    if paper {
+        h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
+        for (i, t) in paper_tables(r).iter().enumerate() {
+            h.push_str(&html_table(t, "data", &format!("paper-{i}")));
+        }
     }
     h.push_str(&format!(
         "<h2 id=\"scenario\">Scenario</h2><pre>{}</pre>",
@@ -544,7 +621,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         OutputFile::text("scenario.toml", r.document.to_string()),
     ];
     files.extend(keepout_csv(sc, r.keepout));
-    files.extend(r.covariance.iter().map(crate::covariance::case_csv));
+    files.extend(r.covariance.iter().flat_map(crate::covariance::case_csv));
     if let Some(mc) = r.montecarlo {
         files.extend(mc.csv.iter().cloned());
     }

@@ -1,5 +1,7 @@
 //! Plain tables rendered as aligned text, Markdown or CSV.
 
+use crate::OutputFile;
+
 /// A titled table of strings.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
@@ -73,33 +75,50 @@ impl Table {
         s
     }
 
-    /// GitHub-flavoured Markdown.
+    /// GitHub-flavoured Markdown. Every title, header, cell and note is
+    /// escaped ([`crate::escape::md_inline`], [`crate::escape::md_line`]).
     pub fn to_markdown(&self) -> String {
-        let mut s = format!("**{}**\n\n| {} |\n|", self.title, self.headers.join(" | "));
+        use crate::escape::{md_inline, md_line};
+        let join = |cells: &[String]| {
+            cells
+                .iter()
+                .map(|c| md_inline(c))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        };
+        let mut s = format!(
+            "**{}**\n\n| {} |\n|",
+            md_inline(&self.title),
+            join(&self.headers)
+        );
         for i in 0..self.headers.len() {
             s.push_str(if i == 0 { ":---|" } else { "---:|" });
         }
         s.push('\n');
         for r in &self.rows {
-            s.push_str(&format!("| {} |\n", r.join(" | ")));
+            s.push_str(&format!("| {} |\n", join(r)));
         }
         for n in &self.notes {
-            s.push_str(&format!("\n{n}\n"));
+            s.push_str(&format!("\n{}\n", md_line(n)));
         }
         s
     }
 }
 
-/// Builds CSV text from a header and numeric columns of equal length.
-pub fn csv_columns(header: &[String], columns: &[&[f64]], comment: &str) -> String {
+/// Builds CSV text from a header and numeric columns of equal length. The
+/// first line is the header (no comment lines, no byte-order mark), so
+/// `numpy.genfromtxt(names=True)` and spreadsheets read it as it is; the
+/// description goes into a sidecar file ([`csv_files`]).
+pub fn csv_columns(header: &[String], columns: &[&[f64]]) -> String {
     let n = columns.iter().map(|c| c.len()).max().unwrap_or(0);
     let mut s = String::with_capacity(n * columns.len() * 14);
-    for line in comment.lines() {
-        s.push_str("# ");
-        s.push_str(line);
-        s.push('\n');
-    }
-    s.push_str(&header.join(","));
+    s.push_str(
+        &header
+            .iter()
+            .map(|h| crate::escape::csv_field(h))
+            .collect::<Vec<_>>()
+            .join(","),
+    );
     s.push('\n');
     for i in 0..n {
         for (j, c) in columns.iter().enumerate() {
@@ -115,6 +134,38 @@ pub fn csv_columns(header: &[String], columns: &[&[f64]], comment: &str) -> Stri
     s
 }
 
+/// The metadata of a CSV file, as the JSON sidecar `NAME.json` beside
+/// `NAME` (e.g. `covariance_no-gap.csv.json`): what the file holds, its
+/// columns (units are in the names) and its row count.
+pub fn csv_metadata(name: &str, header: &[String], rows: usize, description: &str) -> OutputFile {
+    let v = serde_json::json!({
+        "file": name,
+        "description": description,
+        "columns": header,
+        "rows": rows,
+        "generator": concat!("adkit ", env!("CARGO_PKG_VERSION")),
+    });
+    OutputFile::text(
+        format!("{name}.json"),
+        serde_json::to_string_pretty(&v).expect("JSON values serialise") + "\n",
+    )
+}
+
+/// A CSV file of numeric columns ([`csv_columns`]) and its metadata sidecar
+/// ([`csv_metadata`]).
+pub fn csv_files(
+    name: &str,
+    header: &[String],
+    columns: &[&[f64]],
+    description: &str,
+) -> [OutputFile; 2] {
+    let rows = columns.iter().map(|c| c.len()).max().unwrap_or(0);
+    [
+        OutputFile::text(name, csv_columns(header, columns)),
+        csv_metadata(name, header, rows, description),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,11 +178,41 @@ mod tests {
         let s = t.to_text();
         assert!(s.contains("\nx        1.0\n"), "{s}");
         assert!(t.to_markdown().contains("| longer | 22.5 |"));
-        let c = csv_columns(
-            &["t_s".into(), "v".into()],
-            &[&[0.0, 1.0], &[2.0, 3.0]],
-            "c",
+        let c = csv_columns(&["t_s".into(), "v".into()], &[&[0.0, 1.0], &[2.0, 3.0]]);
+        assert_eq!(c.lines().nth(1).unwrap(), "0.000000000,2.000000000");
+    }
+
+    #[test]
+    fn markdown_escapes_every_cell() {
+        let mut t = Table::new("T <b>|", &["x|y", "`a`"]);
+        t.row(vec!["x\"><img src=x onerror=alert(1)>".into(), "a\nb".into()]);
+        t.notes.push("# not a heading".into());
+        let m = t.to_markdown();
+        assert!(!m.contains("<img") && !m.contains("<b>"), "{m}");
+        assert!(m.contains("| x\\|y | \\`a\\` |"), "{m}");
+        assert!(m.contains("| x\"&gt;&lt;img src=x onerror=alert(1)&gt; | a b |"), "{m}");
+        assert!(m.contains("\n\\# not a heading\n"), "{m}");
+        // Every row still has as many cells as the header.
+        for l in m.lines().filter(|l| l.starts_with('|')) {
+            assert_eq!(l.replace("\\|", "").matches('|').count(), 3, "{l}");
+        }
+    }
+
+    #[test]
+    fn csv_starts_with_the_header_and_quotes_text() {
+        let [csv, meta] = csv_files(
+            "x.csv",
+            &["time_s".into(), "a,b".into(), "=cmd".into()],
+            &[&[1.0], &[2.0], &[3.0]],
+            "desc",
         );
-        assert_eq!(c.lines().nth(2).unwrap(), "0.000000000,2.000000000");
+        let text = String::from_utf8(csv.bytes).unwrap();
+        assert!(text.starts_with("time_s,"), "no BOM or comment: {text:?}");
+        assert_eq!(text.lines().next().unwrap(), "time_s,\"a,b\",'=cmd");
+        assert_eq!(meta.name, "x.csv.json");
+        let m: serde_json::Value = serde_json::from_slice(&meta.bytes).unwrap();
+        assert_eq!(m["description"], "desc");
+        assert_eq!(m["rows"], 1);
+        assert_eq!(m["columns"][1], "a,b");
     }
 }

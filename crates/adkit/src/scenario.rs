@@ -628,6 +628,35 @@ fn set_in_item(
     }
 }
 
+/// What a name of an attitude case, season, tracker or covariance case may
+/// hold: these names become file names and HTML ids.
+pub const NAME_RULE: &str = "names become file names and HTML ids: 1 to 64 characters from A-Z a-z 0-9 . _ + -, starting with a letter or digit";
+
+/// Longest scenario title, in characters.
+pub const MAX_TITLE_CHARS: usize = 200;
+
+/// True when `name` matches `[A-Za-z0-9][A-Za-z0-9._+-]{0,63}` (see [`NAME_RULE`]).
+pub fn is_safe_name(name: &str) -> bool {
+    let b = name.as_bytes();
+    !b.is_empty()
+        && b.len() <= 64
+        && b[0].is_ascii_alphanumeric()
+        && b.iter()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, b'.' | b'_' | b'+' | b'-'))
+}
+
+/// A user string shown in a one-line message: quoted, control characters
+/// escaped, cut after 40 characters.
+fn show_text(s: &str) -> String {
+    let n = s.chars().count();
+    if n > 40 {
+        let head: String = s.chars().take(40).collect();
+        format!("{head:?}... ({n} characters)")
+    } else {
+        format!("{s:?}")
+    }
+}
+
 struct Check<'a> {
     origin: &'a str,
 }
@@ -708,6 +737,13 @@ impl Check<'_> {
                     "names must not be empty",
                 ));
             }
+            if !is_safe_name(n) {
+                return Err(self.invalid(
+                    format!("{table}[{i}].name"),
+                    show_text(n),
+                    NAME_RULE,
+                ));
+            }
             if !seen.insert(n) {
                 return Err(self.invalid(
                     format!("{table}[{i}].name"),
@@ -724,6 +760,13 @@ impl Scenario {
     /// The single validating step from the raw file to a checked scenario.
     pub fn from_raw(origin: &str, raw: &RawScenario) -> Result<Scenario, ScenarioError> {
         let c = Check { origin };
+        if raw.name.chars().count() > MAX_TITLE_CHARS || raw.name.chars().any(char::is_control) {
+            return Err(c.invalid(
+                "name",
+                show_text(&raw.name),
+                format!("the title is one line of at most {MAX_TITLE_CHARS} characters, without control characters"),
+            ));
+        }
         let o = &raw.orbit;
         let altitude_km = c.range("orbit.altitude_km", o.altitude_km, 150.0, 50_000.0, "km")?;
         let ltan = c.range("orbit.ltan_hours", o.ltan_hours, 0.0, 24.0, "h")?;
@@ -896,15 +939,17 @@ impl Scenario {
             1000.0,
             "km",
         )?;
-        let figure_attitude = c.lookup(
+        let figure_attitude = c.lookup_or_default(
             "keepout.figure_attitude",
-            &ks.figure_attitude,
+            ks.figure_attitude.as_deref(),
+            "roll+30",
             attitude_cases.iter().map(|x| x.name.as_str()),
             "attitude case",
         )?;
-        let figure_season = c.lookup(
+        let figure_season = c.lookup_or_default(
             "keepout.figure_season",
-            &ks.figure_season,
+            ks.figure_season.as_deref(),
+            "winter",
             seasons.iter().map(|x| x.name.as_str()),
             "season",
         )?;
@@ -953,9 +998,10 @@ impl Scenario {
                 "the run is shorter than one update",
             ));
         }
-        let mc_case = c.lookup(
+        let mc_case = c.lookup_or_default(
             "montecarlo.case",
-            &m.case,
+            m.case.as_deref(),
+            "lunar-gap",
             covariance.cases.iter().map(|x| x.name.as_str()),
             "covariance case",
         )?;
@@ -1007,9 +1053,10 @@ impl Scenario {
                         "allowed up to 600 s (events shorter than the step can be missed)",
                     ));
                 }
-                let attitude = c.lookup(
+                let attitude = c.lookup_or_default(
                     "mission.attitude",
-                    &m.attitude,
+                    m.attitude.as_deref(),
+                    "nominal",
                     attitude_cases.iter().map(|x| x.name.as_str()),
                     "attitude case",
                 )?;
@@ -1123,13 +1170,30 @@ impl Check<'_> {
         names.clone().position(|n| n == name).ok_or_else(|| {
             self.invalid(
                 key,
-                format!("\"{name}\""),
+                show_text(name),
                 format!(
                     "unknown {what}; have: {}",
                     names.collect::<Vec<_>>().join(", ")
                 ),
             )
         })
+    }
+
+    /// [`Check::lookup`] when the key is given; when it is absent, the entry
+    /// called `preferred` (the embedded default's choice) if there is one,
+    /// else the first entry.
+    fn lookup_or_default<'n>(
+        &self,
+        key: &str,
+        name: Option<&str>,
+        preferred: &str,
+        names: impl Iterator<Item = &'n str> + Clone,
+        what: &str,
+    ) -> Result<usize, ScenarioError> {
+        match name {
+            Some(name) => self.lookup(key, name, names, what),
+            None => Ok(names.clone().position(|n| n == preferred).unwrap_or(0)),
+        }
     }
 
     fn nonneg(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
@@ -1316,9 +1380,10 @@ impl Check<'_> {
         if orbits > 20_000.0 {
             return Err(self.invalid("covariance.orbits", orbits, "allowed up to 20000 orbits"));
         }
-        let attitude = self.lookup(
+        let attitude = self.lookup_or_default(
             "covariance.attitude",
-            &cv.attitude,
+            cv.attitude.as_deref(),
+            "nominal",
             attitude_cases.iter().map(|x| x.name.as_str()),
             "attitude case",
         )?;

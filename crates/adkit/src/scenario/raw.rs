@@ -56,9 +56,8 @@ pub struct RawMission {
     /// Sampling step of the event search, s.
     #[serde(default = "default_mission_step")]
     pub step_s: f64,
-    /// Attitude case flown.
-    #[serde(default = "default_mission_attitude")]
-    pub attitude: String,
+    /// Attitude case flown (absent: `nominal` if there is one, else the first).
+    pub attitude: Option<String>,
     /// Two-line elements; absent: the `[orbit]` circle at `start`, its node
     /// advancing at the J2 rate.
     pub tle: Option<[String; 2]>,
@@ -66,9 +65,6 @@ pub struct RawMission {
 
 fn default_mission_step() -> f64 {
     10.0
-}
-fn default_mission_attitude() -> String {
-    "nominal".into()
 }
 
 /// `[montecarlo]`: runs of truth simulation plus filter.
@@ -81,8 +77,9 @@ pub struct RawMonteCarlo {
     pub seed: u64,
     /// Run length, orbits.
     pub orbits: f64,
-    /// The covariance case whose outages the runs use.
-    pub case: String,
+    /// The covariance case whose outages the runs use (absent: `lunar-gap`
+    /// if there is one, else the first).
+    pub case: Option<String>,
 }
 
 impl Default for RawMonteCarlo {
@@ -91,7 +88,7 @@ impl Default for RawMonteCarlo {
             runs: 50,
             seed: 1,
             orbits: 10.0,
-            case: "lunar-gap".into(),
+            case: None,
         }
     }
 }
@@ -205,8 +202,9 @@ impl Default for RawTrackerNoise {
 pub struct RawCovariance {
     /// Run length, orbits.
     pub orbits: f64,
-    /// Attitude case whose body rate the analysis uses.
-    pub attitude: String,
+    /// Attitude case whose body rate the analysis uses (absent: `nominal`
+    /// if there is one, else the first).
+    pub attitude: Option<String>,
     /// Cases (`[[covariance.cases]]`).
     pub cases: Vec<RawCovarianceCase>,
 }
@@ -215,7 +213,7 @@ impl Default for RawCovariance {
     fn default() -> Self {
         Self {
             orbits: 30.0,
-            attitude: "nominal".into(),
+            attitude: None,
             cases: vec![RawCovarianceCase {
                 name: "no-gap".into(),
                 outages: vec![],
@@ -278,10 +276,12 @@ pub struct RawKeepoutSettings {
     pub step_s: f64,
     /// Height of the atmosphere added to the Earth radius for the limb, km.
     pub atmosphere_height_km: f64,
-    /// Attitude case drawn in the sun-angle figure (the paper's Figure 3).
-    pub figure_attitude: String,
-    /// Season drawn in the sun-angle figure.
-    pub figure_season: String,
+    /// Attitude case drawn in the sun-angle figure (the paper's Figure 3;
+    /// absent: `roll+30` if there is one, else the first).
+    pub figure_attitude: Option<String>,
+    /// Season drawn in the sun-angle figure (absent: `winter` if there is
+    /// one, else the first).
+    pub figure_season: Option<String>,
 }
 
 impl Default for RawKeepoutSettings {
@@ -290,8 +290,8 @@ impl Default for RawKeepoutSettings {
             orbits: 1.0,
             step_s: 1.0,
             atmosphere_height_km: 0.0,
-            figure_attitude: "roll+30".into(),
-            figure_season: "winter".into(),
+            figure_attitude: None,
+            figure_season: None,
         }
     }
 }
