@@ -37,6 +37,8 @@ const rows = await page.$$eval('#verdicts tbody tr', (trs) => trs.map((tr) => [.
 if (rows.length !== results.verdicts.length) problems.push(`verdict table has ${rows.length} rows, results.json ${results.verdicts.length}`);
 for (const [i, v] of results.verdicts.entries()) {
   const r = rows[i] || [];
+  const nums = Object.keys(v).filter((k) => /^(required|achieved|margin)_/.test(k));
+  if (nums.length !== 3 || nums.some((k) => typeof v[k] !== 'number')) problems.push(`verdict ${i}: expected numeric required_/achieved_/margin_<unit>, got ${JSON.stringify(v)}`);
   if (r[0] !== v.requirement) problems.push(`verdict row ${i}: "${r[0]}" != "${v.requirement}"`);
   if (r[4] !== (v.pass ? 'PASS' : 'FAIL')) problems.push(`verdict row ${i}: verdict "${r[4]}"`);
 }
@@ -56,7 +58,9 @@ for (const f of figs) {
 for (const p of pngs) {
   if (!figs.some((f) => f.id === p)) problems.push(`figure ${p}.png is not in index.html`);
 }
-for (const id of ['keepout', 'covariance', 'paper']) {
+// The paper comparison is there exactly when results.json says so.
+if (!!(await page.$('#paper')) !== !!results.reference_comparison) problems.push(`section #paper present: ${!!(await page.$('#paper'))}, results.json reference_comparison: ${results.reference_comparison}`);
+for (const id of ['keepout', 'covariance']) {
   if (!(await page.$(`#${id}`))) problems.push(`section #${id} missing`);
 }
 await page.screenshot({ path: shot, fullPage: true });

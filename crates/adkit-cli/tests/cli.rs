@@ -506,7 +506,9 @@ fn dated_keepout_and_mission() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = String::from_utf8(o.stdout).unwrap();
     assert!(
-        s.contains("Worst single-tracker Moon outage") && s.contains("paper's assumed gaps"),
+        s.contains("Worst single-tracker Moon outage")
+            && s.contains("the scenario's assumed outage case (lunar-gap)")
+            && !s.contains("paper"),
         "{s}"
     );
 }
@@ -670,4 +672,260 @@ fn examples_are_valid_and_the_paper_example_is_the_default() {
         let o = adkit(&["scenario", "check", p.to_str().unwrap()]);
         assert!(o.status.success(), "{e}: {}", stderr(&o));
     }
+}
+
+/// A user's own scenario: none of the paper's names (no `nominal`,
+/// `roll+30`, `winter`, `lunar-gap`) and none of the keys that name them.
+const USER_SCENARIO: &str = r#"name = "My <b>small</b> sat & co"
+[orbit]
+altitude_km = 550.0
+ltan_hours = 22.5
+[keepout]
+step_s = 20.0
+[[attitude]]
+name = "a"
+[[attitude]]
+name = "b"
+roll_deg = 20.0
+[[seasons]]
+name = "s1"
+sun_declination_deg = 10.0
+[[trackers]]
+name = "t1"
+boresight_body = [0.0, -0.6, -0.8]
+sun_keepout_deg = 35.0
+earth_limb_keepout_deg = 15.0
+moon_keepout_deg = 10.0
+[gyro]
+arw_deg_per_sqrt_hr_3sigma = 0.01
+bias_stability_deg_per_hr_3sigma = 0.05
+bias_stability_tau_s = 100.0
+[covariance]
+orbits = 2.0
+[[covariance.cases]]
+name = "c1"
+[[covariance.cases]]
+name = "c2"
+[[covariance.cases.outages]]
+kind = "per-orbit"
+count = 1
+duration_min = 10.0
+first_start_min = 5.0
+[montecarlo]
+runs = 3
+orbits = 1.0
+[requirements]
+attitude_knowledge_arcsec_3sigma = [20.0, 20.0, 20.0]
+[mission]
+start = "2026-03-01T00:00:00 UTC"
+duration_days = 1.0
+"#;
+
+#[test]
+fn a_user_scenario_without_the_papers_names_runs_everything() {
+    let d = tempfile::tempdir().unwrap();
+    let sc = write(d.path(), "mine.toml", USER_SCENARIO);
+    let o = adkit(&["scenario", "check", &sc]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = |args: &[&str]| -> String {
+        let mut a = args.to_vec();
+        a.extend(["--scenario", &sc]);
+        let o = adkit(&a);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let out = String::from_utf8(o.stdout).unwrap();
+        assert!(!out.to_lowercase().contains("paper"), "{args:?}: {out}");
+        out
+    };
+    let ko_dir = d.path().join("ko");
+    let ko = run(&["keepout", "--out", ko_dir.to_str().unwrap()]);
+    assert!(ko.contains("t1") && ko.contains("s1"), "{ko}");
+    let cov = run(&["covariance"]);
+    assert!(cov.contains("Case c1") && cov.contains("Case c2"), "{cov}");
+    let mc = run(&["montecarlo", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&mc).unwrap();
+    assert_eq!(
+        v["cases"][0]["name"], "c1",
+        "no montecarlo.case: the first case"
+    );
+    let mission = run(&["mission"]);
+    assert!(
+        mission.contains("the scenario's assumed outage case (c2)"),
+        "the last case with an outage: {mission}"
+    );
+    let mj = run(&["mission", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&mj).unwrap();
+    assert_eq!(v["assumed_gap_case"]["name"], "c2");
+
+    // The sun-angle figure falls back to the first attitude and season.
+    let svg = std::fs::read_to_string(ko_dir.join("sun_angle.svg")).unwrap();
+    assert!(svg.contains("(s1, a)"), "figure case");
+    // CSV: the header is the first line, the metadata is beside it.
+    let csv = std::fs::read(ko_dir.join("keepout_b_s1.csv")).unwrap();
+    assert!(
+        csv.starts_with(b"time_s,latitude_deg,t1_sun_angle_deg,"),
+        "{:?}",
+        String::from_utf8_lossy(&csv[..40])
+    );
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(ko_dir.join("keepout_b_s1.csv.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(meta["columns"][0], "time_s");
+
+    let rep = d.path().join("rep");
+    run(&["report", "--out", rep.to_str().unwrap(), "--quiet"]);
+    for f in ["index.html", "report.md", "results.json"] {
+        let t = std::fs::read_to_string(rep.join(f)).unwrap();
+        assert!(
+            !t.to_lowercase().contains("paper"),
+            "{f} mentions the paper"
+        );
+    }
+    let html = std::fs::read_to_string(rep.join("index.html")).unwrap();
+    assert!(html.contains("My &lt;b&gt;small&lt;/b&gt; sat &amp; co") && !html.contains("<b>"));
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.starts_with("# adkit design report: My &lt;b&gt;small&lt;/b&gt; sat & co\n"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("results.json")).unwrap()).unwrap();
+    assert!(v["reference_comparison"].is_null());
+    assert!(
+        v["verdicts"][0]["margin_deg"].is_number(),
+        "{}",
+        v["verdicts"][0]
+    );
+    assert!(v["mission"]["assumed_gap_case"]["name"] == "c2");
+    for f in std::fs::read_dir(&rep).unwrap() {
+        let name = f.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".csv") {
+            let text = std::fs::read_to_string(rep.join(&name)).unwrap();
+            assert!(text.starts_with("time_s,"), "{name}");
+            assert!(rep.join(format!("{name}.json")).is_file(), "{name}");
+        }
+    }
+}
+
+#[test]
+fn the_default_report_compares_with_the_paper() {
+    let d = tempfile::tempdir().unwrap();
+    let rep = d.path().join("rep");
+    let o = adkit(&[
+        "report",
+        "--out",
+        rep.to_str().unwrap(),
+        "--quiet",
+        "--runs",
+        "0",
+        "--set",
+        "mission.duration_days=1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(rep.join("index.html")).unwrap();
+    assert!(html.contains("<h2 id=\"paper\">Comparison with the paper</h2>"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("results.json")).unwrap()).unwrap();
+    assert!(v["reference_comparison"].as_str().unwrap().contains("Rhee"));
+    assert_eq!(v["mission"]["assumed_gap_case"]["name"], "lunar-gap");
+    let st1 = &v["verdicts"][0];
+    assert_eq!(st1["requirement"], "ST1 Sun keep-out");
+    assert_eq!(st1["limit"], "at_least");
+    assert!((st1["required_deg"].as_f64().unwrap() - 30.0).abs() < 1e-9);
+    assert!(
+        (st1["margin_deg"].as_f64().unwrap() + 5.37).abs() < 0.01,
+        "{st1}"
+    );
+    // A changed study is not the paper's: no comparison.
+    let other = d.path().join("other");
+    let o = adkit(&[
+        "report",
+        "--out",
+        other.to_str().unwrap(),
+        "--quiet",
+        "--runs",
+        "0",
+        "--set",
+        "covariance.orbits=2",
+        "--set",
+        "mission.duration_days=1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(other.join("index.html")).unwrap();
+    assert!(!html.contains("id=\"paper\"") && !html.contains("Comparison with the paper"));
+}
+
+#[test]
+fn names_that_become_file_names_are_checked() {
+    let d = tempfile::tempdir().unwrap();
+    let long = "x".repeat(300);
+    for (from, to, key, shown) in [
+        (
+            "name = \"roll+30\"",
+            "name = \"../../x\"",
+            "attitude[1].name",
+            "\"../../x\"",
+        ),
+        (
+            "name = \"roll+30\"",
+            "name = \"..\"",
+            "attitude[1].name",
+            "\"..\"",
+        ),
+        (
+            "name = \"winter\"",
+            "name = \"a/b\"",
+            "seasons[2].name",
+            "\"a/b\"",
+        ),
+        (
+            "name = \"ST2\"",
+            "name = \"S\\u0000T\"",
+            "trackers[1].name",
+            "\"S\\0T\"",
+        ),
+        (
+            "name = \"lunar-gap\"",
+            "name = 'x\"><img src=x onerror=alert(1)>'",
+            "covariance.cases[1].name",
+            "img src",
+        ),
+        (
+            "name = \"no-gap\"",
+            &format!("name = \"{long}\""),
+            "covariance.cases[0].name",
+            "(300 characters)",
+        ),
+        (
+            "name = \"no-gap\"",
+            "name = \"a b\"",
+            "covariance.cases[0].name",
+            "\"a b\"",
+        ),
+    ] {
+        let text = DEFAULT.replacen(from, to, 1);
+        assert_ne!(text, DEFAULT);
+        let f = write(d.path(), "bad.toml", &text);
+        expect_input_error(
+            &["scenario", "check", &f],
+            &[key, shown, "A-Z a-z 0-9 . _ + -"],
+        );
+        expect_input_error(&["keepout", "--scenario", &f], &[key]);
+    }
+    // The title is free text, but one line and bounded.
+    let title = DEFAULT.replacen(
+        "name = \"KARI candidate LEO spacecraft (Rhee & Kim)\"",
+        &format!("name = \"{}\"", "t".repeat(201)),
+        1,
+    );
+    let f = write(d.path(), "title.toml", &title);
+    expect_input_error(
+        &["scenario", "check", &f],
+        &["`name`", "at most 200 characters"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "name=\"a\\nb\""],
+        &["`name` = \"a\\nb\"", "control characters"],
+    );
+    // The paper's names and the default names are fine.
+    let ok = DEFAULT.replacen("name = \"no-gap\"", "name = \"Case_2.v+1-b\"", 1);
+    let f = write(d.path(), "ok.toml", &ok);
+    assert!(adkit(&["scenario", "check", &f]).status.success());
 }

@@ -5,8 +5,8 @@ use adkit::scenario::Scenario;
 use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
 use serde_json::{json, Value};
 
-use crate::plot::{LinePlot, LineStyle, Series, Shade};
 use crate::escape::file_part;
+use crate::plot::{LinePlot, LineStyle, Series, Shade};
 use crate::table::{csv_files, Table};
 use crate::OutputFile;
 

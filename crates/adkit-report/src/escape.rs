@@ -187,7 +187,11 @@ mod tests {
     #[test]
     fn html_text_and_attributes_hold_no_markup() {
         for h in HOSTILE {
-            for (e, ctx) in [(html_text(h), "text"), (html_attr(h), "attr"), (html_id(h), "id")] {
+            for (e, ctx) in [
+                (html_text(h), "text"),
+                (html_attr(h), "attr"),
+                (html_id(h), "id"),
+            ] {
                 assert!(!e.contains('<') && !e.contains('>'), "{ctx}: {e}");
                 assert!(!e.contains('"'), "{ctx}: {e}");
                 assert!(!e.contains('\0') && !e.contains('\u{1b}'), "{ctx}: {e}");
@@ -228,7 +232,10 @@ mod tests {
         for h in HOSTILE {
             for e in [md_inline(h), md_line(h)] {
                 assert!(!e.contains('<') && !e.contains('>'), "{e}");
-                assert!(!e.contains('\n') && !e.contains('\r') && !e.contains('\0'), "{e}");
+                assert!(
+                    !e.contains('\n') && !e.contains('\r') && !e.contains('\0'),
+                    "{e}"
+                );
                 // Every `|`, backtick and `*` is escaped, and no link forms.
                 let b = e.as_bytes();
                 for (i, c) in b.iter().enumerate() {
@@ -237,7 +244,10 @@ mod tests {
                     }
                 }
                 let unescaped = e.replace("\\]", "");
-                assert!(!unescaped.contains("](") && !unescaped.contains("]["), "{e}");
+                assert!(
+                    !unescaped.contains("](") && !unescaped.contains("]["),
+                    "{e}"
+                );
             }
         }
         assert_eq!(md_inline("a|b"), "a\\|b");
@@ -246,11 +256,20 @@ mod tests {
         assert_eq!(md_line("1. x"), "1\\. x");
         assert_eq!(md_line("> x"), "\\&gt; x");
         assert_eq!(md_line("plain 1. x"), "plain 1. x");
-        assert_eq!(md_line("[x]: javascript:alert(1)"), "\\[x]: javascript:alert(1)");
+        assert_eq!(
+            md_line("[x]: javascript:alert(1)"),
+            "\\[x]: javascript:alert(1)"
+        );
         assert_eq!(md_inline("[d](e)"), "[d\\](e)");
         assert_eq!(md_inline("_a_ b_c"), "\\_a\\_ b_c");
         assert_eq!(md_inline("&amp; & x"), "&amp;amp; & x");
-        for plain in ["roll+30", "tracker_noise", "peak [arcsec]", "Rhee & Kim", "-5.4 FAIL"] {
+        for plain in [
+            "roll+30",
+            "tracker_noise",
+            "peak [arcsec]",
+            "Rhee & Kim",
+            "-5.4 FAIL",
+        ] {
             assert_eq!(md_inline(plain), plain);
         }
         let b = md_code_block("a ``` b\n````\n");
@@ -277,7 +296,11 @@ mod tests {
 
     #[test]
     fn file_parts_are_safe() {
-        for h in HOSTILE.iter().copied().chain(["", ".", "..", &"x".repeat(300)]) {
+        for h in HOSTILE
+            .iter()
+            .copied()
+            .chain(["", ".", "..", &"x".repeat(300)])
+        {
             let f = file_part(h);
             assert!(adkit::scenario::is_safe_name(&f), "{h:?} -> {f:?}");
         }

@@ -117,11 +117,7 @@ pub fn assumed_outage_case(cases: &[CaseResult]) -> Option<&CaseResult> {
 }
 
 /// The mission study beside the scenario's assumed outage case.
-pub fn mission_text(
-    sc: &Scenario,
-    st: &MissionStudy,
-    assumed_case: Option<&CaseResult>,
-) -> String {
+pub fn mission_text(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&CaseResult>) -> String {
     let mut s = timeline_text(sc, &st.timeline);
     s.push('\n');
     s.push_str(&mission_summary(sc, st, assumed_case));

@@ -8,9 +8,9 @@ use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
 use serde_json::{json, Value};
 
 use crate::covariance::{att_drift_3sigma, AXES};
+use crate::escape::file_part;
 use crate::plot::{Band, LinePlot, LineStyle, Series};
 use crate::report::McSection;
-use crate::escape::file_part;
 use crate::table::{csv_files, Table};
 use crate::OutputFile;
 

@@ -11,9 +11,9 @@ use serde_json::{json, Value};
 use crate::covariance::{
     att_drift_3sigma, budget_table, case_figure, case_table, covariance_json, AXES,
 };
+use crate::escape::{file_part, html_attr, html_id, html_text, md_code_block, md_inline, md_line};
 use crate::keepout::{keepout_csv, keepout_json, limb_table, sun_angle_figure, sun_tables};
 use crate::plot::{render_png, render_svg, LinePlot, PlotError};
-use crate::escape::{file_part, html_attr, html_id, html_text, md_code_block, md_inline, md_line};
 use crate::table::Table;
 use crate::OutputFile;
 
@@ -274,6 +274,10 @@ pub fn is_paper_scenario(sc: &Scenario) -> bool {
         && sc.covariance == p.covariance
 }
 
+/// The paper the embedded default reproduces.
+pub const PAPER_REFERENCE: &str =
+    "Rhee & Kim (KARI), Precision Attitude Determination Design Using Star Tracker";
+
 /// The paper's published numbers beside adkit's (for the paper's scenario,
 /// [`is_paper_scenario`]).
 pub fn paper_tables(r: &ReportInputs) -> Vec<Table> {
@@ -431,7 +435,8 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         "scenario": sc.name,
         "adkit_version": env!("CARGO_PKG_VERSION"),
         "verdicts": verdict_list.iter().map(Verdict::to_json).collect::<Vec<_>>(),
-        "paper_comparison": paper,
+        // The published study the report is compared with, or null.
+        "reference_comparison": paper.then_some(PAPER_REFERENCE),
         "keepout": keepout_json(sc, r.keepout),
         "covariance": covariance_json(sc, r.covariance),
         "montecarlo": r.montecarlo.map(|m| m.json.clone()),

@@ -185,12 +185,18 @@ mod tests {
     #[test]
     fn markdown_escapes_every_cell() {
         let mut t = Table::new("T <b>|", &["x|y", "`a`"]);
-        t.row(vec!["x\"><img src=x onerror=alert(1)>".into(), "a\nb".into()]);
+        t.row(vec![
+            "x\"><img src=x onerror=alert(1)>".into(),
+            "a\nb".into(),
+        ]);
         t.notes.push("# not a heading".into());
         let m = t.to_markdown();
         assert!(!m.contains("<img") && !m.contains("<b>"), "{m}");
         assert!(m.contains("| x\\|y | \\`a\\` |"), "{m}");
-        assert!(m.contains("| x\"&gt;&lt;img src=x onerror=alert(1)&gt; | a b |"), "{m}");
+        assert!(
+            m.contains("| x\"&gt;&lt;img src=x onerror=alert(1)&gt; | a b |"),
+            "{m}"
+        );
         assert!(m.contains("\n\\# not a heading\n"), "{m}");
         // Every row still has as many cells as the header.
         for l in m.lines().filter(|l| l.starts_with('|')) {

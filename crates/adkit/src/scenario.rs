@@ -738,11 +738,7 @@ impl Check<'_> {
                 ));
             }
             if !is_safe_name(n) {
-                return Err(self.invalid(
-                    format!("{table}[{i}].name"),
-                    show_text(n),
-                    NAME_RULE,
-                ));
+                return Err(self.invalid(format!("{table}[{i}].name"), show_text(n), NAME_RULE));
             }
             if !seen.insert(n) {
                 return Err(self.invalid(

@@ -164,3 +164,80 @@ fn bad_input_messages() {
         "{e}"
     );
 }
+
+#[test]
+fn keys_naming_cases_default_to_the_papers_name_or_the_first_entry() {
+    let d = DEFAULT_SCENARIO_TOML;
+    let without = [
+        "figure_attitude = \"roll+30\"\n",
+        "figure_season = \"winter\"\n",
+        "attitude = \"nominal\"\n",
+        "case = \"lunar-gap\"\n",
+    ]
+    .iter()
+    .fold(d.to_string(), |t, k| t.replace(k, ""));
+    assert!(!without.contains("figure_attitude") && !without.contains("case = "));
+    // Absent keys, the paper's names present: the paper's choice, as before.
+    let p = load(&without, &[]).unwrap().scenario;
+    let s = load(d, &[]).unwrap().scenario;
+    assert_eq!(p, s);
+    assert_eq!(
+        (
+            p.keepout.figure_attitude,
+            p.keepout.figure_season,
+            p.montecarlo.case
+        ),
+        (1, 2, 1)
+    );
+    // Absent keys, other names: the first entry.
+    let renamed = without
+        .replace("name = \"nominal\"", "name = \"a\"")
+        .replace("name = \"roll+30\"", "name = \"b\"")
+        .replace("name = \"winter\"", "name = \"s3\"")
+        .replace("name = \"lunar-gap\"", "name = \"c2\"");
+    let r = load(&renamed, &[]).unwrap().scenario;
+    assert_eq!(r.keepout.figure_attitude, 0);
+    assert_eq!(r.keepout.figure_season, 0);
+    assert_eq!(r.covariance.attitude, 0);
+    assert_eq!(r.montecarlo.case, 0);
+    assert_eq!(r.mission.as_ref().unwrap().attitude, 0);
+    // A key that is given must name an entry.
+    let e = err(&renamed, &["montecarlo.case=lunar-gap"]);
+    assert!(
+        e.contains("`montecarlo.case` = \"lunar-gap\"") && e.contains("have: no-gap, c2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn names_are_restricted_and_the_title_is_bounded() {
+    let d = DEFAULT_SCENARIO_TOML;
+    // TOML string values.
+    let long = format!("\"{}\"", "x".repeat(65));
+    for bad in [
+        "\"a/b\"",
+        "\"..\"",
+        "\".hidden\"",
+        "\"a b\"",
+        "\"a\\u0000b\"",
+        "\"é\"",
+        &long,
+    ] {
+        let e = err(d, &[&format!("trackers.ST2.name={bad}")]);
+        assert!(
+            e.contains("`trackers[1].name`") && e.contains("A-Z a-z 0-9 . _ + -"),
+            "{bad:?}: {e}"
+        );
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(!e.contains('\0'));
+    }
+    for ok in ["roll+30", "lunar-gap", "ST.2_b", "9", &"x".repeat(64)] {
+        load(d, &[&format!("trackers.ST2.name={ok:?}")]).unwrap();
+    }
+    let e = err(d, &[&format!("name={:?}", "t".repeat(201))]);
+    assert!(
+        e.contains("`name`") && e.contains("(201 characters)"),
+        "{e}"
+    );
+    load(d, &[&format!("name={:?}", "<t> & \"q\" ".repeat(20))]).unwrap();
+}

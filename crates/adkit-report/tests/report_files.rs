@@ -1,0 +1,346 @@
+//! The report rendered in memory: hostile names stay inert in every output
+//! context, the paper comparison appears only for the paper's setup, JSON
+//! verdicts are numbers and CSV files start with their header.
+
+use adkit::scenario::Scenario;
+use adkit_report::plot::{LinePlot, Series};
+use adkit_report::report::{report_files, McSection, ReportInputs};
+use adkit_report::table::Table;
+use adkit_report::OutputFile;
+
+const IMG: &str = "x\"><img src=x onerror=alert(1)>";
+const SCRIPT: &str = "</script><script>alert(1)</script>";
+
+fn text(files: &[OutputFile], name: &str) -> String {
+    let f = files
+        .iter()
+        .find(|f| f.name == name)
+        .unwrap_or_else(|| panic!("no {name}"));
+    String::from_utf8(f.bytes.clone()).unwrap()
+}
+
+/// The paper's scenario with every name replaced by a hostile one, as a
+/// library user could build it (the scenario check would refuse these).
+fn hostile() -> Scenario {
+    let mut sc = Scenario::paper_default();
+    sc.name = format!("{IMG} {SCRIPT} & 'q' | `b` # *e*\n\0 [l](javascript:x)");
+    sc.keepout.step_s = 20.0;
+    sc.covariance.duration_s = 2.0 * sc.orbit.period_s();
+    sc.attitude_cases[1].name = format!("a{IMG}");
+    sc.attitude_cases[2].name = "../../etc/passwd".into();
+    sc.seasons[2].name = format!("w{SCRIPT}\0\n");
+    sc.trackers[0].name = "=HYPERLINK(\"http://x\",\"y\")".into();
+    sc.trackers[1].name = format!("-{IMG}|`");
+    sc.covariance.cases[0].name = IMG.into();
+    sc.covariance.cases[1].name = format!("{SCRIPT}|#");
+    if let Some(m) = sc.mission.as_mut() {
+        m.duration_s = 2.0 * 86_400.0;
+    }
+    sc
+}
+
+fn mc_section() -> McSection {
+    let mut t = Table::new(format!("MC {IMG}"), &["state", "value"]);
+    t.row(vec![SCRIPT.into(), IMG.into()]);
+    t.notes.push(format!("# {IMG}"));
+    McSection {
+        json: serde_json::json!({"name": IMG}),
+        tables: vec![t],
+        figures: vec![(
+            format!("mc_{IMG}"),
+            LinePlot::new(IMG, SCRIPT, "y\0").with_series(Series::new(
+                IMG,
+                vec![0.0, 1.0],
+                vec![0.0, 1.0],
+            )),
+        )],
+        verdict: format!("- {IMG} {SCRIPT}"),
+        csv: vec![],
+    }
+}
+
+/// The tags of an HTML or SVG document, each with its quoted attribute
+/// values removed (what is left is the tag name and attribute names).
+fn tags_outside_quotes(doc: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = doc;
+    while let Some(i) = rest.find('<') {
+        let after = &rest[i + 1..];
+        let end = after.find('>').expect("every tag is closed");
+        let tag = &after[..end];
+        let mut bare = String::new();
+        let mut quoted = false;
+        for c in tag.chars() {
+            if c == '"' {
+                quoted = !quoted;
+            } else if !quoted {
+                bare.push(c);
+            }
+        }
+        assert!(!quoted, "unbalanced quotes in <{tag}>");
+        out.push(bare);
+        rest = &after[end + 1..];
+    }
+    out
+}
+
+fn tag_name(bare: &str) -> String {
+    bare.trim_start_matches(['/', '!', '?'])
+        .split(|c: char| c.is_whitespace() || c == '/')
+        .next()
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+fn assert_markup_inert(what: &str, doc: &str) {
+    assert!(!doc.contains('\0'), "{what}: NUL");
+    for bare in tags_outside_quotes(doc) {
+        let name = tag_name(&bare);
+        assert!(
+            !["img", "script", "iframe", "a", "object"].contains(&name.as_str()),
+            "{what}: <{bare}>"
+        );
+        let low = bare.to_ascii_lowercase();
+        assert!(
+            !low.contains("onerror") && !low.contains("src=") && !low.contains("alert"),
+            "{what}: injected attribute in <{bare}>"
+        );
+    }
+}
+
+/// Fields of one CSV line (RFC 4180 quoting).
+fn csv_fields(line: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                chars.next();
+                out.last_mut().unwrap().push('"');
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(String::new()),
+            c => out.last_mut().unwrap().push(c),
+        }
+    }
+    assert!(!quoted, "unterminated quote: {line}");
+    out
+}
+
+#[test]
+fn hostile_names_are_inert_in_every_output() {
+    let sc = hostile();
+    let keepout = adkit::keepout::analyse_scenario(&sc);
+    let covariance = adkit::covariance::analyse_scenario(&sc).unwrap();
+    let mission = adkit::mission::mission_study(&sc).unwrap();
+    let mc = mc_section();
+    let document = format!("name = \"{IMG}\"\n# {SCRIPT}\n");
+    let inputs = ReportInputs {
+        sc: &sc,
+        document: &document,
+        keepout: &keepout,
+        covariance: &covariance,
+        montecarlo: Some(&mc),
+        mission: Some((
+            &mission,
+            adkit_report::mission::assumed_outage_case(&covariance),
+        )),
+    };
+    let files = report_files(&inputs).unwrap();
+
+    // File names: the safe set, nothing hidden, no folders.
+    for f in &files {
+        assert!(
+            f.name.starts_with(|c: char| c.is_ascii_alphanumeric())
+                && f.name.len() <= 200
+                && f.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "._+-".contains(c)),
+            "unsafe file name {:?}",
+            f.name
+        );
+    }
+
+    // HTML: text, attributes, ids and the inline SVG.
+    let html = text(&files, "index.html");
+    assert_markup_inert("index.html", &html);
+    assert!(!html.contains("<img") && !html.contains("<script") && !html.contains("</script"));
+    assert!(
+        html.contains("x&quot;&gt;&lt;img src=x onerror=alert(1)&gt;"),
+        "the name is shown, escaped"
+    );
+    // Every id is one token (no quote or space could have ended it).
+    for part in html.split(" id=\"").skip(1) {
+        let id = &part[..part.find('"').unwrap()];
+        assert!(!id.contains([' ', '<', '>', '\'']), "id {id:?}");
+    }
+
+    // SVG files from plotters.
+    for f in files.iter().filter(|f| f.name.ends_with(".svg")) {
+        let svg = String::from_utf8(f.bytes.clone()).unwrap();
+        assert_markup_inert(&f.name, &svg);
+        assert!(
+            !svg.chars().any(|c| c.is_control() && c != '\n'),
+            "{}",
+            f.name
+        );
+    }
+
+    // Markdown: no raw HTML, no link, tables keep their shape.
+    let full_md = text(&files, "report.md");
+    assert!(!full_md.contains('\0'));
+    // Fenced code blocks (the mission summary) are verbatim: set them
+    // aside after checking that nothing inside can close the fence.
+    let mut md = String::new();
+    let mut fence: Option<&str> = None;
+    for l in full_md.lines() {
+        match fence {
+            None if l.starts_with("```") => fence = Some(l),
+            None => {
+                md.push_str(l);
+                md.push('\n');
+            }
+            Some(f) if l == f => fence = None,
+            Some(f) => assert!(!l.starts_with(f), "closes the fence early: {l}"),
+        }
+    }
+    assert!(fence.is_none(), "unclosed code block");
+    assert!(!md.contains("<img") && !md.contains("<script") && !md.contains("</script"));
+    assert!(
+        md.contains("\\](javascript") && !md.replace("\\]", "").contains("](javascript"),
+        "no link forms"
+    );
+    assert!(md.starts_with("# adkit design report: ") && md.lines().next().unwrap().len() > 40);
+    assert!(!md
+        .lines()
+        .any(|l| l.starts_with("# ") && !l.starts_with("# adkit")));
+    assert!(
+        !md.lines().any(|l| l.starts_with("- ")),
+        "no list was injected"
+    );
+    let mut in_table = None;
+    for l in md.lines() {
+        if l.starts_with('|') {
+            let cells = l.replace("\\|", "").matches('|').count();
+            let want = *in_table.get_or_insert(cells);
+            assert_eq!(cells, want, "table row shape: {l}");
+        } else {
+            in_table = None;
+        }
+    }
+
+    // CSV: the header first, one field per column, formulas neutralised.
+    let mut csvs = 0;
+    for f in files.iter().filter(|f| f.name.ends_with(".csv")) {
+        csvs += 1;
+        let csv = String::from_utf8(f.bytes.clone()).unwrap();
+        let mut lines = csv.lines();
+        let header = csv_fields(lines.next().unwrap());
+        assert_eq!(header[0], "time_s", "{}", f.name);
+        let row = csv_fields(lines.next().unwrap());
+        assert_eq!(header.len(), row.len(), "{}", f.name);
+        for h in &header {
+            assert!(!h.starts_with(['=', '+', '-', '@']), "{}: {h}", f.name);
+        }
+        let meta = text(&files, &format!("{}.json", f.name));
+        let m: serde_json::Value = serde_json::from_str(&meta).unwrap();
+        assert_eq!(m["columns"].as_array().unwrap().len(), header.len());
+    }
+    assert!(csvs > 3);
+    let ko = files
+        .iter()
+        .find(|f| f.name.starts_with("keepout_"))
+        .unwrap();
+    let first = String::from_utf8(ko.bytes.clone()).unwrap();
+    assert!(
+        first.lines().next().unwrap().contains(",\"'=HYPERLINK("),
+        "{}",
+        first.lines().next().unwrap()
+    );
+
+    // JSON keeps the names exactly (serde escapes them).
+    let v: serde_json::Value = serde_json::from_str(&text(&files, "results.json")).unwrap();
+    assert_eq!(v["scenario"], sc.name);
+    assert_eq!(v["covariance"]["cases"][0]["name"], IMG);
+
+    // Not the paper's setup: no paper comparison anywhere.
+    assert!(v["reference_comparison"].is_null());
+    for f in ["index.html", "report.md", "results.json"] {
+        assert!(
+            !text(&files, f).to_lowercase().contains("paper"),
+            "{f} mentions the paper"
+        );
+    }
+}
+
+#[test]
+fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
+    let sc = Scenario::paper_default();
+    assert!(adkit_report::report::is_paper_scenario(&sc));
+    let keepout = adkit::keepout::analyse_scenario(&sc);
+    let covariance = adkit::covariance::analyse_scenario(&sc).unwrap();
+    let inputs = ReportInputs {
+        sc: &sc,
+        document: adkit::scenario::DEFAULT_SCENARIO_TOML,
+        keepout: &keepout,
+        covariance: &covariance,
+        montecarlo: None,
+        mission: None,
+    };
+    let files = report_files(&inputs).unwrap();
+    let html = text(&files, "index.html");
+    assert!(html.contains("<h2 id=\"paper\">Comparison with the paper</h2>"));
+    assert!(text(&files, "report.md").contains("## Comparison with the paper"));
+    let v: serde_json::Value = serde_json::from_str(&text(&files, "results.json")).unwrap();
+    assert_eq!(
+        v["reference_comparison"],
+        adkit_report::report::PAPER_REFERENCE
+    );
+
+    let verdicts = v["verdicts"].as_array().unwrap();
+    assert!(verdicts.len() >= 10);
+    for x in verdicts {
+        let o = x.as_object().unwrap();
+        let unit = ["deg", "arcsec_3sigma", "deg_per_hr_3sigma"]
+            .into_iter()
+            .find(|u| o.contains_key(&format!("required_{u}")))
+            .unwrap_or_else(|| panic!("no required_<unit>: {x}"));
+        let num = |k: &str| o[&format!("{k}_{unit}")].as_f64().unwrap();
+        let (req, ach, margin) = (num("required"), num("achieved"), num("margin"));
+        let at_least = match o["limit"].as_str().unwrap() {
+            "at_least" => true,
+            "at_most" => false,
+            l => panic!("limit {l}"),
+        };
+        let want = if at_least { ach - req } else { req - ach };
+        assert!((margin - want).abs() < 1e-9, "{x}");
+        assert_eq!(o["pass"].as_bool().unwrap(), margin >= 0.0, "{x}");
+        // No number hides in a string any more.
+        for (k, val) in o {
+            if let Some(s) = val.as_str() {
+                assert!(
+                    !s.contains(" deg") && !s.contains("arcsec") && !s.contains('≥'),
+                    "{k} = {s}"
+                );
+            }
+        }
+    }
+    // The Sun keep-out of ST1 fails by 5.4 deg in roll+30 / winter.
+    let st1 = &verdicts[0];
+    assert_eq!(st1["requirement"], "ST1 Sun keep-out");
+    assert!(
+        (st1["margin_deg"].as_f64().unwrap() + 5.366).abs() < 0.01,
+        "{st1}"
+    );
+    assert_eq!(st1["worst_case"], "roll+30 / winter");
+
+    // A study that differs from the paper's is not compared with it.
+    let mut other = sc.clone();
+    other.covariance.duration_s *= 0.5;
+    assert!(!adkit_report::report::is_paper_scenario(&other));
+    let mut renamed = sc.clone();
+    renamed.name = "my title".into();
+    renamed.montecarlo.runs = 7;
+    assert!(adkit_report::report::is_paper_scenario(&renamed));
+}
