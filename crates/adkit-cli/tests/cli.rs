@@ -1217,6 +1217,7 @@ fn scenario_names_that_would_leave_the_output_folder_are_refused() {
         "{e}"
     );
     assert_eq!(names(d.path()), Vec::<String>::new(), "nothing written");
+}
 
 /// A user's own scenario: none of the paper's names (no `nominal`,
 /// `roll+30`, `winter`, `lunar-gap`) and none of the keys that name them.
