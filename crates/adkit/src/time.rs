@@ -59,6 +59,8 @@ pub enum TimeError {
 /// Parses an ISO 8601 / RFC 3339-like epoch, e.g. `2026-03-20T12:00:00 UTC`,
 /// `2026-03-20T12:00:00Z`, `2026-03-20T14:00:00+02:00`, `2026-03-20` (midnight
 /// UTC) or `2026-03-20 12:00:00 TT`. Without a time scale the string is UTC.
+/// A UTC offset (`±HH:MM`, `±HHMM` or `±HH`, at most ±14:00, minutes below
+/// 60) follows the time directly.
 /// Surrounding white space is ignored.
 pub fn parse_epoch(s: &str) -> Result<Epoch, TimeError> {
     let err = |reason: String| TimeError::Parse {
@@ -70,7 +72,68 @@ pub fn parse_epoch(s: &str) -> Result<Epoch, TimeError> {
     if has_long_fraction(s) {
         return Err(err("; more than 9 digits after the decimal point".into()));
     }
-    Epoch::from_str(s).map_err(|e| err(format!("; hifitime says: {e}")))
+    // hifitime 4.3 misreads UTC offsets (`+10:00` as +0, `+12:00` as +2 h)
+    // and accepts `+99:00`: the offset is split off and applied here.
+    let (local, offset_min) = split_utc_offset(s.trim()).map_err(err)?;
+    let epoch = Epoch::from_str(local).map_err(|e| err(format!("; hifitime says: {e}")))?;
+    let Some(offset_min) = offset_min else {
+        return Ok(epoch);
+    };
+    if !local.ends_with(|c: char| c.is_ascii_digit()) {
+        return Err(err(
+            "; a UTC offset must follow the time directly, not a time scale or `Z`".into(),
+        ));
+    }
+    // Shift the wall-clock label, not the instant: a UTC label minus the
+    // offset is again a UTC label (a leap second inside the offset must not
+    // move the result). TAI labels have no leap seconds, so the calendar
+    // arithmetic is done on them.
+    let (y, mo, d, h, mi, sec, ns) = epoch.to_gregorian_utc();
+    let shifted = Epoch::from_gregorian_tai(y, mo, d, h, mi, sec, ns)
+        - hifitime::Duration::from_seconds(f64::from(offset_min) * 60.0);
+    let (y, mo, d, h, mi, sec, ns) = shifted.to_gregorian_tai();
+    Ok(Epoch::from_gregorian_utc(y, mo, d, h, mi, sec, ns))
+}
+
+/// Largest UTC offset accepted, minutes (UTC+14:00 is the largest in use).
+const MAX_UTC_OFFSET_MIN: i32 = 14 * 60;
+
+/// Splits a trailing `±HH:MM`, `±HHMM` or `±HH` UTC offset from the time
+/// part (after the first ':') and returns the rest and the offset in
+/// minutes east of Greenwich (`None` without an offset).
+fn split_utc_offset(s: &str) -> Result<(&str, Option<i32>), String> {
+    let Some(colon) = s.find(':') else {
+        return Ok((s, None));
+    };
+    let Some(p) = s[colon..].find(['+', '-']).map(|p| p + colon) else {
+        return Ok((s, None));
+    };
+    let (rest, off) = s.split_at(p);
+    let bad = || {
+        format!(
+            "; bad UTC offset \"{off}\": expected +HH:MM or -HH:MM (minutes 00-59) \
+             at the end, at most ±14:00"
+        )
+    };
+    let sign = if off.starts_with('-') { -1 } else { 1 };
+    let digits = &off[1..];
+    let (hh, mm) = match (digits.len(), digits.as_bytes().get(2)) {
+        (2, _) => (digits, "00"),
+        (4, _) => digits.split_at(2),
+        (5, Some(b':')) => (&digits[..2], &digits[3..]),
+        _ => return Err(bad()),
+    };
+    if !(hh.bytes().chain(mm.bytes())).all(|b| b.is_ascii_digit()) {
+        return Err(bad());
+    }
+    let (hh, mm): (i32, i32) = (
+        hh.parse().map_err(|_| bad())?,
+        mm.parse().map_err(|_| bad())?,
+    );
+    if mm >= 60 || hh * 60 + mm > MAX_UTC_OFFSET_MIN {
+        return Err(bad());
+    }
+    Ok((rest.trim_end(), Some(sign * (hh * 60 + mm))))
 }
 
 /// True when a '.' is followed by more than 9 digits.
@@ -143,6 +206,64 @@ mod tests {
         // A TT epoch is 69.184 s ahead of the same wall-clock UTC (2017–).
         let tt = parse_epoch("2026-03-20T12:00:00 TT").unwrap();
         assert!(((noon - tt).to_seconds() - 69.184).abs() < 1e-6);
+    }
+
+    #[test]
+    fn utc_offsets_are_applied_exactly() {
+        // Expected instants are written out by hand: 12:00 local at offset
+        // +HH:MM is 12:00 − HH:MM UTC, crossing the date where it must.
+        let cases: [(&str, Epoch); 11] = [
+            ("Z", utc(2026, 3, 20, 12, 0, 0)),
+            ("+00:30", utc(2026, 3, 20, 11, 30, 0)),
+            ("-00:30", utc(2026, 3, 20, 12, 30, 0)),
+            ("+05:45", utc(2026, 3, 20, 6, 15, 0)),
+            ("-05:45", utc(2026, 3, 20, 17, 45, 0)),
+            ("+10:00", utc(2026, 3, 20, 2, 0, 0)),
+            ("-10:00", utc(2026, 3, 20, 22, 0, 0)),
+            ("+12:00", utc(2026, 3, 20, 0, 0, 0)),
+            ("-12:00", utc(2026, 3, 21, 0, 0, 0)),
+            ("+14:00", utc(2026, 3, 19, 22, 0, 0)),
+            ("-14:00", utc(2026, 3, 21, 2, 0, 0)),
+        ];
+        for (off, expect) in cases {
+            let s = format!("2026-03-20T12:00:00{off}");
+            assert_eq!(parse_epoch(&s).unwrap(), expect, "{s}");
+        }
+        // Other spellings of the same offset, and a fraction.
+        for s in ["2026-03-20T17:45:00+0545", "2026-03-20T21:30:00+09:30"] {
+            assert_eq!(parse_epoch(s).unwrap(), utc(2026, 3, 20, 12, 0, 0), "{s}");
+        }
+        assert_eq!(
+            parse_epoch("2026-03-20T14:00:00+02").unwrap(),
+            utc(2026, 3, 20, 12, 0, 0)
+        );
+        let frac = parse_epoch("2026-03-20T13:00:00.25+01:00").unwrap();
+        assert!(((frac - utc(2026, 3, 20, 12, 0, 0)).to_seconds() - 0.25).abs() < 1e-9);
+        // Across the 2016-12-31 leap second the wall clock moves by the
+        // offset: 00:30+01:00 is 23:30:00 UTC, not 23:30:01.
+        assert_eq!(
+            parse_epoch("2017-01-01T00:30:00+01:00").unwrap(),
+            utc(2016, 12, 31, 23, 30, 0)
+        );
+    }
+
+    #[test]
+    fn bad_utc_offsets_are_refused() {
+        for off in [
+            "+14:01", "-14:30", "+15:00", "+25:00", "+99:00", "+05:60", "+05:99", "+5:00",
+            "+05:0", "+05:00:00", "+ab:cd", "+", "+05:00 UTC",
+        ] {
+            let s = format!("2026-03-20T12:00:00{off}");
+            match parse_epoch(&s) {
+                Err(TimeError::Parse { input, reason }) => {
+                    assert_eq!(input, s);
+                    assert!(reason.contains("UTC offset"), "{s}: {reason}");
+                }
+                other => panic!("{s} gave {other:?}"),
+            }
+        }
+        assert!(parse_epoch("2026-03-20T12:00:00 TT+01:00").is_err());
+        assert!(parse_epoch("2026-03-20T12:00:00Z+00:00").is_err());
     }
 
     #[test]
