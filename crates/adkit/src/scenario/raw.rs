@@ -3,7 +3,23 @@
 //! Every key carries its unit (and sigma level) in its name. Nothing here is
 //! validated; [`super::Scenario::from_raw`] does that in one step.
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
+
+/// An optional fixed-length array that refuses extra elements as well as
+/// missing ones (serde's own `[T; N]` silently drops extra elements).
+fn exact_array<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let Some(v) = Option::<Vec<T>>::deserialize(d)? else {
+        return Ok(None);
+    };
+    let n = v.len();
+    <[T; N]>::try_from(v).map(Some).map_err(|_| {
+        serde::de::Error::invalid_length(n, &format!("an array of length {N}").as_str())
+    })
+}
 
 /// The whole file.
 #[derive(Debug, Clone, Deserialize)]
@@ -61,6 +77,7 @@ pub struct RawMission {
     pub attitude: String,
     /// Two-line elements; absent: the `[orbit]` circle at `start`, its node
     /// advancing at the J2 rate.
+    #[serde(default, deserialize_with = "exact_array")]
     pub tle: Option<[String; 2]>,
 }
 
@@ -101,8 +118,10 @@ impl Default for RawMonteCarlo {
 #[serde(deny_unknown_fields, default)]
 pub struct RawRequirements {
     /// Attitude knowledge, arcsec, 3σ, per axis.
+    #[serde(deserialize_with = "exact_array")]
     pub attitude_knowledge_arcsec_3sigma: Option<[f64; 3]>,
     /// Gyro drift (bias) knowledge, deg/h, 3σ, per axis.
+    #[serde(deserialize_with = "exact_array")]
     pub drift_deg_per_hr_3sigma: Option<[f64; 3]>,
 }
 
@@ -322,6 +341,7 @@ pub struct RawSeason {
     /// Solar declination δ, deg (−23.5 winter, 0 equinox, +23.5 summer).
     pub sun_declination_deg: f64,
     /// Optional fixed Moon direction in ECI (normalised on load).
+    #[serde(default, deserialize_with = "exact_array")]
     pub moon_eci: Option<[f64; 3]>,
 }
 
@@ -333,9 +353,11 @@ pub struct RawTracker {
     pub name: String,
     /// Boresight in the body frame (normalised on load). Give this or
     /// `q_body_from_tracker`.
+    #[serde(default, deserialize_with = "exact_array")]
     pub boresight_body: Option<[f64; 3]>,
     /// Full mounting quaternion, scalar first `[w, x, y, z]`; tracker +z is
     /// the boresight.
+    #[serde(default, deserialize_with = "exact_array")]
     pub q_body_from_tracker: Option<[f64; 4]>,
     /// Sun exclusion half-angle, deg.
     pub sun_keepout_deg: f64,

@@ -164,3 +164,104 @@ fn bad_input_messages() {
         "{e}"
     );
 }
+
+#[test]
+fn over_long_and_short_fixed_arrays_are_refused_with_their_length() {
+    let d = DEFAULT_SCENARIO_TOML;
+    // Every fixed-length array of the schema, too long and too short.
+    let cases: [(&str, &str, &str); 12] = [
+        (
+            "trackers.ST1.boresight_body=[0.5,-0.5,-0.5,99,99]",
+            "boresight_body",
+            "length 3",
+        ),
+        (
+            "trackers.ST1.boresight_body=[0.5,-0.5]",
+            "boresight_body",
+            "length 3",
+        ),
+        (
+            "trackers.ST1.q_body_from_tracker=[1,0,0,0,0]",
+            "q_body_from_tracker",
+            "length 4",
+        ),
+        (
+            "trackers.ST1.q_body_from_tracker=[1,0,0]",
+            "q_body_from_tracker",
+            "length 4",
+        ),
+        ("seasons.winter.moon_eci=[1,0,0,5]", "moon_eci", "length 3"),
+        ("seasons.winter.moon_eci=[1,0]", "moon_eci", "length 3"),
+        (
+            "requirements.attitude_knowledge_arcsec_3sigma=[12,12,12,1,1]",
+            "attitude_knowledge",
+            "length 3",
+        ),
+        (
+            "requirements.attitude_knowledge_arcsec_3sigma=[12]",
+            "attitude_knowledge",
+            "length 3",
+        ),
+        (
+            "requirements.drift_deg_per_hr_3sigma=[1,1,1,1]",
+            "drift_deg_per_hr",
+            "length 3",
+        ),
+        (
+            "requirements.drift_deg_per_hr_3sigma=[1,1]",
+            "drift_deg_per_hr",
+            "length 3",
+        ),
+        (
+            "mission.tle=[\"a\",\"b\",\"c\",\"d\"]",
+            "mission.tle",
+            "length 2",
+        ),
+        ("mission.tle=[\"a\"]", "mission.tle", "length 2"),
+    ];
+    for (set, key, want) in cases {
+        // Both through --set and written in the file.
+        let e = err(d, &[set]);
+        assert!(e.contains(key) && e.contains(want), "{set}: {e}");
+        let (path, value) = set.split_once('=').unwrap();
+        let mut doc: toml_edit::DocumentMut = d.parse().unwrap();
+        let v: toml_edit::Value = value.parse().unwrap();
+        let segs: Vec<&str> = path.split('.').collect();
+        let table = match segs[0] {
+            "trackers" => &mut doc["trackers"]
+                .as_array_of_tables_mut()
+                .unwrap()
+                .get_mut(0)
+                .unwrap()[segs[2]],
+            "seasons" => &mut doc["seasons"]
+                .as_array_of_tables_mut()
+                .unwrap()
+                .get_mut(2)
+                .unwrap()[segs[2]],
+            t => &mut doc[t][segs[1]],
+        };
+        *table = toml_edit::Item::Value(v);
+        if path.ends_with("q_body_from_tracker") {
+            doc["trackers"]
+                .as_array_of_tables_mut()
+                .unwrap()
+                .get_mut(0)
+                .unwrap()
+                .remove("boresight_body");
+        }
+        let e = err(&doc.to_string(), &[]);
+        assert!(
+            e.starts_with("s.toml:") && e.contains(key) && e.contains(want),
+            "{set} in the file: {e}"
+        );
+    }
+    // The right lengths still load.
+    load(
+        d,
+        &[
+            "trackers.ST1.boresight_body=[0.5,-0.5,-0.6]",
+            "seasons.winter.moon_eci=[1,0,0]",
+        ],
+    )
+    .unwrap();
+}
