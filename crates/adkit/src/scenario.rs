@@ -73,6 +73,18 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+    /// A required key that is absent.
+    #[error("{origin}{at}: `{key_path}` is missing: {why}")]
+    Missing {
+        /// File name.
+        origin: String,
+        /// `:line:column` of the enclosing table where known, else empty.
+        at: String,
+        /// Dotted path of the missing key.
+        key_path: String,
+        /// What it is required with, or what to give instead.
+        why: String,
+    },
     /// A value outside what is allowed.
     #[error("{origin}: `{key_path}` = {value}: {allowed}")]
     Invalid {
@@ -93,6 +105,89 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+}
+
+impl ScenarioError {
+    /// The message without the file name and position: what a `--set`
+    /// error quotes, and what two errors are compared by.
+    fn detail(&self) -> String {
+        match self {
+            ScenarioError::Syntax {
+                line,
+                column,
+                message,
+                ..
+            } => format!("{line}:{column}: TOML syntax error: {message}"),
+            ScenarioError::UnknownKey { key_path, hint, .. } => {
+                format!("the scenario has no key `{key_path}`{hint}")
+            }
+            ScenarioError::Schema {
+                key_path, message, ..
+            } => format!("`{key_path}`: {message}"),
+            ScenarioError::Missing { key_path, why, .. } => {
+                format!("`{key_path}` is missing: {why}")
+            }
+            ScenarioError::Invalid {
+                key_path,
+                value,
+                allowed,
+                ..
+            } => format!("`{key_path}` = {value}: {allowed}"),
+            ScenarioError::Override { spec, message } => format!("--set {spec}: {message}"),
+        }
+    }
+
+    /// The same error without a `:line:column` (which may point into the
+    /// document with overrides applied rather than into the file).
+    fn without_position(mut self) -> Self {
+        match &mut self {
+            ScenarioError::UnknownKey { at, .. }
+            | ScenarioError::Schema { at, .. }
+            | ScenarioError::Missing { at, .. } => at.clear(),
+            _ => {}
+        }
+        self
+    }
+}
+
+/// Formats a number for a message: as written below a million (and from
+/// 1e-4 up), in scientific notation otherwise, so that 1e308 reads `1e308`
+/// and not as 309 digits. Every error message that echoes a number uses it.
+pub fn format_number(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A value echoed in an error message; numbers go through [`format_number`].
+trait Echo {
+    fn echo(&self) -> String;
+}
+
+impl Echo for f64 {
+    fn echo(&self) -> String {
+        format_number(*self)
+    }
+}
+
+macro_rules! echo_display {
+    ($($t:ty),*) => {$(
+        impl Echo for $t {
+            fn echo(&self) -> String {
+                self.to_string()
+            }
+        }
+    )*};
+}
+echo_display!(u32, u64, usize, i32, i64, str, String);
+
+impl<T: Echo + ?Sized> Echo for &T {
+    fn echo(&self) -> String {
+        (**self).echo()
+    }
 }
 
 /// A named attitude case: constant offsets from LVLH.
@@ -374,13 +469,17 @@ impl Scenario {
 }
 
 /// A loaded scenario with its resolved document (the file with overrides
-/// applied, comments kept), which a user can save and edit.
+/// applied and every defaulted key filled in, comments kept), which a user
+/// can save and edit, and which loads back to the same scenario.
 #[derive(Debug, Clone)]
 pub struct LoadedScenario {
     /// The checked scenario.
     pub scenario: Scenario,
     /// The resolved TOML text.
     pub document: String,
+    /// Things that are allowed but probably not meant, one line each (the
+    /// CLI prints them as `adkit: warning: ...`).
+    pub warnings: Vec<String>,
 }
 
 impl Scenario {
@@ -400,34 +499,216 @@ impl Scenario {
     pub fn season_index(&self, name: &str) -> Option<usize> {
         self.seasons.iter().position(|c| c.name == name)
     }
+
+    /// Local time of the ascending node, hours in [0, 24).
+    pub fn ltan_hours(&self) -> f64 {
+        (12.0 + self.orbit.raan_from_sun_rad.to_degrees() / 15.0).rem_euclid(24.0)
+    }
+
+    /// Things the scenario allows but probably does not mean, one line each:
+    /// an inclination given with a node local time that is more than
+    /// [`SSO_WARNING_DEG`] from the J2 sun-synchronous one (the local time
+    /// would drift, while the seasonal analyses hold it fixed).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.inclination_from_j2 {
+            return out;
+        }
+        let o = &self.orbit;
+        let given = o.inclination_rad.to_degrees();
+        match CircularOrbit::sun_synchronous_inclination_rad(o.altitude_km) {
+            Ok(sso) if (given - sso.to_degrees()).abs() > SSO_WARNING_DEG => {
+                let drift_deg_per_day = (o.node_rate_rad_per_s()
+                    - crate::constants::SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S)
+                    .to_degrees()
+                    * 86_400.0;
+                out.push(format!(
+                    "orbit.inclination_deg = {} is {:.2} deg from the J2 sun-synchronous \
+                     inclination at {} km ({:.2} deg): its node drifts {:+.3} deg/day \
+                     against the mean Sun, but the seasonal analyses hold the node's local \
+                     time fixed; omit inclination_deg to use the sun-synchronous value",
+                    format_number(given),
+                    (given - sso.to_degrees()).abs(),
+                    format_number(o.altitude_km),
+                    sso.to_degrees(),
+                    drift_deg_per_day
+                ));
+            }
+            Ok(_) => {}
+            Err(_) => out.push(format!(
+                "orbit: no sun-synchronous orbit exists at {} km: the node's local time \
+                 drifts, but the seasonal analyses hold it fixed",
+                format_number(o.altitude_km)
+            )),
+        }
+        out
+    }
+}
+
+/// How far (deg) a given inclination may be from the J2 sun-synchronous one
+/// before [`Scenario::warnings`] warns.
+pub const SSO_WARNING_DEG: f64 = 0.5;
+
+/// The document with every key that was left to its default added with its
+/// default value (marked `# default`), so that it shows what the analyses
+/// use and loads back to the same scenario. Keys whose absence has a
+/// meaning of its own (`orbit.inclination_deg`, `[mission]`, ...) stay
+/// absent, and so do tracker noise keys in fused mode (an error there).
+fn with_defaults(doc: &DocumentMut, raw: &RawScenario, scenario: &Scenario) -> String {
+    let mut full = raw.clone();
+    if scenario.covariance.measurement == MeasurementMode::PerTracker {
+        let d = raw::DEFAULT_TRACKER_NOISE;
+        for t in &mut full.trackers {
+            t.sample_period_s.get_or_insert(d.sample_period_s);
+            t.nea_arcsec_3sigma.get_or_insert(d.nea_arcsec_3sigma);
+            t.bias_arcsec_3sigma.get_or_insert(d.bias_arcsec_3sigma);
+        }
+    }
+    let defaults = toml::to_string(&full)
+        .ok()
+        .and_then(|t| t.parse::<DocumentMut>().ok());
+    let mut out = doc.clone();
+    if let Some(defaults) = defaults {
+        // Added tables go after every table of the file.
+        let mut next_position = usize::MAX / 2;
+        fill_defaults(out.as_table_mut(), defaults.as_table(), &mut next_position);
+    }
+    out.to_string()
+}
+
+/// Adds to `dst` every key of `src` that it lacks, recursing into tables
+/// and into arrays of tables entry by entry.
+fn fill_defaults(dst: &mut dyn toml_edit::TableLike, src: &toml_edit::Table, pos: &mut usize) {
+    for (key, from) in src.iter() {
+        let Some(to) = dst.get_mut(key) else {
+            if from.as_table().is_some_and(|t| t.is_empty()) {
+                continue;
+            }
+            let mut item = from.clone();
+            mark_default(&mut item, pos);
+            dst.insert(key, item);
+            continue;
+        };
+        match (to, from) {
+            (Item::Table(t), Item::Table(f)) => fill_defaults(t, f, pos),
+            (Item::Value(Value::InlineTable(t)), Item::Table(f)) => fill_defaults(t, f, pos),
+            (Item::ArrayOfTables(a), Item::ArrayOfTables(f)) if a.len() == f.len() => {
+                for (t, f) in a.iter_mut().zip(f.iter()) {
+                    fill_defaults(t, f, pos);
+                }
+            }
+            (Item::Value(Value::Array(a)), Item::ArrayOfTables(f)) if a.len() == f.len() => {
+                for (v, f) in a.iter_mut().zip(f.iter()) {
+                    if let Value::InlineTable(t) = v {
+                        fill_defaults(t, f, pos);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+fn mark_default(item: &mut Item, pos: &mut usize) {
+    let mark_table = |t: &mut toml_edit::Table, pos: &mut usize| {
+        *pos += 1;
+        t.set_position(*pos);
+        t.decor_mut().set_prefix("\n# default\n");
+        for (_, sub) in t.iter_mut() {
+            if let Item::Table(_) | Item::ArrayOfTables(_) = sub {
+                mark_default(sub, pos);
+            }
+        }
+    };
+    match item {
+        Item::Value(v) => v.decor_mut().set_suffix(" # default"),
+        Item::Table(t) => mark_table(t, pos),
+        Item::ArrayOfTables(a) => a.iter_mut().for_each(|t| mark_table(t, pos)),
+        Item::None => {}
+    }
 }
 
 /// Parses `text` (from `origin`), applies `overrides` (`key.path=value`) and
 /// validates the result.
+///
+/// An error that only the overrides cause names the `--set` at fault; an
+/// error already in the file names the file and its line.
 pub fn load_scenario(
     origin: &str,
     text: &str,
     overrides: &[String],
 ) -> Result<LoadedScenario, ScenarioError> {
-    let mut doc: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+    let file: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
         let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+        let message = e.message().trim().replace('\n', "; ");
         ScenarioError::Syntax {
             origin: origin.into(),
             line,
             column,
-            message: e.message().trim().replace('\n', "; "),
+            message: if message.is_empty() {
+                "a key or value is missing or malformed here".into()
+            } else {
+                message
+            },
         }
     })?;
+    let mut doc = file.clone();
     for spec in overrides {
         apply_override(&mut doc, spec)?;
     }
-    let resolved = doc.to_string();
-    let raw = deserialize(origin, &resolved, overrides)?;
-    let scenario = Scenario::from_raw(origin, &raw)?;
+    let (raw, scenario) = match check_document(origin, &doc) {
+        Ok(ok) => ok,
+        Err(e) if overrides.is_empty() => return Err(e),
+        Err(e) => return Err(blame(origin, &file, overrides, e)),
+    };
+    let warnings = scenario.warnings();
     Ok(LoadedScenario {
+        document: with_defaults(&doc, &raw, &scenario),
         scenario,
-        document: resolved,
+        warnings,
     })
+}
+
+/// Deserializes and validates a document.
+fn check_document(
+    origin: &str,
+    doc: &DocumentMut,
+) -> Result<(RawScenario, Scenario), ScenarioError> {
+    let raw = deserialize(origin, doc, &doc.to_string())?;
+    let scenario = Scenario::from_raw(origin, &raw)?;
+    Ok((raw, scenario))
+}
+
+/// Finds who is at fault for `e`, an error of the file with `overrides`
+/// applied: the file when it fails the same way alone (with its own line
+/// numbers), else the first override after which the error appears.
+fn blame(
+    origin: &str,
+    file: &DocumentMut,
+    overrides: &[String],
+    e: ScenarioError,
+) -> ScenarioError {
+    let what = e.detail();
+    if let Err(e0) = check_document(origin, file) {
+        if e0.detail() == what {
+            return e0;
+        }
+    }
+    let mut doc = file.clone();
+    for spec in overrides {
+        if apply_override(&mut doc, spec).is_err() {
+            break;
+        }
+        if let Err(ek) = check_document(origin, &doc) {
+            if ek.detail() == what {
+                return ScenarioError::Override {
+                    spec: spec.clone(),
+                    message: ek.without_position().detail(),
+                };
+            }
+        }
+    }
+    e.without_position()
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -437,14 +718,44 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-fn deserialize(
-    origin: &str,
-    text: &str,
-    overrides: &[String],
-) -> Result<RawScenario, ScenarioError> {
+/// serde's path (`trackers[0].foo`) written as `--set` addresses it:
+/// entries of an array of tables by name where they have one
+/// (`trackers.ST1.foo`), others by index (`outages[0]`).
+fn named_path(doc: &DocumentMut, path: &str) -> String {
+    let mut out = String::new();
+    let mut item = Some(doc.as_item());
+    for seg in path.split('.').filter(|s| !s.is_empty()) {
+        let (key, indices) = seg.split_at(seg.find('[').unwrap_or(seg.len()));
+        if !out.is_empty() {
+            out.push('.');
+        }
+        out.push_str(key);
+        item = item.and_then(|it| it.get(key));
+        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            let entry = idx.parse::<usize>().ok().and_then(|i| item?.get(i));
+            match entry
+                .filter(|e| e.is_table() || e.is_inline_table())
+                .and_then(|e| e.get("name"))
+                .and_then(Item::as_str)
+                .filter(|n| !n.is_empty())
+            {
+                Some(name) => {
+                    out.push('.');
+                    out.push_str(name);
+                }
+                None => out.push_str(&format!("[{idx}]")),
+            }
+            item = entry;
+        }
+    }
+    out
+}
+
+fn deserialize(origin: &str, doc: &DocumentMut, text: &str) -> Result<RawScenario, ScenarioError> {
     let de = toml::Deserializer::new(text);
     serde_path_to_error::deserialize::<_, RawScenario>(de).map_err(|e| {
-        let path = e.path().to_string();
+        let serde_path = e.path().to_string();
+        let path = named_path(doc, &serde_path);
         let inner = e.inner();
         let at = inner
             .span()
@@ -454,41 +765,46 @@ fn deserialize(
             })
             .unwrap_or_default();
         let message = inner.message().trim().replace('\n', "; ");
-        let blamed_override = |key: &str| {
-            overrides.iter().find(|o| {
-                o.split_once('=')
-                    .is_some_and(|(p, _)| p.trim().rsplit('.').next() == Some(key))
-            })
-        };
+        if let Some(rest) = message.strip_prefix("missing field `") {
+            let key = rest.split('`').next().unwrap_or(rest);
+            let why = if path.is_empty() {
+                "required".to_string()
+            } else if serde_path.ends_with(']') {
+                let table: String = serde_path
+                    .split('[')
+                    .map(|p| p.split_once(']').map_or(p, |(_, rest)| rest))
+                    .collect();
+                format!("required in every [[{table}]] entry")
+            } else {
+                format!("required in [{path}]")
+            };
+            return ScenarioError::Missing {
+                origin: origin.into(),
+                at,
+                key_path: if path.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{path}.{key}")
+                },
+                why,
+            };
+        }
         if let Some(rest) = message.strip_prefix("unknown field `") {
             let (key, tail) = rest.split_once('`').unwrap_or((rest, ""));
             let allowed: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
             let hint = suggestion(key, &allowed);
             let key_path = if path.rsplit('.').next() == Some(key) {
                 path.clone()
-            } else if path == "." || path.is_empty() {
+            } else if path.is_empty() {
                 key.to_string()
             } else {
                 format!("{path}.{key}")
             };
-            if let Some(spec) = blamed_override(key) {
-                return ScenarioError::Override {
-                    spec: spec.clone(),
-                    message: format!("the scenario has no key `{key_path}`{hint}"),
-                };
-            }
             return ScenarioError::UnknownKey {
                 origin: origin.into(),
                 at,
                 key_path,
                 hint,
-            };
-        }
-        let leaf = path.rsplit('.').next().unwrap_or("");
-        if let Some(spec) = blamed_override(leaf) {
-            return ScenarioError::Override {
-                spec: spec.clone(),
-                message: format!("`{path}`: {message}"),
             };
         }
         ScenarioError::Schema {
@@ -609,10 +925,23 @@ fn set_in_item(
                 .position(|n| n == seg)
                 .or_else(|| seg.parse::<usize>().ok().filter(|&k| k < arr.len()))
                 .ok_or_else(|| {
-                    format!(
-                        "no [[{walked}]] entry named `{seg}` (have: {})",
-                        names.join(", ")
-                    )
+                    let named: Vec<&str> = names
+                        .iter()
+                        .map(String::as_str)
+                        .filter(|n| !n.is_empty())
+                        .collect();
+                    let have = match (arr.len(), named.is_empty()) {
+                        (0, _) => "it has no entries".to_string(),
+                        (n, true) => format!("allowed: an index 0 to {}", n - 1),
+                        (n, false) => {
+                            format!("have: {}; or an index 0 to {}", named.join(", "), n - 1)
+                        }
+                    };
+                    if seg.parse::<usize>().is_ok() {
+                        format!("no [[{walked}]] entry at index {seg} ({have})")
+                    } else {
+                        format!("no [[{walked}]] entry named `{seg}` ({have})")
+                    }
                 })?;
             if segments.len() == 1 {
                 return Err(format!("`{walked}.{seg}` is a table; set one of its keys"));
@@ -636,15 +965,29 @@ impl Check<'_> {
     fn invalid(
         &self,
         key_path: impl Into<String>,
-        value: impl ToString,
+        value: impl Echo,
         allowed: impl Into<String>,
     ) -> ScenarioError {
         ScenarioError::Invalid {
             origin: self.origin.into(),
             key_path: key_path.into(),
-            value: value.to_string(),
+            value: value.echo(),
             allowed: allowed.into(),
         }
+    }
+
+    fn missing(&self, key_path: impl Into<String>, why: impl Into<String>) -> ScenarioError {
+        ScenarioError::Missing {
+            origin: self.origin.into(),
+            at: String::new(),
+            key_path: key_path.into(),
+            why: why.into(),
+        }
+    }
+
+    /// The value of an optional key that `why` requires.
+    fn required<T>(&self, key: &str, v: Option<T>, why: &str) -> Result<T, ScenarioError> {
+        v.ok_or_else(|| self.missing(key, why))
     }
 
     fn finite(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
@@ -658,7 +1001,15 @@ impl Check<'_> {
     fn range(&self, key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ScenarioError> {
         self.finite(key, v)?;
         if v < lo || v > hi {
-            return Err(self.invalid(key, v, format!("allowed {lo} to {hi} {unit}")));
+            return Err(self.invalid(
+                key,
+                v,
+                format!(
+                    "allowed {} to {} {unit}",
+                    format_number(lo),
+                    format_number(hi)
+                ),
+            ));
         }
         Ok(v)
     }
@@ -672,7 +1023,7 @@ impl Check<'_> {
     }
 
     fn unit_vector(&self, key: &str, v: [f64; 3]) -> Result<Unit<Vector3<f64>>, ScenarioError> {
-        let show = format!("[{}, {}, {}]", v[0], v[1], v[2]);
+        let show = format!("[{}]", v.map(format_number).join(", "));
         if v.iter().any(|c| !c.is_finite()) {
             return Err(self.invalid(key, show, "components must be finite numbers"));
         }
@@ -726,7 +1077,25 @@ impl Scenario {
         let c = Check { origin };
         let o = &raw.orbit;
         let altitude_km = c.range("orbit.altitude_km", o.altitude_km, 150.0, 50_000.0, "km")?;
-        let ltan = c.range("orbit.ltan_hours", o.ltan_hours, 0.0, 24.0, "h")?;
+        let ltan = match (o.ltan_hours, o.ltdn_hours) {
+            (Some(ltan), None) => c.range("orbit.ltan_hours", ltan, 0.0, 24.0, "h")?,
+            (None, Some(ltdn)) => {
+                (c.range("orbit.ltdn_hours", ltdn, 0.0, 24.0, "h")? + 12.0).rem_euclid(24.0)
+            }
+            (Some(_), Some(_)) => {
+                return Err(c.invalid(
+                    "orbit.ltdn_hours",
+                    "(given with orbit.ltan_hours)",
+                    "give orbit.ltan_hours or orbit.ltdn_hours (= LTAN ± 12 h), not both",
+                ))
+            }
+            (None, None) => {
+                return Err(c.missing(
+                    "orbit.ltan_hours",
+                    "give orbit.ltan_hours or orbit.ltdn_hours (= LTAN ± 12 h)",
+                ))
+            }
+        };
         let (inclination_rad, inclination_from_j2) = match o.inclination_deg {
             Some(i) => (
                 c.range("orbit.inclination_deg", i, 0.0, 180.0, "deg")?
@@ -818,9 +1187,8 @@ impl Scenario {
                     ))
                 }
                 (None, None) => {
-                    return Err(c.invalid(
+                    return Err(c.missing(
                         k("boresight_body"),
-                        "(missing)",
                         "give boresight_body = [x, y, z] or q_body_from_tracker = [w, x, y, z]",
                     ))
                 }
@@ -828,7 +1196,7 @@ impl Scenario {
                     &c.unit_vector(&k("boresight_body"), b)?,
                 ),
                 (None, Some(q)) => {
-                    let show = format!("{q:?}");
+                    let show = format!("[{}]", q.map(format_number).join(", "));
                     if q.iter().any(|x| !x.is_finite()) {
                         return Err(c.invalid(
                             k("q_body_from_tracker"),
@@ -912,15 +1280,7 @@ impl Scenario {
         let mut tracker_noise = Vec::new();
         for t in &raw.trackers {
             let k = |f: &str| format!("trackers.{}.{f}", t.name);
-            tracker_noise.push(c.tracker_noise(
-                &k(""),
-                &raw::RawTrackerNoise {
-                    sample_period_s: t.sample_period_s,
-                    nea_arcsec_3sigma: t.nea_arcsec_3sigma,
-                    nea_about_boresight_arcsec_3sigma: t.nea_about_boresight_arcsec_3sigma,
-                    bias_arcsec_3sigma: t.bias_arcsec_3sigma,
-                },
-            )?);
+            tracker_noise.push(c.tracker_noise(&k(""), &t.noise())?);
         }
         let covariance = c.covariance(raw, &orbit, &attitude_cases, &trackers, &tracker_noise)?;
         let m = &raw.montecarlo;
@@ -1175,7 +1535,10 @@ impl Check<'_> {
             return Err(self.invalid(
                 key,
                 long,
-                format!("must be a whole multiple of {what} ({short} s)"),
+                format!(
+                    "must be a whole multiple of {what} ({} s)",
+                    format_number(short)
+                ),
             ));
         }
         Ok(())
@@ -1199,9 +1562,8 @@ impl Check<'_> {
                 self.nonneg("gyro.arw_deg_per_sqrt_hr_3sigma", v, "deg/sqrt(h)")? / 3.0,
             ),
             (None, None) => {
-                return Err(self.invalid(
+                return Err(self.missing(
                     "gyro.arw_deg_per_sqrt_s_3sigma",
-                    "(missing)",
                     "give arw_deg_per_sqrt_s_3sigma or arw_deg_per_sqrt_hr_3sigma",
                 ))
             }
@@ -1218,10 +1580,11 @@ impl Check<'_> {
             (None, Some(v), None) => deg_per_hr_per_sqrt_hr_to_rad_per_sqrt_s3(self.nonneg("gyro.rrw_deg_per_hr_per_sqrt_hr_3sigma", v, "deg/h/sqrt(h)")? / 3.0),
             (None, None, Some(v)) => {
                 let sb = deg_per_hr_to_rad_per_s(self.nonneg("gyro.bias_stability_deg_per_hr_3sigma", v, "deg/h")? / 3.0);
-                let tau = self.positive("gyro.bias_stability_tau_s", g.bias_stability_tau_s.unwrap_or(f64::NAN), "s (required with bias_stability_deg_per_hr_3sigma)")?;
+                let tau = self.required("gyro.bias_stability_tau_s", g.bias_stability_tau_s, "required with gyro.bias_stability_deg_per_hr_3sigma")?;
+                let tau = self.positive("gyro.bias_stability_tau_s", tau, "s")?;
                 GyroModel::rrw_from_bias_stability(sb, tau)
             }
-            (None, None, None) => return Err(self.invalid("gyro.rrw_deg_per_sqrt_s3_3sigma", "(missing)", "give rrw_deg_per_sqrt_s3_3sigma, rrw_deg_per_hr_per_sqrt_hr_3sigma or bias_stability_deg_per_hr_3sigma")),
+            (None, None, None) => return Err(self.missing("gyro.rrw_deg_per_sqrt_s3_3sigma", "give rrw_deg_per_sqrt_s3_3sigma, rrw_deg_per_hr_per_sqrt_hr_3sigma or bias_stability_deg_per_hr_3sigma")),
             _ => return Err(self.invalid("gyro.rrw_deg_per_sqrt_s3_3sigma", "(more than one given)", "give one rate-random-walk key")),
         };
         let gyro = GyroModel {
@@ -1273,6 +1636,20 @@ impl Check<'_> {
                 ))
             }
         };
+        if measurement == MeasurementMode::Fused {
+            // The trap: noise keys on a tracker that the fused filter never reads.
+            for t in &raw.trackers {
+                if let Some((key, v)) = t.given_noise_keys().first() {
+                    return Err(self.invalid(
+                        format!("trackers.{}.{key}", t.name),
+                        v,
+                        "is not used with filter.measurement = \"fused\" (the filter uses \
+                         [fused_measurement]): set filter.measurement = \"per-tracker\" or \
+                         remove the key",
+                    ));
+                }
+            }
+        }
         let fused = self.tracker_noise("fused_measurement.", &raw.fused_measurement)?;
         let periods: Vec<(String, f64)> = match measurement {
             MeasurementMode::Fused => vec![(
@@ -1352,17 +1729,13 @@ impl Check<'_> {
                 };
                 match o.kind.as_str() {
                     "per-orbit" => {
-                        let count = o.count.ok_or_else(|| {
-                            self.invalid(k("count"), "(missing)", "per-orbit outages need count")
-                        })?;
+                        let per_orbit = "required with kind = \"per-orbit\"";
+                        let count = self.required(&k("count"), o.count, per_orbit)?;
                         if count == 0 {
                             return Err(self.invalid(k("count"), 0, "must be at least 1"));
                         }
-                        let dur = self.positive(
-                            &k("duration_min"),
-                            o.duration_min.unwrap_or(f64::NAN),
-                            "min",
-                        )? * 60.0;
+                        let dur = self.required(&k("duration_min"), o.duration_min, per_orbit)?;
+                        let dur = self.positive(&k("duration_min"), dur, "min")? * 60.0;
                         let first = self.nonneg(
                             &k("first_start_min"),
                             o.first_start_min.unwrap_or(0.0),
@@ -1394,13 +1767,16 @@ impl Check<'_> {
                         });
                     }
                     "interval" => {
-                        let s0 = self.nonneg(&k("start_s"), o.start_s.unwrap_or(f64::NAN), "s")?;
-                        let e0 = self.finite(&k("end_s"), o.end_s.unwrap_or(f64::NAN))?;
+                        let interval = "required with kind = \"interval\"";
+                        let s0 = self.required(&k("start_s"), o.start_s, interval)?;
+                        let s0 = self.nonneg(&k("start_s"), s0, "s")?;
+                        let e0 = self.required(&k("end_s"), o.end_s, interval)?;
+                        let e0 = self.finite(&k("end_s"), e0)?;
                         if e0 <= s0 {
                             return Err(self.invalid(
                                 k("end_s"),
                                 e0,
-                                format!("must be after start_s ({s0} s)"),
+                                format!("must be after start_s ({} s)", format_number(s0)),
                             ));
                         }
                         for &t in &tr {
@@ -1426,8 +1802,11 @@ impl Check<'_> {
                     return Err(self.invalid(
                         format!("covariance.cases.{}.outages", case.name),
                         format!(
-                            "[{:.1}, {:.1}] s and [{:.1}, {:.1}] s",
-                            w[0].start_s, w[0].end_s, w[1].start_s, w[1].end_s
+                            "[{}, {}] s and [{}, {}] s",
+                            format_number(w[0].start_s),
+                            format_number(w[0].end_s),
+                            format_number(w[1].start_s),
+                            format_number(w[1].end_s)
                         ),
                         format!(
                             "outages of tracker {} overlap; give them as one outage",

@@ -3,7 +3,7 @@
 //! Every key carries its unit (and sigma level) in its name. Nothing here is
 //! validated; [`super::Scenario::from_raw`] does that in one step.
 
-use serde::{Deserialize, Deserializer};
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// An optional fixed-length array that refuses extra elements as well as
 /// missing ones (serde's own `[T; N]` silently drops extra elements).
@@ -22,7 +22,7 @@ where
 }
 
 /// The whole file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawScenario {
     /// Free-text title.
@@ -58,11 +58,12 @@ pub struct RawScenario {
     #[serde(default)]
     pub requirements: RawRequirements,
     /// A dated mission (`[mission]`): real Sun, Moon and orbit.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mission: Option<RawMission>,
 }
 
 /// `[mission]`: dated keep-out timelines.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMission {
     /// Start epoch (ISO 8601, UTC unless a time scale is given).
@@ -78,6 +79,7 @@ pub struct RawMission {
     /// Two-line elements; absent: the `[orbit]` circle at `start`, its node
     /// advancing at the J2 rate.
     #[serde(default, deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tle: Option<[String; 2]>,
 }
 
@@ -89,7 +91,7 @@ fn default_mission_attitude() -> String {
 }
 
 /// `[montecarlo]`: runs of truth simulation plus filter.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawMonteCarlo {
     /// Number of runs.
@@ -114,34 +116,42 @@ impl Default for RawMonteCarlo {
 }
 
 /// `[requirements]`: optional knowledge requirements, per axis (roll, pitch, yaw).
-#[derive(Debug, Clone, Deserialize, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawRequirements {
     /// Attitude knowledge, arcsec, 3σ, per axis.
     #[serde(deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub attitude_knowledge_arcsec_3sigma: Option<[f64; 3]>,
     /// Gyro drift (bias) knowledge, deg/h, 3σ, per axis.
     #[serde(deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub drift_deg_per_hr_3sigma: Option<[f64; 3]>,
 }
 
 /// `[gyro]`: the Farrenkopf gyro (3σ values; alternatives in datasheet units).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawGyro {
     /// Sample period, s.
     pub sample_period_s: f64,
     /// Angle random walk, deg/√s, 3σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub arw_deg_per_sqrt_s_3sigma: Option<f64>,
     /// Angle random walk, deg/√h, 3σ (datasheet unit; alternative).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub arw_deg_per_sqrt_hr_3sigma: Option<f64>,
     /// Rate random walk, deg/√s³, 3σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rrw_deg_per_sqrt_s3_3sigma: Option<f64>,
     /// Rate random walk, deg/h/√h, 3σ (datasheet unit; alternative).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rrw_deg_per_hr_per_sqrt_hr_3sigma: Option<f64>,
     /// Bias stability, deg/h, 3σ, reached after `bias_stability_tau_s` (alternative to RRW).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_stability_deg_per_hr_3sigma: Option<f64>,
     /// Time over which the bias stability holds, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_stability_tau_s: Option<f64>,
     /// Initial bias uncertainty, deg/h, 3σ.
     pub initial_bias_deg_per_hr_3sigma: f64,
@@ -169,7 +179,7 @@ impl Default for RawGyro {
 }
 
 /// `[filter]`: timing and measurement model.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawFilter {
     /// Update interval, s (a whole multiple of every tracker period).
@@ -194,7 +204,7 @@ impl Default for RawFilter {
 }
 
 /// Tracker noise keys (in `[fused_measurement]` and in each `[[trackers]]`).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawTrackerNoise {
     /// Sample period, s.
@@ -202,6 +212,7 @@ pub struct RawTrackerNoise {
     /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ.
     pub nea_arcsec_3sigma: f64,
     /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub nea_about_boresight_arcsec_3sigma: Option<f64>,
     /// Constant bias per axis, arcsec, 3σ (not estimated by the filter).
     pub bias_arcsec_3sigma: f64,
@@ -209,17 +220,12 @@ pub struct RawTrackerNoise {
 
 impl Default for RawTrackerNoise {
     fn default() -> Self {
-        Self {
-            sample_period_s: 0.5,
-            nea_arcsec_3sigma: 15.0,
-            nea_about_boresight_arcsec_3sigma: None,
-            bias_arcsec_3sigma: 10.0,
-        }
+        DEFAULT_TRACKER_NOISE
     }
 }
 
 /// `[covariance]`: run length, attitude and cases.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawCovariance {
     /// Run length, orbits.
@@ -244,50 +250,62 @@ impl Default for RawCovariance {
 }
 
 /// `[[covariance.cases]]`: a named case with its outages.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawCovarianceCase {
     /// Case name.
     pub name: String,
     /// Outages (`[[covariance.cases.outages]]`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outages: Vec<RawOutage>,
 }
 
 /// An outage: `kind = "per-orbit"` gaps or one `kind = "interval"`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawOutage {
     /// `"per-orbit"` or `"interval"`.
     pub kind: String,
     /// Trackers blocked (absent: all).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub trackers: Option<Vec<String>>,
     /// per-orbit: gaps per orbit, evenly spaced.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub count: Option<u32>,
     /// per-orbit: length of each gap, min.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub duration_min: Option<f64>,
     /// per-orbit: start of the first gap after the ascending node, min.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub first_start_min: Option<f64>,
     /// interval: start, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub start_s: Option<f64>,
     /// interval: end, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
 }
 
 /// `[orbit]`: a circular sun-synchronous orbit.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawOrbit {
     /// Altitude above the equatorial radius, km.
     pub altitude_km: f64,
     /// Inclination, deg; absent means "from the J2 sun-synchronous condition".
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub inclination_deg: Option<f64>,
-    /// Local time of the ascending node, hours (0-24).
-    pub ltan_hours: f64,
+    /// Local time of the ascending node, hours (0-24). Give this or
+    /// `ltdn_hours`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ltan_hours: Option<f64>,
+    /// Local time of the descending node, hours (0-24): LTAN ± 12 h.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ltdn_hours: Option<f64>,
 }
 
 /// `[keepout]`: how the keep-out scan runs.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawKeepoutSettings {
     /// Number of orbits to scan, starting at the ascending node.
@@ -316,7 +334,7 @@ impl Default for RawKeepoutSettings {
 }
 
 /// `[[attitude]]`: constant offsets from LVLH (3-2-1 sequence).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawAttitudeCase {
     /// Case name, e.g. `roll+30`.
@@ -333,7 +351,7 @@ pub struct RawAttitudeCase {
 }
 
 /// `[[seasons]]`: the paper's seasonal Sun (eq. 1).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSeason {
     /// Season name, e.g. `winter`.
@@ -342,11 +360,12 @@ pub struct RawSeason {
     pub sun_declination_deg: f64,
     /// Optional fixed Moon direction in ECI (normalised on load).
     #[serde(default, deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub moon_eci: Option<[f64; 3]>,
 }
 
 /// `[[trackers]]`: a star tracker's mounting and keep-outs.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawTracker {
     /// Unique name.
@@ -354,36 +373,72 @@ pub struct RawTracker {
     /// Boresight in the body frame (normalised on load). Give this or
     /// `q_body_from_tracker`.
     #[serde(default, deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub boresight_body: Option<[f64; 3]>,
     /// Full mounting quaternion, scalar first `[w, x, y, z]`; tracker +z is
     /// the boresight.
     #[serde(default, deserialize_with = "exact_array")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub q_body_from_tracker: Option<[f64; 4]>,
     /// Sun exclusion half-angle, deg.
     pub sun_keepout_deg: f64,
     /// Minimum angle from the Earth limb, deg.
     pub earth_limb_keepout_deg: f64,
     /// Moon exclusion half-angle from the Moon's limb, deg (absent: no Moon rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub moon_keepout_deg: Option<f64>,
-    /// Sample period, s (per-tracker measurement mode).
-    #[serde(default = "default_tracker_period")]
-    pub sample_period_s: f64,
-    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ.
-    #[serde(default = "default_nea")]
-    pub nea_arcsec_3sigma: f64,
+    // The noise keys below are used only when `filter.measurement =
+    // "per-tracker"`; with "fused" giving any of them is an error.
+    /// Sample period, s (absent: [`DEFAULT_TRACKER_NOISE`]'s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sample_period_s: Option<f64>,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ (absent:
+    /// [`DEFAULT_TRACKER_NOISE`]'s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_arcsec_3sigma: Option<f64>,
     /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub nea_about_boresight_arcsec_3sigma: Option<f64>,
-    /// Constant bias per tracker axis, arcsec, 3σ.
-    #[serde(default = "default_bias")]
-    pub bias_arcsec_3sigma: f64,
+    /// Constant bias per tracker axis, arcsec, 3σ (absent:
+    /// [`DEFAULT_TRACKER_NOISE`]'s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_arcsec_3sigma: Option<f64>,
 }
 
-fn default_tracker_period() -> f64 {
-    0.5
+impl RawTracker {
+    /// The noise keys as given, with absent ones at their defaults.
+    pub fn noise(&self) -> RawTrackerNoise {
+        let d = RawTrackerNoise::default();
+        RawTrackerNoise {
+            sample_period_s: self.sample_period_s.unwrap_or(d.sample_period_s),
+            nea_arcsec_3sigma: self.nea_arcsec_3sigma.unwrap_or(d.nea_arcsec_3sigma),
+            nea_about_boresight_arcsec_3sigma: self.nea_about_boresight_arcsec_3sigma,
+            bias_arcsec_3sigma: self.bias_arcsec_3sigma.unwrap_or(d.bias_arcsec_3sigma),
+        }
+    }
+
+    /// The noise keys that are given, as `(key, value)`.
+    pub fn given_noise_keys(&self) -> Vec<(&'static str, f64)> {
+        [
+            ("sample_period_s", self.sample_period_s),
+            ("nea_arcsec_3sigma", self.nea_arcsec_3sigma),
+            (
+                "nea_about_boresight_arcsec_3sigma",
+                self.nea_about_boresight_arcsec_3sigma,
+            ),
+            ("bias_arcsec_3sigma", self.bias_arcsec_3sigma),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| v.map(|v| (k, v)))
+        .collect()
+    }
 }
-fn default_nea() -> f64 {
-    15.0
-}
-fn default_bias() -> f64 {
-    10.0
-}
+
+/// The defaults of absent tracker noise keys (the same as
+/// `[fused_measurement]`'s).
+pub const DEFAULT_TRACKER_NOISE: RawTrackerNoise = RawTrackerNoise {
+    sample_period_s: 0.5,
+    nea_arcsec_3sigma: 15.0,
+    nea_about_boresight_arcsec_3sigma: None,
+    bias_arcsec_3sigma: 10.0,
+};

@@ -52,7 +52,7 @@ fn val_closed_form_over_node_times() {
         let sc = Scenario::from_raw("t", &{
             let mut raw: adkit::scenario::raw::RawScenario =
                 toml::from_str(adkit::scenario::DEFAULT_SCENARIO_TOML).unwrap();
-            raw.orbit.ltan_hours = ltan;
+            raw.orbit.ltan_hours = Some(ltan);
             raw.orbit.altitude_km = h;
             raw.keepout.step_s = 5.0;
             raw

@@ -265,3 +265,125 @@ fn over_long_and_short_fixed_arrays_are_refused_with_their_length() {
     )
     .unwrap();
 }
+
+/// A scenario that leaves almost everything to its defaults, in
+/// per-tracker mode, with an inline orbit table and the node by LTDN.
+const SPARSE: &str = r#"name = "sparse"
+orbit = { altitude_km = 700, ltdn_hours = 22.5 }
+
+[[attitude]]
+name = "nominal"
+
+[[seasons]]
+name = "equinox"
+sun_declination_deg = 0
+
+[[trackers]]
+name = "A"
+boresight_body = [0, 0, -1]
+sun_keepout_deg = 30
+earth_limb_keepout_deg = 20
+
+[gyro]
+arw_deg_per_sqrt_hr_3sigma = 0.01
+bias_stability_deg_per_hr_3sigma = 0.01
+bias_stability_tau_s = 100
+
+[filter]
+measurement = "per-tracker"
+
+[keepout]
+figure_attitude = "nominal"
+figure_season = "equinox"
+
+[montecarlo]
+case = "no-gap"
+"#;
+
+fn examples() -> Vec<(String, String)> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let mut out = vec![
+        ("default".to_string(), DEFAULT_SCENARIO_TOML.to_string()),
+        ("sparse".to_string(), SPARSE.to_string()),
+    ];
+    for e in std::fs::read_dir(&root).unwrap() {
+        let p = e.unwrap().path().join("scenario.toml");
+        if p.is_file() {
+            out.push((
+                p.display().to_string(),
+                std::fs::read_to_string(&p).unwrap(),
+            ));
+        }
+    }
+    assert!(
+        out.len() >= 6,
+        "the default, the sparse one and four examples"
+    );
+    out
+}
+
+#[test]
+fn the_resolved_document_loads_back_to_the_same_scenario() {
+    for (name, text) in examples() {
+        for sets in [
+            &[][..],
+            &["filter.measurement=per-tracker", "orbit.altitude_km=700"][..],
+        ] {
+            let first = load(&text, sets).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let again = load(&first.document, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(again.scenario, first.scenario, "{name} {sets:?}");
+            // Nothing is left to add the second time.
+            assert_eq!(again.document, first.document, "{name} {sets:?}");
+            // Comments survive.
+            if text.contains("# Circular sun-synchronous orbit.") {
+                assert!(first.document.contains("# Circular sun-synchronous orbit."));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_resolved_document_shows_the_defaults() {
+    // The embedded default spells out every key: it is its own resolution.
+    let d = load(DEFAULT_SCENARIO_TOML, &[]).unwrap();
+    assert_eq!(d.document, DEFAULT_SCENARIO_TOML);
+    let l = load(SPARSE, &[]).unwrap();
+    let doc: toml_edit::DocumentMut = l.document.parse().unwrap();
+    // Defaults written from the schema's own values, checked here by hand.
+    assert_eq!(doc["attitude"][0]["yaw_deg"].as_float(), Some(0.0));
+    assert_eq!(doc["trackers"][0]["sample_period_s"].as_float(), Some(0.5));
+    assert_eq!(
+        doc["trackers"][0]["nea_arcsec_3sigma"].as_float(),
+        Some(15.0)
+    );
+    assert_eq!(
+        doc["trackers"][0]["bias_arcsec_3sigma"].as_float(),
+        Some(10.0)
+    );
+    assert!(doc["trackers"][0]
+        .get("nea_about_boresight_arcsec_3sigma")
+        .is_none());
+    assert_eq!(doc["gyro"]["sample_period_s"].as_float(), Some(0.25));
+    assert_eq!(doc["filter"]["update_interval_s"].as_float(), Some(10.0));
+    assert_eq!(doc["keepout"]["step_s"].as_float(), Some(1.0));
+    assert_eq!(doc["montecarlo"]["runs"].as_integer(), Some(50));
+    assert_eq!(doc["covariance"]["orbits"].as_float(), Some(30.0));
+    assert_eq!(
+        doc["covariance"]["cases"][0]["name"].as_str(),
+        Some("no-gap")
+    );
+    assert!(
+        l.document.contains("roll_deg = 0.0 # default"),
+        "{}",
+        l.document
+    );
+    // Absence that means something stays absent.
+    assert!(doc["orbit"].get("inclination_deg").is_none());
+    assert!(doc["orbit"].get("ltan_hours").is_none());
+    assert!(doc.get("mission").is_none());
+    assert!(doc.get("requirements").is_none());
+    // Fused mode: tracker noise keys are not added (they would be an error).
+    let f = load(SPARSE, &["filter.measurement=fused"]).unwrap();
+    let doc: toml_edit::DocumentMut = f.document.parse().unwrap();
+    assert!(doc["trackers"][0].get("nea_arcsec_3sigma").is_none());
+}
