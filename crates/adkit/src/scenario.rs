@@ -894,6 +894,11 @@ fn set_in_table(
         }
     } else {
         if !table.contains_key(seg) {
+            if let Ok(k) = segments[1].parse::<usize>() {
+                return Err(format!(
+                    "no entry at index {k}: `{here}` is not in the scenario"
+                ));
+            }
             table.insert(seg, Item::Table(toml_edit::Table::new()));
         }
         let item = table.get_mut(seg).expect("present");

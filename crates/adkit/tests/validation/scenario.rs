@@ -387,3 +387,274 @@ fn the_resolved_document_shows_the_defaults() {
     let doc: toml_edit::DocumentMut = f.document.parse().unwrap();
     assert!(doc["trackers"][0].get("nea_arcsec_3sigma").is_none());
 }
+
+#[test]
+fn errors_name_the_input_at_fault() {
+    let d = DEFAULT_SCENARIO_TOML;
+    // A --set that adds an unknown table blames the --set, not a line past
+    // the end of the file.
+    let e = err(d, &["foo.bar=1"]);
+    assert!(
+        e.starts_with("--set foo.bar=1: the scenario has no key `foo`"),
+        "{e}"
+    );
+    // Unknown keys inside entries are named as --set addresses them, with
+    // the allowed keys of that table.
+    let e = err(d, &["gyro.foo=1"]);
+    assert!(
+        e.starts_with("--set gyro.foo=1: the scenario has no key `gyro.foo`"),
+        "{e}"
+    );
+    assert!(e.contains("arw_deg_per_sqrt_s_3sigma"), "{e}");
+    let e = err(d, &["trackers.ST2.foo=1"]);
+    assert!(
+        e.contains("no key `trackers.ST2.foo`") && e.contains("sun_keepout_deg"),
+        "{e}"
+    );
+    // A bad value through --set names the --set, not the file.
+    let e = err(d, &["orbit.altitude_km=100"]);
+    assert_eq!(
+        e,
+        "--set orbit.altitude_km=100: `orbit.altitude_km` = 100: allowed 150 to 50000 km"
+    );
+    let e = err(d, &["mission.tle=[1, 2]"]);
+    assert!(
+        e.starts_with("--set mission.tle=[1, 2]: `mission.tle"),
+        "{e}"
+    );
+    let e = err(d, &["mission.tle.0=x"]);
+    assert!(e.contains("`mission.tle` is not in the scenario"), "{e}");
+    // Several --set: the one at fault.
+    let e = err(
+        d,
+        &[
+            "orbit.altitude_km=700",
+            "trackers.ST1.sun_keepout_deg=200",
+            "keepout.step_s=2",
+        ],
+    );
+    assert!(
+        e.starts_with("--set trackers.ST1.sun_keepout_deg=200: "),
+        "{e}"
+    );
+    // A fault already in the file names the file and its own line, even
+    // with a --set that adds lines.
+    let bad = d.replace("altitude_km = 685.0", "altitude_km = \"high\"");
+    let line = bad.lines().position(|l| l.contains("\"high\"")).unwrap() + 1;
+    let e = err(&bad, &["foo_extra.x=1", "keepout.step_s=2"]);
+    assert!(e.starts_with(&format!("s.toml:{line}:")), "{e}");
+    let e = err(&bad, &["keepout.step_s=2"]);
+    assert!(e.starts_with(&format!("s.toml:{line}:")), "{e}");
+    let e = err(
+        &d.replace("altitude_km = 685.0", "altitude_km = 60000.0"),
+        &["keepout.step_s=2"],
+    );
+    assert!(e.starts_with("s.toml: `orbit.altitude_km` = 60000"), "{e}");
+    // Index addressing: the allowed indices, also for unnamed entries.
+    let e = err(d, &["covariance.cases.lunar-gap.outages.5.count=1"]);
+    assert!(
+        e.contains("no [[covariance.cases.lunar-gap.outages]] entry at index 5")
+            && e.contains("allowed: an index 0 to 0"),
+        "{e}"
+    );
+    assert!(!e.contains("(have: )"), "{e}");
+    let e = err(d, &["trackers.7.sun_keepout_deg=3"]);
+    assert!(
+        e.contains("entry at index 7") && e.contains("ST1, ST2; or an index 0 to 1"),
+        "{e}"
+    );
+    let e = err(d, &["covariance.cases.no-gap.outages.0.count=1"]);
+    assert!(e.contains("no entry at index 0"), "{e}");
+}
+
+#[test]
+fn missing_keys_say_missing_and_what_needs_them() {
+    let d = DEFAULT_SCENARIO_TOML;
+    let e = err(d, &["covariance.cases.lunar-gap.outages.0.kind=interval"]);
+    assert!(
+        e.contains("`covariance.cases.lunar-gap.outages[0].start_s` is missing: required with kind = \"interval\""),
+        "{e}"
+    );
+    assert!(!e.contains("NaN"), "{e}");
+    let per_orbit = d.replace("duration_min = 12.5\n", "");
+    let e = err(&per_orbit, &[]);
+    assert!(
+        e.contains("`covariance.cases.lunar-gap.outages[0].duration_min` is missing: required with kind = \"per-orbit\""),
+        "{e}"
+    );
+    let e = err(&d.replace("count = 2\n", ""), &[]);
+    assert!(
+        e.contains("outages[0].count` is missing: required with kind = \"per-orbit\""),
+        "{e}"
+    );
+    let stab = d.replace(
+        "rrw_deg_per_sqrt_s3_3sigma = 2.5305e-8",
+        "bias_stability_deg_per_hr_3sigma = 0.01",
+    );
+    let e = err(&stab, &[]);
+    assert!(
+        e.contains("`gyro.bias_stability_tau_s` is missing: required with gyro.bias_stability_deg_per_hr_3sigma"),
+        "{e}"
+    );
+    // Keys serde requires: the table they are required in.
+    let e = err(&d.replacen("sun_keepout_deg = 30.0\n", "", 1), &[]);
+    assert!(
+        e.contains(
+            "`trackers.ST1.sun_keepout_deg` is missing: required in every [[trackers]] entry"
+        ),
+        "{e}"
+    );
+    let e = err(&d.replace("duration_days = 365.0\n", ""), &[]);
+    assert!(
+        e.contains("`mission.duration_days` is missing: required in [mission]"),
+        "{e}"
+    );
+    let e = err("", &[]);
+    assert!(e.contains("`name` is missing: required"), "{e}");
+    let e = err(&d.replace("boresight_body = [0.5, -0.5, -0.5]\n", ""), &[]);
+    assert!(
+        e.contains("`trackers.ST1.boresight_body` is missing: give boresight_body"),
+        "{e}"
+    );
+}
+
+#[test]
+fn syntax_errors_always_have_a_message() {
+    for text in ["a = ", "a =\n", "name = \"x\"\n[orbit]\naltitude_km =\n"] {
+        let e = err(text, &[]);
+        let (_, msg) = e.split_once("TOML syntax error:").expect("a syntax error");
+        assert!(!msg.trim().is_empty(), "{text:?}: {e}");
+    }
+}
+
+#[test]
+fn numbers_in_messages_are_short() {
+    let e = err(DEFAULT_SCENARIO_TOML, &["orbit.altitude_km=1e308"]);
+    assert!(
+        e.contains("`orbit.altitude_km` = 1e308: allowed 150 to 50000 km"),
+        "{e}"
+    );
+    let e = err(
+        DEFAULT_SCENARIO_TOML,
+        &["trackers.ST1.boresight_body=[1e300, 0, inf]"],
+    );
+    assert!(e.contains("[1e300, 0, inf]"), "{e}");
+    assert_eq!(adkit::scenario::format_number(-2.5e-7), "-2.5e-7");
+    assert_eq!(adkit::scenario::format_number(685.0), "685");
+    assert_eq!(adkit::scenario::format_number(0.001), "0.001");
+    assert_eq!(adkit::scenario::format_number(f64::NAN), "NaN");
+    assert!(e.len() < 200, "{e}");
+}
+
+#[test]
+fn tracker_noise_keys_need_per_tracker_measurement() {
+    let d = DEFAULT_SCENARIO_TOML;
+    for key in [
+        "nea_arcsec_3sigma",
+        "nea_about_boresight_arcsec_3sigma",
+        "bias_arcsec_3sigma",
+        "sample_period_s",
+    ] {
+        let set = format!("trackers.ST2.{key}=5");
+        let e = err(d, &[&set]);
+        assert!(
+            e.contains(&format!("trackers.ST2.{key}"))
+                && e.contains("filter.measurement = \"fused\"")
+                && e.contains("filter.measurement = \"per-tracker\"")
+                && e.contains("remove the key"),
+            "{e}"
+        );
+        // In per-tracker mode the key is used.
+        let l = load(
+            d,
+            &[
+                &set,
+                "filter.measurement=per-tracker",
+                "trackers.ST2.sample_period_s=0.5",
+            ],
+        );
+        if key != "sample_period_s" {
+            let s = l.unwrap().scenario;
+            assert_ne!(s.tracker_noise[1], s.tracker_noise[0], "{key}");
+        }
+    }
+    // Absent keys take the documented defaults in per-tracker mode.
+    let s = load(d, &["filter.measurement=per-tracker"])
+        .unwrap()
+        .scenario;
+    let n = s.tracker_noise[0];
+    assert_eq!(n.sample_period_s, 0.5);
+    assert!((n.nea_cross_rad - (15.0 / 3.0 / 206_264.806_247_096_36)).abs() < 1e-18);
+    assert_eq!(n.nea_about_boresight_rad, n.nea_cross_rad);
+    assert!((n.bias_rad - (10.0 / 3.0 / 206_264.806_247_096_36)).abs() < 1e-18);
+}
+
+#[test]
+fn the_node_by_ltan_or_ltdn() {
+    let d = DEFAULT_SCENARIO_TOML;
+    let by_ltan = load(d, &["orbit.ltan_hours=10.5"]).unwrap().scenario;
+    let without = d.replace("ltan_hours = 10.833333333333334\n", "");
+    for (ltdn, ltan) in [(22.5, 10.5), (6.0, 18.0), (18.0, 6.0), (12.0, 0.0)] {
+        let s = load(&without, &[&format!("orbit.ltdn_hours={ltdn}")])
+            .unwrap()
+            .scenario;
+        assert!(
+            (s.ltan_hours() - ltan).abs() < 1e-12,
+            "{ltdn}: {}",
+            s.ltan_hours()
+        );
+        if ltan == 10.5 {
+            assert_eq!(s, by_ltan);
+        }
+    }
+    let e = err(d, &["orbit.ltdn_hours=22.5"]);
+    assert!(
+        e.contains("orbit.ltdn_hours") && e.contains("orbit.ltan_hours") && e.contains("not both"),
+        "{e}"
+    );
+    let e = err(&without, &[]);
+    assert!(
+        e.contains("`orbit.ltan_hours` is missing") && e.contains("orbit.ltdn_hours"),
+        "{e}"
+    );
+    let e = err(&without, &["orbit.ltdn_hours=25"]);
+    assert!(
+        e.contains("`orbit.ltdn_hours` = 25: allowed 0 to 24 h"),
+        "{e}"
+    );
+}
+
+#[test]
+fn far_from_sun_synchronous_inclinations_warn() {
+    let d = DEFAULT_SCENARIO_TOML;
+    // 98.3 deg at 685 km is 0.17 deg from the J2 value: no warning.
+    assert!(load(d, &[]).unwrap().warnings.is_empty());
+    // The J2 value itself (absent inclination): no warning.
+    let j2 = d.replace("inclination_deg = 98.3\n", "");
+    assert!(load(&j2, &[]).unwrap().warnings.is_empty());
+    let sso = load(&j2, &[])
+        .unwrap()
+        .scenario
+        .orbit
+        .inclination_rad
+        .to_degrees();
+    for (inc, warn) in [
+        (sso + 0.49, false),
+        (sso - 0.49, false),
+        (sso + 0.51, true),
+        (sso - 0.6, true),
+        (45.0, true),
+    ] {
+        let w = load(d, &[&format!("orbit.inclination_deg={inc}")])
+            .unwrap()
+            .warnings;
+        assert_eq!(w.len(), usize::from(warn), "{inc}: {w:?}");
+        if warn {
+            assert!(w[0].starts_with("orbit.inclination_deg = "), "{w:?}");
+            assert!(
+                w[0].contains("sun-synchronous") && w[0].contains("deg/day"),
+                "{w:?}"
+            );
+        }
+    }
+}
