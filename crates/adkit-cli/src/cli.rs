@@ -277,7 +277,9 @@ struct AnalysisArgs {
 #[derive(Debug, Subcommand)]
 enum ScenarioCommand {
     /// Print the resolved scenario (the embedded default unless --scenario)
-    /// as a commented TOML file that can be saved and edited.
+    /// as a commented TOML file that can be saved and edited: the file with
+    /// the overrides applied and every key left to its default added with
+    /// its value (marked "# default"). It loads back to the same scenario.
     Show(ScenarioArgs),
     /// Validate a scenario file; prints a summary or the first error.
     Check {
@@ -362,18 +364,21 @@ pub fn run(cli: Cli) -> Result<()> {
             if let Some(step) = a.step {
                 if !(step.is_finite() && step > 0.0) {
                     return Err(InputError(format!(
-                        "--step {step}: the step must be a number of seconds greater than zero"
+                        "--step {}: the step must be a number of seconds greater than zero",
+                        adkit::scenario::format_number(step)
                     ))
                     .into());
                 }
             }
             let mut sets = a.scenario.set.clone();
             sets.push(format!("mission.start={start}"));
-            sets.push(format!("mission.duration_days={days}"));
+            sets.push(format!("mission.duration_days={days:?}"));
             if let Some(s) = a.step {
-                sets.push(format!("mission.step_s={s}"));
+                sets.push(format!("mission.step_s={s:?}"));
             }
-            let loaded = load(a.scenario.scenario.as_deref(), &sets)?;
+            let loaded = load(a.scenario.scenario.as_deref(), &sets).map_err(|e| {
+                dated_option_error(e, a.scenario.set.len(), &sets, start, end, a.step)
+            })?;
             let sc = &loaded.scenario;
             let tl = adkit::mission::mission_timeline(sc, None)?;
             if let Some(dir) = &a.out {
@@ -414,7 +419,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if !(a.grid_deg >= 0.5 && a.grid_deg <= 90.0) {
                 return Err(InputError(format!(
                     "--grid-deg {}: allowed 0.5 to 90 deg",
-                    a.grid_deg
+                    adkit::scenario::format_number(a.grid_deg)
                 ))
                 .into());
             }
@@ -562,6 +567,31 @@ pub fn run(cli: Cli) -> Result<()> {
             }
         }
     }
+}
+
+/// An error blamed on one of the `--set`s that `--start`, `--end` and
+/// `--step` become (after the user's `n_user` ones) names the option instead.
+fn dated_option_error(
+    e: anyhow::Error,
+    n_user: usize,
+    sets: &[String],
+    start: &str,
+    end: &str,
+    step: Option<f64>,
+) -> anyhow::Error {
+    use adkit::scenario::ScenarioError;
+    let Some(ScenarioError::Override { spec, message }) = e.downcast_ref::<ScenarioError>() else {
+        return e;
+    };
+    let options = match sets.iter().position(|s| s == spec) {
+        Some(i) if i >= n_user && spec.starts_with("mission.step_s=") => format!(
+            "--step {}",
+            step.map_or(String::new(), adkit::scenario::format_number)
+        ),
+        Some(i) if i >= n_user => format!("--start {start} --end {end}"),
+        _ => return e,
+    };
+    InputError(format!("{options}: {message}")).into()
 }
 
 /// Writes to stdout, treating a closed pipe as success.

@@ -1,6 +1,7 @@
 //! `adkit filter`: runs the flight-style MEKF over recorded gyro and tracker
 //! files and writes the estimate at every update epoch.
 
+use adkit::scenario::format_number as fmt_num;
 use std::path::Path;
 
 use adkit::filter::{
@@ -61,11 +62,11 @@ pub fn run(
     let period = sc.covariance.gyro.sample_period_s;
     if let Some(w) = gyro.windows(2).find(|w| w[1].t_s - w[0].t_s > 2.5 * period) {
         return Err(InputError(format!(
-            "{}:{}: gap of {:.3} s in the gyro data after time_s = {} (gyro.sample_period_s is {period} s); the filter needs every gyro sample",
+            "{}:{}: gap of {} s in the gyro data after time_s = {} (gyro.sample_period_s is {period} s); the filter needs every gyro sample",
             gyro_path.display(),
             w[1].line,
-            w[1].t_s - w[0].t_s,
-            w[0].t_s
+            fmt_num(w[1].t_s - w[0].t_s),
+            fmt_num(w[0].t_s)
         ))
         .into());
     }
@@ -75,8 +76,8 @@ pub fn run(
                 "{}:{}: tracker data run to time_s = {} but the gyro data end at {}; the filter needs gyro samples over the whole span",
                 tracker_path.display(),
                 t.line,
-                t.t_s,
-                g.t_s
+                fmt_num(t.t_s),
+                fmt_num(g.t_s)
             ))
             .into());
         }
@@ -129,8 +130,8 @@ pub fn run(
             "no update epoch: the tracker data ({} from {} s) must span at least one update \
              interval ({} s) after the first tracker sample, with gyro data",
             tracker_path.display(),
-            tracker[0].t_s,
-            config.update_interval_s
+            fmt_num(tracker[0].t_s),
+            fmt_num(config.update_interval_s)
         ))
         .into());
     }

@@ -41,7 +41,11 @@ pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
             DEFAULT_SCENARIO_TOML.to_string(),
         ),
     };
-    Ok(load_scenario(&origin, &text, sets)?)
+    let loaded = load_scenario(&origin, &text, sets)?;
+    for w in &loaded.warnings {
+        eprintln!("adkit: warning: {w}");
+    }
+    Ok(loaded)
 }
 
 /// Checks that `dir` is a folder or absent, creates its parent, and writes

@@ -110,7 +110,11 @@ fn finished_outputs(
     };
     let json = montecarlo_json(&m);
     let section = montecarlo_section(&m);
-    let mut text = montecarlo_table(&m).to_text();
+    let mut text = format!(
+        "{}\n{}",
+        adkit_report::orbit_line(sc),
+        montecarlo_table(&m).to_text()
+    );
     text.push('\n');
     text.push_str(&section.verdict);
     text.push('\n');

@@ -115,7 +115,12 @@ fn num(path: &Path, line: usize, col: &str, s: &str) -> Result<f64, InputError> 
 fn check_time(path: &Path, line: usize, t: f64, prev: &mut Option<f64>) -> Result<(), InputError> {
     if let Some(p) = *prev {
         if t <= p {
-            return Err(InputError(format!("{}:{line}: time_s = {t} is not after the previous row ({p}); timestamps must increase", path.display())));
+            return Err(InputError(format!(
+                "{}:{line}: time_s = {} is not after the previous row ({}); timestamps must increase",
+                path.display(),
+                adkit::scenario::format_number(t),
+                adkit::scenario::format_number(p)
+            )));
         }
     }
     *prev = Some(t);

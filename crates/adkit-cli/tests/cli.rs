@@ -671,3 +671,278 @@ fn examples_are_valid_and_the_paper_example_is_the_default() {
         assert!(o.status.success(), "{e}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn usage_errors_are_one_line_with_a_hint() {
+    for (args, needles) in [
+        (
+            &["keepout", "--foo"][..],
+            &[
+                "adkit: error: unexpected argument '--foo'",
+                "(try 'adkit keepout --help')",
+            ][..],
+        ),
+        (
+            &["report", "--sed", "x=1"][..],
+            &["'--sed'", "'--set'", "try 'adkit report --help'"][..],
+        ),
+        (
+            &["montecarlo", "--runs", "abc"][..],
+            &[
+                "invalid value 'abc' for '--runs",
+                "try 'adkit montecarlo --help'",
+            ][..],
+        ),
+        (
+            &["montecarlo", "merge"][..],
+            &["required", "<DIRS>", "try 'adkit montecarlo merge --help'"][..],
+        ),
+        (
+            &["frobnicate"][..],
+            &["unrecognized subcommand 'frobnicate'", "try 'adkit --help'"][..],
+        ),
+    ] {
+        let o = adkit(args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert_eq!(e.lines().count(), 1, "{args:?}: one line: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{args:?}: {n:?} not in {e}");
+        }
+        assert!(!e.contains("Usage:"), "{e}");
+        assert!(o.stdout.is_empty());
+    }
+    // Help and version still print in full, exit 0.
+    for args in [
+        &["--help"][..],
+        &["keepout", "--help"][..],
+        &["--version"][..],
+    ] {
+        let o = adkit(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}");
+        let s = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            s.contains("adkit") && s.lines().count() >= 1,
+            "{args:?}: {s}"
+        );
+        if args[0] != "--version" {
+            assert!(s.contains("Usage:") && s.lines().count() > 5, "{s}");
+        }
+    }
+}
+
+#[test]
+fn errors_name_the_set_or_option_at_fault() {
+    expect_input_error(
+        &["keepout", "--set", "foo.bar=1"],
+        &["adkit: error: --set foo.bar=1: the scenario has no key `foo`"],
+    );
+    expect_input_error(
+        &["keepout", "--set", "gyro.foo=1"],
+        &[
+            "--set gyro.foo=1: the scenario has no key `gyro.foo`",
+            "arw_deg_per_sqrt_s_3sigma",
+        ],
+    );
+    expect_input_error(
+        &["keepout", "--set", "orbit.altitude_km=100"],
+        &["adkit: error: --set orbit.altitude_km=100: `orbit.altitude_km` = 100: allowed 150 to 50000 km"],
+    );
+    expect_input_error(
+        &[
+            "keepout",
+            "--set",
+            "covariance.cases.lunar-gap.outages.5.count=1",
+        ],
+        &["entry at index 5", "allowed: an index 0 to 0"],
+    );
+    // A fault in the file names the file, even with a --set.
+    let d = tempfile::tempdir().unwrap();
+    let p = write(
+        d.path(),
+        "f.toml",
+        &DEFAULT.replace("altitude_km = 685.0", "altitude_km = 99.0"),
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p, "--set", "keepout.step_s=2"],
+        &["f.toml: `orbit.altitude_km` = 99"],
+    );
+    // The --set that --start/--end become is named as those options.
+    expect_input_error(
+        &["keepout", "--start", "2140-01-01", "--end", "2140-01-02"],
+        &[
+            "adkit: error: --start 2140-01-01 --end 2140-01-02: `mission.start`",
+            "outside the range",
+        ],
+    );
+    expect_input_error(
+        &[
+            "keepout",
+            "--start",
+            "2026-01-01",
+            "--end",
+            "2026-01-02",
+            "--step",
+            "1e308",
+        ],
+        &["adkit: error: --step 1e308: `mission.step_s` = 1e308: allowed up to 600 s"],
+    );
+    // Missing keys say so.
+    let p = write(
+        d.path(),
+        "m.toml",
+        &DEFAULT.replace("ltan_hours = 10.833333333333334\n", ""),
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["`orbit.ltan_hours` is missing", "orbit.ltdn_hours"],
+    );
+    let p = write(d.path(), "e.toml", "a = ");
+    expect_input_error(
+        &["keepout", "--scenario", &p],
+        &["e.toml:1:", "TOML syntax error: a key or value"],
+    );
+}
+
+#[test]
+fn long_arrays_offsets_and_big_numbers_are_refused_briefly() {
+    expect_input_error(
+        &[
+            "keepout",
+            "--set",
+            "trackers.ST1.boresight_body=[0.5,-0.5,-0.5,99,99]",
+        ],
+        &[
+            "trackers.ST1.boresight_body",
+            "invalid length 5, expected an array of length 3",
+        ],
+    );
+    expect_input_error(
+        &["keepout", "--set", "orbit.altitude_km=1e308"],
+        &["`orbit.altitude_km` = 1e308: allowed 150 to 50000 km"],
+    );
+    let o = adkit(&["placement", "--grid-deg", "1e308"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--grid-deg 1e308: allowed"),
+        "{}",
+        stderr(&o)
+    );
+    for (epoch, utc) in [
+        ("2026-03-20T12:00:00+10:00", "2026-03-20T02:00:00 UTC"),
+        ("2026-03-20T12:00:00+13:45", "2026-03-19T22:15:00 UTC"),
+        ("2026-03-20T12:00:00-05:45", "2026-03-20T17:45:00 UTC"),
+    ] {
+        let o = adkit(&["ephem", "--epoch", epoch, "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["epoch"], utc, "{epoch}");
+    }
+    for bad in [
+        "2026-03-20T12:00:00+25:00",
+        "2026-03-20T12:00:00+99:00",
+        "2026-03-20T12:00:00+05:60",
+    ] {
+        expect_input_error(&["ephem", "--epoch", bad], &["--epoch", "UTC offset"]);
+    }
+}
+
+#[test]
+fn tracker_noise_with_fused_measurement_is_an_error() {
+    expect_input_error(
+        &["covariance", "--set", "trackers.ST1.nea_arcsec_3sigma=5"],
+        &[
+            "--set trackers.ST1.nea_arcsec_3sigma=5",
+            "trackers.ST1.nea_arcsec_3sigma",
+            "filter.measurement = \"fused\"",
+            "filter.measurement = \"per-tracker\"",
+        ],
+    );
+    let o = adkit(&[
+        "covariance",
+        "--json",
+        "--set",
+        "trackers.ST1.nea_arcsec_3sigma=5",
+        "--set",
+        "filter.measurement=per-tracker",
+        "--set",
+        "covariance.orbits=1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn scenario_show_prints_the_resolved_scenario() {
+    let d = tempfile::tempdir().unwrap();
+    // Without a file: the commented default, unchanged.
+    let o = adkit(&["scenario", "show"]);
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), DEFAULT);
+    // A file that leaves keys to their defaults: they are shown.
+    let sparse = DEFAULT
+        .replace("pitch_deg = 0.0\n", "")
+        .replace("[keepout]\n", "[keepout]\n# my comment\n")
+        .replace("step_s = 1.0\n", "");
+    let p = write(d.path(), "sparse.toml", &sparse);
+    let o = adkit(&["scenario", "show", "--scenario", &p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shown = String::from_utf8(o.stdout).unwrap();
+    assert_ne!(shown, sparse, "not an echo of the file");
+    assert!(shown.contains("pitch_deg = 0.0 # default"), "{shown}");
+    assert!(shown.contains("step_s = 1.0 # default"), "{shown}");
+    assert!(shown.contains("# my comment"), "{shown}");
+    // It loads back: showing it again changes nothing.
+    let p2 = write(d.path(), "shown.toml", &shown);
+    let o = adkit(&["scenario", "show", "--scenario", &p2]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), shown);
+}
+
+#[test]
+fn orbit_node_by_ltdn_warnings_and_headers() {
+    let d = tempfile::tempdir().unwrap();
+    let p = write(
+        d.path(),
+        "ltdn.toml",
+        &DEFAULT.replace("ltan_hours = 10.833333333333334", "ltdn_hours = 22.5"),
+    );
+    let o = adkit(&["keepout", "--scenario", &p, "--set", "keepout.step_s=10"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8(o.stdout.clone()).unwrap();
+    assert!(
+        s.lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("orbit 685 km circular, inclination 98.30 deg, LTAN 10:30"),
+        "{s}"
+    );
+    assert!(
+        stderr(&o).is_empty(),
+        "no warning at 98.3 deg: {}",
+        stderr(&o)
+    );
+    expect_input_error(
+        &["keepout", "--scenario", &p, "--set", "orbit.ltan_hours=10"],
+        &["orbit.ltdn_hours", "orbit.ltan_hours", "not both"],
+    );
+    let o = adkit(&[
+        "covariance",
+        "--set",
+        "orbit.inclination_deg=97",
+        "--set",
+        "covariance.orbits=1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.starts_with(
+            "adkit: warning: orbit.inclination_deg = 97 is 1.13 deg from the J2 sun-synchronous"
+        ),
+        "{e}"
+    );
+    let s = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        s.contains("orbit 685 km circular, inclination 97.00 deg, LTAN 10:50"),
+        "{s}"
+    );
+}

@@ -79,8 +79,9 @@ pub fn budget_table(c: &CovarianceCaseResult) -> Table {
 pub fn covariance_text(sc: &Scenario, cases: &[CovarianceCaseResult]) -> String {
     let cs = &sc.covariance;
     let mut s = format!(
-        "Covariance analysis: {}\nupdate every {} s from {}-sample averages, {} measurement, run {:.1} orbits ({:.2} min each)\n\n",
+        "Covariance analysis: {}\n{}\nupdate every {} s from {}-sample averages, {} measurement, run {:.1} orbits ({:.2} min each)\n\n",
         sc.name,
+        crate::orbit_line(sc),
         cs.update_interval_s,
         match cs.measurement {
             adkit::scenario::MeasurementMode::Fused => (cs.update_interval_s / cs.fused.sample_period_s).round().to_string(),

@@ -130,11 +130,9 @@ pub fn verdicts(sc: &Scenario, study: &KeepoutStudy) -> Vec<String> {
 /// The whole text report of `adkit keepout`.
 pub fn keepout_text(sc: &Scenario, study: &KeepoutStudy) -> String {
     let mut s = format!(
-        "Keep-out analysis: {}\norbit {:.0} km, inclination {:.2} deg, period {:.2} min; scan {:.2} orbit(s) at {} s steps\n\n",
+        "Keep-out analysis: {}\n{}; scan {:.2} orbit(s) at {} s steps\n\n",
         sc.name,
-        sc.orbit.altitude_km,
-        rad_to_deg(sc.orbit.inclination_rad),
-        sc.orbit.period_s() / 60.0,
+        crate::orbit_line(sc),
         sc.keepout.duration_s / sc.orbit.period_s(),
         sc.keepout.step_s
     );

@@ -17,3 +17,22 @@ pub mod report;
 pub mod table;
 
 pub use output::OutputFile;
+
+/// The orbit in one line, shared by the header of every text output:
+/// altitude, inclination, local time of the ascending node and period.
+pub fn orbit_line(sc: &adkit::scenario::Scenario) -> String {
+    let minutes = (sc.ltan_hours() * 60.0).round() as u32 % (24 * 60);
+    format!(
+        "orbit {:.0} km circular, inclination {:.2} deg{}, LTAN {:02}:{:02}, period {:.2} min",
+        sc.orbit.altitude_km,
+        sc.orbit.inclination_rad.to_degrees(),
+        if sc.inclination_from_j2 {
+            " (J2 sun-synchronous)"
+        } else {
+            ""
+        },
+        minutes / 60,
+        minutes % 60,
+        sc.orbit.period_s() / 60.0
+    )
+}

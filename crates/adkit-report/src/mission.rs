@@ -65,8 +65,14 @@ pub fn timeline_table(sc: &Scenario, tl: &Timeline) -> Table {
 /// Text of `adkit keepout --start .. --end ..`.
 pub fn timeline_text(sc: &Scenario, tl: &Timeline) -> String {
     let m = sc.mission.as_ref();
+    let orbit = match m.map(|m| &m.orbit) {
+        Some(adkit::scenario::MissionOrbit::Tle(t)) => {
+            format!("orbit: the TLE of NORAD {} through SGP4", t.norad_id())
+        }
+        _ => crate::orbit_line(sc),
+    };
     format!(
-        "Keep-out timeline: {} + {:.2} days, event search every {} s (edges to 1 ms), attitude {}\n\n{}",
+        "Keep-out timeline: {} + {:.2} days, event search every {} s (edges to 1 ms), attitude {}\n{orbit}\n\n{}",
         m.map_or(String::new(), |m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
         tl.duration_s / 86_400.0,
         tl.step_s,
