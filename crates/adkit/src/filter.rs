@@ -52,6 +52,20 @@
 //! `δq = [1, δφ/2]` normalised, `b̂ ← b̂ + δb`, and `s`, `P_xs`, `P_ss` are
 //! cleared.
 //!
+//! # Innovation gate
+//!
+//! With [`FilterConfig::innovation_gate_sigma`] set, each tracker sample's
+//! residual `r` is tested against its predicted covariance
+//! `S = P_φφ + R_k + σ_β² I` (the covariance as propagated to the sample,
+//! the channel's noise and its unestimated bias): a sample with
+//! Mahalanobis distance `√(rᵀS⁻¹r)` above the gate is rejected (not
+//! summed; counted in [`UpdateReport::rejected`] and
+//! [`Filter::rejected_samples`]), so under [`PartialWindowPolicy::Skip`] its
+//! window counts as missing a sample. The test also checks `S` by Cholesky,
+//! so a covariance that lost positive definiteness is reported at the
+//! sample that met it. Without a gate (`None`, as in the Monte Carlo, whose
+//! samples follow the filter's own model) no test is made.
+//!
 //! A window closes when a gyro or tracker sample later than its end arrives,
 //! or when [`Filter::advance`] is called at (or after) its end; a scheduler
 //! that feeds all samples of a tick calls `advance` after them, so the update
@@ -140,6 +154,10 @@ pub struct FilterConfig {
     pub quaternion_norm_tolerance: f64,
     /// Times closer than this are the same instant, s.
     pub time_tolerance_s: f64,
+    /// Innovation gate, σ of the residual's predicted covariance (see the
+    /// module notes); `None`: no test (`Some(inf)`: the covariance check
+    /// only).
+    pub innovation_gate_sigma: Option<f64>,
 }
 
 impl FilterConfig {
@@ -159,6 +177,7 @@ impl FilterConfig {
             initial_bias_rad_per_s: Vector3::zeros(),
             quaternion_norm_tolerance: 1e-6,
             time_tolerance_s: 1e-6,
+            innovation_gate_sigma: None,
         }
     }
 
@@ -181,6 +200,9 @@ pub struct UpdateReport {
     pub samples: [u32; MAX_CHANNELS],
     /// Samples expected per channel in a full window.
     pub expected_samples: [u32; MAX_CHANNELS],
+    /// Samples rejected by the innovation gate per channel in the window
+    /// (not in `samples`).
+    pub rejected: [u32; MAX_CHANNELS],
     /// The correction `δx = [δφ, δb]` folded into the state (zero if none).
     pub correction: Vector6<f64>,
     /// Attitude before the update.
@@ -204,6 +226,12 @@ pub struct Filter {
     q_body_from_tracker: [UnitQuaternion<f64>; MAX_CHANNELS],
     identity_mount: [bool; MAX_CHANNELS],
     r_body: [Matrix3<f64>; MAX_CHANNELS],
+    // Innovation gate: noise plus unestimated bias per channel, and the
+    // squared gate (None: no test).
+    r_gate: [Matrix3<f64>; MAX_CHANNELS],
+    gate_sq: Option<f64>,
+    rejected: [u32; MAX_CHANNELS],
+    rejected_total: u64,
     expected: [u32; MAX_CHANNELS],
     update_interval_s: f64,
     policy: PartialWindowPolicy,
@@ -279,7 +307,13 @@ impl Filter {
                 return bad(format!("{name} {v}"));
             }
         }
+        let gate_sq = match config.innovation_gate_sigma {
+            None => None,
+            Some(g) if g > 0.0 => Some(g * g),
+            Some(g) => return bad(format!("innovation gate {g} sigma (must be positive)")),
+        };
         let mut q_bt = [UnitQuaternion::identity(); MAX_CHANNELS];
+        let mut r_gate = [Matrix3::zeros(); MAX_CHANNELS];
         let mut r_body = [Matrix3::zeros(); MAX_CHANNELS];
         let mut expected = [0u32; MAX_CHANNELS];
         for (k, (c, noise)) in config.channels.iter().enumerate() {
@@ -299,6 +333,7 @@ impl Filter {
             }
             q_bt[k] = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
             r_body[k] = c * r * c.transpose();
+            r_gate[k] = r_body[k] + Matrix3::identity() * noise.bias_rad.powi(2);
             expected[k] = (t_up / per).round() as u32;
         }
         Ok(Self {
@@ -308,6 +343,10 @@ impl Filter {
                 k < n && config.channels[k].0 == Matrix3::identity()
             }),
             r_body,
+            r_gate,
+            gate_sq,
+            rejected: [0; MAX_CHANNELS],
+            rejected_total: 0,
             expected,
             update_interval_s: t_up,
             policy: config.partial_windows,
@@ -372,6 +411,7 @@ impl Filter {
         self.pss = [[Matrix3::zeros(); MAX_CHANNELS]; MAX_CHANNELS];
         self.s = [Vector3::zeros(); MAX_CHANNELS];
         self.count = [0; MAX_CHANNELS];
+        self.rejected = [0; MAX_CHANNELS];
     }
 
     /// True once the filter has a state.
@@ -408,6 +448,10 @@ impl Filter {
     /// Number of configured channels.
     pub fn n_channels(&self) -> usize {
         self.n_channels
+    }
+    /// Tracker samples rejected by the innovation gate so far.
+    pub fn rejected_samples(&self) -> u64 {
+        self.rejected_total
     }
 
     /// Moves the attitude from its time to `t_target` with the measured
@@ -501,6 +545,10 @@ impl Filter {
             None
         };
         self.advance_attitude(t_s, omega_meas_body);
+        if !self.q.w.is_finite() {
+            // The rate overflowed the propagation: reported at this sample.
+            return Err(FilterError::NonFinite { t_s });
+        }
         self.omega_meas_last = *omega_meas_body;
         Ok(report)
     }
@@ -558,6 +606,19 @@ impl Filter {
             self.q.inverse() * qm * q_bt.inverse()
         };
         let r = small_angle_vector(&dq);
+        if let Some(gate_sq) = self.gate_sq {
+            let pff: Matrix3<f64> = self.p.fixed_view::<3, 3>(0, 0).into_owned();
+            let d2 = (pff + self.r_gate[channel])
+                .cholesky()
+                .map(|c| r.dot(&c.solve(&r)))
+                .filter(|d2| d2.is_finite())
+                .ok_or(FilterError::NotPositiveDefinite { t_s })?;
+            if d2 > gate_sq {
+                self.rejected[channel] += 1;
+                self.rejected_total += 1;
+                return Ok(report);
+            }
+        }
         self.accumulate(channel, &r);
         Ok(report)
     }
@@ -637,6 +698,7 @@ impl Filter {
             used,
             samples: self.count,
             expected_samples: self.expected,
+            rejected: self.rejected,
             correction,
             attitude_prior,
             bias_prior,
@@ -678,6 +740,7 @@ mod tests {
             initial_bias_rad_per_s: Vector3::zeros(),
             quaternion_norm_tolerance: 1e-6,
             time_tolerance_s: 1e-6,
+            innovation_gate_sigma: None,
         }
     }
 
@@ -795,5 +858,84 @@ mod tests {
             f.feed_tracker(11.0, 1, &q),
             Err(FilterError::UnknownChannel { .. })
         ));
+    }
+
+    /// A run at rest: gyro every 0.25 s, tracker every 0.5 s for 60 s, with
+    /// `bad` replacing the tracker sample at `bad_at_s` (None: omitted).
+    fn gated_run(
+        gate: Option<f64>,
+        bad_at_s: f64,
+        bad: Option<UnitQuaternion<f64>>,
+    ) -> (Filter, Vec<UpdateReport>) {
+        let mut cfg = config(arcsec_to_rad(5.0), 0.5);
+        cfg.partial_windows = PartialWindowPolicy::UseValidSamples;
+        cfg.innovation_gate_sigma = gate;
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.2, 1.0);
+        let mut f = Filter::with_state(&cfg, 0.0, q, Vector3::zeros()).unwrap();
+        let mut reports = Vec::new();
+        for g in 1..=240 {
+            let t = 0.25 * g as f64;
+            f.feed_gyro(t, &Vector3::zeros()).unwrap();
+            if g % 2 == 0 {
+                if t == bad_at_s {
+                    if let Some(b) = bad {
+                        f.feed_tracker(t, 0, &b).unwrap();
+                    }
+                } else {
+                    f.feed_tracker(t, 0, &q).unwrap();
+                }
+            }
+            reports.extend(f.advance(t).unwrap());
+        }
+        (f, reports)
+    }
+
+    #[test]
+    fn innovation_gate_rejects_a_flipped_sample_and_counts_it() {
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.2, 1.0);
+        let flipped = q * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+        // Without a gate the flipped sample drags the estimate far off.
+        let (f, _) = gated_run(None, 25.0, Some(flipped));
+        assert!(f.bias().norm() > 1e-5, "bias {}", f.bias());
+        assert_eq!(f.rejected_samples(), 0);
+        // With the gate it is rejected, counted in its window, and the run
+        // equals the one without that sample, to the bit.
+        let (g, reports) = gated_run(Some(8.0), 25.0, Some(flipped));
+        let (h, reference) = gated_run(Some(8.0), 25.0, None);
+        assert_eq!(g.rejected_samples(), 1);
+        assert_eq!(h.rejected_samples(), 0);
+        let rejected: Vec<u32> = reports.iter().map(|r| r.rejected[0]).collect();
+        assert_eq!(rejected, [0, 0, 1, 0, 0, 0]);
+        assert_eq!(reports[2].samples[0], 19);
+        assert_eq!(g.attitude(), h.attitude());
+        assert_eq!(g.bias(), h.bias());
+        assert_eq!(reports[5].correction, reference[5].correction);
+        // The good samples all pass the gate.
+        assert!(f.bias().norm() > 1e3 * g.bias().norm().max(1e-12));
+        // A gate must be positive.
+        let mut cfg = config(1e-5, 0.5);
+        cfg.innovation_gate_sigma = Some(0.0);
+        assert!(matches!(Filter::new(&cfg), Err(FilterError::Config(_))));
+    }
+
+    #[test]
+    fn an_overflowing_rate_is_reported_at_its_own_sample() {
+        // 1e160 rad/s overflows the attitude step (and would overflow the
+        // covariance step that follows): the error names that gyro sample
+        // (0.75 s), not the tracker sample or window close after it.
+        let mut cfg = config(arcsec_to_rad(5.0), 0.5);
+        cfg.innovation_gate_sigma = Some(f64::INFINITY);
+        let q = UnitQuaternion::identity();
+        let mut f = Filter::with_state(&cfg, 0.0, q, Vector3::zeros()).unwrap();
+        f.feed_gyro(0.25, &Vector3::zeros()).unwrap();
+        f.feed_gyro(0.5, &Vector3::zeros()).unwrap();
+        f.feed_tracker(0.5, 0, &q).unwrap();
+        assert_eq!(
+            f.feed_gyro(0.75, &Vector3::new(1e160, 0.0, 0.0)),
+            Err(FilterError::NonFinite { t_s: 0.75 })
+        );
+        // An infinite gate rejects nothing.
+        let (g, _) = gated_run(Some(f64::INFINITY), 25.0, None);
+        assert_eq!(g.rejected_samples(), 0);
     }
 }

@@ -274,6 +274,11 @@ pub struct CovarianceSettings {
     pub partial_windows: PartialWindowPolicy,
     /// Initial attitude uncertainty, rad.
     pub initial_attitude_sigma_rad: f64,
+    /// `adkit filter`: largest plausible measured body rate, rad/s.
+    pub max_rate_rad_per_s: f64,
+    /// `adkit filter`: innovation gate, σ (Mahalanobis distance of a
+    /// tracker residual; `inf`: no gate).
+    pub innovation_gate_sigma: f64,
     /// Run length, s.
     pub duration_s: f64,
     /// Index of the attitude case used for the body rate.
@@ -1301,6 +1306,21 @@ impl Check<'_> {
                 "arcsec",
             )? / 3.0,
         );
+        let max_rate_rad_per_s = deg_to_rad(self.range(
+            "filter.max_rate_deg_per_s",
+            f.max_rate_deg_per_s,
+            1e-6,
+            3600.0,
+            "deg/s",
+        )?);
+        let innovation_gate_sigma = f.innovation_gate_sigma;
+        if innovation_gate_sigma.is_nan() || innovation_gate_sigma < 3.0 {
+            return Err(self.invalid(
+                "filter.innovation_gate_sigma",
+                innovation_gate_sigma,
+                "allowed 3 or more sigma, or inf (no gate)",
+            ));
+        }
 
         let cv = &raw.covariance;
         let orbits = self.positive("covariance.orbits", cv.orbits, "orbits")?;
@@ -1513,6 +1533,8 @@ impl Check<'_> {
             update_interval_s: update,
             partial_windows,
             initial_attitude_sigma_rad,
+            max_rate_rad_per_s,
+            innovation_gate_sigma,
             duration_s,
             attitude,
             cases,

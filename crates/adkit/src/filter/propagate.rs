@@ -54,8 +54,9 @@ pub fn normalise(q: Quaternion<f64>) -> UnitQuaternion<f64> {
 #[inline]
 pub fn renormalise_product(q: Quaternion<f64>) -> UnitQuaternion<f64> {
     let e = q.coords.norm_squared() - 1.0;
+    // (NaN passes: the caller reports a non-finite state where it arose.)
     debug_assert!(
-        e.abs() < 1e-9,
+        e.is_nan() || e.abs() < 1e-9,
         "not a product of unit quaternions: |q|² − 1 = {e}"
     );
     UnitQuaternion::new_unchecked(q * (1.0 - 0.5 * e))

@@ -161,6 +161,11 @@ pub struct RawFilter {
     pub partial_windows: String,
     /// Initial attitude uncertainty per axis, arcsec, 3σ.
     pub initial_attitude_arcsec_3sigma: f64,
+    /// `adkit filter`: largest plausible body rate in a gyro file, deg/s.
+    pub max_rate_deg_per_s: f64,
+    /// `adkit filter`: innovation gate on each tracker sample's residual,
+    /// in σ of its predicted covariance (Mahalanobis distance).
+    pub innovation_gate_sigma: f64,
 }
 
 impl Default for RawFilter {
@@ -170,6 +175,8 @@ impl Default for RawFilter {
             measurement: "fused".into(),
             partial_windows: "skip".into(),
             initial_attitude_arcsec_3sigma: 30.0,
+            max_rate_deg_per_s: 10.0,
+            innovation_gate_sigma: 8.0,
         }
     }
 }
