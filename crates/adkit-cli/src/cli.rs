@@ -93,22 +93,30 @@ tracker name of the scenario; the quaternion is q_eci_from_tracker, which for
 
 Lines starting with # are comments. Timestamps must increase strictly within
 each file; quaternions must have unit norm within 1e-3 (they are then
-normalised).
+normalised); a gyro rate above filter.max_rate_deg_per_s (default 10) is
+refused. Both files are streamed, so their length does not bound memory.
+
+A tracker sample whose residual lies more than filter.innovation_gate_sigma
+(default 8) from its predicted covariance (Mahalanobis distance) is rejected
+and counted; the first rejected line numbers are reported.
 
 Output, estimate.csv: one row per update epoch (window end), the state after
 the update; q = q_eci_from_body estimate, scalar first; 3-sigma from the
 filter's covariance; channels_used names the channels that updated (joined
-by +), or none when the window had no usable samples and only propagated:
+by +), or none when the window had no usable samples and only propagated;
+rejected_samples counts the window's tracker samples the gate rejected:
 
   time_s,qw,qx,qy,qz,bias_x_deg_per_hr,bias_y_deg_per_hr,bias_z_deg_per_hr,
   attitude_roll_3sigma_arcsec,attitude_pitch_3sigma_arcsec,
   attitude_yaw_3sigma_arcsec,bias_x_3sigma_deg_per_hr,
-  bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used
+  bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used,
+  rejected_samples
 
 Without --out the CSV goes to stdout; with --out DIR it is written to
-DIR/estimate.csv and a one-line summary of the final estimate is printed.
+DIR/estimate.csv and a one-line summary of the final estimate and the
+rejected samples is printed (without --out, rejections are noted on stderr).
 Bad input (unreadable files, malformed rows, unknown tracker names, a
-non-unit quaternion) exits with code 2 naming the file and line, and nothing
+non-unit quaternion, an implausible rate) exits with code 2 naming the file and line, and nothing
 is written.
 
 Example: adkit filter --gyro examples/filter/gyro.csv \\

@@ -7,7 +7,8 @@ use std::process::{Command, Output};
 
 const HEADER: &str = "time_s,qw,qx,qy,qz,bias_x_deg_per_hr,bias_y_deg_per_hr,bias_z_deg_per_hr,\
 attitude_roll_3sigma_arcsec,attitude_pitch_3sigma_arcsec,attitude_yaw_3sigma_arcsec,\
-bias_x_3sigma_deg_per_hr,bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used";
+bias_x_3sigma_deg_per_hr,bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used,\
+rejected_samples";
 
 const RAD_TO_ARCSEC: f64 = 180.0 / std::f64::consts::PI * 3600.0;
 
@@ -119,6 +120,10 @@ fn example_estimate_matches_the_known_truth_within_its_3_sigma() {
     let summary = String::from_utf8(o.stdout).unwrap();
     assert_eq!(summary.lines().count(), 1, "{summary}");
     assert!(summary.contains("estimate.csv") && summary.contains("3-sigma"));
+    assert!(
+        summary.contains("; 0 tracker samples rejected by the 8-sigma innovation gate\n"),
+        "{summary}"
+    );
     let written = std::fs::read_to_string(out.join("estimate.csv")).unwrap();
     assert_eq!(written, printed);
 
@@ -129,7 +134,7 @@ fn example_estimate_matches_the_known_truth_within_its_3_sigma() {
     assert_eq!(rows.iter().filter(|r| r[14] == "none").count(), 6);
     assert!(rows
         .iter()
-        .all(|r| r.len() == 15 && (r[14] == "fused" || r[14] == "none")));
+        .all(|r| r.len() == 16 && (r[14] == "fused" || r[14] == "none") && r[15] == "0"));
 
     // The truth at the final epoch (slerp: exact for the constant rate).
     let truth = std::fs::read_to_string(example("truth.csv")).unwrap();
@@ -373,5 +378,135 @@ fn missing_file_is_named() {
         None,
         &[],
         &["cannot read tracker file", "tracker.csv"],
+    );
+}
+
+#[test]
+fn implausible_gyro_rate_names_the_line_and_value() {
+    // 1000 rad/s on line 31 (the data are at rest).
+    let g = with_line(&gyro_text(), 31, "7.5,1000.0,0.0,0.0");
+    bad(
+        Some(&g),
+        Some(&tracker_text()),
+        &[],
+        &[
+            "gyro.csv:31:",
+            "rate magnitude 57295.779513 deg/s ([1000.0, 0.0, 0.0] rad/s)",
+            "filter.max_rate_deg_per_s = 10 deg/s",
+        ],
+    );
+    // The bound is the scenario's: 0.2 rad/s (11.5 deg/s) passes at 12 deg/s.
+    let g = with_line(&gyro_text(), 31, "7.5,0.2,0.0,0.0");
+    bad(
+        Some(&g),
+        Some(&tracker_text()),
+        &[],
+        &["gyro.csv:31:", "11.459156 deg/s"],
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let (gp, tp) = (tmp.path().join("g.csv"), tmp.path().join("t.csv"));
+    std::fs::write(&gp, &g).unwrap();
+    std::fs::write(&tp, tracker_text()).unwrap();
+    let (gs, ts) = (gp.display().to_string(), tp.display().to_string());
+    let o = adkit(&[
+        "filter",
+        "--gyro",
+        &gs,
+        "--tracker",
+        &ts,
+        "--set",
+        "filter.max_rate_deg_per_s=12",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The key is checked.
+    let o = adkit(&[
+        "filter",
+        "--gyro",
+        &gs,
+        "--tracker",
+        &ts,
+        "--set",
+        "filter.max_rate_deg_per_s=0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("filter.max_rate_deg_per_s"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn tracker_sample_rotated_180_deg_is_rejected_counted_and_named() {
+    // [0.6, 0, 0.8, 0] turned 180° about x: [0, 0.6, 0, 0.8] (line 12, t = 5.5 s).
+    let t = with_line(&tracker_text(), 12, "5.5,fused,0.0,0.6,0.0,0.8");
+    let tmp = tempfile::tempdir().unwrap();
+    let (gp, tp) = (tmp.path().join("g.csv"), tmp.path().join("t.csv"));
+    std::fs::write(&gp, gyro_text()).unwrap();
+    std::fs::write(&tp, &t).unwrap();
+    let (gs, ts) = (gp.display().to_string(), tp.display().to_string());
+    let out = tmp.path().join("out");
+    let out_s = out.display().to_string();
+    let o = adkit(&["filter", "--gyro", &gs, "--tracker", &ts, "--out", &out_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        summary.contains(
+            "; 1 tracker sample rejected by the 8-sigma innovation gate (tracker file line 12)"
+        ),
+        "{summary}"
+    );
+    let (header, rows) = csv(&std::fs::read_to_string(out.join("estimate.csv")).unwrap());
+    assert_eq!(header, HEADER);
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0][15], "1");
+    // The data are at rest with a zero bias: the estimate is unharmed.
+    for b in nums(&rows[0], 5..8) {
+        assert!(b.abs() < 1e-6, "bias {b} deg/h");
+    }
+    // Stdout CSV: the count goes to stderr as a note.
+    let o = adkit(&["filter", "--gyro", &gs, "--tracker", &ts]);
+    assert!(o.status.success());
+    assert!(
+        stderr(&o).contains(
+            "1 tracker sample rejected by the 8-sigma innovation gate (tracker file line 12)"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    // Without the gate the flipped sample drags the bias tens of deg/h off.
+    let o = adkit(&[
+        "filter",
+        "--gyro",
+        &gs,
+        "--tracker",
+        &ts,
+        "--set",
+        "filter.innovation_gate_sigma=inf",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, rows) = csv(&String::from_utf8(o.stdout).unwrap());
+    assert_eq!(rows[0][15], "0");
+    let worst = nums(&rows[0], 5..8)
+        .into_iter()
+        .fold(0.0f64, |m, b| m.max(b.abs()));
+    assert!(worst > 1.0, "bias {worst} deg/h");
+    // A gate below 3 sigma is refused by name.
+    bad(
+        Some(&gyro_text()),
+        Some(&tracker_text()),
+        &["--set", "filter.innovation_gate_sigma=2"],
+        &["filter.innovation_gate_sigma", "2"],
+    );
+}
+
+#[test]
+fn overlong_gyro_line_names_the_line() {
+    let g = with_line(&gyro_text(), 5, &format!("1.0,{}", "0".repeat(5000)));
+    bad(
+        Some(&g),
+        Some(&tracker_text()),
+        &[],
+        &["gyro.csv:5:", "line longer than 4096 bytes"],
     );
 }

@@ -1,5 +1,6 @@
 //! `adkit filter` output: the estimate at every update epoch as CSV, and a
-//! one-line summary of the last one.
+//! one-line summary of the last one and of the samples the innovation gate
+//! rejected.
 
 use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
 
@@ -10,7 +11,7 @@ pub const ESTIMATE_HEADER: &str = "time_s,qw,qx,qy,qz,\
 bias_x_deg_per_hr,bias_y_deg_per_hr,bias_z_deg_per_hr,\
 attitude_roll_3sigma_arcsec,attitude_pitch_3sigma_arcsec,attitude_yaw_3sigma_arcsec,\
 bias_x_3sigma_deg_per_hr,bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,\
-channels_used";
+channels_used,rejected_samples";
 
 /// The file name written into `--out DIR`.
 pub const ESTIMATE_FILE: &str = "estimate.csv";
@@ -31,6 +32,46 @@ pub struct EstimateRow {
     /// Names of the channels used in the update (empty: none; the window
     /// only propagated).
     pub channels_used: Vec<String>,
+    /// Tracker samples of the window rejected by the innovation gate.
+    pub rejected_samples: u32,
+}
+
+/// The tracker samples the innovation gate rejected over a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejected {
+    /// How many.
+    pub total: u64,
+    /// Line numbers in the tracker file of the first few.
+    pub first_lines: Vec<usize>,
+    /// The gate, σ (`inf`: no gate).
+    pub gate_sigma: f64,
+}
+
+impl Rejected {
+    /// E.g. `2 tracker samples rejected by the 8-sigma innovation gate
+    /// (tracker file lines 57, 90)`.
+    pub fn describe(&self) -> String {
+        let n = self.total;
+        let mut s = format!(
+            "{n} tracker sample{} rejected by the {}-sigma innovation gate",
+            if n == 1 { "" } else { "s" },
+            self.gate_sigma
+        );
+        if !self.first_lines.is_empty() {
+            let lines: Vec<String> = self.first_lines.iter().map(|l| l.to_string()).collect();
+            let more = if (self.first_lines.len() as u64) < n {
+                ", ..."
+            } else {
+                ""
+            };
+            s.push_str(&format!(
+                " (tracker file line{} {}{more})",
+                if n == 1 { "" } else { "s" },
+                lines.join(", ")
+            ));
+        }
+        s
+    }
 }
 
 impl EstimateRow {
@@ -67,7 +108,7 @@ pub fn estimate_csv(rows: &[EstimateRow]) -> String {
         }
         s.push(',');
         s.push_str(&r.channels_cell());
-        s.push('\n');
+        s.push_str(&format!(",{}\n", r.rejected_samples));
     }
     s
 }
@@ -77,8 +118,9 @@ pub fn estimate_files(rows: &[EstimateRow]) -> Vec<OutputFile> {
     vec![OutputFile::text(ESTIMATE_FILE, estimate_csv(rows))]
 }
 
-/// One line: how many epochs and updates, and the last estimate with its 3σ.
-pub fn estimate_summary(rows: &[EstimateRow]) -> String {
+/// One line: how many epochs and updates, the last estimate with its 3σ,
+/// and the rejected tracker samples.
+pub fn estimate_summary(rows: &[EstimateRow], rejected: &Rejected) -> String {
     let Some(last) = rows.last() else {
         return "adkit filter: no update epochs\n".into();
     };
@@ -93,7 +135,7 @@ pub fn estimate_summary(rows: &[EstimateRow]) -> String {
         "{} update epochs ({} with tracker data); at t = {:.3} s: \
          q_eci_from_body = [{:.9}, {:.9}, {:.9}, {:.9}], \
          bias = [{:.4}, {:.4}, {:.4}] deg/h (3-sigma [{:.4}, {:.4}, {:.4}]), \
-         attitude 3-sigma [{:.2}, {:.2}, {:.2}] arcsec (roll, pitch, yaw)\n",
+         attitude 3-sigma [{:.2}, {:.2}, {:.2}] arcsec (roll, pitch, yaw); {}\n",
         rows.len(),
         updated,
         last.t_s,
@@ -110,6 +152,7 @@ pub fn estimate_summary(rows: &[EstimateRow]) -> String {
         sa[0],
         sa[1],
         sa[2],
+        rejected.describe(),
     )
 }
 
@@ -126,6 +169,7 @@ mod tests {
             attitude_sigma_rad: [adkit::units::arcsec_to_rad(1.0); 3],
             bias_sigma_rad_per_s: [adkit::units::deg_per_hr_to_rad_per_s(0.01); 3],
             channels_used: vec!["ST1".into(), "ST2".into()],
+            rejected_samples: 2,
         };
         let none = EstimateRow {
             channels_used: vec![],
@@ -134,12 +178,28 @@ mod tests {
         let c = estimate_csv(&[r, none]);
         let lines: Vec<&str> = c.lines().collect();
         assert_eq!(lines[0], ESTIMATE_HEADER);
-        assert_eq!(lines[0].split(',').count(), 15);
+        assert_eq!(lines[0].split(',').count(), 16);
         assert_eq!(
             lines[1],
             "10.500000,1.000000000000,0.000000000000,0.000000000000,0.000000000000,\
-             2.000000,0.000000,0.000000,3.0000,3.0000,3.0000,0.030000,0.030000,0.030000,ST1+ST2"
+             2.000000,0.000000,0.000000,3.0000,3.0000,3.0000,0.030000,0.030000,0.030000,ST1+ST2,2"
         );
-        assert!(lines[2].ends_with(",none"));
+        assert!(lines[2].ends_with(",none,2"));
+        let mut rej = Rejected {
+            total: 12,
+            first_lines: (1..=10).collect(),
+            gate_sigma: 8.0,
+        };
+        assert_eq!(
+            rej.describe(),
+            "12 tracker samples rejected by the 8-sigma innovation gate \
+             (tracker file lines 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, ...)"
+        );
+        rej.total = 0;
+        rej.first_lines.clear();
+        assert_eq!(
+            rej.describe(),
+            "0 tracker samples rejected by the 8-sigma innovation gate"
+        );
     }
 }
