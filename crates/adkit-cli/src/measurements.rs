@@ -65,6 +65,9 @@ pub const MAX_LINE_BYTES: usize = 4096;
 /// The most columns of either file.
 const MAX_COLS: usize = 6;
 
+/// A data row: the file's path, the line number and the fields.
+type Row<'a> = (&'a str, usize, [&'a str; MAX_COLS]);
+
 /// A measurement CSV read line by line: the header checked, comments and
 /// blank lines skipped, each data row split into its fields.
 struct CsvLines<R> {
@@ -157,7 +160,7 @@ impl<R: BufRead> CsvLines<R> {
 
     /// The next data row's path, line number and fields; `None` at the end
     /// (an error if the file held no rows).
-    fn next_row(&mut self) -> Result<Option<(&str, usize, [&str; MAX_COLS])>, InputError> {
+    fn next_row(&mut self) -> Result<Option<Row<'_>>, InputError> {
         if !self.next_content_line()? {
             if self.rows == 0 {
                 return Err(InputError(format!("{}: no samples", self.path)));
