@@ -21,6 +21,126 @@ use crate::io::{load, write_outputs, InputError};
 /// How many runs' error histories are drawn in the figures.
 const SAMPLE_RUNS: u64 = 5;
 
+/// The file of a statistics folder that records its layout and digests.
+const SHARD_FILE: &str = "shard.json";
+/// Its format tag (also the first line of every digested text).
+const SHARD_FORMAT: &str = "adkit-montecarlo-shard-v1";
+
+/// SHA-256 (hex) of `name` (`stats.json` or `scenario.toml`) with the
+/// statistics' seed, run count and shard spec: a digest that ties the file
+/// to the layout. It catches edits and mix-ups, not someone who rewrites
+/// every file consistently (that would need a secret key).
+fn file_digest(stats: &MonteCarloStats, name: &str, text: &str) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(format!(
+        "{SHARD_FORMAT}\nseed={}\nruns_total={}\nshards={:?}/{}\n{name}\n",
+        stats.seed, stats.runs_total, stats.shards, stats.shard_count
+    ));
+    h.update(text.as_bytes());
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The files of a statistics folder: `stats.json`, `scenario.toml` and
+/// `shard.json` (layout and digests of the other two).
+fn stats_files(stats: &MonteCarloStats, doc: &str) -> Result<Vec<OutputFile>> {
+    let stats_text = serde_json::to_string(stats)? + "\n";
+    let record = serde_json::json!({
+        "format": SHARD_FORMAT,
+        "seed": stats.seed,
+        "runs_total": stats.runs_total,
+        "shard_count": stats.shard_count,
+        "shards": stats.shards,
+        "stats_sha256": file_digest(stats, "stats.json", &stats_text),
+        "scenario_sha256": file_digest(stats, "scenario.toml", doc),
+    });
+    Ok(vec![
+        OutputFile::text("stats.json", stats_text),
+        OutputFile::text("scenario.toml", doc.to_string()),
+        OutputFile::text(SHARD_FILE, serde_json::to_string_pretty(&record)? + "\n"),
+    ])
+}
+
+/// Checks a folder's `shard.json` against its statistics and files.
+fn verify_digests(
+    dir: &Path,
+    stats: &MonteCarloStats,
+    stats_text: &str,
+    doc: &str,
+    record_text: &str,
+) -> Result<(), InputError> {
+    let at = |f: &str| dir.join(f).display().to_string();
+    let record: serde_json::Value = serde_json::from_str(record_text)
+        .map_err(|e| InputError(format!("{}: not a shard record: {e}", at(SHARD_FILE))))?;
+    if record["format"] != SHARD_FORMAT {
+        return Err(InputError(format!(
+            "{}: format = {}; expected \"{SHARD_FORMAT}\"",
+            at(SHARD_FILE),
+            record["format"]
+        )));
+    }
+    for (field, want) in [
+        ("seed", serde_json::json!(stats.seed)),
+        ("runs_total", serde_json::json!(stats.runs_total)),
+        ("shard_count", serde_json::json!(stats.shard_count)),
+        ("shards", serde_json::json!(stats.shards)),
+    ] {
+        if record[field] != want {
+            return Err(InputError(format!(
+                "{}: refusing to merge: {field} = {} but stats.json has {want}",
+                at(SHARD_FILE),
+                record[field]
+            )));
+        }
+    }
+    for (name, field, text) in [
+        ("stats.json", "stats_sha256", stats_text),
+        ("scenario.toml", "scenario_sha256", doc),
+    ] {
+        if record[field].as_str() != Some(file_digest(stats, name, text).as_str()) {
+            return Err(InputError(format!(
+                "{}: refusing to merge: edited after the run (its SHA-256 does not match {field} in {SHARD_FILE})",
+                at(name)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that statistics are those of the scenario's Monte Carlo: its
+/// setup fingerprint, epoch count and update interval.
+fn check_against_scenario(dir: &Path, stats: &MonteCarloStats, sc: &Scenario) -> Result<()> {
+    let (setup, profile) = setup_and_profile(sc);
+    let plan = RunPlan::new(
+        &setup,
+        adkit::attitude::AttitudeProfile::q_eci_from_body(&profile, 0.0),
+    )?;
+    let bad = |m: String| -> Result<()> {
+        Err(InputError(format!("{}: refusing to merge: {m}", dir.display())).into())
+    };
+    if stats.fingerprint != plan.fingerprint() {
+        return bad(format!(
+            "scenario.toml does not describe the runs of stats.json (setup fingerprint {}; stats.json has fingerprint = {})",
+            plan.fingerprint(),
+            stats.fingerprint
+        ));
+    }
+    if stats.epochs.len() != plan.n_epochs() {
+        return bad(format!(
+            "stats.json has {} epochs; the scenario implies {}",
+            stats.epochs.len(),
+            plan.n_epochs()
+        ));
+    }
+    if stats.update_interval_s.to_bits() != setup.update_interval_s.to_bits() {
+        return bad(format!(
+            "stats.json has update_interval_s = {}; the scenario implies {}",
+            stats.update_interval_s, setup.update_interval_s
+        ));
+    }
+    Ok(())
+}
+
 fn setup_and_profile(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
     let mut setup = sc.covariance_setup(sc.montecarlo.case);
     setup.duration_s = sc.montecarlo.duration_s;
@@ -197,10 +317,7 @@ pub fn run_command(
     let seed = seed.unwrap_or(sc.montecarlo.seed);
     let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
     let stats = run_stats(sc, runs, seed, shard, quiet)?;
-    let files = vec![
-        OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
-        OutputFile::text("scenario.toml", loaded.document.clone()),
-    ];
+    let files = stats_files(&stats, &loaded.document)?;
     if shard.1 > 1 {
         // A shard: statistics to merge, no summary.
         let dir = out.ok_or_else(|| {
@@ -250,19 +367,38 @@ pub fn merge_command(
     quiet: bool,
 ) -> Result<()> {
     let mut merged: Option<(MonteCarloStats, String)> = None;
+    let mut scenario: Option<Scenario> = None;
     for d in dirs {
         let read = |f: &str| {
             std::fs::read_to_string(d.join(f)).map_err(|e| InputError(format!("{}: cannot read {f}: {e} (is it a shard folder of `adkit montecarlo --shard K/N --out DIR`?)", d.display())))
         };
-        let stats: MonteCarloStats = serde_json::from_str(&read("stats.json")?).map_err(|e| {
+        let stats_text = read("stats.json")?;
+        let stats: MonteCarloStats = serde_json::from_str(&stats_text).map_err(|e| {
             InputError(format!(
                 "{}: stats.json is not Monte Carlo statistics: {e}",
                 d.display()
             ))
         })?;
+        stats.check_layout().map_err(|e| {
+            InputError(format!(
+                "{}: refusing to merge: {e}",
+                d.join("stats.json").display()
+            ))
+        })?;
         let doc = read("scenario.toml")?;
+        verify_digests(d, &stats, &stats_text, &doc, &read(SHARD_FILE)?)?;
+        if scenario.is_none() {
+            let origin = d.join("scenario.toml").display().to_string();
+            let sc = adkit::scenario::load_scenario(&origin, &doc, &[])
+                .context("the shards' scenario")?
+                .scenario;
+            scenario = Some(sc);
+        }
         match &mut merged {
-            None => merged = Some((stats, doc)),
+            None => {
+                check_against_scenario(d, &stats, scenario.as_ref().expect("loaded"))?;
+                merged = Some((stats, doc))
+            }
             Some((m, first_doc)) => {
                 if *first_doc != doc {
                     return Err(InputError(format!(
@@ -272,6 +408,7 @@ pub fn merge_command(
                     ))
                     .into());
                 }
+                check_against_scenario(d, &stats, scenario.as_ref().expect("loaded"))?;
                 m.merge(&stats)
                     .map_err(|e| InputError(format!("{}: refusing to merge: {e}", d.display())))?;
             }
@@ -287,13 +424,8 @@ pub fn merge_command(
         ))
         .into());
     }
-    let sc = adkit::scenario::load_scenario("merged shards' scenario.toml", &doc, &[])
-        .context("the shards' scenario")?
-        .scenario;
-    let files = vec![
-        OutputFile::text("stats.json", serde_json::to_string(&stats)? + "\n"),
-        OutputFile::text("scenario.toml", doc.clone()),
-    ];
+    let sc = scenario.expect("loaded with the first folder");
+    let files = stats_files(&stats, &doc)?;
     finish(&sc, &stats, files, out, json_out, quiet)
 }
 

@@ -671,3 +671,179 @@ fn examples_are_valid_and_the_paper_example_is_the_default() {
         assert!(o.status.success(), "{e}: {}", stderr(&o));
     }
 }
+
+/// Copies a shard folder's three files into `to`.
+fn copy_shard(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for f in ["stats.json", "scenario.toml", "shard.json"] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap();
+    }
+}
+
+#[test]
+fn montecarlo_merge_refuses_tampered_shards() {
+    let d = tempfile::tempdir().unwrap();
+    let base = [
+        "montecarlo",
+        "--runs",
+        "6",
+        "--set",
+        "montecarlo.orbits=1",
+        "--quiet",
+    ];
+    let shard = |spec: &str, name: &str, extra: &[&str]| {
+        let dir = d.path().join(name);
+        let mut a = base.to_vec();
+        a.extend(["--shard", spec, "--out", dir.to_str().unwrap()]);
+        a.extend(extra);
+        let o = adkit(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        dir
+    };
+    let s3: Vec<_> = (0..3)
+        .map(|k| shard(&format!("{k}/3"), &format!("s{k}of3"), &[]))
+        .collect();
+    let s2: Vec<_> = (0..2)
+        .map(|k| shard(&format!("{k}/2"), &format!("s{k}of2"), &[]))
+        .collect();
+    let json = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let put = |p: &Path, v: &serde_json::Value| {
+        std::fs::write(p, serde_json::to_string(v).unwrap() + "\n").unwrap()
+    };
+    let merge = |dirs: &[&Path], expect: &[&str]| {
+        let mut a = vec!["montecarlo", "merge", "--quiet"];
+        a.extend(dirs.iter().map(|p| p.to_str().unwrap()));
+        let o = adkit(&a);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{expect:?}: {e}");
+        assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+        for x in expect {
+            assert!(e.contains(x), "expected {x:?} in: {e}");
+        }
+    };
+    // The untampered sets merge.
+    let ok = |dirs: &[&Path]| {
+        let mut a = vec!["montecarlo", "merge", "--quiet"];
+        a.extend(dirs.iter().map(|p| p.to_str().unwrap()));
+        let o = adkit(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    ok(&[&s3[0], &s3[1], &s3[2]]);
+    ok(&[&s2[1], &s2[0]]);
+    // An incomplete set.
+    merge(&[&s3[0], &s3[2]], &["2 of 3 shards"]);
+    let n = std::sync::atomic::AtomicUsize::new(0);
+    // A copy of `from` with stats.json edited.
+    let tampered = |from: &Path, edit: &dyn Fn(&mut serde_json::Value)| {
+        let to = d.path().join(format!(
+            "t{}",
+            n.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ));
+        copy_shard(from, &to);
+        let mut v = json(&to.join("stats.json"));
+        edit(&mut v);
+        put(&to.join("stats.json"), &v);
+        to
+    };
+    // Shard list [1, 2] of 2 (it looked complete with shard 0... of nothing).
+    let t = tampered(&s2[1], &|v| v["shards"] = serde_json::json!([1, 2]));
+    merge(
+        &[&t],
+        &[
+            t.to_str().unwrap(),
+            "stats.json",
+            "shards = [1, 2]",
+            "not below shard_count 2",
+        ],
+    );
+    // Shard index 5 of 3.
+    let t = tampered(&s3[2], &|v| v["shards"] = serde_json::json!([5]));
+    merge(
+        &[&s3[0], &s3[1], &t],
+        &["shards = [5]", "not below shard_count 3"],
+    );
+    // Run counts edited or zeroed.
+    let t = tampered(&s3[1], &|v| v["runs"] = serde_json::json!(0));
+    merge(&[&s3[0], &t, &s3[2]], &["runs = 0", "hold 2 runs"]);
+    let t = tampered(&s3[1], &|v| {
+        for e in v["epochs"].as_array_mut().unwrap() {
+            e["count"] = serde_json::json!(0);
+            e["updated"] = serde_json::json!(0);
+        }
+    });
+    merge(&[&s3[0], &t, &s3[2]], &["epochs[0].count = 0"]);
+    // Sums edited, or zeroed consistently with the counts: the digest.
+    let t = tampered(&s3[1], &|v| {
+        v["epochs"][0]["post"]["sum"][0] = serde_json::json!("12345");
+    });
+    merge(
+        &[&s3[0], &t, &s3[2]],
+        &[
+            t.join("stats.json").to_str().unwrap(),
+            "edited after the run",
+            "stats_sha256",
+        ],
+    );
+    // The epoch list shortened.
+    let t = tampered(&s3[0], &|v| {
+        v["epochs"].as_array_mut().unwrap().pop();
+    });
+    merge(
+        &[&t, &s3[1], &s3[2]],
+        &["stats.json", "edited after the run"],
+    );
+    // scenario.toml edited in every shard: the prediction would be made
+    // from the edited file.
+    let edited: Vec<_> = s2
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let to = d.path().join(format!("edited{k}"));
+            copy_shard(s, &to);
+            let doc = std::fs::read_to_string(to.join("scenario.toml")).unwrap();
+            let doc = doc.replacen("[gyro]", "[gyro]\n# edited", 1);
+            std::fs::write(to.join("scenario.toml"), doc).unwrap();
+            to
+        })
+        .collect();
+    merge(
+        &[&edited[0], &edited[1]],
+        &[
+            edited[0].join("scenario.toml").to_str().unwrap(),
+            "edited after the run",
+            "scenario_sha256",
+        ],
+    );
+    // A different scenario swapped in with its own digest (same layout): the
+    // setup fingerprint of the statistics does not match it.
+    let other = shard(
+        "0/2",
+        "other",
+        &["--set", "gyro.arw_deg_per_sqrt_s_3sigma=1e-5"],
+    );
+    let swapped = d.path().join("swapped");
+    copy_shard(&s2[0], &swapped);
+    std::fs::copy(other.join("scenario.toml"), swapped.join("scenario.toml")).unwrap();
+    let mut rec = json(&swapped.join("shard.json"));
+    rec["scenario_sha256"] = json(&other.join("shard.json"))["scenario_sha256"].clone();
+    put(&swapped.join("shard.json"), &rec);
+    merge(
+        &[&swapped, &s2[1]],
+        &[
+            swapped.to_str().unwrap(),
+            "scenario.toml does not describe the runs of stats.json",
+            "fingerprint",
+        ],
+    );
+    // shard.json edited, or missing.
+    let t = d.path().join("rec");
+    copy_shard(&s2[0], &t);
+    let mut rec = json(&t.join("shard.json"));
+    rec["runs_total"] = serde_json::json!(7);
+    put(&t.join("shard.json"), &rec);
+    merge(&[&t, &s2[1]], &["shard.json", "runs_total = 7"]);
+    std::fs::remove_file(t.join("shard.json")).unwrap();
+    merge(&[&t, &s2[1]], &["cannot read shard.json"]);
+}

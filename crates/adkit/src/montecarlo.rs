@@ -63,8 +63,8 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 pub use stats::{
-    chi_square_quantile, EpochSummary, MergeError, MonteCarloStats, MonteCarloSummary,
-    NeesCriteria, NeesVerdict, MAX_RUNS,
+    chi_square_quantile, shard_runs, EpochSummary, LayoutError, MergeError, MonteCarloStats,
+    MonteCarloSummary, NeesCriteria, NeesVerdict, MAX_RUNS,
 };
 pub use truth::{GyroSim, TrackerSim};
 
@@ -424,11 +424,7 @@ pub fn run_plan_shard(
             (shard_k, shard_n),
         )
     };
-    let mine = if runs > shard_k {
-        (runs - shard_k).div_ceil(shard_n)
-    } else {
-        0
-    };
+    let mine = shard_runs(runs, shard_k, shard_n);
     let done = AtomicUsize::new(0);
     let stats = (0..mine)
         .into_par_iter()

@@ -192,6 +192,31 @@ pub enum MergeError {
     /// A sum would overflow.
     #[error("fixed-point sum overflow")]
     Overflow,
+    /// A set is not what its own shard layout says.
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+}
+
+/// A field of a set of statistics that contradicts its shard layout
+/// ([`MonteCarloStats::check_layout`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field} = {value}: {reason}")]
+pub struct LayoutError {
+    /// The field, e.g. `shards` or `epochs[3].count`.
+    pub field: String,
+    /// Its value.
+    pub value: String,
+    /// What it should be.
+    pub reason: String,
+}
+
+/// Runs `i < runs_total` with `i mod shard_count = k`.
+pub fn shard_runs(runs_total: u64, k: u64, shard_count: u64) -> u64 {
+    if runs_total > k {
+        (runs_total - k).div_ceil(shard_count)
+    } else {
+        0
+    }
 }
 
 impl MonteCarloStats {
@@ -227,6 +252,123 @@ impl MonteCarloStats {
         }
     }
 
+    /// Checks every field against the shard layout: `shard_count ≥ 1`,
+    /// `runs_total ≤ MAX_RUNS`, `shards` sorted, distinct and below
+    /// `shard_count`, `runs` the number of runs those shards hold, per epoch
+    /// `runs − failures ≤ count ≤ runs` (non-increasing) and `updated ≤
+    /// count`, failures distinct runs of these shards, a positive update
+    /// interval. It cannot tell edited sums from real ones.
+    pub fn check_layout(&self) -> Result<(), LayoutError> {
+        let bad = |field: &str, value: String, reason: String| {
+            Err(LayoutError {
+                field: field.into(),
+                value,
+                reason,
+            })
+        };
+        let n = self.shard_count;
+        if n == 0 {
+            return bad("shard_count", "0".into(), "must be at least 1".into());
+        }
+        if self.runs_total > MAX_RUNS {
+            return bad(
+                "runs_total",
+                self.runs_total.to_string(),
+                format!("at most {MAX_RUNS}"),
+            );
+        }
+        if !(self.update_interval_s.is_finite() && self.update_interval_s > 0.0) {
+            return bad(
+                "update_interval_s",
+                self.update_interval_s.to_string(),
+                "must be a positive number of seconds".into(),
+            );
+        }
+        let shards = format!("{:?}", self.shards);
+        if self.shards.is_empty() {
+            return bad("shards", shards, "must name at least one shard".into());
+        }
+        if let Some(k) = self.shards.iter().find(|k| **k >= n) {
+            return bad(
+                "shards",
+                shards,
+                format!(
+                    "shard {k} is not below shard_count {n} (shards are 0 to {})",
+                    n - 1
+                ),
+            );
+        }
+        if self.shards.windows(2).any(|w| w[0] >= w[1]) {
+            return bad(
+                "shards",
+                shards,
+                "must be sorted with no shard twice".into(),
+            );
+        }
+        let runs: u64 = self
+            .shards
+            .iter()
+            .map(|k| shard_runs(self.runs_total, *k, n))
+            .sum();
+        if self.runs != runs {
+            return bad(
+                "runs",
+                self.runs.to_string(),
+                format!(
+                    "shards {shards} of {n} of {} runs hold {runs} runs",
+                    self.runs_total
+                ),
+            );
+        }
+        let failed = self.failures.len() as u64;
+        if failed > self.runs {
+            return bad(
+                "failures",
+                format!("{failed} entries"),
+                format!("more than the {} runs", self.runs),
+            );
+        }
+        for (i, f) in self.failures.iter().enumerate() {
+            if f.run >= self.runs_total || self.shards.binary_search(&(f.run % n)).is_err() {
+                return bad(
+                    &format!("failures[{i}].run"),
+                    f.run.to_string(),
+                    format!("not a run of shards {shards} of {n}"),
+                );
+            }
+            if i > 0 && self.failures[i - 1].run >= f.run {
+                return bad(
+                    &format!("failures[{i}].run"),
+                    f.run.to_string(),
+                    "failures must be sorted by run with no run twice".into(),
+                );
+            }
+        }
+        let mut prev = self.runs;
+        for (i, e) in self.epochs.iter().enumerate() {
+            if e.count > prev || e.count + failed < self.runs {
+                return bad(
+                    &format!("epochs[{i}].count"),
+                    e.count.to_string(),
+                    format!(
+                        "runs reaching an epoch are between runs - failures ({}) and the \
+                         previous epoch's count ({prev})",
+                        self.runs - failed
+                    ),
+                );
+            }
+            if e.updated > e.count {
+                return bad(
+                    &format!("epochs[{i}].updated"),
+                    e.updated.to_string(),
+                    format!("more than the epoch's count {}", e.count),
+                );
+            }
+            prev = e.count;
+        }
+        Ok(())
+    }
+
     /// Time of epoch `i`, s.
     pub fn epoch_time_s(&self, i: usize) -> f64 {
         (i + 1) as f64 * self.update_interval_s
@@ -252,6 +394,8 @@ impl MonteCarloStats {
     /// simulating the union of the runs at once; when all shards are present
     /// it equals the unsharded statistics exactly. `self` is unchanged on error.
     pub fn merge(&mut self, other: &MonteCarloStats) -> Result<(), MergeError> {
+        self.check_layout()?;
+        other.check_layout()?;
         if self.fingerprint != other.fingerprint {
             return Err(MergeError::Fingerprint(
                 self.fingerprint.clone(),
@@ -521,19 +665,19 @@ mod tests {
 
     #[test]
     fn merge_refuses_mismatches() {
-        let a = MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (0, 2));
+        let a = consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (0, 2)));
         let mut x = a.clone();
-        let b = MonteCarloStats::empty("bb".into(), 1, 10.0, 3, 10, (1, 2));
+        let b = consistent(MonteCarloStats::empty("bb".into(), 1, 10.0, 3, 10, (1, 2)));
         assert!(matches!(x.merge(&b), Err(MergeError::Fingerprint(..))));
-        let b = MonteCarloStats::empty("aa".into(), 2, 10.0, 3, 10, (1, 2));
+        let b = consistent(MonteCarloStats::empty("aa".into(), 2, 10.0, 3, 10, (1, 2)));
         assert!(matches!(x.merge(&b), Err(MergeError::Seed(..))));
-        let b = MonteCarloStats::empty("aa".into(), 1, 10.0, 4, 10, (1, 2));
+        let b = consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 4, 10, (1, 2)));
         assert!(matches!(x.merge(&b), Err(MergeError::EpochGrid)));
-        let b = MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (1, 3));
+        let b = consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (1, 3)));
         assert!(matches!(x.merge(&b), Err(MergeError::ShardLayout)));
         assert!(matches!(x.merge(&a), Err(MergeError::Overlap(0))));
         assert_eq!(x, a);
-        let b = MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (1, 2));
+        let b = consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (1, 2)));
         x.merge(&b).unwrap();
         assert_eq!((x.shard_count, x.shards.clone()), (1, vec![0]));
         let mut big = a.clone();
@@ -541,5 +685,83 @@ mod tests {
         let mut b2 = b.clone();
         b2.epochs[0].post.nees = Fixed(1);
         assert!(matches!(big.merge(&b2), Err(MergeError::Overflow)));
+    }
+
+    /// `s` with the runs its layout implies, each reaching every epoch.
+    fn consistent(mut s: MonteCarloStats) -> MonteCarloStats {
+        s.runs = shard_runs(s.runs_total, s.shards[0], s.shard_count);
+        for e in &mut s.epochs {
+            e.count = s.runs;
+            e.updated = s.runs;
+        }
+        s
+    }
+
+    /// Shard `k` of `n` of 10 runs, each run reaching all 3 epochs.
+    fn shard(k: u64, n: u64) -> MonteCarloStats {
+        consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (k, n)))
+    }
+
+    #[test]
+    fn layout_check_refuses_tampered_fields() {
+        assert_eq!((shard_runs(10, 0, 3), shard_runs(10, 2, 3)), (4, 3));
+        assert_eq!(shard_runs(2, 3, 4), 0);
+        for (k, n) in [(0, 1), (0, 3), (2, 3)] {
+            shard(k, n).check_layout().unwrap();
+        }
+        let field = |s: &MonteCarloStats| s.check_layout().unwrap_err().field;
+        // [1, 2] of 2: claims to be complete.
+        let mut s = shard(1, 2);
+        s.shards = vec![1, 2];
+        assert_eq!(field(&s), "shards");
+        let mut t = shard(0, 2);
+        assert!(matches!(t.merge(&s), Err(MergeError::Layout(_))));
+        // Index 5 of 3.
+        let mut s = shard(2, 3);
+        s.shards = vec![5];
+        assert!(s
+            .check_layout()
+            .unwrap_err()
+            .reason
+            .contains("not below shard_count 3"));
+        // Shard listed twice, none at all, zero shard count.
+        let mut s = shard(0, 3);
+        s.shards = vec![0, 0];
+        assert_eq!(field(&s), "shards");
+        s.shards.clear();
+        assert_eq!(field(&s), "shards");
+        let mut s = shard(0, 1);
+        s.shard_count = 0;
+        assert_eq!(field(&s), "shard_count");
+        // Runs, counts and updates edited or zeroed.
+        let mut s = shard(1, 3);
+        s.runs = 0;
+        assert_eq!(field(&s), "runs");
+        let mut s = shard(1, 3);
+        s.epochs[1].count = 0;
+        assert_eq!(field(&s), "epochs[1].count");
+        let mut s = shard(1, 3);
+        s.epochs[2].count += 1;
+        assert_eq!(field(&s), "epochs[2].count");
+        let mut s = shard(1, 3);
+        s.epochs[0].updated = 99;
+        assert_eq!(field(&s), "epochs[0].updated");
+        // A failure of another shard's run; failures explain lower counts.
+        let mut s = shard(1, 3);
+        s.failures.push(RunFailure {
+            run: 3,
+            t_s: 15.0,
+            error: "x".into(),
+        });
+        assert_eq!(field(&s), "failures[0].run");
+        s.failures[0].run = 4;
+        for e in &mut s.epochs[1..] {
+            e.count -= 1;
+            e.updated -= 1;
+        }
+        s.check_layout().unwrap();
+        let mut s = shard(0, 1);
+        s.update_interval_s = 0.0;
+        assert_eq!(field(&s), "update_interval_s");
     }
 }
