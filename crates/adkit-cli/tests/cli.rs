@@ -1212,8 +1212,12 @@ fn scenario_names_that_would_leave_the_output_folder_are_refused() {
     ]);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
+    // Refused at validation, naming the --set and the allowed set (the
+    // writer's own plain-file-name check is a second line of defence,
+    // tested in io.rs).
     assert!(
-        e.contains("covariance_../x.csv") && e.contains("not a plain file name"),
+        e.contains("--set covariance.cases.0.name=\"../x\"")
+            && e.contains("names become file names"),
         "{e}"
     );
     assert_eq!(names(d.path()), Vec::<String>::new(), "nothing written");
