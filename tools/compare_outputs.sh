@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# Runs a fixed set of adkit commands and compares their outputs byte for
+# byte with a baseline folder made the same way.
+#
+#   tools/compare_outputs.sh --record BASELINE_DIR [ADKIT_BIN]   # make a baseline
+#   tools/compare_outputs.sh BASELINE_DIR [ADKIT_BIN] [OUT_DIR]  # compare
+#
+# ADKIT_BIN defaults to $CARGO_TARGET_DIR/release/adkit (or target/release/adkit);
+# build it first with `cargo build --release -p adkit-cli`. OUT_DIR defaults
+# to a fresh temporary folder. Each command's stdout, stderr and exit code are
+# saved (NAME.out, NAME.err, NAME.rc), and `--out` folders are kept whole
+# (NAME.d/); all of them are compared.
+# Exit status: 0 when every output is identical, 1 on any difference, 2 on
+# a usage error.
+set -u
+
+record=0
+if [ "${1:-}" = "--record" ]; then
+    record=1
+    shift
+fi
+if [ $# -lt 1 ] || [ $# -gt 3 ]; then
+    sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2
+    exit 2
+fi
+baseline=$1
+bin=${2:-${CARGO_TARGET_DIR:-target}/release/adkit}
+if [ ! -x "$bin" ]; then
+    echo "compare_outputs: no adkit binary at $bin (cargo build --release -p adkit-cli)" >&2
+    exit 2
+fi
+bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
+
+if [ $record = 1 ]; then
+    out=$baseline
+    if [ -e "$out" ] && [ -n "$(ls -A "$out")" ]; then
+        echo "compare_outputs: $out exists and is not empty; remove it first" >&2
+        exit 2
+    fi
+else
+    if [ ! -d "$baseline" ]; then
+        echo "compare_outputs: no baseline folder $baseline (make one with --record)" >&2
+        exit 2
+    fi
+    out=${3:-$(mktemp -d "${TMPDIR:-/tmp}/adkit-compare.XXXXXX")}
+    rm -rf "$out"
+fi
+mkdir -p "$out"
+
+# name | arguments (the --out folder, when any, is NAME.d inside the output folder)
+run() {
+    local name=$1
+    shift
+    local args=()
+    for a in "$@"; do
+        args+=("${a//@OUT@/$out/$name.d}")
+    done
+    "$bin" "${args[@]}" >"$out/$name.out" 2>"$out/$name.err"
+    echo $? >"$out/$name.rc"
+}
+
+run keepout_json keepout --json
+run covariance_json covariance --json
+run keepout_out keepout --out @OUT@
+run covariance_out covariance --out @OUT@
+run mission_json mission --json
+run montecarlo_json montecarlo --runs 5 --json
+run placement_json placement --json
+run keepout_dated_json keepout --start 2026-01-01T00:00:00 --end 2026-01-15T00:00:00 --json
+
+# stdout, stderr, exit codes and --out folders are all compared.
+if [ $record = 1 ]; then
+    echo "compare_outputs: baseline written to $out"
+    exit 0
+fi
+status=0
+for f in "$baseline"/*.out "$baseline"/*.err "$baseline"/*.rc "$baseline"/*.d; do
+    name=$(basename "$f")
+    if [ -d "$f" ]; then
+        if diff -r -q "$f" "$out/$name" >/dev/null 2>&1; then
+            echo "identical: $name/"
+        else
+            echo "DIFFERENT: $name/"
+            diff -r -q "$f" "$out/$name" | sed 's/^/    /'
+            status=1
+        fi
+    elif cmp -s "$f" "$out/$name"; then
+        echo "identical: $name"
+    else
+        echo "DIFFERENT: $name"
+        cmp "$f" "$out/$name" 2>&1 | sed 's/^/    /'
+        status=1
+    fi
+done
+if [ $status = 0 ]; then
+    echo "compare_outputs: all outputs byte-identical ($out)"
+else
+    echo "compare_outputs: outputs differ ($out)"
+fi
+exit $status
