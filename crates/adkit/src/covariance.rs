@@ -46,7 +46,7 @@ use std::collections::HashMap;
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-use crate::keepout::Interval;
+use crate::interval::{self, Interval};
 use crate::sensors::{GyroModel, TrackerNoise};
 use discrete::{process_noise, transition};
 
@@ -94,12 +94,13 @@ struct OutageIndex(Vec<Interval>);
 
 impl OutageIndex {
     fn new(outages: &[Interval]) -> Self {
-        Self(crate::keepout::intervals::union(outages.to_vec()))
+        Self(interval::union(outages.to_vec()))
     }
-    /// True when `t_s` is outside every outage `[start, end)`.
+    /// True when no outage contains `t_s` (outages are half-open, see
+    /// [`crate::interval`]).
     fn valid_at(&self, t_s: f64) -> bool {
         let k = self.0.partition_point(|o| o.start_s <= t_s);
-        k == 0 || t_s >= self.0[k - 1].end_s
+        k == 0 || !self.0[k - 1].contains(t_s)
     }
 }
 
@@ -816,7 +817,7 @@ pub fn analyse_scenario(
         .into_par_iter()
         .map(|i| {
             let setup = sc.covariance_setup(i);
-            let outages = crate::keepout::intervals::union(
+            let outages = interval::union(
                 setup
                     .channels
                     .iter()

@@ -16,7 +16,6 @@
 //! assert!(c.min_sun.angle_rad.to_degrees() < 30.0);
 //! ```
 
-pub mod intervals;
 pub mod placement;
 pub mod timeline;
 
@@ -26,8 +25,10 @@ use rayon::prelude::*;
 use crate::attitude::{dcm_eci_from_lvlh, LvlhHold};
 use crate::constants::EARTH_RADIUS_KM;
 use crate::ephem::{BodyDirection, SunMoonSource};
+use crate::interval;
+/// Re-exported: keep-out records ([`Violation`], timelines) hold intervals.
+pub use crate::interval::Interval;
 use crate::scenario::Scenario;
-pub use intervals::Interval;
 
 /// A star tracker's mounting and keep-out angles.
 #[derive(Debug, Clone, PartialEq)]
@@ -421,7 +422,7 @@ fn finish_tracker(
         );
     }
     violations.sort_by(|a, b| a.interval.start_s.total_cmp(&b.interval.start_s));
-    let blocked = intervals::union(violations.iter().map(|v| v.interval).collect());
+    let blocked = interval::union(violations.iter().map(|v| v.interval).collect());
     let blocked_s: f64 = blocked.iter().map(Interval::duration_s).sum();
     let duration = times.last().copied().unwrap_or(0.0) - times[0];
     let availability = if duration > 0.0 {

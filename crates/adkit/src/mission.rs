@@ -4,7 +4,7 @@
 
 use crate::covariance::{self, CaseResult, CovarianceError};
 use crate::ephem::almanac::AlmanacSunMoon;
-use crate::keepout::intervals::{self, Interval};
+use crate::interval::{self, Interval};
 use crate::keepout::timeline::{timeline, DatedScene, OutageStats, Timeline};
 use crate::keepout::Body;
 use crate::orbit::{OrbitError, Trajectory};
@@ -222,13 +222,7 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
         .collect();
     match sc.covariance.measurement {
         crate::scenario::MeasurementMode::Fused => {
-            let all = per_tracker
-                .iter()
-                .skip(1)
-                .fold(per_tracker[0].clone(), |acc, o| {
-                    intervals::intersection(acc, o.clone())
-                });
-            setup.channels[0].outages = all;
+            setup.channels[0].outages = interval::intersect_all(&per_tracker);
         }
         crate::scenario::MeasurementMode::PerTracker => {
             for (c, o) in setup.channels.iter_mut().zip(per_tracker) {
@@ -236,7 +230,7 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
             }
         }
     }
-    let outages = intervals::union(
+    let outages = interval::union(
         setup
             .channels
             .iter()

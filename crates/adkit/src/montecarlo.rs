@@ -58,7 +58,7 @@ use crate::filter::{
     renormalise_product, rotation_step, small_angle_vector, small_rotation, Filter, FilterConfig,
     FilterError, UpdateReport, MAX_CHANNELS,
 };
-use crate::keepout::Interval;
+use crate::interval::{self, Interval};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -220,7 +220,7 @@ impl RunPlan {
         let outages = setup
             .channels
             .iter()
-            .map(|c| crate::keepout::intervals::union(c.outages.clone()))
+            .map(|c| interval::union(c.outages.clone()))
             .collect();
         let fingerprint = format!(
             "{:016x}",
@@ -321,7 +321,7 @@ impl RunPlan {
                     while cursor[k] < out.len() && out[cursor[k]].end_s <= t {
                         cursor[k] += 1;
                     }
-                    if cursor[k] < out.len() && out[cursor[k]].start_s <= t {
+                    if cursor[k] < out.len() && out[cursor[k]].contains(t) {
                         continue;
                     }
                     let Some(tr) = &trackers[k] else { continue };

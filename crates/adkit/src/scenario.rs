@@ -24,7 +24,7 @@ use nalgebra::Matrix3;
 use crate::attitude::EulerOffsets;
 use crate::covariance::{Channel, CovarianceSetup, PartialWindowPolicy};
 use crate::ephem::SeasonalSun;
-use crate::keepout::Interval;
+use crate::interval::Interval;
 use crate::keepout::TrackerGeometry;
 use crate::orbit::CircularOrbit;
 use crate::sensors::{GyroModel, TrackerNoise};
@@ -323,9 +323,7 @@ impl Scenario {
                 }
             }
         }
-        out.into_iter()
-            .map(crate::keepout::intervals::union)
-            .collect()
+        out.into_iter().map(crate::interval::union).collect()
     }
 
     /// The covariance engine's setup for case `case`.
@@ -335,9 +333,7 @@ impl Scenario {
         let channels = match cs.measurement {
             MeasurementMode::Fused => {
                 // The assembly is blind only when every tracker is.
-                let all = outages.iter().skip(1).fold(outages[0].clone(), |acc, o| {
-                    crate::keepout::intervals::intersection(acc, o.clone())
-                });
+                let all = crate::interval::intersect_all(&outages);
                 vec![Channel {
                     name: "fused".into(),
                     dcm_body_from_sensor: Matrix3::identity(),

@@ -9,9 +9,10 @@
 
 use nalgebra::{Rotation3, Unit};
 
-use super::{intervals, Angles, Body, Interval, TrackerGeometry};
+use super::{Angles, Body, TrackerGeometry};
 use crate::attitude::dcm_eci_from_lvlh;
 use crate::ephem::{BodyDirection, SunMoonSource, MOON_RADIUS_KM};
+use crate::interval::{self, Interval};
 use crate::keepout::Snapshot;
 use crate::orbit::{OrbitError, Trajectory};
 
@@ -182,7 +183,7 @@ pub fn timeline(
             }
             by_body.push((*body, std::mem::take(&mut done[ti][bi])));
         }
-        let blind = intervals::union(
+        let blind = interval::union(
             by_body
                 .iter()
                 .flat_map(|(_, v)| v.iter().copied())
@@ -194,18 +195,14 @@ pub fn timeline(
             blind,
         });
     }
-    let all = |pick: &dyn Fn(&TrackerTimeline) -> Vec<Interval>| -> Vec<Interval> {
-        out.iter()
-            .skip(1)
-            .fold(out.first().map(pick).unwrap_or_default(), |acc, t| {
-                intervals::intersection(acc, pick(t))
-            })
-    };
-    let all_blind = all(&|t| t.blind.clone());
+    let all_blind = interval::intersect_all(&out.iter().map(|t| &t.blind[..]).collect::<Vec<_>>());
     let all_blind_by_body = bodies
         .iter()
         .enumerate()
-        .map(|(bi, b)| (*b, all(&|t: &TrackerTimeline| t.by_body[bi].1.clone())))
+        .map(|(bi, b)| {
+            let sets: Vec<&[Interval]> = out.iter().map(|t| &t.by_body[bi].1[..]).collect();
+            (*b, interval::intersect_all(&sets))
+        })
         .collect();
     Ok(Timeline {
         duration_s,

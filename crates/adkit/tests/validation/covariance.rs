@@ -1,7 +1,7 @@
 //! Covariance analysis against closed forms and second algorithms.
 
 use adkit::covariance::{run, Channel, CovarianceSetup, PartialWindowPolicy, Source};
-use adkit::keepout::Interval;
+use adkit::interval::Interval;
 use adkit::sensors::{GyroModel, TrackerNoise};
 use adkit::units::*;
 use nalgebra::{DMatrix, Matrix3, Vector3};

@@ -4,7 +4,7 @@
 use adkit::attitude::{AttitudeProfile, EulerOffsets, LvlhHold};
 use adkit::covariance::{self, Channel, CovarianceSetup, PartialWindowPolicy};
 use adkit::filter::{rotation_step, Filter, FilterConfig};
-use adkit::keepout::Interval;
+use adkit::interval::Interval;
 use adkit::montecarlo::{RunOutcome, RunPlan};
 use adkit::units::*;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -56,7 +56,7 @@ fn two_tracker_setup(policy: PartialWindowPolicy) -> (CovarianceSetup, LvlhHold)
 }
 
 fn in_outage(outages: &[Interval], t: f64) -> bool {
-    outages.iter().any(|o| o.start_s <= t && t < o.end_s)
+    outages.iter().any(|o| o.contains(t))
 }
 
 #[test]

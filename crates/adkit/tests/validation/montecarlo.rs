@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use adkit::attitude::{AttitudeProfile, EulerOffsets, LvlhHold};
 use adkit::covariance::{self, CovarianceSetup};
-use adkit::keepout::Interval;
+use adkit::interval::Interval;
 use adkit::montecarlo::{
     self, chi_square_quantile, GyroSim, MonteCarloStats, NeesCriteria, NeesVerdict, RunOutcome,
     RunPlan,
