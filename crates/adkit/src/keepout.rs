@@ -16,6 +16,7 @@
 //! assert!(c.min_sun.angle_rad.to_degrees() < 30.0);
 //! ```
 
+pub mod events;
 pub mod placement;
 pub mod timeline;
 
@@ -29,6 +30,7 @@ use crate::interval;
 /// Re-exported: keep-out records ([`Violation`], timelines) hold intervals.
 pub use crate::interval::Interval;
 use crate::scenario::Scenario;
+pub use events::sign_intervals;
 
 /// A star tracker's mounting and keep-out angles.
 #[derive(Debug, Clone, PartialEq)]
@@ -291,20 +293,6 @@ fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64,
     (t, f(t))
 }
 
-/// Bisection for the sign change of `f` in `[a, b]` (`f(a)` and `f(b)` of opposite sign).
-fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f64 {
-    let fa_neg = f(a) < 0.0;
-    while b - a > tol {
-        let m = 0.5 * (a + b);
-        if (f(m) < 0.0) == fa_neg {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
-    0.5 * (a + b)
-}
-
 fn latitude(snap: &Snapshot) -> f64 {
     (snap.r_eci_km.z / snap.r_eci_km.norm()).asin()
 }
@@ -447,35 +435,6 @@ fn finish_tracker(
         violations,
         availability,
     }
-}
-
-/// The intervals where the sampled `margins` are negative, with edges refined
-/// on the exact `margin(t)` by bisection. Intervals open at either end of the
-/// scan are clipped to it.
-pub fn sign_intervals(
-    margins: &[f64],
-    times: &[f64],
-    margin: impl Fn(f64) -> f64,
-    tol_s: f64,
-) -> Vec<Interval> {
-    let mut out = Vec::new();
-    if margins.is_empty() {
-        return out;
-    }
-    let mut start = (margins[0] < 0.0).then_some(times[0]);
-    for i in 1..margins.len() {
-        let (m0, m1) = (margins[i - 1], margins[i]);
-        if m0 >= 0.0 && m1 < 0.0 {
-            start = Some(bisect(&margin, times[i - 1], times[i], tol_s));
-        } else if m0 < 0.0 && m1 >= 0.0 {
-            let end = bisect(&margin, times[i - 1], times[i], tol_s);
-            out.push(Interval::new(start.take().unwrap_or(times[0]), end));
-        }
-    }
-    if let Some(st) = start {
-        out.push(Interval::new(st, times[margins.len() - 1]));
-    }
-    out
 }
 
 /// One (tracker, attitude case, season) result of a scenario study.

@@ -5,10 +5,12 @@
 //!
 //! Intervals come from event finding: sampling at the scan step, then
 //! bisection of the signed margin on the exact geometry to a tolerance
-//! (1 ms), so they agree with dense sampling far below 0.1 s.
+//! (1 ms), so they agree with dense sampling far below 0.1 s. The finder
+//! is [`super::events`], the same one the keep-out scan uses.
 
 use nalgebra::{Rotation3, Unit};
 
+use super::events::NegativeIntervals;
 use super::{Angles, Body, TrackerGeometry};
 use crate::attitude::dcm_eci_from_lvlh;
 use crate::ephem::{BodyDirection, SunMoonSource, MOON_RADIUS_KM};
@@ -129,12 +131,10 @@ pub fn timeline(
 ) -> Result<Timeline, OrbitError> {
     let n = (duration_s / step_s).ceil() as usize + 1;
     let bodies = [Body::Sun, Body::EarthLimb, Body::Moon];
-    // Per tracker, per body: the open interval start, and the finished intervals.
-    let mut open: Vec<[Option<f64>; 3]> = vec![[None; 3]; trackers.len()];
-    let mut done: Vec<[Vec<Interval>; 3]> = (0..trackers.len())
-        .map(|_| [Vec::new(), Vec::new(), Vec::new()])
+    // Per tracker, per body: the event finder.
+    let mut finders: Vec<[NegativeIntervals; 3]> = (0..trackers.len())
+        .map(|_| std::array::from_fn(|_| NegativeIntervals::new(tolerance_s)))
         .collect();
-    let mut prev: Vec<[Option<f64>; 3]> = vec![[None; 3]; trackers.len()];
     let margin_at = |tr: &TrackerGeometry, body: Body, t: f64| -> f64 {
         scene
             .snapshot(t)
@@ -142,7 +142,6 @@ pub fn timeline(
             .and_then(|s| Angles::at(tr, &s, atmosphere_km).margin(tr, body))
             .unwrap_or(f64::NAN)
     };
-    let mut t_prev = 0.0;
     for k in 0..n {
         let t = (k as f64 * step_s).min(duration_s);
         let snap = scene.snapshot(t)?;
@@ -152,37 +151,17 @@ pub fn timeline(
                 let Some(m) = a.margin(tr, *body) else {
                     continue;
                 };
-                match prev[ti][bi] {
-                    None if m < 0.0 => open[ti][bi] = Some(t),
-                    Some(p) if p >= 0.0 && m < 0.0 => {
-                        open[ti][bi] = Some(super::bisect(
-                            &|x| margin_at(tr, *body, x),
-                            t_prev,
-                            t,
-                            tolerance_s,
-                        ));
-                    }
-                    Some(p) if p < 0.0 && m >= 0.0 => {
-                        let end =
-                            super::bisect(&|x| margin_at(tr, *body, x), t_prev, t, tolerance_s);
-                        done[ti][bi].push(Interval::new(open[ti][bi].take().unwrap_or(0.0), end));
-                    }
-                    _ => {}
-                }
-                prev[ti][bi] = Some(m);
+                finders[ti][bi].push(t, m, &|x| margin_at(tr, *body, x));
             }
         }
-        t_prev = t;
     }
     let mut out = Vec::new();
-    for (ti, tr) in trackers.iter().enumerate() {
-        let mut by_body = Vec::new();
-        for (bi, body) in bodies.iter().enumerate() {
-            if let Some(s) = open[ti][bi] {
-                done[ti][bi].push(Interval::new(s, duration_s));
-            }
-            by_body.push((*body, std::mem::take(&mut done[ti][bi])));
-        }
+    for (tr, finders) in trackers.iter().zip(finders) {
+        let by_body: Vec<(Body, Vec<Interval>)> = bodies
+            .iter()
+            .zip(finders)
+            .map(|(body, f)| (*body, f.finish(duration_s)))
+            .collect();
         let blind = interval::union(
             by_body
                 .iter()
