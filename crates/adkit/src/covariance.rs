@@ -442,13 +442,6 @@ fn diag6(m: &DMatrix<f64>) -> [f64; 6] {
     std::array::from_fn(|i| m[(i, i)])
 }
 
-/// The window maps met so far, cached by sample pattern: the filter's and
-/// the truth's, parallel.
-struct Schedule {
-    maps: Vec<WindowMap>,
-    truth_maps: Vec<WindowMap>,
-}
-
 /// The usual bound on the update epochs kept per case (about 200 MB).
 pub const MAX_STORED_EPOCHS: usize = 1_000_000;
 
@@ -464,7 +457,9 @@ pub fn epoch_stride(n_windows: usize, n_peak: usize, max_stored: usize) -> usize
     before.div_ceil(room).max(1)
 }
 
-/// Runs one covariance case.
+/// Runs one covariance case: the filter's covariance and gains window by
+/// window, with the truth passes (the total and each budget source) stepped
+/// in lockstep, so no gain is stored.
 pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError> {
     let t_up = setup.update_interval_s;
     if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up {
@@ -474,6 +469,56 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
         )));
     }
     let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
+    let (filter, truth) = models(setup);
+    let mut p = filter_initial_covariance(setup);
+    let (mut passes, budget_sources) = truth_passes(setup, &truth);
+    let mut sched = Schedule::new(setup);
+    let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
+    let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
+    let mut epochs = Vec::with_capacity(n_windows.min(setup.max_stored_epochs + n_peak));
+    for w in 0..n_windows {
+        let t0 = w as f64 * t_up;
+        let idx = sched.window(&filter, &truth, setup, t0);
+        let (prior, gain) = filter_step(&sched.maps[idx], &mut p, t0 + t_up)?;
+        let (true_prior, true_post) = truth_step(
+            &mut passes,
+            &sched.truth_maps[idx],
+            gain.as_ref(),
+            t0 + t_up,
+        )?;
+        if w % stride == 0 || w + n_peak >= n_windows {
+            epochs.push(EpochVariances {
+                t_s: t0 + t_up,
+                updated: gain.is_some(),
+                filter_prior: prior,
+                filter_post: diag6(&p),
+                true_prior,
+                true_post,
+            });
+        }
+    }
+
+    let mut passes = passes.into_iter();
+    let final_true = passes.next().map(|t| t.z).unwrap_or_default();
+    let budget = budget_sources
+        .into_iter()
+        .zip(passes)
+        .map(|(src, t)| (src, diag6(&t.z)))
+        .collect();
+    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
+    Ok(CovarianceResult {
+        epochs,
+        budget,
+        final_filter_covariance: p,
+        final_true_covariance: final_true,
+        peak_window_start_s,
+    })
+}
+
+/// The filter's error model (6 states) and the truth's (those six, each
+/// channel's tracker bias when the truth has it, and the gyro
+/// scale/misalignment block when the gyro has truth-only errors).
+fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     let nch = setup.channels.len();
     let g = &setup.gyro;
     let filter = LinearModel {
@@ -505,46 +550,83 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
         arw: filter.arw,
         rrw: filter.rrw,
     };
+    (filter, truth)
+}
 
-    // Initial covariances.
-    let var_att = setup.initial_attitude_sigma_rad.powi(2);
-    let var_bias = g.initial_bias_sigma_rad_per_s.powi(2);
+/// Initial attitude and gyro-bias variances, rad² and (rad/s)².
+fn initial_variances(setup: &CovarianceSetup) -> (f64, f64) {
+    (
+        setup.initial_attitude_sigma_rad.powi(2),
+        setup.gyro.initial_bias_sigma_rad_per_s.powi(2),
+    )
+}
+
+/// The filter's initial covariance (6×6, diagonal).
+fn filter_initial_covariance(setup: &CovarianceSetup) -> DMatrix<f64> {
+    let (var_att, var_bias) = initial_variances(setup);
     let mut p = DMatrix::<f64>::zeros(6, 6);
     for i in 0..3 {
         p[(i, i)] = var_att;
         p[(i + 3, i + 3)] = var_bias;
     }
-    let initial_blocks = |src: Source| -> DMatrix<f64> {
-        let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
-        match src {
-            Source::InitialAttitude => (0..3).for_each(|i| z[(i, i)] = var_att),
-            Source::InitialBias => (3..6).for_each(|i| z[(i, i)] = var_bias),
-            Source::TrackerBias => {
-                for (c, col) in truth.bias_cols.iter().enumerate() {
-                    if let Some(b) = col {
-                        (0..3).for_each(|i| {
-                            z[(b + i, b + i)] = setup.channels[c].noise.bias_rad.powi(2)
-                        });
-                    }
-                }
-            }
-            Source::ScaleFactor => {
-                if let Some(o) = truth.gyro_cols {
-                    (0..3).for_each(|i| z[(o + i, o + i)] = g.scale_factor_sigma.powi(2));
-                }
-            }
-            Source::Misalignment => {
-                if let Some(o) = truth.gyro_cols {
-                    (3..9).for_each(|i| z[(o + i, o + i)] = g.misalignment_sigma_rad.powi(2));
-                }
-            }
-            _ => {}
-        }
-        z
-    };
+    p
+}
 
-    // The truth passes, stepped in lockstep with the filter so that no gain
-    // is stored: the total first, then each budget source alone.
+/// The truth's initial covariance from source `src` alone (zero for the
+/// noise sources).
+fn initial_block(setup: &CovarianceSetup, truth: &LinearModel, src: Source) -> DMatrix<f64> {
+    let (var_att, var_bias) = initial_variances(setup);
+    let g = &setup.gyro;
+    let mut z = DMatrix::<f64>::zeros(truth.nx, truth.nx);
+    match src {
+        Source::InitialAttitude => (0..3).for_each(|i| z[(i, i)] = var_att),
+        Source::InitialBias => (3..6).for_each(|i| z[(i, i)] = var_bias),
+        Source::TrackerBias => {
+            for (c, col) in truth.bias_cols.iter().enumerate() {
+                if let Some(b) = col {
+                    (0..3)
+                        .for_each(|i| z[(b + i, b + i)] = setup.channels[c].noise.bias_rad.powi(2));
+                }
+            }
+        }
+        Source::ScaleFactor => {
+            if let Some(o) = truth.gyro_cols {
+                (0..3).for_each(|i| z[(o + i, o + i)] = g.scale_factor_sigma.powi(2));
+            }
+        }
+        Source::Misalignment => {
+            if let Some(o) = truth.gyro_cols {
+                (3..9).for_each(|i| z[(o + i, o + i)] = g.misalignment_sigma_rad.powi(2));
+            }
+        }
+        _ => {}
+    }
+    z
+}
+
+/// Whether source `src` contributes anything in this setup.
+fn source_present(setup: &CovarianceSetup, src: Source) -> bool {
+    let (var_att, var_bias) = initial_variances(setup);
+    let g = &setup.gyro;
+    match src {
+        Source::TrackerBias => {
+            setup.truth_has_tracker_bias && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
+        }
+        Source::ScaleFactor => g.scale_factor_sigma > 0.0,
+        Source::Misalignment => g.misalignment_sigma_rad > 0.0,
+        Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
+        Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
+        Source::TrackerNoise => true,
+        Source::InitialAttitude => var_att > 0.0,
+        Source::InitialBias => var_bias > 0.0,
+    }
+}
+
+/// The truth passes, stepped in lockstep with the filter: the total first,
+/// then (with the budget) each present source alone, with the sources in
+/// the order of their passes after the first.
+fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>, Vec<Source>) {
+    let nx_t = truth.nx;
     let total_init = {
         let mut z = DMatrix::<f64>::zeros(nx_t, nx_t);
         for s in [
@@ -554,163 +636,180 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
             Source::ScaleFactor,
             Source::Misalignment,
         ] {
-            z += initial_blocks(s);
+            z += initial_block(setup, truth, s);
         }
         z
     };
-    let max_n = nx_t + 3 * nch;
+    let max_n = nx_t + 3 * setup.channels.len();
     let mut passes = vec![TruthPass::new(total_init, None, max_n)];
     let mut budget_sources = Vec::new();
     for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
-        let present = match src {
-            Source::TrackerBias => {
-                setup.truth_has_tracker_bias
-                    && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
-            }
-            Source::ScaleFactor => g.scale_factor_sigma > 0.0,
-            Source::Misalignment => g.misalignment_sigma_rad > 0.0,
-            Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
-            Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
-            Source::TrackerNoise => true,
-            Source::InitialAttitude => var_att > 0.0,
-            Source::InitialBias => var_bias > 0.0,
-        };
-        if !present {
+        if !source_present(setup, src) {
             continue;
         }
         let noise = NOISE_SOURCES.iter().position(|s| *s == src);
         let init = if noise.is_some() {
             DMatrix::zeros(nx_t, nx_t)
         } else {
-            initial_blocks(src)
+            initial_block(setup, truth, src)
         };
         passes.push(TruthPass::new(init, Some(noise), max_n));
         budget_sources.push(src);
     }
+    (passes, budget_sources)
+}
 
-    // Window maps are cached by sample pattern.
-    let mut cache: HashMap<Vec<Vec<u32>>, usize> = HashMap::new();
-    let mut sched = Schedule {
-        maps: Vec::new(),
-        truth_maps: Vec::new(),
-    };
-    let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
-    let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
-    let mut epochs = Vec::with_capacity(n_windows.min(setup.max_stored_epochs + n_peak));
-    let mut samples: Vec<Vec<f64>> = vec![Vec::new(); nch];
-    let mut key: Vec<Vec<u32>> = vec![Vec::new(); nch];
-    let outage_index: Vec<OutageIndex> = setup
-        .channels
-        .iter()
-        .map(|c| OutageIndex::new(&c.outages))
-        .collect();
-    for w in 0..n_windows {
-        let t0 = w as f64 * t_up;
+/// The window schedule: which tracker samples each window has (outside the
+/// outages, and under the partial-window policy), and the window maps met
+/// so far, cached by sample pattern: the filter's and the truth's, parallel.
+struct Schedule {
+    maps: Vec<WindowMap>,
+    truth_maps: Vec<WindowMap>,
+    cache: HashMap<Vec<Vec<u32>>, usize>,
+    outage_index: Vec<OutageIndex>,
+    /// This window's sample times per channel, and their indices in the
+    /// window (the cache key).
+    samples: Vec<Vec<f64>>,
+    key: Vec<Vec<u32>>,
+}
+
+impl Schedule {
+    fn new(setup: &CovarianceSetup) -> Self {
+        let nch = setup.channels.len();
+        Self {
+            maps: Vec::new(),
+            truth_maps: Vec::new(),
+            cache: HashMap::new(),
+            outage_index: setup
+                .channels
+                .iter()
+                .map(|c| OutageIndex::new(&c.outages))
+                .collect(),
+            samples: vec![Vec::new(); nch],
+            key: vec![Vec::new(); nch],
+        }
+    }
+
+    /// The map index of the window starting at `t0`, building its maps the
+    /// first time its sample pattern is met.
+    fn window(
+        &mut self,
+        filter: &LinearModel,
+        truth: &LinearModel,
+        setup: &CovarianceSetup,
+        t0: f64,
+    ) -> usize {
+        self.sample_pattern(setup, t0);
+        if let Some(&i) = self.cache.get(&self.key) {
+            return i;
+        }
+        let t_up = setup.update_interval_s;
+        let i = self.maps.len();
+        self.maps.push(build_window(
+            filter,
+            &setup.channels,
+            &self.samples,
+            t0,
+            t_up,
+        ));
+        self.truth_maps.push(build_window(
+            truth,
+            &setup.channels,
+            &self.samples,
+            t0,
+            t_up,
+        ));
+        self.cache.insert(self.key.clone(), i);
+        i
+    }
+
+    /// Fills `samples` and `key` for the window starting at `t0`.
+    fn sample_pattern(&mut self, setup: &CovarianceSetup, t0: f64) {
+        let t_up = setup.update_interval_s;
         for (c, ch) in setup.channels.iter().enumerate() {
             let per = ch.noise.sample_period_s;
             let n_s = (t_up / per).round() as usize;
-            samples[c].clear();
-            key[c].clear();
+            let (samples, key) = (&mut self.samples[c], &mut self.key[c]);
+            samples.clear();
+            key.clear();
             let mut all_valid = true;
             for i in 1..=n_s {
                 let ts = t0 + i as f64 * per;
-                if outage_index[c].valid_at(ts) {
-                    samples[c].push(ts);
-                    key[c].push(i as u32);
+                if self.outage_index[c].valid_at(ts) {
+                    samples.push(ts);
+                    key.push(i as u32);
                 } else {
                     all_valid = false;
                 }
             }
             if !all_valid && setup.partial_windows == PartialWindowPolicy::Skip {
-                samples[c].clear();
-                key[c].clear();
+                samples.clear();
+                key.clear();
             }
-        }
-        let idx = match cache.get(&key) {
-            Some(&i) => i,
-            None => {
-                let i = sched.maps.len();
-                sched
-                    .maps
-                    .push(build_window(&filter, &setup.channels, &samples, t0, t_up));
-                sched
-                    .truth_maps
-                    .push(build_window(&truth, &setup.channels, &samples, t0, t_up));
-                cache.insert(key.clone(), i);
-                i
-            }
-        };
-        let map = &sched.maps[idx];
-        let mut y = &map.b * &p * &map.bt + &map.q_total;
-        symmetrize(&mut y);
-        let prior = diag6(&y);
-        let m = 3 * map.active.len();
-        let gain_t = if m > 0 {
-            let yxs = y.view((0, 6), (6, m)).into_owned();
-            let yss = y.view((6, 6), (m, m)).into_owned();
-            let chol = yss.cholesky().ok_or(CovarianceError::NotPositiveDefinite {
-                which: "filter",
-                t_s: t0 + t_up,
-            })?;
-            let k = chol.solve(&yxs.transpose()).transpose(); // K = Y_xs Y_ss⁻¹
-            let mut tf = DMatrix::<f64>::zeros(6, 6 + m);
-            tf.view_mut((0, 0), (6, 6)).fill_with_identity();
-            tf.view_mut((0, 6), (6, m)).copy_from(&(-&k));
-            p = &tf * &y * tf.transpose();
-            Some(k)
-        } else {
-            p = y.view((0, 0), (6, 6)).into_owned();
-            None
-        };
-        symmetrize(&mut p);
-        if p.clone().cholesky().is_none() {
-            return Err(CovarianceError::NotPositiveDefinite {
-                which: "filter",
-                t_s: t0 + t_up,
-            });
-        }
-        let truth_map = &sched.truth_maps[idx];
-        let mut true_prior = [0.0; 6];
-        for (i, pass) in passes.iter_mut().enumerate() {
-            let pr = pass.step(truth_map, gain_t.as_ref());
-            if i == 0 {
-                true_prior = pr;
-            }
-        }
-        let true_post = diag6(&passes[0].z);
-        if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
-            return Err(CovarianceError::NotPositiveDefinite {
-                which: "true-error",
-                t_s: t0 + t_up,
-            });
-        }
-        if w % stride == 0 || w + n_peak >= n_windows {
-            epochs.push(EpochVariances {
-                t_s: t0 + t_up,
-                updated: gain_t.is_some(),
-                filter_prior: prior,
-                filter_post: diag6(&p),
-                true_prior,
-                true_post,
-            });
         }
     }
+}
 
-    let mut passes = passes.into_iter();
-    let final_true = passes.next().map(|t| t.z).unwrap_or_default();
-    let budget = budget_sources
-        .into_iter()
-        .zip(passes)
-        .map(|(src, t)| (src, diag6(&t.z)))
-        .collect();
-    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
-    Ok(CovarianceResult {
-        epochs,
-        budget,
-        final_filter_covariance: p,
-        final_true_covariance: final_true,
-        peak_window_start_s,
-    })
+/// One filter window ending at `t_end`: propagates `p` through `map` and
+/// updates it when the window has samples. Returns the prior variances and
+/// the gain `K = Y_xs Y_ss⁻¹` (none without an update).
+fn filter_step(
+    map: &WindowMap,
+    p: &mut DMatrix<f64>,
+    t_end: f64,
+) -> Result<([f64; 6], Option<DMatrix<f64>>), CovarianceError> {
+    let not_pd = CovarianceError::NotPositiveDefinite {
+        which: "filter",
+        t_s: t_end,
+    };
+    let mut y = &map.b * &*p * &map.bt + &map.q_total;
+    symmetrize(&mut y);
+    let prior = diag6(&y);
+    let m = 3 * map.active.len();
+    let gain = if m > 0 {
+        let yxs = y.view((0, 6), (6, m)).into_owned();
+        let yss = y.view((6, 6), (m, m)).into_owned();
+        let chol = yss.cholesky().ok_or(not_pd.clone())?;
+        let k = chol.solve(&yxs.transpose()).transpose(); // K = Y_xs Y_ss⁻¹
+        let mut tf = DMatrix::<f64>::zeros(6, 6 + m);
+        tf.view_mut((0, 0), (6, 6)).fill_with_identity();
+        tf.view_mut((0, 6), (6, m)).copy_from(&(-&k));
+        *p = &tf * &y * tf.transpose();
+        Some(k)
+    } else {
+        *p = y.view((0, 0), (6, 6)).into_owned();
+        None
+    };
+    symmetrize(p);
+    if p.clone().cholesky().is_none() {
+        return Err(not_pd);
+    }
+    Ok((prior, gain))
+}
+
+/// One window of every truth pass along the filter's `gain`. Returns the
+/// total pass's prior and posterior variances of the six filter states.
+fn truth_step(
+    passes: &mut [TruthPass],
+    map: &WindowMap,
+    gain: Option<&DMatrix<f64>>,
+    t_end: f64,
+) -> Result<([f64; 6], [f64; 6]), CovarianceError> {
+    let mut true_prior = [0.0; 6];
+    for (i, pass) in passes.iter_mut().enumerate() {
+        let pr = pass.step(map, gain);
+        if i == 0 {
+            true_prior = pr;
+        }
+    }
+    let true_post = diag6(&passes[0].z);
+    if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
+        return Err(CovarianceError::NotPositiveDefinite {
+            which: "true-error",
+            t_s: t_end,
+        });
+    }
+    Ok((true_prior, true_post))
 }
 
 /// One propagation of the truth's joint covariance along the filter's gain
