@@ -1,6 +1,6 @@
 //! Covariance tables (the paper's Tables 4-5), budget, JSON, CSV and Figures 4-5.
 
-use adkit::covariance::EpochVariances;
+use adkit::covariance::{EpochVariances, StateSigma, StateVariance};
 use adkit::scenario::Scenario;
 use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
 use serde_json::{json, Value};
@@ -15,15 +15,17 @@ pub const AXES: [&str; 3] = ["roll", "pitch", "yaw"];
 pub use adkit::covariance::CaseResult as CovarianceCaseResult;
 
 /// 3σ attitude in arcsec and drift in deg/h from 1σ state values.
-pub fn att_drift_3sigma(sigma: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
+pub fn att_drift_3sigma(sigma: &StateSigma) -> ([f64; 3], [f64; 3]) {
     (
-        std::array::from_fn(|i| rad_to_arcsec(3.0 * sigma[i])),
-        std::array::from_fn(|i| rad_per_s_to_deg_per_hr(3.0 * sigma[i + 3])),
+        sigma.attitude_rad.map(|s| rad_to_arcsec(3.0 * s)),
+        sigma
+            .bias_rad_per_s
+            .map(|s| rad_per_s_to_deg_per_hr(3.0 * s)),
     )
 }
 
-fn var_to_sigma(v: &[f64; 6]) -> [f64; 6] {
-    v.map(|x| x.max(0.0).sqrt())
+fn var_to_sigma(v: &StateVariance) -> StateSigma {
+    StateSigma::from_array(v.to_array().map(|x| x.max(0.0).sqrt()))
 }
 
 /// The paper's Table 4/5 layout for one case, with the filter's belief and
@@ -56,7 +58,7 @@ pub fn budget_table(c: &CovarianceCaseResult) -> Table {
         format!("Case {}: error budget at the end of the run (3-sigma; the variances add up to the total)", c.name),
         &["source", "roll [arcsec]", "pitch [arcsec]", "yaw [arcsec]", "roll [deg/h]", "pitch [deg/h]", "yaw [deg/h]"],
     );
-    let mut rows: Vec<(String, [f64; 6])> = c
+    let mut rows: Vec<(String, StateVariance)> = c
         .result
         .budget
         .iter()
@@ -151,7 +153,7 @@ pub fn case_csv(c: &CovarianceCaseResult) -> OutputFile {
     let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
     let mut header = vec!["time_s".to_string()];
     let mut cols: Vec<Vec<f64>> = Vec::new();
-    type Pick = fn(&EpochVariances) -> [f64; 6];
+    type Pick = fn(&EpochVariances) -> StateVariance;
     let picks: [(&str, Pick); 4] = [
         ("true_prior", |x| x.true_prior),
         ("true_post", |x| x.true_post),

@@ -181,7 +181,111 @@ impl Source {
     }
 }
 
-/// Variances (rad², (rad/s)²) of the six error states at one update epoch.
+/// Variances of the filter's six error states `x = [φ, Δb]` (conventions
+/// point 9): attitude error per body axis, rad², and gyro-bias error,
+/// (rad/s)².
+///
+/// Indexing (`v[i]`, `i < 6`) and [`StateVariance::to_array`] follow the
+/// state-vector order of the covariance matrices: roll, pitch, yaw attitude,
+/// then x, y, z bias.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StateVariance {
+    /// Attitude-error variance per body axis (x, y, z), rad².
+    pub attitude_rad2: [f64; 3],
+    /// Gyro-bias-error variance per body axis, (rad/s)².
+    pub bias_rad2_per_s2: [f64; 3],
+}
+
+/// 1σ of the filter's six error states: attitude error per body axis, rad,
+/// and gyro-bias error, rad/s. Indexed like [`StateVariance`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StateSigma {
+    /// Attitude-error 1σ per body axis (x, y, z), rad.
+    pub attitude_rad: [f64; 3],
+    /// Gyro-bias-error 1σ per body axis, rad/s.
+    pub bias_rad_per_s: [f64; 3],
+}
+
+/// Splits a state vector `[φ, Δb]` into its two 3-vectors.
+fn split6(v: [f64; 6]) -> ([f64; 3], [f64; 3]) {
+    ([v[0], v[1], v[2]], [v[3], v[4], v[5]])
+}
+
+impl StateVariance {
+    /// From the six variances in state-vector order.
+    pub fn from_array(v: [f64; 6]) -> Self {
+        let (attitude_rad2, bias_rad2_per_s2) = split6(v);
+        Self {
+            attitude_rad2,
+            bias_rad2_per_s2,
+        }
+    }
+    /// The six variances in state-vector order.
+    pub fn to_array(&self) -> [f64; 6] {
+        let (a, b) = (self.attitude_rad2, self.bias_rad2_per_s2);
+        [a[0], a[1], a[2], b[0], b[1], b[2]]
+    }
+    /// The six variances in state-vector order.
+    pub fn iter(&self) -> impl Iterator<Item = &f64> {
+        self.attitude_rad2.iter().chain(&self.bias_rad2_per_s2)
+    }
+    /// The 1σ values (square roots; a negative variance gives NaN).
+    pub fn sigma(&self) -> StateSigma {
+        StateSigma::from_array(self.to_array().map(f64::sqrt))
+    }
+}
+
+impl StateSigma {
+    /// From the six 1σ values in state-vector order.
+    pub fn from_array(v: [f64; 6]) -> Self {
+        let (attitude_rad, bias_rad_per_s) = split6(v);
+        Self {
+            attitude_rad,
+            bias_rad_per_s,
+        }
+    }
+    /// The six 1σ values in state-vector order.
+    pub fn to_array(&self) -> [f64; 6] {
+        let (a, b) = (self.attitude_rad, self.bias_rad_per_s);
+        [a[0], a[1], a[2], b[0], b[1], b[2]]
+    }
+    /// The six 1σ values in state-vector order.
+    pub fn iter(&self) -> impl Iterator<Item = &f64> {
+        self.attitude_rad.iter().chain(&self.bias_rad_per_s)
+    }
+}
+
+impl std::ops::Index<usize> for StateVariance {
+    type Output = f64;
+    /// State `i` in state-vector order (0-2 attitude, 3-5 bias).
+    fn index(&self, i: usize) -> &f64 {
+        match i {
+            0..3 => &self.attitude_rad2[i],
+            _ => &self.bias_rad2_per_s2[i - 3],
+        }
+    }
+}
+
+impl std::ops::Index<usize> for StateSigma {
+    type Output = f64;
+    /// State `i` in state-vector order (0-2 attitude, 3-5 bias).
+    fn index(&self, i: usize) -> &f64 {
+        match i {
+            0..3 => &self.attitude_rad[i],
+            _ => &self.bias_rad_per_s[i - 3],
+        }
+    }
+}
+
+impl<'a> IntoIterator for &'a StateVariance {
+    type Item = &'a f64;
+    type IntoIter = std::iter::Chain<std::slice::Iter<'a, f64>, std::slice::Iter<'a, f64>>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.attitude_rad2.iter().chain(&self.bias_rad2_per_s2)
+    }
+}
+
+/// Variances of the six error states at one update epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpochVariances {
     /// Update epoch, s.
@@ -189,13 +293,13 @@ pub struct EpochVariances {
     /// True whether any channel updated at this epoch.
     pub updated: bool,
     /// Filter covariance diagonal before the update.
-    pub filter_prior: [f64; 6],
+    pub filter_prior: StateVariance,
     /// Filter covariance diagonal after the update.
-    pub filter_post: [f64; 6],
+    pub filter_post: StateVariance,
     /// True-error covariance diagonal before the update.
-    pub true_prior: [f64; 6],
+    pub true_prior: StateVariance,
     /// True-error covariance diagonal after the update.
-    pub true_post: [f64; 6],
+    pub true_post: StateVariance,
 }
 
 /// The result of one covariance case.
@@ -204,7 +308,7 @@ pub struct CovarianceResult {
     /// Per update epoch.
     pub epochs: Vec<EpochVariances>,
     /// Final a-posteriori true-error variances per source (those present).
-    pub budget: Vec<(Source, [f64; 6])>,
+    pub budget: Vec<(Source, StateVariance)>,
     /// Final filter covariance (6×6).
     pub final_filter_covariance: DMatrix<f64>,
     /// Final true-error joint covariance of `[φ, Δb, truth-only states]`.
@@ -215,19 +319,19 @@ pub struct CovarianceResult {
 
 impl CovarianceResult {
     /// Final a-posteriori true-error 1σ per state.
-    pub fn final_true_sigma(&self) -> [f64; 6] {
+    pub fn final_true_sigma(&self) -> StateSigma {
         self.epochs
             .last()
-            .map_or([0.0; 6], |e| e.true_post.map(f64::sqrt))
+            .map_or(StateSigma::default(), |e| e.true_post.sigma())
     }
     /// Final a-posteriori filter 1σ per state.
-    pub fn final_filter_sigma(&self) -> [f64; 6] {
+    pub fn final_filter_sigma(&self) -> StateSigma {
         self.epochs
             .last()
-            .map_or([0.0; 6], |e| e.filter_post.map(f64::sqrt))
+            .map_or(StateSigma::default(), |e| e.filter_post.sigma())
     }
     /// The largest a-priori true-error 1σ per state over the peak window.
-    pub fn peak_true_prior_sigma(&self) -> [f64; 6] {
+    pub fn peak_true_prior_sigma(&self) -> StateSigma {
         let mut m = [0.0f64; 6];
         for e in self
             .epochs
@@ -238,10 +342,10 @@ impl CovarianceResult {
                 m[i] = m[i].max(v.sqrt());
             }
         }
-        m
+        StateSigma::from_array(m)
     }
     /// The largest a-priori filter 1σ per state over the peak window.
-    pub fn peak_filter_prior_sigma(&self) -> [f64; 6] {
+    pub fn peak_filter_prior_sigma(&self) -> StateSigma {
         let mut m = [0.0f64; 6];
         for e in self
             .epochs
@@ -252,7 +356,7 @@ impl CovarianceResult {
                 m[i] = m[i].max(v.sqrt());
             }
         }
-        m
+        StateSigma::from_array(m)
     }
 }
 
@@ -438,8 +542,8 @@ fn symmetrize(m: &mut DMatrix<f64>) {
     }
 }
 
-fn diag6(m: &DMatrix<f64>) -> [f64; 6] {
-    std::array::from_fn(|i| m[(i, i)])
+fn diag6(m: &DMatrix<f64>) -> StateVariance {
+    StateVariance::from_array(std::array::from_fn(|i| m[(i, i)]))
 }
 
 /// The usual bound on the update epochs kept per case (about 200 MB).
@@ -757,7 +861,7 @@ fn filter_step(
     map: &WindowMap,
     p: &mut DMatrix<f64>,
     t_end: f64,
-) -> Result<([f64; 6], Option<DMatrix<f64>>), CovarianceError> {
+) -> Result<(StateVariance, Option<DMatrix<f64>>), CovarianceError> {
     let not_pd = CovarianceError::NotPositiveDefinite {
         which: "filter",
         t_s: t_end,
@@ -794,8 +898,8 @@ fn truth_step(
     map: &WindowMap,
     gain: Option<&DMatrix<f64>>,
     t_end: f64,
-) -> Result<([f64; 6], [f64; 6]), CovarianceError> {
-    let mut true_prior = [0.0; 6];
+) -> Result<(StateVariance, StateVariance), CovarianceError> {
+    let mut true_prior = StateVariance::default();
     for (i, pass) in passes.iter_mut().enumerate() {
         let pr = pass.step(map, gain);
         if i == 0 {
@@ -843,7 +947,7 @@ impl TruthPass {
 
     /// One window: propagates through `map` and applies `gain` when the
     /// window updates. Returns the prior variances of the six filter states.
-    fn step(&mut self, map: &WindowMap, gain: Option<&DMatrix<f64>>) -> [f64; 6] {
+    fn step(&mut self, map: &WindowMap, gain: Option<&DMatrix<f64>>) -> StateVariance {
         let nx = self.z.nrows();
         let n = map.b.nrows();
         let (z, y, c, kys, kss) = (
@@ -862,7 +966,7 @@ impl TruthPass {
             Some(None) => yv.fill(0.0),
         }
         yv.gemm(1.0, &self.tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
-        let prior: [f64; 6] = std::array::from_fn(|i| y[(i, i)]);
+        let prior = StateVariance::from_array(std::array::from_fn(|i| y[(i, i)]));
         match gain {
             Some(k) => {
                 // e⁺ = e − K̃ s with K̃ = [K; 0] (only the filter's six states
@@ -930,4 +1034,27 @@ pub fn analyse_scenario(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn state_types_follow_state_vector_order() {
+        let v = StateVariance::from_array([1.0, 4.0, 9.0, 16.0, 25.0, 36.0]);
+        assert_eq!(v.attitude_rad2, [1.0, 4.0, 9.0]);
+        assert_eq!(v.bias_rad2_per_s2, [16.0, 25.0, 36.0]);
+        assert_eq!(v.to_array(), [1.0, 4.0, 9.0, 16.0, 25.0, 36.0]);
+        assert_eq!((0..6).map(|i| v[i]).collect::<Vec<_>>(), v.to_array());
+        assert_eq!(v.iter().copied().collect::<Vec<_>>(), v.to_array());
+        assert_eq!((&v).into_iter().count(), 6);
+        let s = v.sigma();
+        assert_eq!(s.attitude_rad, [1.0, 2.0, 3.0]);
+        assert_eq!(s.bias_rad_per_s, [4.0, 5.0, 6.0]);
+        assert_eq!(s[4], 5.0);
+        assert_eq!(StateSigma::from_array(s.to_array()), s);
+        assert_eq!(s.iter().copied().collect::<Vec<_>>(), s.to_array());
+        assert!(StateVariance::from_array([-1.0; 6]).sigma()[0].is_nan());
+    }
 }
