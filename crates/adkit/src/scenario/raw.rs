@@ -21,6 +21,50 @@ where
     })
 }
 
+/// A string choice (`filter.measurement = "fused"`): read as a string first,
+/// so that a value of another type gets serde's "expected a string", then
+/// as the enum `T`, whose unknown values get serde's "unknown variant `x`,
+/// expected ..." (which the loader turns into a one-line error listing the
+/// allowed values).
+fn choice<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let s = String::deserialize(d)?;
+    T::deserialize(serde::de::value::StrDeserializer::<D::Error>::new(&s))
+}
+
+/// `filter.measurement`: how tracker measurements reach the filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Measurement {
+    /// One attitude measurement from the tracker assembly, as the paper.
+    Fused,
+    /// One measurement per tracker through its mounting.
+    PerTracker,
+}
+
+/// `filter.partial_windows`: update windows that touch an outage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PartialWindows {
+    /// Skip the channel's update.
+    Skip,
+    /// Update with the samples outside the outage.
+    UseValidSamples,
+}
+
+/// An outage's `kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutageKind {
+    /// Evenly spaced gaps every orbit.
+    PerOrbit,
+    /// One absolute interval.
+    Interval,
+}
+
 /// The whole file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -182,9 +226,11 @@ pub struct RawFilter {
     /// Update interval, s (a whole multiple of every tracker period).
     pub update_interval_s: f64,
     /// `"fused"` (one attitude measurement, as the paper) or `"per-tracker"`.
-    pub measurement: String,
+    #[serde(deserialize_with = "choice")]
+    pub measurement: Measurement,
     /// `"skip"` a channel's update when its window touches an outage, or `"use-valid-samples"`.
-    pub partial_windows: String,
+    #[serde(deserialize_with = "choice")]
+    pub partial_windows: PartialWindows,
     /// Initial attitude uncertainty per axis, arcsec, 3σ.
     pub initial_attitude_arcsec_3sigma: f64,
     /// `adkit filter`: largest plausible body rate in a gyro file, deg/s.
@@ -198,8 +244,8 @@ impl Default for RawFilter {
     fn default() -> Self {
         Self {
             update_interval_s: 10.0,
-            measurement: "fused".into(),
-            partial_windows: "skip".into(),
+            measurement: Measurement::Fused,
+            partial_windows: PartialWindows::Skip,
             initial_attitude_arcsec_3sigma: 30.0,
             max_rate_deg_per_s: 10.0,
             innovation_gate_sigma: 8.0,
@@ -270,7 +316,8 @@ pub struct RawCovarianceCase {
 #[serde(deny_unknown_fields)]
 pub struct RawOutage {
     /// `"per-orbit"` or `"interval"`.
-    pub kind: String,
+    #[serde(deserialize_with = "choice")]
+    pub kind: OutageKind,
     /// Trackers blocked (absent: all).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub trackers: Option<Vec<String>>,

@@ -16,7 +16,8 @@
 //! [`crate::covariance::MAX_STORED_EPOCHS`] epochs per case.
 
 use super::raw::RawScenario;
-use super::{Check, MeasurementMode, OutageSpec, Scenario, ScenarioError};
+use super::validate::Check;
+use super::{MeasurementMode, OutageSpec, Scenario, ScenarioError};
 
 /// At most this many star trackers.
 pub const MAX_TRACKERS: usize = 16;

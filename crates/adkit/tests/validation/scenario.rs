@@ -735,3 +735,50 @@ fn far_from_sun_synchronous_inclinations_warn() {
         }
     }
 }
+
+#[test]
+fn string_choices_are_enums_with_the_allowed_values_in_the_message() {
+    let d = DEFAULT_SCENARIO_TOML;
+    for (set, expect) in [
+        (
+            "filter.measurement=both",
+            "--set filter.measurement=both: `filter.measurement` = \"both\": allowed: \"fused\", \"per-tracker\"",
+        ),
+        (
+            "filter.partial_windows=all",
+            "--set filter.partial_windows=all: `filter.partial_windows` = \"all\": allowed: \"skip\", \"use-valid-samples\"",
+        ),
+        (
+            "covariance.cases.lunar-gap.outages.0.kind=daily",
+            "--set covariance.cases.lunar-gap.outages.0.kind=daily: `covariance.cases.lunar-gap.outages[0].kind` = \"daily\": allowed: \"per-orbit\", \"interval\"",
+        ),
+        (
+            "filter.measurement=3",
+            "--set filter.measurement=3: `filter.measurement`: invalid type: integer `3`, expected a string",
+        ),
+    ] {
+        assert_eq!(err(d, &[set]), expect);
+    }
+    // In the file itself, the file is named.
+    let bad = d.replacen("kind = \"per-orbit\"", "kind = \"per_orbit\"", 1);
+    assert_ne!(bad, d);
+    assert_eq!(
+        err(&bad, &[]),
+        "s.toml: `covariance.cases.lunar-gap.outages[0].kind` = \"per_orbit\": allowed: \"per-orbit\", \"interval\""
+    );
+    // Every choice loads, and the resolved document writes it back as given.
+    let l = load(
+        d,
+        &[
+            "filter.measurement=per-tracker",
+            "filter.partial_windows=use-valid-samples",
+        ],
+    )
+    .unwrap();
+    assert!(l.document.contains("measurement = \"per-tracker\""));
+    assert!(l.document.contains("partial_windows = \"use-valid-samples\""));
+    assert_eq!(
+        l.scenario.covariance.partial_windows,
+        adkit::covariance::PartialWindowPolicy::UseValidSamples
+    );
+}

@@ -1,0 +1,342 @@
+//! Loading: TOML text → `--set` overrides → [`RawScenario`] (serde, with
+//! errors that name the key, its line and the `--set` at fault) → the
+//! checked [`Scenario`], plus the resolved document with every default
+//! filled in. The embedded default scenario lives here.
+
+use toml_edit::{DocumentMut, Item, Value};
+
+use super::overrides::apply_override;
+use super::raw::{self, RawScenario};
+use super::{MeasurementMode, Scenario, ScenarioError};
+
+/// The paper's spacecraft (Rhee & Kim), as a commented scenario file.
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("default.toml");
+/// The origin name used in messages about the embedded default.
+pub const EMBEDDED_ORIGIN: &str = "<embedded default scenario>";
+
+/// A loaded scenario with its resolved document (the file with overrides
+/// applied and every defaulted key filled in, comments kept), which a user
+/// can save and edit, and which loads back to the same scenario.
+#[derive(Debug, Clone)]
+pub struct LoadedScenario {
+    /// The checked scenario.
+    pub scenario: Scenario,
+    /// The resolved TOML text.
+    pub document: String,
+    /// Things that are allowed but probably not meant, one line each (the
+    /// CLI prints them as `adkit: warning: ...`).
+    pub warnings: Vec<String>,
+}
+
+impl Scenario {
+    /// The embedded default: the paper's spacecraft.
+    pub fn paper_default() -> Scenario {
+        load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[])
+            .expect("the embedded default scenario is valid")
+            .scenario
+    }
+}
+
+/// The document with every key that was left to its default added with its
+/// default value (marked `# default`), so that it shows what the analyses
+/// use and loads back to the same scenario. Keys whose absence has a
+/// meaning of its own (`orbit.inclination_deg`, `[mission]`, ...) stay
+/// absent, and so do tracker noise keys in fused mode (an error there).
+fn with_defaults(doc: &DocumentMut, raw: &RawScenario, scenario: &Scenario) -> String {
+    let mut full = raw.clone();
+    if scenario.covariance.measurement == MeasurementMode::PerTracker {
+        let d = raw::DEFAULT_TRACKER_NOISE;
+        for t in &mut full.trackers {
+            t.sample_period_s.get_or_insert(d.sample_period_s);
+            t.nea_arcsec_3sigma.get_or_insert(d.nea_arcsec_3sigma);
+            t.bias_arcsec_3sigma.get_or_insert(d.bias_arcsec_3sigma);
+        }
+    }
+    let defaults = toml::to_string(&full)
+        .ok()
+        .and_then(|t| t.parse::<DocumentMut>().ok());
+    let mut out = doc.clone();
+    if let Some(defaults) = defaults {
+        // Added tables go after every table of the file.
+        let mut next_position = usize::MAX / 2;
+        fill_defaults(out.as_table_mut(), defaults.as_table(), &mut next_position);
+    }
+    out.to_string()
+}
+
+/// Adds to `dst` every key of `src` that it lacks, recursing into tables
+/// and into arrays of tables entry by entry.
+fn fill_defaults(dst: &mut dyn toml_edit::TableLike, src: &toml_edit::Table, pos: &mut usize) {
+    for (key, from) in src.iter() {
+        let Some(to) = dst.get_mut(key) else {
+            if from.as_table().is_some_and(|t| t.is_empty()) {
+                continue;
+            }
+            let mut item = from.clone();
+            mark_default(&mut item, pos);
+            dst.insert(key, item);
+            continue;
+        };
+        match (to, from) {
+            (Item::Table(t), Item::Table(f)) => fill_defaults(t, f, pos),
+            (Item::Value(Value::InlineTable(t)), Item::Table(f)) => fill_defaults(t, f, pos),
+            (Item::ArrayOfTables(a), Item::ArrayOfTables(f)) if a.len() == f.len() => {
+                for (t, f) in a.iter_mut().zip(f.iter()) {
+                    fill_defaults(t, f, pos);
+                }
+            }
+            (Item::Value(Value::Array(a)), Item::ArrayOfTables(f)) if a.len() == f.len() => {
+                for (v, f) in a.iter_mut().zip(f.iter()) {
+                    if let Value::InlineTable(t) = v {
+                        fill_defaults(t, f, pos);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+fn mark_default(item: &mut Item, pos: &mut usize) {
+    let mark_table = |t: &mut toml_edit::Table, pos: &mut usize| {
+        *pos += 1;
+        t.set_position(*pos);
+        t.decor_mut().set_prefix("\n# default\n");
+        for (_, sub) in t.iter_mut() {
+            if let Item::Table(_) | Item::ArrayOfTables(_) = sub {
+                mark_default(sub, pos);
+            }
+        }
+    };
+    match item {
+        Item::Value(v) => v.decor_mut().set_suffix(" # default"),
+        Item::Table(t) => mark_table(t, pos),
+        Item::ArrayOfTables(a) => a.iter_mut().for_each(|t| mark_table(t, pos)),
+        Item::None => {}
+    }
+}
+
+/// Parses `text` (from `origin`), applies `overrides` (`key.path=value`) and
+/// validates the result.
+///
+/// An error that only the overrides cause names the `--set` at fault; an
+/// error already in the file names the file and its line.
+pub fn load_scenario(
+    origin: &str,
+    text: &str,
+    overrides: &[String],
+) -> Result<LoadedScenario, ScenarioError> {
+    let file: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+        let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+        let message = e.message().trim().replace('\n', "; ");
+        ScenarioError::Syntax {
+            origin: origin.into(),
+            line,
+            column,
+            message: if message.is_empty() {
+                "a key or value is missing or malformed here".into()
+            } else {
+                message
+            },
+        }
+    })?;
+    let mut doc = file.clone();
+    for spec in overrides {
+        apply_override(&mut doc, spec)?;
+    }
+    let (raw, scenario) = match check_document(origin, &doc) {
+        Ok(ok) => ok,
+        Err(e) if overrides.is_empty() => return Err(e),
+        Err(e) => return Err(blame(origin, &file, overrides, e)),
+    };
+    let warnings = scenario.warnings();
+    Ok(LoadedScenario {
+        document: with_defaults(&doc, &raw, &scenario),
+        scenario,
+        warnings,
+    })
+}
+
+/// Deserializes and validates a document.
+fn check_document(
+    origin: &str,
+    doc: &DocumentMut,
+) -> Result<(RawScenario, Scenario), ScenarioError> {
+    let raw = deserialize(origin, doc, &doc.to_string())?;
+    let scenario = Scenario::from_raw(origin, &raw)?;
+    Ok((raw, scenario))
+}
+
+/// Finds who is at fault for `e`, an error of the file with `overrides`
+/// applied: the file when it fails the same way alone (with its own line
+/// numbers), else the first override after which the error appears.
+fn blame(
+    origin: &str,
+    file: &DocumentMut,
+    overrides: &[String],
+    e: ScenarioError,
+) -> ScenarioError {
+    let what = e.detail();
+    if let Err(e0) = check_document(origin, file) {
+        if e0.detail() == what {
+            return e0;
+        }
+    }
+    let mut doc = file.clone();
+    for spec in overrides {
+        if apply_override(&mut doc, spec).is_err() {
+            break;
+        }
+        if let Err(ek) = check_document(origin, &doc) {
+            if ek.detail() == what {
+                return ScenarioError::Override {
+                    spec: spec.clone(),
+                    message: ek.without_position().detail(),
+                };
+            }
+        }
+    }
+    e.without_position()
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// serde's path (`trackers[0].foo`) written as `--set` addresses it:
+/// entries of an array of tables by name where they have one
+/// (`trackers.ST1.foo`), others by index (`outages[0]`).
+fn named_path(doc: &DocumentMut, path: &str) -> String {
+    let mut out = String::new();
+    let mut item = Some(doc.as_item());
+    for seg in path.split('.').filter(|s| !s.is_empty()) {
+        let (key, indices) = seg.split_at(seg.find('[').unwrap_or(seg.len()));
+        if !out.is_empty() {
+            out.push('.');
+        }
+        out.push_str(key);
+        item = item.and_then(|it| it.get(key));
+        for idx in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            let entry = idx.parse::<usize>().ok().and_then(|i| item?.get(i));
+            match entry
+                .filter(|e| e.is_table() || e.is_inline_table())
+                .and_then(|e| e.get("name"))
+                .and_then(Item::as_str)
+                .filter(|n| !n.is_empty())
+            {
+                Some(name) => {
+                    out.push('.');
+                    out.push_str(name);
+                }
+                None => out.push_str(&format!("[{idx}]")),
+            }
+            item = entry;
+        }
+    }
+    out
+}
+
+fn deserialize(origin: &str, doc: &DocumentMut, text: &str) -> Result<RawScenario, ScenarioError> {
+    let de = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize::<_, RawScenario>(de).map_err(|e| {
+        let serde_path = e.path().to_string();
+        let path = named_path(doc, &serde_path);
+        let inner = e.inner();
+        let at = inner
+            .span()
+            .map(|s| {
+                let (l, c) = line_col(text, s.start);
+                format!(":{l}:{c}")
+            })
+            .unwrap_or_default();
+        let message = inner.message().trim().replace('\n', "; ");
+        if let Some(rest) = message.strip_prefix("missing field `") {
+            let key = rest.split('`').next().unwrap_or(rest);
+            let why = if path.is_empty() {
+                "required".to_string()
+            } else if serde_path.ends_with(']') {
+                let table: String = serde_path
+                    .split('[')
+                    .map(|p| p.split_once(']').map_or(p, |(_, rest)| rest))
+                    .collect();
+                format!("required in every [[{table}]] entry")
+            } else {
+                format!("required in [{path}]")
+            };
+            return ScenarioError::Missing {
+                origin: origin.into(),
+                at,
+                key_path: if path.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{path}.{key}")
+                },
+                why,
+            };
+        }
+        if let Some((value, allowed)) = unknown_variant(inner.message()) {
+            return ScenarioError::Invalid {
+                origin: origin.into(),
+                key_path: path,
+                value: format!("\"{value}\""),
+                allowed: format!("allowed: {allowed}"),
+            };
+        }
+        if let Some(rest) = message.strip_prefix("unknown field `") {
+            let (key, tail) = rest.split_once('`').unwrap_or((rest, ""));
+            let allowed: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+            let hint = suggestion(key, &allowed);
+            let key_path = if path.rsplit('.').next() == Some(key) {
+                path.clone()
+            } else if path.is_empty() {
+                key.to_string()
+            } else {
+                format!("{path}.{key}")
+            };
+            return ScenarioError::UnknownKey {
+                origin: origin.into(),
+                at,
+                key_path,
+                hint,
+            };
+        }
+        ScenarioError::Schema {
+            origin: origin.into(),
+            at,
+            key_path: path,
+            message,
+        }
+    })
+}
+
+/// serde's "unknown variant `x`, expected `a` or `b`" (a string choice
+/// that is none of the allowed ones) as the value given and the allowed
+/// values, quoted: `("x", "\"a\", \"b\"")`.
+fn unknown_variant(message: &str) -> Option<(&str, String)> {
+    let rest = message.strip_prefix("unknown variant `")?;
+    let (value, expected) = rest.rsplit_once("`, expected ")?;
+    let allowed: Vec<String> = expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|a| format!("\"{a}\""))
+        .collect();
+    Some((value, allowed.join(", ")))
+}
+
+fn suggestion(key: &str, allowed: &[&str]) -> String {
+    let best = allowed
+        .iter()
+        .map(|a| (strsim::damerau_levenshtein(key, a), *a))
+        .min_by_key(|(d, _)| *d);
+    match best {
+        Some((d, a)) if d <= 3 || (a.starts_with(key) && !key.is_empty()) => {
+            format!(" (did you mean `{a}`?)")
+        }
+        _ if !allowed.is_empty() => format!(" (allowed: {})", allowed.join(", ")),
+        _ => String::new(),
+    }
+}

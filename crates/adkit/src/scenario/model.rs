@@ -1,0 +1,264 @@
+//! The checked scenario and its parts: every value finite, in range and in
+//! SI units. [`Scenario::from_raw`] is the only way the file becomes one.
+
+use crate::attitude::EulerOffsets;
+use crate::covariance::PartialWindowPolicy;
+use crate::ephem::SeasonalSun;
+use crate::keepout::Interval;
+use crate::keepout::TrackerGeometry;
+use crate::orbit::CircularOrbit;
+use crate::sensors::{GyroModel, TrackerNoise};
+
+use super::format_number;
+
+/// A named attitude case: constant offsets from LVLH.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttitudeCase {
+    /// Case name.
+    pub name: String,
+    /// Offsets from LVLH.
+    pub offsets: EulerOffsets,
+}
+
+/// A named season of the paper's seasonal Sun model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Season {
+    /// Season name.
+    pub name: String,
+    /// Sun (and optional Moon) directions.
+    pub sun: SeasonalSun,
+}
+
+/// Checked keep-out scan settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeepoutSettings {
+    /// Scan length, s.
+    pub duration_s: f64,
+    /// Sampling step, s.
+    pub step_s: f64,
+    /// Atmosphere height added to the Earth radius for the limb, km.
+    pub atmosphere_height_km: f64,
+    /// Index into [`Scenario::attitude_cases`] of the figure case.
+    pub figure_attitude: usize,
+    /// Index into [`Scenario::seasons`] of the figure case.
+    pub figure_season: usize,
+}
+
+/// A validated scenario: every value finite, in range and in SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Title.
+    pub name: String,
+    /// The orbit.
+    pub orbit: CircularOrbit,
+    /// True when the inclination came from the J2 sun-synchronous condition.
+    pub inclination_from_j2: bool,
+    /// Keep-out scan settings.
+    pub keepout: KeepoutSettings,
+    /// Attitude cases, in file order.
+    pub attitude_cases: Vec<AttitudeCase>,
+    /// Seasons, in file order.
+    pub seasons: Vec<Season>,
+    /// Star trackers, in file order.
+    pub trackers: Vec<TrackerGeometry>,
+    /// Each tracker's noise and bias, parallel to `trackers`.
+    pub tracker_noise: Vec<TrackerNoise>,
+    /// Covariance-analysis settings.
+    pub covariance: CovarianceSettings,
+    /// Monte Carlo settings.
+    pub montecarlo: MonteCarloSettings,
+    /// Knowledge requirements.
+    pub requirements: Requirements,
+    /// A dated mission, when given.
+    pub mission: Option<Mission>,
+}
+
+/// How the dated mission's orbit is given.
+#[derive(Debug, Clone)]
+pub enum MissionOrbit {
+    /// The `[orbit]` circle placed at the start epoch (node from LTAN and the mean Sun).
+    Circular(crate::orbit::kepler::KeplerianElements),
+    /// A TLE through SGP4.
+    Tle(Box<crate::orbit::tle::TleOrbit>),
+}
+
+impl PartialEq for MissionOrbit {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (MissionOrbit::Circular(a), MissionOrbit::Circular(b)) => a == b,
+            (MissionOrbit::Tle(a), MissionOrbit::Tle(b)) => {
+                a.norad_id() == b.norad_id() && a.epoch() == b.epoch()
+            }
+            _ => false,
+        }
+    }
+}
+
+/// A checked dated mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// Start epoch.
+    pub start: hifitime::Epoch,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Event-search step, s.
+    pub step_s: f64,
+    /// Attitude case index.
+    pub attitude: usize,
+    /// The orbit; time 0 is `start`.
+    pub orbit: MissionOrbit,
+    /// Seconds from the orbit's own epoch to `start` (TLE epochs differ).
+    pub orbit_offset_s: f64,
+}
+
+/// Checked Monte Carlo settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MonteCarloSettings {
+    /// Number of runs.
+    pub runs: u32,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Index of the covariance case whose outages the runs use.
+    pub case: usize,
+}
+
+/// Knowledge requirements per axis (roll, pitch, yaw), 3σ, SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Requirements {
+    /// Attitude knowledge, rad (3σ).
+    pub attitude_knowledge_rad_3sigma: Option<[f64; 3]>,
+    /// Drift knowledge, rad/s (3σ).
+    pub drift_rad_per_s_3sigma: Option<[f64; 3]>,
+}
+
+/// How tracker measurements reach the filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeasurementMode {
+    /// One body-attitude measurement from the tracker assembly (the paper).
+    Fused,
+    /// One measurement per tracker through its mounting.
+    PerTracker,
+}
+
+/// An outage, resolved to tracker indices.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OutageSpec {
+    /// `count` evenly spaced gaps per orbit of `duration_s`, the first
+    /// starting `first_start_s` after the ascending node.
+    PerOrbit {
+        /// Trackers blocked.
+        trackers: Vec<usize>,
+        /// Gaps per orbit.
+        count: u32,
+        /// Length of each gap, s.
+        duration_s: f64,
+        /// Start of the first gap, s after the node.
+        first_start_s: f64,
+    },
+    /// One absolute interval.
+    Interval {
+        /// Trackers blocked.
+        trackers: Vec<usize>,
+        /// The interval, s.
+        interval: Interval,
+    },
+}
+
+/// A named covariance case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceCase {
+    /// Case name.
+    pub name: String,
+    /// Its outages.
+    pub outages: Vec<OutageSpec>,
+}
+
+/// Checked covariance-analysis settings (SI, 1σ).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceSettings {
+    /// The gyro.
+    pub gyro: GyroModel,
+    /// Fused or per-tracker.
+    pub measurement: MeasurementMode,
+    /// The fused measurement's noise (fused mode).
+    pub fused: TrackerNoise,
+    /// Update interval, s.
+    pub update_interval_s: f64,
+    /// Windows touching an outage.
+    pub partial_windows: PartialWindowPolicy,
+    /// Initial attitude uncertainty, rad.
+    pub initial_attitude_sigma_rad: f64,
+    /// `adkit filter`: largest plausible measured body rate, rad/s.
+    pub max_rate_rad_per_s: f64,
+    /// `adkit filter`: innovation gate, σ (Mahalanobis distance of a
+    /// tracker residual; `inf`: no gate).
+    pub innovation_gate_sigma: f64,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Index of the attitude case used for the body rate.
+    pub attitude: usize,
+    /// The cases.
+    pub cases: Vec<CovarianceCase>,
+}
+
+impl Scenario {
+    /// Index of the attitude case called `name`.
+    pub fn attitude_index(&self, name: &str) -> Option<usize> {
+        self.attitude_cases.iter().position(|c| c.name == name)
+    }
+
+    /// Index of the season called `name`.
+    pub fn season_index(&self, name: &str) -> Option<usize> {
+        self.seasons.iter().position(|c| c.name == name)
+    }
+
+    /// Local time of the ascending node, hours in [0, 24).
+    pub fn ltan_hours(&self) -> f64 {
+        (12.0 + self.orbit.raan_from_sun_rad.to_degrees() / 15.0).rem_euclid(24.0)
+    }
+
+    /// Things the scenario allows but probably does not mean, one line each:
+    /// an inclination given with a node local time that is more than
+    /// [`SSO_WARNING_DEG`] from the J2 sun-synchronous one (the local time
+    /// would drift, while the seasonal analyses hold it fixed).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.inclination_from_j2 {
+            return out;
+        }
+        let o = &self.orbit;
+        let given = o.inclination_rad.to_degrees();
+        match CircularOrbit::sun_synchronous_inclination_rad(o.altitude_km) {
+            Ok(sso) if (given - sso.to_degrees()).abs() > SSO_WARNING_DEG => {
+                let drift_deg_per_day = (o.node_rate_rad_per_s()
+                    - crate::constants::SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S)
+                    .to_degrees()
+                    * 86_400.0;
+                out.push(format!(
+                    "orbit.inclination_deg = {} is {:.2} deg from the J2 sun-synchronous \
+                     inclination at {} km ({:.2} deg): its node drifts {:+.3} deg/day \
+                     against the mean Sun, but the seasonal analyses hold the node's local \
+                     time fixed; omit inclination_deg to use the sun-synchronous value",
+                    format_number(given),
+                    (given - sso.to_degrees()).abs(),
+                    format_number(o.altitude_km),
+                    sso.to_degrees(),
+                    drift_deg_per_day
+                ));
+            }
+            Ok(_) => {}
+            Err(_) => out.push(format!(
+                "orbit: no sun-synchronous orbit exists at {} km: the node's local time \
+                 drifts, but the seasonal analyses hold it fixed",
+                format_number(o.altitude_km)
+            )),
+        }
+        out
+    }
+}
+
+/// How far (deg) a given inclination may be from the J2 sun-synchronous one
+/// before [`Scenario::warnings`] warns.
+pub const SSO_WARNING_DEG: f64 = 0.5;

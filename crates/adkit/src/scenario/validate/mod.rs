@@ -1,0 +1,316 @@
+//! The one validating step from the raw file to a checked [`Scenario`]:
+//! [`Scenario::from_raw`] checks each section in file order (one file per
+//! section here) and builds the scenario in SI units. [`Check`] holds the
+//! helpers every section uses, so that each kind of message is written
+//! once.
+
+mod cases;
+mod covariance;
+mod keepout;
+mod mission;
+mod montecarlo;
+mod orbit;
+mod requirements;
+mod sensors;
+mod trackers;
+
+use nalgebra::{Unit, Vector3};
+
+use super::error::{show_text, Echo};
+use super::raw::RawScenario;
+use super::{format_number, KeepoutSettings, Scenario, ScenarioError};
+
+/// What a name of an attitude case, season, tracker or covariance case may
+/// hold: these names become file names and HTML ids.
+pub const NAME_RULE: &str = "names become file names and HTML ids: 1 to 64 characters from A-Z a-z 0-9 . _ + -, starting with a letter or digit";
+
+/// Longest scenario title, in characters.
+pub const MAX_TITLE_CHARS: usize = 200;
+
+/// True when `name` matches `[A-Za-z0-9][A-Za-z0-9._+-]{0,63}` (see [`NAME_RULE`]).
+pub fn is_safe_name(name: &str) -> bool {
+    let b = name.as_bytes();
+    !b.is_empty()
+        && b.len() <= 64
+        && b[0].is_ascii_alphanumeric()
+        && b.iter()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, b'.' | b'_' | b'+' | b'-'))
+}
+
+/// The helpers every section check uses; `origin` names the file in messages.
+pub(super) struct Check<'a> {
+    pub(super) origin: &'a str,
+}
+
+impl Check<'_> {
+    pub(super) fn invalid(
+        &self,
+        key_path: impl Into<String>,
+        value: impl Echo,
+        allowed: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Invalid {
+            origin: self.origin.into(),
+            key_path: key_path.into(),
+            value: value.echo(),
+            allowed: allowed.into(),
+        }
+    }
+
+    pub(super) fn missing(
+        &self,
+        key_path: impl Into<String>,
+        why: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Missing {
+            origin: self.origin.into(),
+            at: String::new(),
+            key_path: key_path.into(),
+            why: why.into(),
+        }
+    }
+
+    /// The value of an optional key that `why` requires.
+    pub(super) fn required<T>(
+        &self,
+        key: &str,
+        v: Option<T>,
+        why: &str,
+    ) -> Result<T, ScenarioError> {
+        v.ok_or_else(|| self.missing(key, why))
+    }
+
+    pub(super) fn finite(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.invalid(key, v, "must be a finite number"))
+        }
+    }
+
+    pub(super) fn range(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Result<f64, ScenarioError> {
+        self.finite(key, v)?;
+        if v < lo || v > hi {
+            return Err(self.invalid(
+                key,
+                v,
+                format!(
+                    "allowed {} to {} {unit}",
+                    format_number(lo),
+                    format_number(hi)
+                ),
+            ));
+        }
+        Ok(v)
+    }
+
+    pub(super) fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        self.finite(key, v)?;
+        if v <= 0.0 {
+            return Err(self.invalid(key, v, format!("must be greater than 0 {unit}")));
+        }
+        Ok(v)
+    }
+
+    pub(super) fn unit_vector(
+        &self,
+        key: &str,
+        v: [f64; 3],
+    ) -> Result<Unit<Vector3<f64>>, ScenarioError> {
+        let show = format!("[{}]", v.map(format_number).join(", "));
+        if v.iter().any(|c| !c.is_finite()) {
+            return Err(self.invalid(key, show, "components must be finite numbers"));
+        }
+        // Scale by the largest component first: [1e308, 1e308, 0] must not
+        // overflow, and [1e-10, 0, 0] is a valid direction.
+        let big = v.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        let vec = if big > 0.0 {
+            Vector3::from(v) / big
+        } else {
+            Vector3::zeros()
+        };
+        if big == 0.0 || vec.norm() < 1e-12 {
+            return Err(self.invalid(
+                key,
+                show,
+                "must be a non-zero vector (it is normalised on load)",
+            ));
+        }
+        Ok(Unit::new_normalize(vec))
+    }
+
+    /// The names of the `[[table]]` entries: at least one entry (`noun`
+    /// says what an entry is called in the message), and every name
+    /// non-empty, safe ([`NAME_RULE`]) and unique. Every named table is
+    /// checked here.
+    pub(super) fn names(
+        &self,
+        table: &str,
+        noun: &str,
+        names: &[&str],
+    ) -> Result<(), ScenarioError> {
+        if names.is_empty() {
+            return Err(self.invalid(
+                table,
+                "[]",
+                format!("at least one [[{table}]] {noun} is required"),
+            ));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (i, n) in names.iter().enumerate() {
+            if n.trim().is_empty() {
+                return Err(self.invalid(
+                    format!("{table}[{i}].name"),
+                    "\"\"",
+                    "names must not be empty",
+                ));
+            }
+            if !is_safe_name(n) {
+                return Err(self.invalid(format!("{table}[{i}].name"), show_text(n), NAME_RULE));
+            }
+            if !seen.insert(n) {
+                return Err(self.invalid(
+                    format!("{table}[{i}].name"),
+                    format!("\"{n}\""),
+                    format!("duplicate name: each [[{table}]] name must be unique"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The index of the entry called `name` among `names`, or an error
+    /// listing them.
+    pub(super) fn lookup<'n>(
+        &self,
+        key: &str,
+        name: &str,
+        names: impl Iterator<Item = &'n str> + Clone,
+        what: &str,
+    ) -> Result<usize, ScenarioError> {
+        names.clone().position(|n| n == name).ok_or_else(|| {
+            self.invalid(
+                key,
+                show_text(name),
+                format!(
+                    "unknown {what}; have: {}",
+                    names.collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })
+    }
+
+    /// [`Check::lookup`] when the key is given; when it is absent, the entry
+    /// called `preferred` (the embedded default's choice) if there is one,
+    /// else the first entry.
+    pub(super) fn lookup_or_default<'n>(
+        &self,
+        key: &str,
+        name: Option<&str>,
+        preferred: &str,
+        names: impl Iterator<Item = &'n str> + Clone,
+        what: &str,
+    ) -> Result<usize, ScenarioError> {
+        match name {
+            Some(name) => self.lookup(key, name, names, what),
+            None => Ok(names.clone().position(|n| n == preferred).unwrap_or(0)),
+        }
+    }
+
+    pub(super) fn nonneg(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        self.finite(key, v)?;
+        if v < 0.0 {
+            return Err(self.invalid(key, v, format!("must be 0 or more {unit}")));
+        }
+        Ok(v)
+    }
+
+    pub(super) fn multiple(
+        &self,
+        key: &str,
+        long: f64,
+        short: f64,
+        what: &str,
+    ) -> Result<(), ScenarioError> {
+        let r = long / short;
+        if (r - r.round()).abs() > 1e-9 * r.max(1.0) || r.round() < 1.0 {
+            return Err(self.invalid(
+                key,
+                long,
+                format!(
+                    "must be a whole multiple of {what} ({} s)",
+                    format_number(short)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The scenario title: one line of at most [`MAX_TITLE_CHARS`] characters.
+    fn title(&self, name: &str) -> Result<(), ScenarioError> {
+        if name.chars().count() > MAX_TITLE_CHARS || name.chars().any(char::is_control) {
+            return Err(self.invalid(
+                "name",
+                show_text(name),
+                format!("the title is one line of at most {MAX_TITLE_CHARS} characters, without control characters"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// The single validating step from the raw file to a checked scenario.
+    ///
+    /// Sections are checked in this order, and the first error is returned.
+    pub fn from_raw(origin: &str, raw: &RawScenario) -> Result<Scenario, ScenarioError> {
+        let c = Check { origin };
+        c.counts(raw)?;
+        c.title(&raw.name)?;
+        let orbit = c.orbit(&raw.orbit)?;
+        let attitude_cases = c.attitude_cases(&raw.attitude)?;
+        let seasons = c.seasons(&raw.seasons)?;
+        let trackers = c.trackers(&raw.trackers)?;
+        let keepout: KeepoutSettings =
+            c.keepout(&raw.keepout, &orbit.orbit, &attitude_cases, &seasons)?;
+        let tracker_noise = c.trackers_noise(&raw.trackers)?;
+        let covariance = c.covariance(
+            raw,
+            &orbit.orbit,
+            &attitude_cases,
+            &trackers,
+            &tracker_noise,
+        )?;
+        let montecarlo = c.montecarlo(&raw.montecarlo, &orbit.orbit, &covariance)?;
+        let mission = raw
+            .mission
+            .as_ref()
+            .map(|m| c.mission(m, &orbit, &attitude_cases))
+            .transpose()?;
+        let requirements = c.requirements(&raw.requirements)?;
+
+        let scenario = Scenario {
+            name: raw.name.clone(),
+            orbit: orbit.orbit,
+            inclination_from_j2: orbit.inclination_from_j2,
+            keepout,
+            attitude_cases,
+            seasons,
+            trackers,
+            tracker_noise,
+            covariance,
+            montecarlo,
+            requirements,
+            mission,
+        };
+        c.resources(&scenario)?;
+        Ok(scenario)
+    }
+}
