@@ -776,7 +776,9 @@ fn string_choices_are_enums_with_the_allowed_values_in_the_message() {
     )
     .unwrap();
     assert!(l.document.contains("measurement = \"per-tracker\""));
-    assert!(l.document.contains("partial_windows = \"use-valid-samples\""));
+    assert!(l
+        .document
+        .contains("partial_windows = \"use-valid-samples\""));
     assert_eq!(
         l.scenario.covariance.partial_windows,
         adkit::covariance::PartialWindowPolicy::UseValidSamples
