@@ -250,11 +250,11 @@ struct EphemArgs {
 fn parse_duration_s(s: &str) -> Result<f64, InputError> {
     let t = s.trim();
     let (num, scale) = [
-        ("min", 60.0),
+        ("min", adkit::units::S_PER_MIN),
         ("ms", 1e-3),
         ("s", 1.0),
-        ("h", 3600.0),
-        ("d", 86_400.0),
+        ("h", adkit::units::S_PER_HOUR),
+        ("d", adkit::constants::S_PER_DAY),
     ]
     .iter()
     .find_map(|(u, k)| t.strip_suffix(u).map(|n| (n, *k)))
@@ -379,7 +379,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 adkit::time::parse_epoch(start).map_err(|e| InputError(format!("--start: {e}")))?;
             let e1 =
                 adkit::time::parse_epoch(end).map_err(|e| InputError(format!("--end: {e}")))?;
-            let days = (e1 - e0).to_seconds() / 86_400.0;
+            let days = (e1 - e0).to_seconds() / adkit::constants::S_PER_DAY;
             if days <= 0.0 {
                 return Err(InputError(format!(
                     "--start {start} --end {end}: the epoch range is empty or reversed"

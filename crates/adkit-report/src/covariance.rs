@@ -2,7 +2,7 @@
 
 use adkit::covariance::EpochVariances;
 use adkit::scenario::Scenario;
-use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, S_PER_MIN};
 use serde_json::{json, Value};
 
 use crate::escape::file_part;
@@ -93,7 +93,7 @@ pub fn covariance_text(sc: &Scenario, cases: &[CovarianceCaseResult]) -> String 
             adkit::scenario::MeasurementMode::PerTracker => "per-tracker",
         },
         cs.duration_s / sc.orbit.period_s(),
-        sc.orbit.period_s() / 60.0
+        sc.orbit.period_s() / S_PER_MIN
     );
     for c in cases {
         s.push_str(&case_table(c).to_text());
@@ -227,26 +227,29 @@ pub fn case_figure(
         let mut xs = Vec::new();
         let mut ys = Vec::new();
         for e in c.result.epochs.iter().filter(|e| e.t_s >= t0) {
-            xs.push(e.t_s / 60.0);
+            xs.push(e.t_s / S_PER_MIN);
             ys.push(scale(e.true_prior[i + off]));
-            xs.push(e.t_s / 60.0);
+            xs.push(e.t_s / S_PER_MIN);
             ys.push(scale(e.true_post[i + off]));
         }
         plot.push_series(Series::new(*ax, xs, ys).with_style(styles[i]));
     }
     let f = c.result.epochs.iter().filter(|e| e.t_s >= t0);
     let (xs, ys): (Vec<f64>, Vec<f64>) = f
-        .map(|e| (e.t_s / 60.0, scale(e.filter_post[off + 1])))
+        .map(|e| (e.t_s / S_PER_MIN, scale(e.filter_post[off + 1])))
         .unzip();
     plot.push_series(
         Series::new("filter's own (pitch, post)", xs, ys).with_style(LineStyle::Dotted),
     );
     for o in &c.outages {
         if o.end_s > t0 {
-            plot.push_shade(Shade::new(o.start_s.max(t0) / 60.0, o.end_s / 60.0));
+            plot.push_shade(Shade::new(
+                o.start_s.max(t0) / S_PER_MIN,
+                o.end_s / S_PER_MIN,
+            ));
         }
     }
-    plot.with_x_range(t0 / 60.0, t_end / 60.0)
+    plot.with_x_range(t0 / S_PER_MIN, t_end / S_PER_MIN)
 }
 
 /// Every file `adkit covariance --out DIR` writes.

@@ -2,7 +2,7 @@
 
 use adkit::keepout::{Body, KeepoutStudy};
 use adkit::scenario::Scenario;
-use adkit::units::rad_to_deg;
+use adkit::units::{rad_to_deg, S_PER_MIN};
 use serde_json::{json, Value};
 
 use crate::escape::file_part;
@@ -189,7 +189,7 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
         "orbit": {
             "altitude_km": sc.orbit.altitude_km,
             "inclination_deg": rad_to_deg(sc.orbit.inclination_rad),
-            "period_min": sc.orbit.period_s() / 60.0,
+            "period_min": sc.orbit.period_s() / S_PER_MIN,
         },
         "scan_duration_s": sc.keepout.duration_s,
         "step_s": sc.keepout.step_s,
@@ -247,7 +247,7 @@ pub fn sun_angle_figure(sc: &Scenario, study: &KeepoutStudy) -> crate::plot::Lin
     use crate::plot::{HLine, LinePlot, LineStyle, Series};
     let a = &sc.attitude_cases[sc.keepout.figure_attitude];
     let s = &sc.seasons[sc.keepout.figure_season];
-    let minutes: Vec<f64> = study.times_s.iter().map(|t| t / 60.0).collect();
+    let minutes: Vec<f64> = study.times_s.iter().map(|t| t / S_PER_MIN).collect();
     let mut plot = LinePlot::new(
         format!(
             "Sun angle from each star-tracker boresight ({}, {})",

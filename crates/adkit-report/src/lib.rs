@@ -22,7 +22,7 @@ pub use output::OutputFile;
 /// The orbit in one line, shared by the header of every text output:
 /// altitude, inclination, local time of the ascending node and period.
 pub fn orbit_line(sc: &adkit::scenario::Scenario) -> String {
-    let minutes = (sc.ltan_hours() * 60.0).round() as u32 % (24 * 60);
+    let minutes = (sc.ltan_hours() * adkit::units::MIN_PER_HOUR).round() as u32 % (24 * 60);
     format!(
         "orbit {:.0} km circular, inclination {:.2} deg{}, LTAN {:02}:{:02}, period {:.2} min",
         sc.orbit.altitude_km,
@@ -34,6 +34,6 @@ pub fn orbit_line(sc: &adkit::scenario::Scenario) -> String {
         },
         minutes / 60,
         minutes % 60,
-        sc.orbit.period_s() / 60.0
+        sc.orbit.period_s() / adkit::units::S_PER_MIN
     )
 }

@@ -1,10 +1,12 @@
 //! Dated keep-out timelines and the mission study (real outages feeding the
 //! covariance analysis).
 
+use adkit::constants::S_PER_DAY;
 use adkit::covariance::CaseResult;
 use adkit::keepout::timeline::{OutageStats, Timeline};
 use adkit::mission::MissionStudy;
 use adkit::scenario::Scenario;
+use adkit::units::S_PER_MIN;
 use serde_json::{json, Value};
 
 use crate::covariance::att_drift_3sigma;
@@ -74,7 +76,7 @@ pub fn timeline_text(sc: &Scenario, tl: &Timeline) -> String {
     format!(
         "Keep-out timeline: {} + {:.2} days, event search every {} s (edges to 1 ms), attitude {}\n{orbit}\n\n{}",
         m.map_or(String::new(), |m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
-        tl.duration_s / 86_400.0,
+        tl.duration_s / S_PER_DAY,
         tl.step_s,
         m.map_or("", |m| sc.attitude_cases[m.attitude].name.as_str()),
         timeline_table(sc, tl).to_text()
@@ -142,7 +144,7 @@ pub fn mission_summary(
     match &st.worst_tracker_moon {
         Some((tr, i)) => s.push_str(&format!(
             "Worst single-tracker Moon outage: {tr}, {:.1} min from {}; that tracker has {} Moon episodes (mean spacing {:.1} days), at most {} outages per episode, {} outages within 10% of the worst.\n",
-            i.duration_s() / 60.0,
+            i.duration_s() / S_PER_MIN,
             epoch_at(sc, i.start_s),
             st.tracker_moon_recurrence.episodes,
             st.tracker_moon_recurrence.mean_episode_spacing_days.unwrap_or(0.0),
@@ -156,12 +158,12 @@ pub fn mission_summary(
             "All trackers blind at once: {} outages ({:.3} per orbit), worst {:.1} min from {}; {} episodes, {} outages within 10% of the worst. Blind by the Moon at once: {} outages, worst {:.1} min.\n",
             st.all_blind.count,
             st.all_blind.per_orbit,
-            st.all_blind.longest_s / 60.0,
+            st.all_blind.longest_s / S_PER_MIN,
             epoch_at(sc, st.all_blind.longest_start_s),
             st.all_blind_recurrence.episodes,
             st.all_blind_recurrence.near_worst,
             st.all_blind_moon.count,
-            st.all_blind_moon.longest_s / 60.0
+            st.all_blind_moon.longest_s / S_PER_MIN
         ));
     } else {
         s.push_str("All trackers are never blind at once: the fused measurement is never lost.\n");

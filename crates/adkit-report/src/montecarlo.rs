@@ -4,7 +4,7 @@ use adkit::covariance::CovarianceResult;
 use adkit::montecarlo::stats::{
     chi_square_quantile, MonteCarloStats, MonteCarloSummary, NeesVerdict,
 };
-use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, S_PER_MIN};
 use serde_json::{json, Value};
 
 use crate::covariance::{att_drift_3sigma, AXES};
@@ -267,7 +267,7 @@ pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
         "time [min]",
         format!("{what} error, estimate minus truth [{unit}]"),
     );
-    let t: Vec<f64> = m.summary.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    let t: Vec<f64> = m.summary.epochs.iter().map(|e| e.t_s / S_PER_MIN).collect();
     p.push_band(Band::new(
         "Monte Carlo mean ± sample 3-sigma",
         t.clone(),
@@ -285,11 +285,16 @@ pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
     for (k, (ts, errs)) in m.samples.iter().enumerate() {
         p.push_series(Series::new(
             format!("run {k}"),
-            ts.iter().map(|x| x / 60.0).collect(),
+            ts.iter().map(|x| x / S_PER_MIN).collect(),
             errs.iter().map(|e| conv(e[state])).collect(),
         ));
     }
-    let pt: Vec<f64> = m.predicted.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    let pt: Vec<f64> = m
+        .predicted
+        .epochs
+        .iter()
+        .map(|e| e.t_s / S_PER_MIN)
+        .collect();
     let ps: Vec<f64> = m
         .predicted
         .epochs

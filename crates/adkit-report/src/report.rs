@@ -5,7 +5,7 @@
 use adkit::covariance::CaseResult;
 use adkit::keepout::KeepoutStudy;
 use adkit::scenario::Scenario;
-use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, rad_to_deg};
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, rad_to_deg, S_PER_MIN};
 use serde_json::{json, Value};
 
 use crate::covariance::{
@@ -515,7 +515,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         "<p class=\"note\">Orbit {:.0} km, inclination {:.2} deg, period {:.2} min. Knowledge verdicts use the largest a-priori true-error 3σ over the last orbit of every covariance case.</p>",
         sc.orbit.altitude_km,
         rad_to_deg(sc.orbit.inclination_rad),
-        sc.orbit.period_s() / 60.0
+        sc.orbit.period_s() / S_PER_MIN
     ));
     let fig_html = |f: &Figure| {
         format!(

@@ -90,7 +90,11 @@ fn recurrence(iv: &[Interval]) -> Recurrence {
     let mut episodes: Vec<Vec<Interval>> = Vec::new();
     for i in iv {
         match episodes.last_mut() {
-            Some(e) if i.start_s - e.last().map_or(0.0, |l| l.end_s) < 86_400.0 => e.push(*i),
+            Some(e)
+                if i.start_s - e.last().map_or(0.0, |l| l.end_s) < crate::constants::S_PER_DAY =>
+            {
+                e.push(*i)
+            }
             _ => episodes.push(vec![*i]),
         }
     }
@@ -98,8 +102,11 @@ fn recurrence(iv: &[Interval]) -> Recurrence {
     let starts: Vec<f64> = episodes.iter().map(|e| e[0].start_s).collect();
     Recurrence {
         episodes: episodes.len(),
-        mean_episode_spacing_days: (starts.len() > 1)
-            .then(|| (starts[starts.len() - 1] - starts[0]) / (starts.len() - 1) as f64 / 86_400.0),
+        mean_episode_spacing_days: (starts.len() > 1).then(|| {
+            (starts[starts.len() - 1] - starts[0])
+                / (starts.len() - 1) as f64
+                / crate::constants::S_PER_DAY
+        }),
         near_worst: iv
             .iter()
             .filter(|i| i.duration_s() >= 0.9 * worst && worst > 0.0)

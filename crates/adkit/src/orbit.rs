@@ -193,7 +193,7 @@ impl CircularOrbit {
         Self {
             altitude_km,
             inclination_rad,
-            raan_from_sun_rad: (ltan_hours - 12.0) * 15f64.to_radians(),
+            raan_from_sun_rad: (ltan_hours - 12.0) * crate::units::DEG_PER_HOUR_ANGLE.to_radians(),
         }
     }
 
@@ -292,7 +292,7 @@ mod tests {
         let i = CircularOrbit::sun_synchronous_inclination_rad(685.0).unwrap();
         let o = CircularOrbit::from_ltan(685.0, i, 10.5);
         // 360° per tropical year ≈ 0.9856°/day.
-        let deg_per_day = o.node_rate_rad_per_s().to_degrees() * 86_400.0;
+        let deg_per_day = o.node_rate_rad_per_s().to_degrees() * crate::constants::S_PER_DAY;
         assert!((deg_per_day - 0.985_647).abs() < 1e-5, "{deg_per_day}");
     }
 

@@ -81,7 +81,7 @@ mod tests {
         // A random walk of density σ_u² has variance σ_u²·τ after τ; with
         // σ_u = σ_B/√τ that is σ_B².
         let sb = deg_per_hr_to_rad_per_s(0.01);
-        let tau = 3600.0;
+        let tau = crate::units::S_PER_HOUR;
         let su = GyroModel::rrw_from_bias_stability(sb, tau);
         assert!(((su * su * tau).sqrt() - sb).abs() < 1e-20);
         // 0.01 deg/h over 1 h is 0.01 deg/h/√h.

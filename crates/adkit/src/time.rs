@@ -23,8 +23,8 @@ pub const EPOCH_EXAMPLE: &str = "2026-03-20T12:00:00 UTC";
 /// 1950-01-01T00:00:00 UTC up to, not including, 2101-01-01T00:00:00 UTC.
 pub const EPHEMERIS_VALID_YEARS: (i32, i32) = (1950, 2100);
 
-/// Days per Julian century.
-const DAYS_PER_JULIAN_CENTURY: f64 = 36_525.0;
+use crate::constants::DAYS_PER_JULIAN_CENTURY;
+use crate::units::S_PER_MIN;
 
 /// Errors from parsing or range-checking an epoch.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -90,7 +90,7 @@ pub fn parse_epoch(s: &str) -> Result<Epoch, TimeError> {
     // arithmetic is done on them.
     let (y, mo, d, h, mi, sec, ns) = epoch.to_gregorian_utc();
     let shifted = Epoch::from_gregorian_tai(y, mo, d, h, mi, sec, ns)
-        - hifitime::Duration::from_seconds(f64::from(offset_min) * 60.0);
+        - hifitime::Duration::from_seconds(f64::from(offset_min) * S_PER_MIN);
     let (y, mo, d, h, mi, sec, ns) = shifted.to_gregorian_tai();
     Ok(Epoch::from_gregorian_utc(y, mo, d, h, mi, sec, ns))
 }
@@ -317,7 +317,9 @@ mod tests {
         assert_eq!(julian_date_ut1_approx(e), 2_453_827.5);
         assert!((julian_centuries_ut1_approx(e) - 0.062_491_444_216_290_2).abs() < 1e-15);
         // TT − UTC = 32.184 s + 33 leap seconds in 2006.
-        let dt_s = (julian_centuries_tt(e) - julian_centuries_ut1_approx(e)) * 36_525.0 * 86_400.0;
+        let dt_s = (julian_centuries_tt(e) - julian_centuries_ut1_approx(e))
+            * DAYS_PER_JULIAN_CENTURY
+            * crate::constants::S_PER_DAY;
         assert!((dt_s - 65.184).abs() < 1e-5, "{dt_s}");
     }
 

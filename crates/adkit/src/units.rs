@@ -13,6 +13,10 @@ pub const RAD_PER_ARCSEC: f64 = PI / (180.0 * 3600.0);
 pub const S_PER_HOUR: f64 = 3600.0;
 /// Seconds per minute.
 pub const S_PER_MIN: f64 = 60.0;
+/// Minutes per hour.
+pub const MIN_PER_HOUR: f64 = 60.0;
+/// Degrees of hour angle (or of local solar time) per hour: 360° / 24 h.
+pub const DEG_PER_HOUR_ANGLE: f64 = 15.0;
 
 /// Degrees to radians.
 pub fn deg_to_rad(deg: f64) -> f64 {

@@ -147,7 +147,7 @@ mod tests {
         // Eq. 19 as printed, for orbit rate ω₀ and ΔT: it is the exact
         // transition for ω = [0, −ω₀, 0] (LVLH hold: the body turns at −ω₀
         // about pitch).
-        let w0 = 2.0 * std::f64::consts::PI / (98.0 * 60.0);
+        let w0 = 2.0 * std::f64::consts::PI / (98.0 * crate::units::S_PER_MIN);
         let dt = 10.0;
         let (s, c) = (w0 * dt).sin_cos();
         let p11 = Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c);

@@ -43,14 +43,14 @@ use hifitime::Epoch;
 use nalgebra::{Unit, Vector3};
 
 use super::{BodyDirection, SunMoonSource, MOON_RADIUS_KM};
-use crate::constants::{EARTH_RADIUS_KM, S_PER_DAY};
+use crate::constants::{DAYS_PER_JULIAN_CENTURY, EARTH_RADIUS_KM, S_PER_DAY};
 use crate::time::{check_ephemeris_range, julian_centuries_tt, TimeError};
 
 /// Astronomical unit, km (IAU 2012).
 pub const AU_KM: f64 = 149_597_870.7;
 
 /// Seconds per Julian century.
-const S_PER_JULIAN_CENTURY: f64 = 36_525.0 * S_PER_DAY;
+const S_PER_JULIAN_CENTURY: f64 = DAYS_PER_JULIAN_CENTURY * S_PER_DAY;
 
 /// `sin` of an angle in degrees, reduced to [0°, 360°) first so that the
 /// fast lunar arguments (≈ 10⁶ °/century) keep their precision.
@@ -218,7 +218,7 @@ mod tests {
 
     /// Julian centuries from J2000.0 of a Julian date.
     fn centuries(jd: f64) -> f64 {
-        (jd - 2_451_545.0) / 36_525.0
+        (jd - 2_451_545.0) / DAYS_PER_JULIAN_CENTURY
     }
 
     /// Vallado Example 5-1: the Sun on 2 April 2006, 0h UT1 (JD 2453827.5;
@@ -280,7 +280,7 @@ mod tests {
         let e = parse_epoch("2006-04-02T00:00:00 UTC").unwrap();
         let src = AlmanacSunMoon::new(e).unwrap();
         let day = AlmanacSunMoon::new(e + hifitime::Unit::Day * 1).unwrap();
-        let (a, b) = (src.sun_eci(86_400.0), day.sun_eci(0.0));
+        let (a, b) = (src.sun_eci(S_PER_DAY), day.sun_eci(0.0));
         assert!(angle_deg(&a, &b) < 1e-9);
         // The Sun moves ≈ 0.99°/day along the ecliptic in early April.
         let step = angle_deg(&src.sun_eci(0.0), &a);
@@ -291,7 +291,7 @@ mod tests {
         assert!(angle_deg(&src.sun_eci(0.0), &book) < 1e-3);
 
         for k in 0..30 {
-            let m = src.moon(k as f64 * 86_400.0).unwrap();
+            let m = src.moon(k as f64 * S_PER_DAY).unwrap();
             assert!((m.dir_eci.norm() - 1.0).abs() < 1e-12);
             // Semi-diameter 14.7′–16.8′ over perigee/apogee.
             let rho = m.angular_radius_rad.to_degrees();

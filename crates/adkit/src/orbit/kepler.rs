@@ -154,8 +154,9 @@ pub fn sun_synchronous_at_epoch(
     // Validate a before asking for the inclination (a clearer error).
     KeplerianElements::new(epoch, a_km, 0.0, 0.0, 0.0, 0.0, 0.0)?;
     let i_rad = CircularOrbit::sun_synchronous_inclination_rad(altitude_km)?;
-    let raan_rad = (mean_sun_right_ascension_rad(epoch) + (ltan_hours - 12.0) * 15f64.to_radians())
-        .rem_euclid(TWO_PI);
+    let raan_rad = (mean_sun_right_ascension_rad(epoch)
+        + (ltan_hours - 12.0) * crate::units::DEG_PER_HOUR_ANGLE.to_radians())
+    .rem_euclid(TWO_PI);
     KeplerianElements::new(epoch, a_km, 0.0, i_rad, raan_rad, 0.0, 0.0)
 }
 
@@ -571,8 +572,9 @@ mod tests {
         // differs from 360°/365.242 189 7 d by 2·10⁻⁸°/day).
         for day in [0.0, 30.0, 91.0, 200.0, 365.0] {
             let e = el.elements_at(days_to_s(day)).unwrap();
-            let ltan =
-                12.0 + wrap(e.raan_rad - mean_sun_right_ascension_rad(e.epoch)).to_degrees() / 15.0;
+            let ltan = 12.0
+                + wrap(e.raan_rad - mean_sun_right_ascension_rad(e.epoch)).to_degrees()
+                    / crate::units::DEG_PER_HOUR_ANGLE;
             assert!((ltan - 10.5).abs() < 1e-5, "day {day}: {ltan}");
         }
     }
@@ -581,7 +583,8 @@ mod tests {
     fn sso_ascending_node_at_epoch_and_raan_from_ltan() {
         let ep = epoch();
         let el = sun_synchronous_at_epoch(ep, 700.0, 13.5).unwrap();
-        let expected = mean_sun_right_ascension_rad(ep) + deg(1.5 * 15.0);
+        let expected =
+            mean_sun_right_ascension_rad(ep) + deg(1.5 * crate::units::DEG_PER_HOUR_ANGLE);
         assert!(wrap(el.raan_rad - expected).abs() < 1e-12);
         let (r, v) = el.state_eci(0.0).unwrap();
         // On the equator, moving north, at right ascension Ω.
@@ -718,7 +721,9 @@ mod tests {
         let el = KeplerianElements::from_state_eci(epoch(), r0, v0).unwrap();
         let (r, v) = el.two_body_state_eci(0.0).unwrap();
         assert!((r - r0).norm() < 1e-8 && (v - v0).norm() < 1e-11);
-        let (r, v) = el.two_body_state_eci(40.0 * 60.0).unwrap();
+        let (r, v) = el
+            .two_body_state_eci(40.0 * crate::units::S_PER_MIN)
+            .unwrap();
         let r_book = Vector3::new(-4219.7527, 4363.0292, -3958.7666);
         let v_book = Vector3::new(3.689866, -1.916735, -6.112511);
         assert!((r - r_book).norm() < 1e-4, "{r:?} {}", (r - r_book).norm());

@@ -8,6 +8,7 @@ use crate::keepout::Interval;
 use crate::keepout::TrackerGeometry;
 use crate::orbit::CircularOrbit;
 use crate::sensors::{GyroModel, TrackerNoise};
+use crate::units::DEG_PER_HOUR_ANGLE;
 
 use super::format_number;
 
@@ -216,7 +217,7 @@ impl Scenario {
 
     /// Local time of the ascending node, hours in [0, 24).
     pub fn ltan_hours(&self) -> f64 {
-        (12.0 + self.orbit.raan_from_sun_rad.to_degrees() / 15.0).rem_euclid(24.0)
+        (12.0 + self.orbit.raan_from_sun_rad.to_degrees() / DEG_PER_HOUR_ANGLE).rem_euclid(24.0)
     }
 
     /// Things the scenario allows but probably does not mean, one line each:
@@ -235,7 +236,7 @@ impl Scenario {
                 let drift_deg_per_day = (o.node_rate_rad_per_s()
                     - crate::constants::SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S)
                     .to_degrees()
-                    * 86_400.0;
+                    * crate::constants::S_PER_DAY;
                 out.push(format!(
                     "orbit.inclination_deg = {} is {:.2} deg from the J2 sun-synchronous \
                      inclination at {} km ({:.2} deg): its node drifts {:+.3} deg/day \

@@ -310,7 +310,7 @@ impl Check<'_> {
                 format!(
                     "the Monte Carlo would simulate {:.3e} gyro steps (at most {MAX_MONTECARLO_GYRO_STEPS:.0e}, about {:.0} core-hours): use fewer runs or orbits",
                     e.montecarlo_gyro_steps,
-                    e.montecarlo_gyro_steps / 4.0e6 / 3600.0
+                    e.montecarlo_gyro_steps / 4.0e6 / crate::units::S_PER_HOUR
                 ),
             ));
         }

@@ -8,3 +8,4 @@ mod montecarlo;
 mod orbit;
 mod resources;
 mod scenario;
+mod units;

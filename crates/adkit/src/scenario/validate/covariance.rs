@@ -146,20 +146,23 @@ impl Check<'_> {
                             return Err(self.invalid(k("count"), 0, "must be at least 1"));
                         }
                         let dur = self.required(&k("duration_min"), o.duration_min, per_orbit)?;
-                        let dur = self.positive(&k("duration_min"), dur, "min")? * 60.0;
+                        let dur = self.positive(&k("duration_min"), dur, "min")? * S_PER_MIN;
                         let first = self.nonneg(
                             &k("first_start_min"),
                             o.first_start_min.unwrap_or(0.0),
                             "min",
-                        )? * 60.0;
+                        )? * S_PER_MIN;
                         if f64::from(count) * dur >= period {
-                            return Err(self.invalid(k("duration_min"), dur / 60.0, format!("{count} gap(s) of this length fill the whole orbit ({:.2} min)", period / 60.0)));
+                            return Err(self.invalid(k("duration_min"), dur / S_PER_MIN, format!("{count} gap(s) of this length fill the whole orbit ({:.2} min)", period / S_PER_MIN)));
                         }
                         if first >= period {
                             return Err(self.invalid(
                                 k("first_start_min"),
-                                first / 60.0,
-                                format!("must be less than one orbit ({:.2} min)", period / 60.0),
+                                first / S_PER_MIN,
+                                format!(
+                                    "must be less than one orbit ({:.2} min)",
+                                    period / S_PER_MIN
+                                ),
                             ));
                         }
                         for j in 0..count {

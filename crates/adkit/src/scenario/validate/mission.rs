@@ -2,8 +2,10 @@
 
 use super::orbit::CheckedOrbit;
 use super::Check;
+use crate::constants::S_PER_DAY;
 use crate::scenario::raw::RawMission;
 use crate::scenario::{AttitudeCase, Mission, MissionOrbit, ScenarioError};
+use crate::units::{DEG_PER_HOUR_ANGLE, S_PER_HOUR};
 
 impl Check<'_> {
     /// Checks `[mission]`.
@@ -21,20 +23,20 @@ impl Check<'_> {
         crate::time::check_ephemeris_range(start)
             .map_err(|e| c.invalid("mission.start", format!("\"{}\"", m.start), e.to_string()))?;
         let days = c.positive("mission.duration_days", m.duration_days, "days")?;
-        if days * 86_400.0 < 2.0 * orbit.period_s() {
+        if days * S_PER_DAY < 2.0 * orbit.period_s() {
             return Err(c.invalid(
                 "mission.duration_days",
                 days,
                 format!(
                     "must cover at least two orbits ({:.3} days)",
-                    2.0 * orbit.period_s() / 86_400.0
+                    2.0 * orbit.period_s() / S_PER_DAY
                 ),
             ));
         }
         if days > 3660.0 {
             return Err(c.invalid("mission.duration_days", days, "allowed up to 3660 days"));
         }
-        let end = start + hifitime::Duration::from_seconds(days * 86_400.0);
+        let end = start + hifitime::Duration::from_seconds(days * S_PER_DAY);
         crate::time::check_ephemeris_range(end)
             .map_err(|e| c.invalid("mission.duration_days", days, e.to_string()))?;
         let step_s = c.positive("mission.step_s", m.step_s, "s")?;
@@ -45,8 +47,8 @@ impl Check<'_> {
                 "allowed 0.1 to 600 s (edges are refined to 1 ms below the step)",
             ));
         }
-        if days * 86_400.0 / step_s > 5.0e7 {
-            return Err(c.invalid("mission.step_s", step_s, format!("the scan would take {:.3e} samples (at most 5e7): use a larger step or a shorter span", days * 86_400.0 / step_s)));
+        if days * S_PER_DAY / step_s > 5.0e7 {
+            return Err(c.invalid("mission.step_s", step_s, format!("the scan would take {:.3e} samples (at most 5e7): use a larger step or a shorter span", days * S_PER_DAY / step_s)));
         }
         if step_s > 600.0 {
             return Err(c.invalid(
@@ -67,13 +69,13 @@ impl Check<'_> {
                 let tle = crate::orbit::tle::TleOrbit::from_lines(l1, l2)
                     .map_err(|e| c.invalid("mission.tle", "(the two lines)", e.to_string()))?;
                 let offset = (start - tle.epoch()).to_seconds();
-                tle.check_span(offset, offset + days * 86_400.0, 3600.0)
+                tle.check_span(offset, offset + days * S_PER_DAY, S_PER_HOUR)
                     .map_err(|e| c.invalid("mission.tle", "(the two lines)", e.to_string()))?;
                 (MissionOrbit::Tle(Box::new(tle)), offset)
             }
             None => {
                 let raan = crate::orbit::kepler::mean_sun_right_ascension_rad(start)
-                    + (ltan - 12.0) * 15f64.to_radians();
+                    + (ltan - 12.0) * DEG_PER_HOUR_ANGLE.to_radians();
                 let el = crate::orbit::kepler::KeplerianElements::new(
                     start,
                     orbit.radius_km(),
@@ -89,7 +91,7 @@ impl Check<'_> {
         };
         Ok(Mission {
             start,
-            duration_s: days * 86_400.0,
+            duration_s: days * S_PER_DAY,
             step_s,
             attitude,
             orbit: orbit_m,
