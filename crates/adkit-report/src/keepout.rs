@@ -164,11 +164,11 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
                 "min_sun_angle_deg": rad_to_deg(c.min_sun.angle_rad),
                 "min_sun_time_s": c.min_sun.t_s,
                 "min_sun_latitude_deg": rad_to_deg(c.min_sun.latitude_rad),
-                "sun_keepout_deg": rad_to_deg(c.keepouts_rad.0),
+                "sun_keepout_deg": rad_to_deg(c.keepouts.sun_rad),
                 "sun_margin_deg": rad_to_deg(c.sun_margin_rad),
                 "sun_keepout_ok": c.sun_keepout_ok(),
                 "min_earth_limb_angle_deg": rad_to_deg(c.min_earth_limb.angle_rad),
-                "earth_limb_keepout_deg": rad_to_deg(c.keepouts_rad.1),
+                "earth_limb_keepout_deg": rad_to_deg(c.keepouts.earth_limb_rad),
                 "earth_limb_margin_deg": rad_to_deg(c.earth_limb_margin_rad),
                 "earth_keepout_ok": c.earth_keepout_ok(),
                 "min_moon_angle_deg": c.min_moon.map(|m| rad_to_deg(m.angle_rad)),
@@ -340,7 +340,7 @@ pub fn placement_table(
             format!("{:.1}", rad_to_deg(c.elevation_rad)),
             format!("{:+.1}", rad_to_deg(c.worst_sun_margin_rad)),
             format!("{:+.1}", rad_to_deg(c.worst_limb_margin_rad)),
-            format!("{} / {}", c.worst_case.0, c.worst_case.1),
+            format!("{} / {}", c.worst_case.attitude, c.worst_case.season),
         ]);
     }
     t.notes.push("A mirror-image pair (x -> -x) of any listed boresight has the same margins over full orbits.".into());
@@ -355,7 +355,7 @@ pub fn placement_json(best: &[adkit::keepout::placement::PlacementCandidate]) ->
         "elevation_deg": rad_to_deg(c.elevation_rad),
         "worst_sun_margin_deg": rad_to_deg(c.worst_sun_margin_rad),
         "worst_limb_margin_deg": rad_to_deg(c.worst_limb_margin_rad),
-        "worst_attitude": c.worst_case.0,
-        "worst_season": c.worst_case.1,
+        "worst_attitude": c.worst_case.attitude,
+        "worst_season": c.worst_case.season,
     })).collect::<Vec<_>>()})
 }

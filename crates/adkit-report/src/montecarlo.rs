@@ -125,7 +125,7 @@ pub fn montecarlo_json(m: &McInputs) -> Value {
             "sigma_ratio_99_interval": [lo, hi],
             "nees": {
                 "final_mean": last.map(|e| e.nees),
-                "final_bounds_99": last.map(|e| [e.nees_bounds.0, e.nees_bounds.1]),
+                "final_bounds_99": last.map(|e| [e.nees_bounds.lower, e.nees_bounds.upper]),
                 "fraction_above": s.fraction_above,
                 "fraction_below": s.fraction_below,
                 "verdict": format!("{:?}", s.verdict),
@@ -237,9 +237,9 @@ pub fn montecarlo_csv(m: &McInputs) -> [OutputFile; 2] {
     header.push("nees_mean".into());
     cols.push(e.iter().map(|x| x.nees).collect());
     header.push("nees_lower_99".into());
-    cols.push(e.iter().map(|x| x.nees_bounds.0).collect());
+    cols.push(e.iter().map(|x| x.nees_bounds.lower).collect());
     header.push("nees_upper_99".into());
-    cols.push(e.iter().map(|x| x.nees_bounds.1).collect());
+    cols.push(e.iter().map(|x| x.nees_bounds.upper).collect());
     let mut refs: Vec<&[f64]> = vec![&t];
     refs.extend(cols.iter().map(Vec::as_slice));
     csv_files(

@@ -486,8 +486,30 @@ pub struct KeepoutCase {
     pub season: String,
     /// The tracker's scan.
     pub scan: TrackerScan,
-    /// The tracker's keep-outs, rad: (sun, earth limb, moon).
-    pub keepouts_rad: (f64, f64, Option<f64>),
+    /// The tracker's keep-out angles.
+    pub keepouts: KeepoutAngles,
+}
+
+/// A tracker's keep-out half-angles, as its [`TrackerGeometry`] holds them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeepoutAngles {
+    /// Sun exclusion half-angle, rad.
+    pub sun_rad: f64,
+    /// Minimum angle from the Earth limb, rad.
+    pub earth_limb_rad: f64,
+    /// Moon exclusion half-angle from the Moon's limb, rad (`None`: no Moon rule).
+    pub moon_rad: Option<f64>,
+}
+
+impl KeepoutAngles {
+    /// The keep-outs of `tracker`.
+    pub fn of(tracker: &TrackerGeometry) -> Self {
+        Self {
+            sun_rad: tracker.sun_keepout_rad,
+            earth_limb_rad: tracker.earth_limb_keepout_rad,
+            moon_rad: tracker.moon_keepout_rad,
+        }
+    }
 }
 
 impl std::ops::Deref for KeepoutCase {
@@ -559,11 +581,7 @@ pub fn analyse_scenario(sc: &Scenario) -> KeepoutStudy {
                 attitude: sc.attitude_cases[a].name.clone(),
                 season: sc.seasons[s].name.clone(),
                 scan: sc_scan.trackers[ti].clone(),
-                keepouts_rad: (
-                    tr.sun_keepout_rad,
-                    tr.earth_limb_keepout_rad,
-                    tr.moon_keepout_rad,
-                ),
+                keepouts: KeepoutAngles::of(tr),
             });
         }
     }

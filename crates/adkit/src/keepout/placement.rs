@@ -23,8 +23,17 @@ pub struct PlacementCandidate {
     pub worst_sun_margin_rad: f64,
     /// Worst Earth-limb margin, rad.
     pub worst_limb_margin_rad: f64,
-    /// The (attitude, season) of the worst of the two.
-    pub worst_case: (String, String),
+    /// The attitude case and season of the worst of the two.
+    pub worst_case: WorstCase,
+}
+
+/// The attitude case and season where a margin is smallest.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct WorstCase {
+    /// Attitude case name.
+    pub attitude: String,
+    /// Season name.
+    pub season: String,
 }
 
 impl PlacementCandidate {
@@ -54,8 +63,7 @@ pub fn evaluate(
         atmosphere_height_km: sc.keepout.atmosphere_height_km,
         tolerance_s: 1e-2,
     };
-    let (mut sun, mut limb, mut worst) =
-        (f64::INFINITY, f64::INFINITY, (String::new(), String::new()));
+    let (mut sun, mut limb, mut worst) = (f64::INFINITY, f64::INFINITY, WorstCase::default());
     let mut worst_score = f64::INFINITY;
     for a in &sc.attitude_cases {
         for s in &sc.seasons {
@@ -70,7 +78,10 @@ pub fn evaluate(
             let sc_ = t.sun_margin_rad.min(t.earth_limb_margin_rad);
             if sc_ < worst_score {
                 worst_score = sc_;
-                worst = (a.name.clone(), s.name.clone());
+                worst = WorstCase {
+                    attitude: a.name.clone(),
+                    season: s.name.clone(),
+                };
             }
         }
     }

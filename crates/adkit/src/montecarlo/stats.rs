@@ -516,7 +516,30 @@ pub struct EpochSummary {
     /// Mean a-priori NEES.
     pub nees_prior: f64,
     /// Interval of the mean NEES for a consistent filter, `χ²(6N)/N` quantiles.
-    pub nees_bounds: (f64, f64),
+    pub nees_bounds: NeesBounds,
+}
+
+/// The interval the mean NEES of a consistent filter stays in (with the
+/// campaign's confidence); dimensionless. Serialized as `[lower, upper]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "(f64, f64)", into = "(f64, f64)")]
+pub struct NeesBounds {
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+impl From<(f64, f64)> for NeesBounds {
+    fn from((lower, upper): (f64, f64)) -> Self {
+        Self { lower, upper }
+    }
+}
+
+impl From<NeesBounds> for (f64, f64) {
+    fn from(b: NeesBounds) -> Self {
+        (b.lower, b.upper)
+    }
 }
 
 /// Summary of a Monte Carlo set.
@@ -578,10 +601,10 @@ fn summarise(st: &MonteCarloStats, c: &NeesCriteria) -> MonteCarloSummary {
                 prior_sigma3,
                 nees: e.post.nees.to_f64(NEES_SCALE_LOG2) / n,
                 nees_prior: e.prior.nees.to_f64(NEES_SCALE_LOG2) / n,
-                nees_bounds: (
-                    chi_square_quantile(dof, -c.z) / n,
-                    chi_square_quantile(dof, c.z) / n,
-                ),
+                nees_bounds: NeesBounds {
+                    lower: chi_square_quantile(dof, -c.z) / n,
+                    upper: chi_square_quantile(dof, c.z) / n,
+                },
             }
         })
         .collect();
@@ -592,8 +615,8 @@ fn summarise(st: &MonteCarloStats, c: &NeesCriteria) -> MonteCarloSummary {
         .filter(|e| e.count > 0)
         .collect();
     let m = tail.len().max(1) as f64;
-    let above = tail.iter().filter(|e| e.nees > e.nees_bounds.1).count() as f64 / m;
-    let below = tail.iter().filter(|e| e.nees < e.nees_bounds.0).count() as f64 / m;
+    let above = tail.iter().filter(|e| e.nees > e.nees_bounds.upper).count() as f64 / m;
+    let below = tail.iter().filter(|e| e.nees < e.nees_bounds.lower).count() as f64 / m;
     let verdict = if above > c.max_fraction_outside && above >= below {
         NeesVerdict::Overconfident
     } else if below > c.max_fraction_outside {
@@ -618,6 +641,21 @@ fn summarise(st: &MonteCarloStats, c: &NeesCriteria) -> MonteCarloSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nees_bounds_serialize_as_a_pair() {
+        #[derive(Serialize, Deserialize)]
+        struct W {
+            b: NeesBounds,
+        }
+        let b = NeesBounds {
+            lower: 0.5,
+            upper: 2.0,
+        };
+        let text = toml::to_string(&W { b }).unwrap();
+        assert_eq!(text.trim(), "b = [0.5, 2.0]");
+        assert_eq!(toml::from_str::<W>(&text).unwrap().b, b);
+    }
 
     #[test]
     fn quantisation_range_and_resolution() {

@@ -345,10 +345,8 @@ fn val_placement_search() {
         .map(|c| c.sun_margin_rad)
         .fold(f64::INFINITY, f64::min);
     assert!((paper.worst_sun_margin_rad - worst_sun).abs() < 1e-9);
-    assert_eq!(
-        paper.worst_case,
-        ("roll+30".to_string(), "winter".to_string())
-    );
+    assert_eq!(paper.worst_case.attitude, "roll+30");
+    assert_eq!(paper.worst_case.season, "winter");
     // A 10° grid finds placements that meet both keep-outs, and the best is
     // better than the paper's by more than the grid can err (a margin moves
     // by at most the boresight's displacement, ≤ 10°/√2·√2 = 10° here).

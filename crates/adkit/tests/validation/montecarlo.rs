@@ -141,9 +141,9 @@ fn val_nees_consistent_when_matched_overconfident_with_unestimated_bias() {
         m.fraction_below
     );
     let last = m.epochs.last().unwrap();
-    assert!(last.nees_bounds.0 < last.nees && last.nees < last.nees_bounds.1);
-    assert!((last.nees_bounds.0 / 6.0 - 0.898).abs() < 2e-3);
-    assert!((last.nees_bounds.1 / 6.0 - 1.108).abs() < 2e-3);
+    assert!(last.nees_bounds.lower < last.nees && last.nees < last.nees_bounds.upper);
+    assert!((last.nees_bounds.lower / 6.0 - 0.898).abs() < 2e-3);
+    assert!((last.nees_bounds.upper / 6.0 - 1.108).abs() < 2e-3);
     // The overall mean NEES (1176 epochs) is 6 within a few %.
     let mean: f64 = m.epochs.iter().map(|e| e.nees).sum::<f64>() / m.epochs.len() as f64;
     assert!((mean / 6.0 - 1.0).abs() < 0.05, "mean NEES {mean}");
