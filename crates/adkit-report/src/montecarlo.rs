@@ -4,7 +4,7 @@ use adkit::covariance::CovarianceResult;
 use adkit::montecarlo::stats::{
     chi_square_quantile, MonteCarloStats, MonteCarloSummary, NeesVerdict,
 };
-use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec};
+use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, S_PER_MIN};
 use serde_json::{json, Value};
 
 use crate::covariance::{att_drift_3sigma, AXES};
@@ -125,7 +125,7 @@ pub fn montecarlo_json(m: &McInputs) -> Value {
             "sigma_ratio_99_interval": [lo, hi],
             "nees": {
                 "final_mean": last.map(|e| e.nees),
-                "final_bounds_99": last.map(|e| [e.nees_bounds.0, e.nees_bounds.1]),
+                "final_bounds_99": last.map(|e| [e.nees_bounds.lower, e.nees_bounds.upper]),
                 "fraction_above": s.fraction_above,
                 "fraction_below": s.fraction_below,
                 "verdict": format!("{:?}", s.verdict),
@@ -237,9 +237,9 @@ pub fn montecarlo_csv(m: &McInputs) -> [OutputFile; 2] {
     header.push("nees_mean".into());
     cols.push(e.iter().map(|x| x.nees).collect());
     header.push("nees_lower_99".into());
-    cols.push(e.iter().map(|x| x.nees_bounds.0).collect());
+    cols.push(e.iter().map(|x| x.nees_bounds.lower).collect());
     header.push("nees_upper_99".into());
-    cols.push(e.iter().map(|x| x.nees_bounds.1).collect());
+    cols.push(e.iter().map(|x| x.nees_bounds.upper).collect());
     let mut refs: Vec<&[f64]> = vec![&t];
     refs.extend(cols.iter().map(Vec::as_slice));
     csv_files(
@@ -267,7 +267,7 @@ pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
         "time [min]",
         format!("{what} error, estimate minus truth [{unit}]"),
     );
-    let t: Vec<f64> = m.summary.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    let t: Vec<f64> = m.summary.epochs.iter().map(|e| e.t_s / S_PER_MIN).collect();
     p.push_band(Band::new(
         "Monte Carlo mean ± sample 3-sigma",
         t.clone(),
@@ -285,11 +285,16 @@ pub fn montecarlo_figure(m: &McInputs, state: usize) -> LinePlot {
     for (k, (ts, errs)) in m.samples.iter().enumerate() {
         p.push_series(Series::new(
             format!("run {k}"),
-            ts.iter().map(|x| x / 60.0).collect(),
+            ts.iter().map(|x| x / S_PER_MIN).collect(),
             errs.iter().map(|e| conv(e[state])).collect(),
         ));
     }
-    let pt: Vec<f64> = m.predicted.epochs.iter().map(|e| e.t_s / 60.0).collect();
+    let pt: Vec<f64> = m
+        .predicted
+        .epochs
+        .iter()
+        .map(|e| e.t_s / S_PER_MIN)
+        .collect();
     let ps: Vec<f64> = m
         .predicted
         .epochs
