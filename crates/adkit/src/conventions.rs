@@ -14,7 +14,10 @@
 //!    Sun's right ascension, +z to the celestial north pole, +y completes the
 //!    right-handed triad, so the Sun is `sun_eci = [cos δ, 0, sin δ]` with δ
 //!    the solar declination (−23.5° ≤ δ ≤ +23.5°). Over one orbit the Sun is
-//!    fixed in this frame.
+//!    fixed in this frame. Dated studies use the mean equator and equinox of
+//!    date (SGP4's TEME is taken as that frame). Every trajectory and
+//!    ephemeris states its frame ([`crate::frame::InertialFrame`]) and the
+//!    scene constructors refuse a mix.
 //! 4. **Orbit.** Circular, with the ascending node at right ascension
 //!    `Ω = (LTAN − 12 h)·15°/h` in the frame of point 3 (LTAN = local time of
 //!    the ascending node). Position at argument of latitude `u`:

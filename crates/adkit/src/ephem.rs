@@ -35,6 +35,8 @@ pub trait SunMoonSource: Sync {
     fn moon_position_eci_km(&self, _t_s: f64) -> Option<Vector3<f64>> {
         None
     }
+    /// The inertial frame of the directions.
+    fn frame(&self) -> crate::frame::InertialFrame;
 }
 
 /// The paper's seasonal Sun, eq. 1: `sun_eci = [cos δ, 0, sin δ]`, fixed over
@@ -68,6 +70,10 @@ impl SunMoonSource for SeasonalSun {
             dir_eci,
             angular_radius_rad: (MOON_RADIUS_KM / MOON_MEAN_DISTANCE_KM).asin(),
         })
+    }
+
+    fn frame(&self) -> crate::frame::InertialFrame {
+        crate::frame::InertialFrame::PaperSunFixed
     }
 }
 

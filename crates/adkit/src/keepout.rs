@@ -127,6 +127,19 @@ pub struct LvlhScene<'a> {
     pub ephem: &'a dyn SunMoonSource,
 }
 
+impl<'a> LvlhScene<'a> {
+    /// LVLH hold on the paper's circular orbit under `ephem`, which must be
+    /// in the orbit's frame (the seasonal one).
+    pub fn new(
+        attitude: LvlhHold,
+        ephem: &'a dyn SunMoonSource,
+    ) -> Result<Self, crate::frame::FrameMismatch> {
+        use crate::orbit::Trajectory;
+        crate::frame::check_scene_frames(attitude.orbit.frame(), ephem.frame())?;
+        Ok(Self { attitude, ephem })
+    }
+}
+
 impl Scene for LvlhScene<'_> {
     fn snapshot(&self, t_s: f64) -> Snapshot {
         let (r, v) = self.attitude.orbit.state_eci(t_s);

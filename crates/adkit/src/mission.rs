@@ -34,6 +34,9 @@ impl Trajectory for Shifted<'_> {
     ) -> Result<(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>), OrbitError> {
         self.0.state_eci(t_s + self.1)
     }
+    fn frame(&self) -> crate::frame::InertialFrame {
+        self.0.frame()
+    }
 }
 
 /// The keep-out timeline of the scenario's mission (time 0 = mission start).

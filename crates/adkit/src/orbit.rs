@@ -29,6 +29,8 @@ use nalgebra::Vector3;
 pub trait Trajectory: Sync {
     /// Position (km) and velocity (km/s) in the trajectory's inertial frame.
     fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError>;
+    /// The inertial frame of [`state_eci`](Self::state_eci).
+    fn frame(&self) -> crate::frame::InertialFrame;
 }
 
 use crate::constants::{
@@ -172,6 +174,10 @@ pub enum OrbitError {
 impl Trajectory for CircularOrbit {
     fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
         Ok(CircularOrbit::state_eci(self, t_s))
+    }
+    /// The paper's seasonal frame: the node is fixed relative to the mean Sun.
+    fn frame(&self) -> crate::frame::InertialFrame {
+        crate::frame::InertialFrame::PaperSunFixed
     }
 }
 

@@ -188,6 +188,10 @@ impl AlmanacSunMoon {
 }
 
 impl SunMoonSource for AlmanacSunMoon {
+    fn frame(&self) -> crate::frame::InertialFrame {
+        crate::frame::InertialFrame::MeanOfDate
+    }
+
     fn moon_position_eci_km(&self, t_s: f64) -> Option<Vector3<f64>> {
         Some(moon_position_mod_km(self.t_tt_centuries(t_s)))
     }

@@ -30,7 +30,22 @@ pub struct DatedScene<'a> {
     pub ephem: &'a dyn SunMoonSource,
 }
 
-impl DatedScene<'_> {
+impl<'a> DatedScene<'a> {
+    /// A dated scene, refusing a trajectory and an ephemeris in frames that
+    /// do not combine ([`crate::frame::check_scene_frames`]).
+    pub fn new(
+        trajectory: &'a dyn Trajectory,
+        dcm_lvlh_from_body: Rotation3<f64>,
+        ephem: &'a dyn SunMoonSource,
+    ) -> Result<Self, crate::frame::FrameMismatch> {
+        crate::frame::check_scene_frames(trajectory.frame(), ephem.frame())?;
+        Ok(Self {
+            trajectory,
+            dcm_lvlh_from_body,
+            ephem,
+        })
+    }
+
     /// The geometry at `t_s`.
     pub fn snapshot(&self, t_s: f64) -> Result<Snapshot, OrbitError> {
         let (r, v) = self.trajectory.state_eci(t_s)?;

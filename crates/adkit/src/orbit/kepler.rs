@@ -68,6 +68,9 @@ pub struct KeplerianElements {
     pub argp_rad: f64,
     /// Mean anomaly M at epoch, rad.
     pub mean_anomaly_rad: f64,
+    /// The inertial frame the angles are measured in ([`new`](Self::new)
+    /// takes mean equator and equinox of date; see [`with_frame`](Self::with_frame)).
+    pub frame: crate::frame::InertialFrame,
 }
 
 /// Secular J2 rates of a set of elements (Vallado eqs. 9-41..9-43), rad/s.
@@ -178,9 +181,15 @@ impl KeplerianElements {
             raan_rad,
             argp_rad,
             mean_anomaly_rad,
+            frame: crate::frame::InertialFrame::MeanOfDate,
         };
         el.validate()?;
         Ok(el)
+    }
+
+    /// The same elements, stated in `frame`.
+    pub fn with_frame(self, frame: crate::frame::InertialFrame) -> Self {
+        Self { frame, ..self }
     }
 
     /// Checks that every element is finite, `a` exceeds the Earth's
@@ -388,6 +397,9 @@ impl Trajectory for KeplerianElements {
     fn state_eci(&self, t_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
         let el = self.elements_at(t_s)?;
         Ok(el.osculating_state(el.raan_rad, el.argp_rad, el.mean_anomaly_rad))
+    }
+    fn frame(&self) -> crate::frame::InertialFrame {
+        self.frame
     }
 }
 

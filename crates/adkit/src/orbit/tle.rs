@@ -301,6 +301,9 @@ impl Trajectory for TleOrbit {
         }
         self.propagate_minutes(self.tsince_minutes(t_s))
     }
+    fn frame(&self) -> crate::frame::InertialFrame {
+        crate::frame::InertialFrame::Teme
+    }
 }
 
 #[cfg(test)]
