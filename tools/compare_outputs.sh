@@ -57,6 +57,9 @@ run() {
     done
     "$bin" "${args[@]}" >"$out/$name.out" 2>"$out/$name.err"
     echo $? >"$out/$name.rc"
+    # Messages that name the --out folder name it as @OUT@, so that runs into
+    # different folders compare equal.
+    sed -i "s|$out/$name.d|@OUT@|g" "$out/$name.out" "$out/$name.err"
 }
 
 run keepout_json keepout --json
@@ -67,6 +70,20 @@ run mission_json mission --json
 run montecarlo_json montecarlo --runs 5 --json
 run placement_json placement --json
 run keepout_dated_json keepout --start 2026-01-01T00:00:00 --end 2026-01-15T00:00:00 --json
+run keepout_text keepout
+run covariance_text covariance
+run covariance_per_tracker_json covariance --set filter.measurement=per-tracker --set gyro.scale_factor_ppm_3sigma=100 --set gyro.misalignment_arcsec_3sigma=20 --json
+run montecarlo_text montecarlo --runs 5
+run montecarlo_out montecarlo --runs 5 --out @OUT@
+run placement_text placement
+run keepout_dated_text keepout --start 2026-01-01T00:00:00 --end 2026-01-15T00:00:00
+run mission_text mission --set mission.duration_days=5
+run ephem_json ephem --epoch 2026-03-20T12:00:00+10:00 --step 1h --count 5 --json
+run scenario_show scenario show
+examples=$(cd "$(dirname "$0")/../examples" && pwd)
+run low_grade_covariance_json covariance --scenario "$examples/low-grade/scenario.toml" --json
+run fixed_placement_keepout_json keepout --scenario "$examples/paper-fixed-placement/scenario.toml" --json
+run filter_out filter --scenario "$examples/filter/scenario.toml" --gyro "$examples/filter/gyro.csv" --tracker "$examples/filter/tracker.csv" --out @OUT@
 
 # stdout, stderr, exit codes and --out folders are all compared.
 if [ $record = 1 ]; then
