@@ -407,7 +407,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let sc = &loaded.scenario;
             check_out(a.out.as_deref(), a.force)?;
             let pb = stage(false, "dated keep-out timeline");
-            let tl = adkit::mission::mission_timeline(sc, None)?;
+            let tl = adkit::study::mission::timeline(sc, None)?;
             pb.finish_and_clear();
             if let Some(dir) = &a.out {
                 let j =
@@ -463,7 +463,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
             let pb = stage(false, "placement search");
-            let best = adkit::keepout::placement::search(sc, a.grid_deg, a.top);
+            let best = adkit::study::placement::search(sc, a.grid_deg, a.top);
             pb.finish_and_clear();
             if a.json {
                 print_stdout(
@@ -493,10 +493,10 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             check_out(a.out.as_deref(), a.force)?;
             let pb = stage(false, "dated mission: keep-out timeline and covariance");
-            let st = adkit::mission::mission_study(sc)?;
+            let st = adkit::study::mission::analyse(sc)?;
             pb.finish_and_clear();
             let pb = stage(false, "covariance analysis");
-            let cases = adkit::covariance::analyse_scenario(sc)?;
+            let cases = adkit::study::covariance::analyse(sc)?;
             pb.finish_and_clear();
             let assumed = adkit_report::mission::assumed_outage_case(&cases);
             let mut j = adkit_report::mission::mission_json(sc, &st, assumed);
@@ -528,7 +528,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let sc = &loaded.scenario;
             check_out(a.out.as_deref(), a.force)?;
             let pb = stage(false, "keep-out study");
-            let study = adkit::keepout::analyse_scenario(sc);
+            let study = adkit::study::keepout::analyse(sc);
             pb.finish_and_clear();
             if let Some(dir) = &a.out {
                 let pb = stage(false, "figures");
@@ -599,7 +599,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let sc = &loaded.scenario;
             check_out(a.out.as_deref(), a.force)?;
             let pb = stage(false, "covariance analysis");
-            let cases = adkit::covariance::analyse_scenario(sc)?;
+            let cases = adkit::study::covariance::analyse(sc)?;
             pb.finish_and_clear();
             if let Some(dir) = &a.out {
                 let pb = stage(false, "figures");

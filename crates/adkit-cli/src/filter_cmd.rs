@@ -56,7 +56,7 @@ pub fn run(
         )
         .into());
     }
-    let setup = sc.covariance_setup(0);
+    let setup = adkit::study::covariance::setup(sc, 0);
     let mut config = FilterConfig::from_setup(&setup);
     // Recorded data are gated (an infinite gate still checks the covariance).
     config.innovation_gate_sigma = Some(sc.covariance.innovation_gate_sigma);

@@ -142,7 +142,7 @@ fn check_against_scenario(dir: &Path, stats: &MonteCarloStats, sc: &Scenario) ->
 }
 
 fn setup_and_profile(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
-    let mut setup = sc.covariance_setup(sc.montecarlo.case);
+    let mut setup = adkit::study::covariance::setup(sc, sc.montecarlo.case);
     setup.duration_s = sc.montecarlo.duration_s;
     setup.compute_budget = false;
     let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);

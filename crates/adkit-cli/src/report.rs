@@ -36,16 +36,16 @@ pub fn run(
     let sc = &loaded.scenario;
     check_out_dir(out, force)?;
     let pb = stage(quiet, "keep-out study");
-    let keepout = adkit::keepout::analyse_scenario(sc);
+    let keepout = adkit::study::keepout::analyse(sc);
     pb.finish_and_clear();
     let pb = stage(quiet, "covariance analysis");
-    let covariance = adkit::covariance::analyse_scenario(sc)?;
+    let covariance = adkit::study::covariance::analyse(sc)?;
     pb.finish_and_clear();
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
     let mission = match sc.mission {
         Some(_) => {
             let pb = stage(quiet, "dated mission: keep-out timeline");
-            let st = adkit::mission::mission_study(sc)?;
+            let st = adkit::study::mission::analyse(sc)?;
             pb.finish_and_clear();
             Some(st)
         }
@@ -56,7 +56,7 @@ pub fn run(
         // The Monte Carlo's NEES test says it with evidence.
         Some((_, Some(w))) => warnings.push(w.clone()),
         Some((_, None)) => {}
-        None if sc.covariance_setup(0).truth_has_tracker_bias => warnings.push(
+        None if adkit::study::covariance::setup(sc, 0).truth_has_tracker_bias => warnings.push(
             "filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string(),
         ),
         None => {}

@@ -131,9 +131,9 @@ fn csv_fields(line: &str) -> Vec<String> {
 #[test]
 fn hostile_names_are_inert_in_every_output() {
     let sc = hostile();
-    let keepout = adkit::keepout::analyse_scenario(&sc);
-    let covariance = adkit::covariance::analyse_scenario(&sc).unwrap();
-    let mission = adkit::mission::mission_study(&sc).unwrap();
+    let keepout = adkit::study::keepout::analyse(&sc);
+    let covariance = adkit::study::covariance::analyse(&sc).unwrap();
+    let mission = adkit::study::mission::analyse(&sc).unwrap();
     let mc = mc_section();
     let document = format!("name = \"{IMG}\"\n# {SCRIPT}\n");
     let inputs = ReportInputs {
@@ -278,8 +278,8 @@ fn hostile_names_are_inert_in_every_output() {
 fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
     let sc = Scenario::paper_default();
     assert!(adkit_report::report::is_paper_scenario(&sc));
-    let keepout = adkit::keepout::analyse_scenario(&sc);
-    let covariance = adkit::covariance::analyse_scenario(&sc).unwrap();
+    let keepout = adkit::study::keepout::analyse(&sc);
+    let covariance = adkit::study::covariance::analyse(&sc).unwrap();
     let inputs = ReportInputs {
         sc: &sc,
         document: adkit::scenario::DEFAULT_SCENARIO_TOML,

@@ -1,8 +1,9 @@
 //! Covariance analysis: the whole default study, and one update window
 //! (filter + true-error propagation), on the paper's scenario.
 
-use adkit::covariance::{analyse_scenario, run};
+use adkit::covariance::run;
 use adkit::scenario::Scenario;
+use adkit::study::covariance::analyse as analyse_scenario;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn bench(c: &mut Criterion) {
@@ -12,7 +13,7 @@ fn bench(c: &mut Criterion) {
         |b| b.iter(|| analyse_scenario(&sc).unwrap()),
     );
 
-    let mut setup = sc.covariance_setup(1);
+    let mut setup = adkit::study::covariance::setup(&sc, 1);
     setup.compute_budget = false;
     let windows = (setup.duration_s / setup.update_interval_s).floor() as u64;
     let mut g = c.benchmark_group("covariance_window");

@@ -35,7 +35,7 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
     c.bench_function("keepout_default_study", |b| {
-        b.iter(|| adkit::keepout::analyse_scenario(&sc))
+        b.iter(|| adkit::study::keepout::analyse(&sc))
     });
 }
 

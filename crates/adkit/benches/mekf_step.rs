@@ -27,7 +27,7 @@ fn profile() -> LvlhHold {
 
 fn setup(duration_s: f64) -> CovarianceSetup {
     let sc = Scenario::paper_default();
-    let mut s = sc.covariance_setup(0);
+    let mut s = adkit::study::covariance::setup(&sc, 0);
     s.duration_s = duration_s;
     s.peak_window_s = duration_s;
     s.compute_budget = false;

@@ -16,7 +16,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements((30.0 * 86_400.0 / 10.0) as u64));
     g.bench_function("30_days_2_trackers_3_bodies_10s_step", |b| {
-        b.iter(|| adkit::mission::mission_timeline(&sc, None).unwrap())
+        b.iter(|| adkit::study::mission::timeline(&sc, None).unwrap())
     });
     g.finish();
 }

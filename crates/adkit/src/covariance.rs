@@ -806,28 +806,3 @@ pub struct CaseResult {
     /// Outages of the measurement channels, merged (for shading).
     pub outages: Vec<Interval>,
 }
-
-/// Runs every covariance case of a scenario, in parallel.
-pub fn analyse_scenario(
-    sc: &crate::scenario::Scenario,
-) -> Result<Vec<CaseResult>, CovarianceError> {
-    use rayon::prelude::*;
-    (0..sc.covariance.cases.len())
-        .into_par_iter()
-        .map(|i| {
-            let setup = sc.covariance_setup(i);
-            let outages = crate::keepout::intervals::union(
-                setup
-                    .channels
-                    .iter()
-                    .flat_map(|c| c.outages.iter().copied())
-                    .collect(),
-            );
-            Ok(CaseResult {
-                name: sc.covariance.cases[i].name.clone(),
-                result: run(&setup)?,
-                outages,
-            })
-        })
-        .collect()
-}

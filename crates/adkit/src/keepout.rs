@@ -7,10 +7,12 @@
 //! keep-out; the intervals where a margin is negative, with edges refined by
 //! bisection; and the availability fraction.
 //!
+//! The scenario study (every tracker, attitude case and season) is
+//! [`crate::study::keepout::analyse`]:
+//!
 //! ```
 //! use adkit::scenario::Scenario;
-//! use adkit::keepout::analyse_scenario;
-//! let study = analyse_scenario(&Scenario::paper_default());
+//! let study = adkit::study::keepout::analyse(&Scenario::paper_default());
 //! let c = study.case("ST2", "roll+30", "winter").unwrap();
 //! // With unit boresights the paper's placement violates its 30° sun keep-out here.
 //! assert!(c.min_sun.angle_rad.to_degrees() < 30.0);
@@ -23,10 +25,10 @@ pub mod timeline;
 use nalgebra::{Rotation3, Unit, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
-use crate::attitude::{dcm_eci_from_lvlh, LvlhHold};
+use crate::attitude::{dcm_eci_from_lvlh, EulerOffsets, LvlhHold};
 use crate::constants::EARTH_RADIUS_KM;
-use crate::ephem::{BodyDirection, SunMoonSource};
-use crate::scenario::Scenario;
+use crate::ephem::{BodyDirection, SeasonalSun, SunMoonSource};
+use crate::orbit::CircularOrbit;
 pub use intervals::Interval;
 
 /// A star tracker's mounting and keep-out angles.
@@ -530,34 +532,45 @@ impl KeepoutStudy {
     }
 }
 
-/// Runs the keep-out study of a scenario, attitude × season scenes in parallel.
-pub fn analyse_scenario(sc: &Scenario) -> KeepoutStudy {
-    let settings = ScanSettings {
-        duration_s: sc.keepout.duration_s,
-        step_s: sc.keepout.step_s,
-        atmosphere_height_km: sc.keepout.atmosphere_height_km,
-        tolerance_s: 1e-3,
-    };
-    let pairs: Vec<(usize, usize)> = (0..sc.attitude_cases.len())
-        .flat_map(|a| (0..sc.seasons.len()).map(move |s| (a, s)))
+/// The setup of a keep-out study: LVLH holds on one circular orbit, under
+/// seasonal Suns, for a set of trackers. Built from a scenario by
+/// [`crate::study::keepout::setup`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudySetup {
+    /// The orbit.
+    pub orbit: CircularOrbit,
+    /// Named attitude offsets from LVLH, in report order.
+    pub attitudes: Vec<(String, EulerOffsets)>,
+    /// Named seasonal Suns (with optional Moon), in report order.
+    pub seasons: Vec<(String, SeasonalSun)>,
+    /// The trackers.
+    pub trackers: Vec<TrackerGeometry>,
+    /// Scan settings shared by every scene.
+    pub settings: ScanSettings,
+}
+
+/// Runs a keep-out study, attitude × season scenes in parallel.
+pub fn run_study(setup: &StudySetup) -> KeepoutStudy {
+    let pairs: Vec<(usize, usize)> = (0..setup.attitudes.len())
+        .flat_map(|a| (0..setup.seasons.len()).map(move |s| (a, s)))
         .collect();
     let scans: Vec<SceneScan> = pairs
         .par_iter()
         .map(|&(a, s)| {
             let scene = LvlhScene {
-                attitude: LvlhHold::new(sc.orbit, sc.attitude_cases[a].offsets),
-                ephem: &sc.seasons[s].sun,
+                attitude: LvlhHold::new(setup.orbit, setup.attitudes[a].1),
+                ephem: &setup.seasons[s].1,
             };
-            scan(&scene, &sc.trackers, &settings)
+            scan(&scene, &setup.trackers, &setup.settings)
         })
         .collect();
     let times_s = scans.first().map(|s| s.times_s.clone()).unwrap_or_default();
     let mut cases = Vec::new();
-    for (ti, tr) in sc.trackers.iter().enumerate() {
+    for (ti, tr) in setup.trackers.iter().enumerate() {
         for (&(a, s), sc_scan) in pairs.iter().zip(&scans) {
             cases.push(KeepoutCase {
-                attitude: sc.attitude_cases[a].name.clone(),
-                season: sc.seasons[s].name.clone(),
+                attitude: setup.attitudes[a].0.clone(),
+                season: setup.seasons[s].0.clone(),
                 scan: sc_scan.trackers[ti].clone(),
                 keepouts_rad: (
                     tr.sun_keepout_rad,

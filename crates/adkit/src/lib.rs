@@ -21,5 +21,6 @@ pub mod montecarlo;
 pub mod orbit;
 pub mod scenario;
 pub mod sensors;
+pub mod study;
 pub mod time;
 pub mod units;

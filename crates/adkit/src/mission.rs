@@ -1,14 +1,14 @@
-//! Dated mission studies: keep-out timelines from real Sun, Moon and orbit,
-//! and the covariance analysis through the worst real outage beside the
-//! paper's assumed gaps.
+//! Dated mission statistics: from a keep-out timeline, the outage
+//! statistics per tracker and for all trackers at once, how the worst
+//! outage recurs, and the covariance window around it. The scenario's
+//! mission study (timeline, statistics, covariance through the worst real
+//! outage) is [`crate::study::mission`].
 
-use crate::covariance::{self, CaseResult, CovarianceError};
-use crate::ephem::almanac::AlmanacSunMoon;
-use crate::keepout::intervals::{self, Interval};
-use crate::keepout::timeline::{timeline, DatedScene, OutageStats, Timeline};
+use crate::covariance::{CaseResult, CovarianceError};
+use crate::keepout::intervals::Interval;
+use crate::keepout::timeline::{OutageStats, Timeline};
 use crate::keepout::Body;
-use crate::orbit::{OrbitError, Trajectory};
-use crate::scenario::{MissionOrbit, Scenario};
+use crate::orbit::OrbitError;
 
 /// Errors of a mission study.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -24,55 +24,6 @@ pub enum MissionError {
     Covariance(#[from] CovarianceError),
 }
 
-/// A trajectory whose time axis is shifted: `t = 0` is `offset_s` into the inner one.
-struct Shifted<'a>(&'a dyn Trajectory, f64);
-
-impl Trajectory for Shifted<'_> {
-    fn state_eci(
-        &self,
-        t_s: f64,
-    ) -> Result<(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>), OrbitError> {
-        self.0.state_eci(t_s + self.1)
-    }
-}
-
-/// The keep-out timeline of the scenario's mission (time 0 = mission start).
-pub fn mission_timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeline, MissionError> {
-    let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
-    with_mission_scene(sc, |scene| {
-        timeline(
-            scene,
-            &sc.trackers,
-            duration_s.unwrap_or(m.duration_s),
-            m.step_s,
-            sc.keepout.atmosphere_height_km,
-            1e-3,
-        )
-    })?
-    .map_err(MissionError::from)
-}
-
-/// Calls `f` with the scenario mission's dated scene: its orbit (time 0 at
-/// the mission start), attitude and the almanac Sun and Moon.
-pub fn with_mission_scene<R>(
-    sc: &Scenario,
-    f: impl FnOnce(&DatedScene) -> R,
-) -> Result<R, MissionError> {
-    let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
-    let inner: &dyn Trajectory = match &m.orbit {
-        MissionOrbit::Circular(el) => el,
-        MissionOrbit::Tle(t) => t.as_ref(),
-    };
-    let traj = Shifted(inner, m.orbit_offset_s);
-    let ephem = AlmanacSunMoon { epoch: m.start };
-    let scene = DatedScene {
-        trajectory: &traj,
-        dcm_lvlh_from_body: sc.attitude_cases[m.attitude].offsets.dcm_lvlh_from_body(),
-        ephem: &ephem,
-    };
-    Ok(f(&scene))
-}
-
 /// How a worst outage recurs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recurrence {
@@ -86,7 +37,9 @@ pub struct Recurrence {
     pub max_per_episode: usize,
 }
 
-fn recurrence(iv: &[Interval]) -> Recurrence {
+/// Groups outages into episodes (less than a day apart) and counts those
+/// near the worst.
+pub fn recurrence(iv: &[Interval]) -> Recurrence {
     let mut episodes: Vec<Vec<Interval>> = Vec::new();
     for i in iv {
         match episodes.last_mut() {
@@ -137,13 +90,10 @@ pub struct MissionStudy {
     pub window_setup: crate::covariance::CovarianceSetup,
 }
 
-/// Runs the mission study of a scenario.
-pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
-    let tl = mission_timeline(sc, None)?;
-    let period = sc.orbit.period_s();
+/// Per tracker: (name, outage statistics of every body, of the Moon only).
+pub fn tracker_stats(tl: &Timeline, period_s: f64) -> Vec<(String, OutageStats, OutageStats)> {
     let d = tl.duration_s;
-    let tracker_stats = tl
-        .trackers
+    tl.trackers
         .iter()
         .map(|t| {
             let moon = t
@@ -154,19 +104,25 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
                 .unwrap_or_default();
             (
                 t.tracker.clone(),
-                OutageStats::of(&t.blind, d, period),
-                OutageStats::of(&moon, d, period),
+                OutageStats::of(&t.blind, d, period_s),
+                OutageStats::of(&moon, d, period_s),
             )
         })
-        .collect::<Vec<_>>();
-    let moon_all = tl
-        .all_blind_by_body
+        .collect()
+}
+
+/// The times every tracker is blinded by the Moon at once.
+pub fn all_blind_moon(tl: &Timeline) -> Vec<Interval> {
+    tl.all_blind_by_body
         .iter()
         .find(|(b, _)| *b == Body::Moon)
         .map(|(_, v)| v.clone())
-        .unwrap_or_default();
-    let worst_tracker_moon = tl
-        .trackers
+        .unwrap_or_default()
+}
+
+/// The longest single-tracker Moon outage: (tracker, interval).
+pub fn worst_tracker_moon(tl: &Timeline) -> Option<(String, Interval)> {
+    tl.trackers
         .iter()
         .flat_map(|t| {
             t.by_body
@@ -174,9 +130,12 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
                 .filter(|(b, _)| *b == Body::Moon)
                 .flat_map(move |(_, v)| v.iter().map(move |i| (t.tracker.clone(), *i)))
         })
-        .max_by(|a, b| a.1.duration_s().total_cmp(&b.1.duration_s()));
-    let tracker_moon_recurrence = worst_tracker_moon
-        .as_ref()
+        .max_by(|a, b| a.1.duration_s().total_cmp(&b.1.duration_s()))
+}
+
+/// How the Moon outages of the tracker of `worst` recur (none: zeros).
+pub fn tracker_moon_recurrence(tl: &Timeline, worst: Option<&(String, Interval)>) -> Recurrence {
+    worst
         .and_then(|(name, _)| tl.trackers.iter().find(|t| &t.tracker == name))
         .and_then(|t| t.by_body.iter().find(|(b, _)| *b == Body::Moon))
         .map(|(_, v)| recurrence(v))
@@ -185,32 +144,38 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
             mean_episode_spacing_days: None,
             near_worst: 0,
             max_per_episode: 0,
-        });
+        })
+}
 
-    // Covariance through the worst all-blind outage (or, if there is none,
-    // the worst single-tracker Moon outage): from covariance.orbits before
-    // it to one orbit after, with every tracker's real outages.
-    let all_stats = OutageStats::of(&tl.all_blind, d, period);
+/// The window of a covariance run through the worst outage: the worst
+/// all-blind outage (or, if there is none, the worst single-tracker Moon
+/// outage `worst_moon`), from `lead_s` before it to one orbit after, within
+/// the timeline. Returns (the outage, the window).
+pub fn covariance_window(
+    tl: &Timeline,
+    period_s: f64,
+    lead_s: f64,
+    worst_moon: Option<&(String, Interval)>,
+) -> (Interval, Interval) {
+    let d = tl.duration_s;
+    let all_stats = OutageStats::of(&tl.all_blind, d, period_s);
     let centre = if all_stats.count > 0 {
         Interval::new(
             all_stats.longest_start_s,
             all_stats.longest_start_s + all_stats.longest_s,
         )
     } else {
-        worst_tracker_moon
-            .as_ref()
-            .map_or(Interval::new(d / 2.0, d / 2.0), |w| w.1)
+        worst_moon.map_or(Interval::new(d / 2.0, d / 2.0), |w| w.1)
     };
-    let lead = sc.covariance.duration_s;
-    let w0 = (centre.start_s - lead).max(0.0);
-    let w1 = (centre.end_s + period).min(d);
-    let window = Interval::new(w0, w1);
-    let mut setup = sc.covariance_setup(0);
-    setup.duration_s = w1 - w0;
-    // Peaks are taken from the start of the worst outage to the end of the run.
-    setup.peak_window_s = w1 - centre.start_s;
-    let per_tracker: Vec<Vec<Interval>> = tl
-        .trackers
+    let w0 = (centre.start_s - lead_s).max(0.0);
+    let w1 = (centre.end_s + period_s).min(d);
+    (centre, Interval::new(w0, w1))
+}
+
+/// Each tracker's outages inside `window`, relative to its start.
+pub fn window_outages(tl: &Timeline, window: Interval) -> Vec<Vec<Interval>> {
+    let (w0, w1) = (window.start_s, window.end_s);
+    tl.trackers
         .iter()
         .map(|t| {
             t.blind
@@ -219,47 +184,5 @@ pub fn mission_study(sc: &Scenario) -> Result<MissionStudy, MissionError> {
                 .map(|i| Interval::new(i.start_s.max(w0) - w0, i.end_s.min(w1) - w0))
                 .collect()
         })
-        .collect();
-    match sc.covariance.measurement {
-        crate::scenario::MeasurementMode::Fused => {
-            let all = per_tracker
-                .iter()
-                .skip(1)
-                .fold(per_tracker[0].clone(), |acc, o| {
-                    intervals::intersection(acc, o.clone())
-                });
-            setup.channels[0].outages = all;
-        }
-        crate::scenario::MeasurementMode::PerTracker => {
-            for (c, o) in setup.channels.iter_mut().zip(per_tracker) {
-                c.outages = o;
-            }
-        }
-    }
-    let outages = intervals::union(
-        setup
-            .channels
-            .iter()
-            .flat_map(|c| c.outages.iter().copied())
-            .collect(),
-    );
-    let result = covariance::run(&setup)?;
-    let window_setup = setup.clone();
-    Ok(MissionStudy {
-        all_blind_recurrence: recurrence(&tl.all_blind),
-        all_blind: all_stats,
-        all_blind_moon: OutageStats::of(&moon_all, d, period),
-        tracker_stats,
-        worst_tracker_moon,
-        tracker_moon_recurrence,
-        covariance_window: window,
-        covariance_real: CaseResult {
-            name: "real-outages".into(),
-            result,
-            outages,
-        },
-        period_s: period,
-        timeline: tl,
-        window_setup,
-    })
+        .collect()
 }

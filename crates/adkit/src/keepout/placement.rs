@@ -1,14 +1,14 @@
 //! A search for good star-tracker placements: every boresight on a grid of
 //! body-frame directions is scanned over every attitude case and season of
 //! the scenario, and ranked by its worst keep-out margin (the smaller of
-//! the Sun and Earth-limb margins, maximised).
+//! the Sun and Earth-limb margins, maximised). The scenario's search is
+//! [`crate::study::placement::search`].
 
 use nalgebra::{Unit, Vector3};
 use rayon::prelude::*;
 
-use super::{scan, LvlhScene, ScanSettings, TrackerGeometry};
+use super::{scan, LvlhScene, ScanSettings, StudySetup, TrackerGeometry};
 use crate::attitude::LvlhHold;
-use crate::scenario::Scenario;
 
 /// One candidate boresight and its worst margins over the scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,9 +34,11 @@ impl PlacementCandidate {
     }
 }
 
-/// Evaluates one boresight with the keep-out angles of `template`.
+/// Evaluates one boresight with the keep-out angles of `template` over
+/// every attitude and season of `setup` (its trackers and scan duration and
+/// step are not used: the scan is one orbit at `step_s`).
 pub fn evaluate(
-    sc: &Scenario,
+    setup: &StudySetup,
     template: &TrackerGeometry,
     boresight_body: Unit<Vector3<f64>>,
     step_s: f64,
@@ -49,19 +51,19 @@ pub fn evaluate(
         None,
     );
     let settings = ScanSettings {
-        duration_s: sc.orbit.period_s(),
+        duration_s: setup.orbit.period_s(),
         step_s,
-        atmosphere_height_km: sc.keepout.atmosphere_height_km,
+        atmosphere_height_km: setup.settings.atmosphere_height_km,
         tolerance_s: 1e-2,
     };
     let (mut sun, mut limb, mut worst) =
         (f64::INFINITY, f64::INFINITY, (String::new(), String::new()));
     let mut worst_score = f64::INFINITY;
-    for a in &sc.attitude_cases {
-        for s in &sc.seasons {
+    for (a_name, a_offsets) in &setup.attitudes {
+        for (s_name, s_sun) in &setup.seasons {
             let scene = LvlhScene {
-                attitude: LvlhHold::new(sc.orbit, a.offsets),
-                ephem: &s.sun,
+                attitude: LvlhHold::new(setup.orbit, *a_offsets),
+                ephem: s_sun,
             };
             let r = scan(&scene, std::slice::from_ref(&tr), &settings);
             let t = &r.trackers[0];
@@ -70,7 +72,7 @@ pub fn evaluate(
             let sc_ = t.sun_margin_rad.min(t.earth_limb_margin_rad);
             if sc_ < worst_score {
                 worst_score = sc_;
-                worst = (a.name.clone(), s.name.clone());
+                worst = (a_name.clone(), s_name.clone());
             }
         }
     }
@@ -87,9 +89,13 @@ pub fn evaluate(
 
 /// Scans a grid of boresights (azimuth and elevation every `grid_deg`),
 /// in parallel, and returns the `top` best, best first. The keep-out angles
-/// are those of the scenario's first tracker.
-pub fn search(sc: &Scenario, grid_deg: f64, top: usize) -> Vec<PlacementCandidate> {
-    let template = &sc.trackers[0];
+/// are those of `template`.
+pub fn search(
+    setup: &StudySetup,
+    template: &TrackerGeometry,
+    grid_deg: f64,
+    top: usize,
+) -> Vec<PlacementCandidate> {
     let n_az = (360.0 / grid_deg).round().max(1.0) as usize;
     let n_el = (180.0 / grid_deg).round().max(1.0) as usize;
     let dirs: Vec<Unit<Vector3<f64>>> = (0..=n_el)
@@ -108,7 +114,7 @@ pub fn search(sc: &Scenario, grid_deg: f64, top: usize) -> Vec<PlacementCandidat
         .collect();
     let mut all: Vec<PlacementCandidate> = dirs
         .into_par_iter()
-        .map(|b| evaluate(sc, template, b, 30.0))
+        .map(|b| evaluate(setup, template, b, 30.0))
         .collect();
     all.sort_by(|a, b| b.score().total_cmp(&a.score()));
     all.truncate(top);

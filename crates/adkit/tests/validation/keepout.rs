@@ -1,8 +1,9 @@
 //! Keep-out geometry against closed forms, symmetry and the paper.
 
 use adkit::attitude::{EulerOffsets, LvlhHold};
-use adkit::keepout::{analyse_scenario, scan, Body, LvlhScene, ScanSettings};
+use adkit::keepout::{scan, Body, LvlhScene, ScanSettings};
 use adkit::scenario::Scenario;
+use adkit::study::keepout::analyse as analyse_scenario;
 use nalgebra::Vector3;
 
 /// Closed form for LVLH hold with the Sun fixed over the orbit: with B the
@@ -332,12 +333,8 @@ fn val_placement_search() {
     // the paper's ST1 evaluated alone reproduces the study's worst margins.
     let sc = Scenario::paper_default();
     let study = analyse_scenario(&sc);
-    let paper = adkit::keepout::placement::evaluate(
-        &sc,
-        &sc.trackers[0],
-        sc.trackers[0].boresight_body,
-        1.0,
-    );
+    let paper =
+        adkit::study::placement::evaluate(&sc, &sc.trackers[0], sc.trackers[0].boresight_body, 1.0);
     let worst_sun = study
         .cases
         .iter()
@@ -352,7 +349,7 @@ fn val_placement_search() {
     // A 10° grid finds placements that meet both keep-outs, and the best is
     // better than the paper's by more than the grid can err (a margin moves
     // by at most the boresight's displacement, ≤ 10°/√2·√2 = 10° here).
-    let best = adkit::keepout::placement::search(&sc, 10.0, 5);
+    let best = adkit::study::placement::search(&sc, 10.0, 5);
     assert_eq!(best.len(), 5);
     assert!(best.windows(2).all(|w| w[0].score() >= w[1].score()));
     assert!(best[0].score() > 0.0);
@@ -363,7 +360,7 @@ fn val_placement_search() {
     for dx in -5..=5 {
         for dy in -5..=5 {
             let d = Vector3::new(b.x + dx as f64 * 0.0175, b.y + dy as f64 * 0.0175, b.z);
-            let c = adkit::keepout::placement::evaluate(
+            let c = adkit::study::placement::evaluate(
                 &sc,
                 &sc.trackers[0],
                 nalgebra::Unit::new_normalize(d),

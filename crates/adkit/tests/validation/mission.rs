@@ -27,7 +27,7 @@ fn val_timeline_edges_agree_with_dense_sampling() {
     // with edges within 0.1 s of a 1 ms brute-force scan around each edge.
     let sc = scenario(4.0);
     let m = sc.mission.as_ref().unwrap();
-    adkit::mission::with_mission_scene(&sc, |scene| {
+    adkit::study::mission::with_scene(&sc, |scene| {
         let coarse = timeline(scene, &sc.trackers, m.duration_s, 10.0, 0.0, 1e-3).unwrap();
         let fine = timeline(scene, &sc.trackers, m.duration_s, 0.5, 0.0, 1e-3).unwrap();
         let moon = |tl: &adkit::keepout::timeline::Timeline, k: usize| {
@@ -83,7 +83,7 @@ fn val_paper_trackers_are_never_moon_blind_together() {
         .angle(&sc.trackers[1].boresight_body)
         .to_degrees();
     assert!((sep - (1.0f64 / 3.0).acos().to_degrees()).abs() < 1e-9);
-    let tl = adkit::mission::mission_timeline(&sc, None).unwrap();
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
     let moon_all = &tl
         .all_blind_by_body
         .iter()
@@ -110,7 +110,7 @@ fn val_moon_parallax_from_leo() {
     let sc = scenario(1.0);
     let m = sc.mission.as_ref().unwrap();
     let ephem = AlmanacSunMoon { epoch: m.start };
-    adkit::mission::with_mission_scene(&sc, |scene| {
+    adkit::study::mission::with_scene(&sc, |scene| {
         let mut max_deg: f64 = 0.0;
         for k in 0..100 {
             let t = k as f64 * 60.0;

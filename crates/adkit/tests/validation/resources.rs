@@ -20,7 +20,7 @@ fn err(sets: &[&str]) -> String {
 #[test]
 fn keepout_estimate_bounds_the_stored_samples() {
     let sc = load(&["keepout.orbits=2"]).unwrap().scenario;
-    let study = adkit::keepout::analyse_scenario(&sc);
+    let study = adkit::study::keepout::analyse(&sc);
     let f = std::mem::size_of::<f64>();
     // Times are shared; count them once per (attitude, season) pair as the
     // scans hold them.
@@ -49,7 +49,7 @@ fn keepout_estimate_bounds_the_stored_samples() {
 #[test]
 fn covariance_estimate_bounds_the_stored_epochs() {
     let sc = load(&["covariance.orbits=3"]).unwrap().scenario;
-    let cases = adkit::covariance::analyse_scenario(&sc).unwrap();
+    let cases = adkit::study::covariance::analyse(&sc).unwrap();
     let held: usize = cases
         .iter()
         .map(|c| c.result.epochs.len() * std::mem::size_of::<adkit::covariance::EpochVariances>())

@@ -1,0 +1,145 @@
+//! The covariance study of a scenario: each covariance case's engine setup
+//! (gyro, measurement channels with their outages, body rate) and the
+//! analysis of every case (the paper's Tables 4-5).
+//!
+//! ```
+//! use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+//! // Two orbits instead of the default's many keep the example fast.
+//! let sets = ["covariance.orbits=2".to_string()];
+//! let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+//! let cases = adkit::study::covariance::analyse(&sc).unwrap();
+//! let no_gap = cases.iter().find(|c| c.name == "no-gap").unwrap();
+//! let roll_3sigma_arcsec = 3.0 * no_gap.result.final_true_sigma()[0].to_degrees() * 3600.0;
+//! assert!(roll_3sigma_arcsec > 5.0 && roll_3sigma_arcsec < 20.0);
+//! ```
+
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+
+use crate::attitude::{AttitudeProfile, LvlhHold};
+use crate::covariance::{
+    run, CaseResult, Channel, CovarianceError, CovarianceSetup, MAX_STORED_EPOCHS,
+};
+use crate::keepout::intervals::{intersection, union};
+use crate::keepout::Interval;
+use crate::scenario::{MeasurementMode, OutageSpec, Scenario};
+
+/// Outage intervals of each tracker over the run for covariance case `case`.
+pub fn tracker_outages(sc: &Scenario, case: usize) -> Vec<Vec<Interval>> {
+    let cs = &sc.covariance;
+    let period = sc.orbit.period_s();
+    let mut out = vec![Vec::new(); sc.trackers.len()];
+    for spec in &cs.cases[case].outages {
+        match spec {
+            OutageSpec::PerOrbit {
+                trackers,
+                count,
+                duration_s,
+                first_start_s,
+            } => {
+                let n_orbits = (cs.duration_s / period).ceil() as usize + 1;
+                for k in 0..n_orbits {
+                    for j in 0..*count {
+                        let t0 = k as f64 * period
+                            + first_start_s
+                            + j as f64 * period / f64::from(*count);
+                        if t0 < cs.duration_s {
+                            for &t in trackers {
+                                out[t]
+                                    .push(Interval::new(t0, (t0 + duration_s).min(cs.duration_s)));
+                            }
+                        }
+                    }
+                }
+            }
+            OutageSpec::Interval { trackers, interval } => {
+                for &t in trackers {
+                    out[t].push(*interval);
+                }
+            }
+        }
+    }
+    out.into_iter().map(union).collect()
+}
+
+/// The measurement channels of the scenario's filter, with per-tracker
+/// outages `outages` (one list per tracker): one fused channel, blind only
+/// when every tracker is, or one channel per tracker through its mounting.
+pub fn channels(sc: &Scenario, outages: Vec<Vec<Interval>>) -> Vec<Channel> {
+    let cs = &sc.covariance;
+    match cs.measurement {
+        MeasurementMode::Fused => {
+            // The assembly is blind only when every tracker is.
+            let all = outages
+                .iter()
+                .skip(1)
+                .fold(outages[0].clone(), |acc, o| intersection(acc, o.clone()));
+            vec![Channel {
+                name: "fused".into(),
+                dcm_body_from_sensor: Matrix3::identity(),
+                noise: cs.fused,
+                outages: all,
+            }]
+        }
+        MeasurementMode::PerTracker => sc
+            .trackers
+            .iter()
+            .zip(&sc.tracker_noise)
+            .zip(outages)
+            .map(|((t, n), o)| Channel {
+                name: t.name.clone(),
+                dcm_body_from_sensor: *t.q_body_from_tracker.to_rotation_matrix().matrix(),
+                noise: *n,
+                outages: o,
+            })
+            .collect(),
+    }
+}
+
+/// The attitude profile of the covariance analysis: LVLH hold with the
+/// offsets of the scenario's `covariance.attitude` case.
+pub fn profile(sc: &Scenario) -> LvlhHold {
+    LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets)
+}
+
+/// The covariance engine's setup for case `case`.
+pub fn setup(sc: &Scenario, case: usize) -> CovarianceSetup {
+    let cs = &sc.covariance;
+    let channels = channels(sc, tracker_outages(sc, case));
+    let truth_has_tracker_bias = channels.iter().any(|c| c.noise.bias_rad > 0.0);
+    CovarianceSetup {
+        gyro: cs.gyro,
+        channels,
+        update_interval_s: cs.update_interval_s,
+        partial_windows: cs.partial_windows,
+        initial_attitude_sigma_rad: cs.initial_attitude_sigma_rad,
+        duration_s: cs.duration_s,
+        body_rate_body: profile(sc).body_rate_body(0.0),
+        peak_window_s: sc.orbit.period_s(),
+        truth_has_tracker_bias,
+        compute_budget: true,
+        max_stored_epochs: MAX_STORED_EPOCHS,
+    }
+}
+
+/// Runs every covariance case of the scenario, in parallel.
+pub fn analyse(sc: &Scenario) -> Result<Vec<CaseResult>, CovarianceError> {
+    (0..sc.covariance.cases.len())
+        .into_par_iter()
+        .map(|i| {
+            let setup = setup(sc, i);
+            let outages = union(
+                setup
+                    .channels
+                    .iter()
+                    .flat_map(|c| c.outages.iter().copied())
+                    .collect(),
+            );
+            Ok(CaseResult {
+                name: sc.covariance.cases[i].name.clone(),
+                result: run(&setup)?,
+                outages,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,40 @@
+//! The keep-out study of a scenario: every tracker, attitude case and
+//! season (the paper's Tables 1-2).
+//!
+//! ```
+//! use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+//! let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
+//! let study = adkit::study::keepout::analyse(&sc);
+//! let c = study.case("ST1", "roll+30", "winter").unwrap();
+//! // The paper's placement violates its own 30° Sun keep-out here.
+//! assert!(!c.sun_keepout_ok());
+//! ```
+
+use crate::keepout::{run_study, KeepoutStudy, ScanSettings, StudySetup};
+use crate::scenario::Scenario;
+
+/// The keep-out engine's setup for the scenario's attitude cases, seasons
+/// and trackers.
+pub fn setup(sc: &Scenario) -> StudySetup {
+    StudySetup {
+        orbit: sc.orbit,
+        attitudes: sc
+            .attitude_cases
+            .iter()
+            .map(|a| (a.name.clone(), a.offsets))
+            .collect(),
+        seasons: sc.seasons.iter().map(|s| (s.name.clone(), s.sun)).collect(),
+        trackers: sc.trackers.clone(),
+        settings: ScanSettings {
+            duration_s: sc.keepout.duration_s,
+            step_s: sc.keepout.step_s,
+            atmosphere_height_km: sc.keepout.atmosphere_height_km,
+            tolerance_s: 1e-3,
+        },
+    }
+}
+
+/// Runs the scenario's keep-out study, attitude × season scenes in parallel.
+pub fn analyse(sc: &Scenario) -> KeepoutStudy {
+    run_study(&setup(sc))
+}
