@@ -28,8 +28,14 @@ impl std::fmt::Display for InputError {
 
 /// True when `e` was caused by bad input.
 pub fn is_input_error(e: &anyhow::Error) -> bool {
-    e.chain()
-        .any(|c| c.is::<InputError>() || c.is::<ScenarioError>() || c.is::<clap::Error>())
+    e.chain().any(|c| {
+        c.is::<InputError>()
+            || c.is::<ScenarioError>()
+            || c.is::<clap::Error>()
+            || c.is::<adkit::io::measurements::MeasurementError>()
+            || c.downcast_ref::<adkit::study::filter::ReplayError>()
+                .is_some_and(|e| !e.is_numerical_failure())
+    })
 }
 
 /// Loads the scenario file (or the embedded default) with overrides.

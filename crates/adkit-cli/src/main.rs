@@ -7,7 +7,6 @@ mod cli;
 mod filter_cmd;
 mod io;
 mod mc;
-mod measurements;
 mod report;
 
 use std::process::ExitCode;

@@ -16,72 +16,39 @@ channels_used,rejected_samples";
 /// The file name written into `--out DIR`.
 pub const ESTIMATE_FILE: &str = "estimate.csv";
 
-/// The filter's state right after one update epoch (a window end), SI, 1σ.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EstimateRow {
-    /// The update epoch (window end), s.
-    pub t_s: f64,
-    /// `q_eci_from_body` estimate after the update, `[w, x, y, z]`.
-    pub q_eci_from_body: [f64; 4],
-    /// Gyro bias estimate after the update, rad/s.
-    pub bias_rad_per_s: [f64; 3],
-    /// 1σ attitude error per body axis (roll, pitch, yaw), rad.
-    pub attitude_sigma_rad: [f64; 3],
-    /// 1σ bias error per axis, rad/s.
-    pub bias_sigma_rad_per_s: [f64; 3],
-    /// Names of the channels used in the update (empty: none; the window
-    /// only propagated).
-    pub channels_used: Vec<String>,
-    /// Tracker samples of the window rejected by the innovation gate.
-    pub rejected_samples: u32,
-}
+pub use adkit::study::filter::{EstimateRow, Rejected};
 
-/// The tracker samples the innovation gate rejected over a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Rejected {
-    /// How many.
-    pub total: u64,
-    /// Line numbers in the tracker file of the first few.
-    pub first_lines: Vec<usize>,
-    /// The gate, σ (`inf`: no gate).
-    pub gate_sigma: f64,
-}
-
-impl Rejected {
-    /// E.g. `2 tracker samples rejected by the 8-sigma innovation gate
-    /// (tracker file lines 57, 90)`.
-    pub fn describe(&self) -> String {
-        let n = self.total;
-        let mut s = format!(
-            "{n} tracker sample{} rejected by the {}-sigma innovation gate",
-            if n == 1 { "" } else { "s" },
-            self.gate_sigma
-        );
-        if !self.first_lines.is_empty() {
-            let lines: Vec<String> = self.first_lines.iter().map(|l| l.to_string()).collect();
-            let more = if (self.first_lines.len() as u64) < n {
-                ", ..."
-            } else {
-                ""
-            };
-            s.push_str(&format!(
-                " (tracker file line{} {}{more})",
-                if n == 1 { "" } else { "s" },
-                lines.join(", ")
-            ));
-        }
-        s
-    }
-}
-
-impl EstimateRow {
-    /// The `channels_used` cell: names joined by `+`, or `none`.
-    pub fn channels_cell(&self) -> String {
-        if self.channels_used.is_empty() {
-            "none".into()
+/// E.g. `2 tracker samples rejected by the 8-sigma innovation gate
+/// (tracker file lines 57, 90)`.
+pub fn rejected_text(r: &Rejected) -> String {
+    let n = r.total;
+    let mut s = format!(
+        "{n} tracker sample{} rejected by the {}-sigma innovation gate",
+        if n == 1 { "" } else { "s" },
+        r.gate_sigma
+    );
+    if !r.first_lines.is_empty() {
+        let lines: Vec<String> = r.first_lines.iter().map(|l| l.to_string()).collect();
+        let more = if (r.first_lines.len() as u64) < n {
+            ", ..."
         } else {
-            self.channels_used.join("+")
-        }
+            ""
+        };
+        s.push_str(&format!(
+            " (tracker file line{} {}{more})",
+            if n == 1 { "" } else { "s" },
+            lines.join(", ")
+        ));
+    }
+    s
+}
+
+/// The `channels_used` cell: names joined by `+`, or `none`.
+pub fn channels_cell(r: &EstimateRow) -> String {
+    if r.channels_used.is_empty() {
+        "none".into()
+    } else {
+        r.channels_used.join("+")
     }
 }
 
@@ -107,7 +74,7 @@ pub fn estimate_csv(rows: &[EstimateRow]) -> String {
             s.push_str(&format!(",{:.6}", rad_per_s_to_deg_per_hr(3.0 * b)));
         }
         s.push(',');
-        s.push_str(&crate::escape::csv_field(&r.channels_cell()));
+        s.push_str(&crate::escape::csv_field(&channels_cell(r)));
         s.push_str(&format!(",{}\n", r.rejected_samples));
     }
     s
@@ -152,7 +119,7 @@ pub fn estimate_summary(rows: &[EstimateRow], rejected: &Rejected) -> String {
         sa[0],
         sa[1],
         sa[2],
-        rejected.describe(),
+        rejected_text(rejected),
     )
 }
 
@@ -191,14 +158,14 @@ mod tests {
             gate_sigma: 8.0,
         };
         assert_eq!(
-            rej.describe(),
+            rejected_text(&rej),
             "12 tracker samples rejected by the 8-sigma innovation gate \
              (tracker file lines 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, ...)"
         );
         rej.total = 0;
         rej.first_lines.clear();
         assert_eq!(
-            rej.describe(),
+            rejected_text(&rej),
             "0 tracker samples rejected by the 8-sigma innovation gate"
         );
     }

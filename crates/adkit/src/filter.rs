@@ -209,6 +209,12 @@ pub struct UpdateReport {
     pub attitude_prior: UnitQuaternion<f64>,
     /// Bias before the update.
     pub bias_prior: Vector3<f64>,
+    /// Attitude after the update, at `t_s` (the prior when no channel was
+    /// used): the estimate at the epoch, so callers need not rebuild it
+    /// from the prior and the correction.
+    pub attitude_posterior: UnitQuaternion<f64>,
+    /// Bias after the update.
+    pub bias_posterior: Vector3<f64>,
 }
 
 impl UpdateReport {
@@ -702,6 +708,8 @@ impl Filter {
             correction,
             attitude_prior,
             bias_prior,
+            attitude_posterior: self.q,
+            bias_posterior: self.b,
         };
         self.clear_window();
         self.window_index += 1;

@@ -15,6 +15,7 @@ pub mod conventions;
 pub mod covariance;
 pub mod ephem;
 pub mod filter;
+pub mod io;
 pub mod keepout;
 pub mod mission;
 pub mod montecarlo;

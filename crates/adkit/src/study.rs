@@ -14,6 +14,7 @@
 //! [`Scenario`]: crate::scenario::Scenario
 
 pub mod covariance;
+pub mod filter;
 pub mod keepout;
 pub mod mission;
 pub mod placement;

@@ -1,0 +1,7 @@
+//! Reading recorded data: measurement CSV files ([`measurements`]) as
+//! streams of typed rows, with errors that name the file and line.
+//!
+//! The library never prints; a reader's error is a value
+//! ([`measurements::MeasurementError`]) that a front end reports.
+
+pub mod measurements;
