@@ -1,15 +1,17 @@
-//! `adkit montecarlo`, its shards and merge, and the report's Monte Carlo section.
+//! `adkit montecarlo`, its shards and merge, and the report's Monte Carlo
+//! section: the shard folders' files (statistics, scenario, digests),
+//! progress bars and messages. The runs, the checks of run counts, shards
+//! and statistics, and the verdict are the library's
+//! ([`adkit::study::montecarlo`]).
 
 use std::path::{Path, PathBuf};
 
-use adkit::attitude::LvlhHold;
-use adkit::covariance::{CovarianceResult, CovarianceSetup};
 use adkit::montecarlo::stats::{MonteCarloStats, NeesCriteria};
-use adkit::montecarlo::RunPlan;
+use adkit::requirements::ConsistencyVerdict;
 use adkit::scenario::Scenario;
+use adkit::study::montecarlo as study;
 use adkit_report::montecarlo::{
-    montecarlo_csv, montecarlo_figure, montecarlo_json, montecarlo_section, montecarlo_table,
-    McInputs,
+    consistency_warning, mission_montecarlo_text, montecarlo_json, montecarlo_outputs, McInputs,
 };
 use adkit_report::report::McSection;
 use adkit_report::OutputFile;
@@ -17,9 +19,6 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::io::{load, write_out_dir, InputError};
-
-/// How many runs' error histories are drawn in the figures.
-const SAMPLE_RUNS: u64 = 5;
 
 /// The file of a statistics folder that records its layout and digests.
 const SHARD_FILE: &str = "shard.json";
@@ -107,46 +106,13 @@ fn verify_digests(
     Ok(())
 }
 
-/// Checks that statistics are those of the scenario's Monte Carlo: its
-/// setup fingerprint, epoch count and update interval.
+/// Checks that a folder's statistics are those of the scenario's Monte Carlo.
 fn check_against_scenario(dir: &Path, stats: &MonteCarloStats, sc: &Scenario) -> Result<()> {
-    let (setup, profile) = setup_and_profile(sc);
-    let plan = RunPlan::new(
-        &setup,
-        adkit::attitude::AttitudeProfile::q_eci_from_body(&profile, 0.0),
-    )?;
-    let bad = |m: String| -> Result<()> {
-        Err(InputError(format!("{}: refusing to merge: {m}", dir.display())).into())
-    };
-    if stats.fingerprint != plan.fingerprint() {
-        return bad(format!(
-            "scenario.toml does not describe the runs of stats.json (setup fingerprint {}; stats.json has fingerprint = {})",
-            plan.fingerprint(),
-            stats.fingerprint
-        ));
+    match study::check_stats(sc, stats) {
+        Ok(()) => Ok(()),
+        Err(study::StatsMismatch::Setup(e)) => Err(e.into()),
+        Err(e) => Err(InputError(format!("{}: refusing to merge: {e}", dir.display())).into()),
     }
-    if stats.epochs.len() != plan.n_epochs() {
-        return bad(format!(
-            "stats.json has {} epochs; the scenario implies {}",
-            stats.epochs.len(),
-            plan.n_epochs()
-        ));
-    }
-    if stats.update_interval_s.to_bits() != setup.update_interval_s.to_bits() {
-        return bad(format!(
-            "stats.json has update_interval_s = {}; the scenario implies {}",
-            stats.update_interval_s, setup.update_interval_s
-        ));
-    }
-    Ok(())
-}
-
-fn setup_and_profile(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
-    let mut setup = adkit::study::covariance::setup(sc, sc.montecarlo.case);
-    setup.duration_s = sc.montecarlo.duration_s;
-    setup.compute_budget = false;
-    let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
-    (setup, profile)
 }
 
 fn progress_bar(quiet: bool, runs: u64) -> ProgressBar {
@@ -164,7 +130,7 @@ fn progress_bar(quiet: bool, runs: u64) -> ProgressBar {
     pb
 }
 
-/// Runs (a shard of) the scenario's Monte Carlo.
+/// Runs (a shard of) the scenario's Monte Carlo with a progress bar.
 fn run_stats(
     sc: &Scenario,
     runs: u64,
@@ -172,122 +138,29 @@ fn run_stats(
     shard: (u64, u64),
     quiet: bool,
 ) -> Result<MonteCarloStats> {
-    let (setup, profile) = setup_and_profile(sc);
-    let n_here = (0..runs).filter(|i| i % shard.1 == shard.0).count() as u64;
-    let pb = progress_bar(quiet, n_here);
+    let pb = progress_bar(quiet, study::runs_in_shard(runs, shard));
     let tick = |n: usize| pb.set_position(n as u64);
-    let stats =
-        adkit::montecarlo::run_shard(&setup, &profile, runs, seed, shard.0, shard.1, Some(&tick))?;
+    let stats = study::run(sc, runs, seed, shard, Some(&tick))?;
     pb.finish_and_clear();
     Ok(stats)
 }
 
-/// The error histories of the first few runs (for the figures).
-fn sample_histories(
-    sc: &Scenario,
-    seed: u64,
-    runs: u64,
-) -> Result<Vec<adkit_report::montecarlo::ErrorHistory>> {
-    let (setup, profile) = setup_and_profile(sc);
-    let plan = RunPlan::new(
-        &setup,
-        adkit::attitude::AttitudeProfile::q_eci_from_body(&profile, 0.0),
-    )?;
-    let mut out = Vec::new();
-    for r in 0..runs.min(SAMPLE_RUNS) {
-        let (mut ts, mut es) = (Vec::new(), Vec::new());
-        plan.simulate(seed, r, &mut |e| {
-            ts.push(e.t_s);
-            es.push(e.post_errors());
-        });
-        out.push((ts, es));
-    }
-    Ok(out)
-}
+/// The outputs of a complete Monte Carlo: JSON, text, files, report section
+/// and its verdict.
+type Finished = (
+    serde_json::Value,
+    String,
+    Vec<OutputFile>,
+    McSection,
+    ConsistencyVerdict,
+);
 
-fn predicted(sc: &Scenario) -> Result<CovarianceResult> {
-    Ok(adkit::covariance::run(&setup_and_profile(sc).0)?)
-}
-
-/// Builds the outputs of a complete (merged) Monte Carlo.
-fn finished_outputs(
-    sc: &Scenario,
-    stats: &MonteCarloStats,
-) -> Result<(serde_json::Value, String, Vec<OutputFile>, McSection)> {
-    let summary = stats.summary(&NeesCriteria::default());
-    let pred = predicted(sc)?;
-    let samples = sample_histories(sc, stats.seed, stats.runs_total)?;
-    let setup = setup_and_profile(sc).0;
-    let name = sc.covariance.cases[sc.montecarlo.case].name.clone();
-    let m = McInputs {
-        name: &name,
-        stats,
-        summary: &summary,
-        predicted: &pred,
-        samples: &samples,
-        period_s: sc.orbit.period_s(),
-        truth_has_bias: setup.truth_has_tracker_bias,
-    };
-    let json = montecarlo_json(&m);
-    let section = montecarlo_section(&m);
-    let mut text = format!(
-        "{}\n{}",
-        adkit_report::orbit_line(sc),
-        montecarlo_table(&m).to_text()
-    );
-    text.push('\n');
-    text.push_str(&section.verdict);
-    text.push('\n');
-    let mut files = montecarlo_csv(&m).to_vec();
-    for (stem, state) in [
-        ("mc_attitude_roll", 0),
-        ("mc_attitude_pitch", 1),
-        ("mc_drift_roll", 3),
-        ("mc_drift_pitch", 4),
-    ] {
-        let p = montecarlo_figure(&m, state);
-        files.push(OutputFile::text(
-            format!("{stem}.svg"),
-            adkit_report::plot::render_svg(&p, 1000, 560)?,
-        ));
-        files.push(OutputFile::binary(
-            format!("{stem}.png"),
-            adkit_report::plot::render_png(&p, 1000, 560)?,
-        ));
-    }
-    files.push(OutputFile::text(
-        "montecarlo.json",
-        serde_json::to_string_pretty(&json)? + "\n",
-    ));
-    Ok((json, text, files, section))
-}
-
-fn overconfidence_warning(json: &serde_json::Value) -> Option<String> {
-    let v = json["cases"][0]["nees"]["verdict"].as_str()?;
-    let above = json["cases"][0]["nees"]["fraction_above"]
-        .as_f64()
-        .unwrap_or(0.0);
-    (v == "Overconfident").then(|| {
-        format!("filter is overconfident: the truth model has an unestimated tracker bias (NEES above its 99% chi-square interval at {:.0}% of the epochs)", 100.0 * above)
-    })
-}
-
-/// Parses `K/N`.
-pub fn parse_shard(s: &str) -> Result<(u64, u64), InputError> {
-    let bad = || {
-        InputError(format!(
-            "--shard {s}: expected K/N with 0 <= K < N, e.g. 0/4"
-        ))
-    };
-    let (k, n) = s.split_once('/').ok_or_else(bad)?;
-    let (k, n): (u64, u64) = (
-        k.trim().parse().map_err(|_| bad())?,
-        n.trim().parse().map_err(|_| bad())?,
-    );
-    if n == 0 || k >= n {
-        return Err(bad());
-    }
-    Ok((k, n))
+/// The outputs of a complete (merged) Monte Carlo, and its verdict.
+fn finished_outputs(sc: &Scenario, stats: &MonteCarloStats) -> Result<Finished> {
+    let outcome = study::outcome(sc, stats)?;
+    let m = McInputs::from_outcome(&outcome, stats);
+    let (json, text, files, section) = montecarlo_outputs(&m, &adkit_report::orbit_line(sc))?;
+    Ok((json, text, files, section, outcome.consistency))
 }
 
 /// `adkit montecarlo`.
@@ -306,21 +179,12 @@ pub fn run_command(
     let loaded = load(scenario, sets)?;
     let sc = &loaded.scenario;
     let runs = u64::from(runs.unwrap_or(sc.montecarlo.runs));
-    if runs < 3 {
-        return Err(InputError(format!(
-            "--runs {runs}: at least 3 runs are needed for sample statistics"
-        ))
-        .into());
-    }
-    if runs > adkit::montecarlo::stats::MAX_RUNS {
-        return Err(InputError(format!(
-            "--runs {runs}: at most {} runs",
-            adkit::montecarlo::stats::MAX_RUNS
-        ))
-        .into());
-    }
+    study::check_runs(runs).map_err(|e| InputError(format!("--runs {runs}: {e}")))?;
     let seed = seed.unwrap_or(sc.montecarlo.seed);
-    let shard = shard.map(parse_shard).transpose()?.unwrap_or((0, 1));
+    let shard = shard
+        .map(|s| study::parse_shard(s).map_err(|e| InputError(format!("--shard {s}: {e}"))))
+        .transpose()?
+        .unwrap_or((0, 1));
     if shard.1 > 1 && out.is_none() {
         return Err(InputError("--shard needs --out DIR for the shard's statistics".into()).into());
     }
@@ -353,14 +217,14 @@ fn finish(
     quiet: bool,
 ) -> Result<()> {
     let pb = crate::report::stage(quiet, "prediction and figures");
-    let (json, text, more, _) = finished_outputs(sc, stats)?;
+    let (json, text, more, _, consistency) = finished_outputs(sc, stats)?;
     pb.finish_and_clear();
     files.extend(more);
     if let Some(dir) = out {
         write_out_dir(dir, &files, force)?;
     }
     if !quiet {
-        if let Some(w) = overconfidence_warning(&json) {
+        if let Some(w) = consistency_warning(&consistency) {
             eprintln!("adkit: warning: {w}");
         }
     }
@@ -443,34 +307,36 @@ pub fn merge_command(
     finish(&sc, &stats, files, out, force, json_out, quiet)
 }
 
-/// The report's Monte Carlo section and an optional warning.
+/// The report's Monte Carlo section and its verdict (none when `runs` is 0).
 pub fn report_section(
     sc: &Scenario,
     runs: Option<u32>,
     quiet: bool,
-) -> Result<Option<(McSection, Option<String>)>> {
+) -> Result<Option<(McSection, ConsistencyVerdict)>> {
     let runs = u64::from(runs.unwrap_or(sc.montecarlo.runs));
     if runs == 0 {
         return Ok(None);
     }
-    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
+    if study::check_runs(runs).is_err() {
         return Err(InputError(format!(
-            "--runs {runs}: 0 (no Monte Carlo) or 3 to {} runs",
+            "--runs {runs}: 0 (no Monte Carlo) or {} to {} runs",
+            study::MIN_RUNS,
             adkit::montecarlo::stats::MAX_RUNS
         ))
         .into());
     }
     let stats = run_stats(sc, runs, sc.montecarlo.seed, (0, 1), quiet)?;
-    let (json, _, _, section) = finished_outputs(sc, &stats)?;
-    Ok(Some((section, overconfidence_warning(&json))))
+    let (_, _, _, section, consistency) = finished_outputs(sc, &stats)?;
+    Ok(Some((section, consistency)))
 }
 
 /// Checks `adkit mission --runs` (before any work is done).
 pub fn check_mission_runs(runs: u32) -> Result<u64, InputError> {
     let runs = u64::from(runs);
-    if !(3..=adkit::montecarlo::stats::MAX_RUNS).contains(&runs) {
+    if study::check_runs(runs).is_err() {
         return Err(InputError(format!(
-            "--runs {runs}: allowed 3 to {} runs",
+            "--runs {runs}: allowed {} to {} runs",
+            study::MIN_RUNS,
             adkit::montecarlo::stats::MAX_RUNS
         )));
     }
@@ -478,7 +344,7 @@ pub fn check_mission_runs(runs: u32) -> Result<u64, InputError> {
 }
 
 /// A Monte Carlo through a mission study's worst real outage, against the
-/// covariance analysis of the same window.
+/// covariance analysis of the same window: its JSON and text.
 pub fn mission_montecarlo(
     sc: &Scenario,
     st: &adkit::mission::MissionStudy,
@@ -486,16 +352,9 @@ pub fn mission_montecarlo(
     quiet: bool,
 ) -> Result<(serde_json::Value, String)> {
     let runs = check_mission_runs(runs)?;
-    let profile = LvlhHold::new(sc.orbit, sc.attitude_cases[sc.covariance.attitude].offsets);
     let pb = progress_bar(quiet, runs);
     let tick = |n: usize| pb.set_position(n as u64);
-    let stats = adkit::montecarlo::run(
-        &st.window_setup,
-        &profile,
-        runs,
-        sc.montecarlo.seed,
-        Some(&tick),
-    )?;
+    let stats = study::through_mission_window(sc, st, runs, Some(&tick))?;
     pb.finish_and_clear();
     let summary = stats.summary(&NeesCriteria::default());
     let m = McInputs {
@@ -507,9 +366,5 @@ pub fn mission_montecarlo(
         period_s: sc.orbit.period_s(),
         truth_has_bias: st.window_setup.truth_has_tracker_bias,
     };
-    let text = format!(
-        "\nMonte Carlo through the same window:\n{}\n",
-        montecarlo_table(&m).to_text()
-    );
-    Ok((montecarlo_json(&m), text))
+    Ok((montecarlo_json(&m), mission_montecarlo_text(&m)))
 }

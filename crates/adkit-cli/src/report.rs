@@ -1,4 +1,5 @@
-//! `adkit report`: runs the study and writes the report folder.
+//! `adkit report`: runs the studies of the library, stage by stage with a
+//! spinner, and writes the report folder.
 
 use std::path::Path;
 use std::time::Duration;
@@ -51,16 +52,17 @@ pub fn run(
         }
         None => None,
     };
-    let mut warnings = Vec::new();
-    match &montecarlo {
-        // The Monte Carlo's NEES test says it with evidence.
-        Some((_, Some(w))) => warnings.push(w.clone()),
-        Some((_, None)) => {}
-        None if adkit::study::covariance::setup(sc, 0).truth_has_tracker_bias => warnings.push(
-            "filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string(),
-        ),
-        None => {}
-    }
+    // The Monte Carlo's NEES test says it with evidence; without runs the
+    // truth model says what to expect.
+    let consistency = match &montecarlo {
+        Some((_, v)) => Some(*v),
+        None => adkit::study::montecarlo::expected_consistency(sc),
+    };
+    let warnings: Vec<String> = consistency
+        .as_ref()
+        .and_then(adkit_report::montecarlo::consistency_warning)
+        .into_iter()
+        .collect();
     let inputs = adkit_report::report::ReportInputs {
         sc,
         document: &loaded.document,
@@ -79,8 +81,8 @@ pub fn run(
         for w in warnings {
             eprintln!("adkit: warning: {w}");
         }
-        let v = adkit_report::report::verdicts(&inputs);
-        let fails = v.iter().filter(|x| !x.pass).count();
+        let v = adkit::requirements::verdicts(sc, &keepout, &covariance);
+        let fails = v.iter().filter(|x| !x.passed).count();
         eprintln!("adkit: {} of {} requirements met", v.len() - fails, v.len());
         eprintln!(
             "adkit: report written to {}",

@@ -14,8 +14,9 @@ use crate::report::McSection;
 use crate::table::{csv_files, Table};
 use crate::OutputFile;
 
-/// One run's a-posteriori error history: epoch times and per-state errors.
-pub type ErrorHistory = (Vec<f64>, Vec<[f64; 6]>);
+use adkit::requirements::ConsistencyVerdict;
+pub use adkit::study::montecarlo::ErrorHistory;
+use adkit::study::montecarlo::Outcome;
 
 /// Everything a Monte Carlo result needs to be reported.
 #[derive(Debug, Clone, Copy)]
@@ -34,6 +35,79 @@ pub struct McInputs<'a> {
     pub period_s: f64,
     /// Whether the truth has an unestimated tracker bias.
     pub truth_has_bias: bool,
+}
+
+impl<'a> McInputs<'a> {
+    /// The inputs of a complete Monte Carlo of the library's study.
+    pub fn from_outcome(o: &'a Outcome, stats: &'a MonteCarloStats) -> Self {
+        Self {
+            name: &o.name,
+            stats,
+            summary: &o.summary,
+            predicted: &o.predicted,
+            samples: &o.samples,
+            period_s: o.period_s,
+            truth_has_bias: o.truth_has_tracker_bias,
+        }
+    }
+}
+
+/// The warning of an overconfident filter, in words (none otherwise).
+pub fn consistency_warning(v: &ConsistencyVerdict) -> Option<String> {
+    if v.kind != NeesVerdict::Overconfident {
+        return None;
+    }
+    // The words name the tracker bias, the one truth-only error that makes
+    // the filter overconfident in adkit's models.
+    Some(match v.nees_fractions {
+        Some((above, _)) => format!("filter is overconfident: the truth model has an unestimated tracker bias (NEES above its 99% chi-square interval at {:.0}% of the epochs)", 100.0 * above),
+        None => "filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string(),
+    })
+}
+
+/// Everything a complete Monte Carlo writes: the `--json` object, the text
+/// (after `header`, the orbit line), the CSV, figure and JSON files, and
+/// the report section.
+pub fn montecarlo_outputs(
+    m: &McInputs,
+    header: &str,
+) -> Result<(Value, String, Vec<OutputFile>, McSection), crate::plot::PlotError> {
+    let json = montecarlo_json(m);
+    let section = montecarlo_section(m);
+    let mut text = format!("{header}\n{}", montecarlo_table(m).to_text());
+    text.push('\n');
+    text.push_str(&section.verdict);
+    text.push('\n');
+    let mut files = montecarlo_csv(m).to_vec();
+    for (stem, state) in [
+        ("mc_attitude_roll", 0),
+        ("mc_attitude_pitch", 1),
+        ("mc_drift_roll", 3),
+        ("mc_drift_pitch", 4),
+    ] {
+        let p = montecarlo_figure(m, state);
+        files.push(OutputFile::text(
+            format!("{stem}.svg"),
+            crate::plot::render_svg(&p, 1000, 560)?,
+        ));
+        files.push(OutputFile::binary(
+            format!("{stem}.png"),
+            crate::plot::render_png(&p, 1000, 560)?,
+        ));
+    }
+    files.push(OutputFile::text(
+        "montecarlo.json",
+        serde_json::to_string_pretty(&json).expect("JSON") + "\n",
+    ));
+    Ok((json, text, files, section))
+}
+
+/// The text after a mission study of the Monte Carlo through its window.
+pub fn mission_montecarlo_text(m: &McInputs) -> String {
+    format!(
+        "\nMonte Carlo through the same window:\n{}\n",
+        montecarlo_table(m).to_text()
+    )
 }
 
 /// The 99 % interval of the ratio of a sample σ over the true σ for `n` runs:

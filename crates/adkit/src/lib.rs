@@ -20,6 +20,7 @@ pub mod keepout;
 pub mod mission;
 pub mod montecarlo;
 pub mod orbit;
+pub mod requirements;
 pub mod scenario;
 pub mod sensors;
 pub mod study;

@@ -17,7 +17,28 @@ pub mod covariance;
 pub mod filter;
 pub mod keepout;
 pub mod mission;
+pub mod montecarlo;
 pub mod placement;
+
+use crate::scenario::Scenario;
+
+/// True when the scenario sets up the paper's study, so that the paper's
+/// published numbers can be set beside it: everything they depend on (the
+/// orbit, the keep-out scan, the attitude cases, seasons and trackers, and
+/// the covariance analysis) equals the embedded default's. The title,
+/// requirements, figure case, Monte Carlo and mission settings may differ.
+pub fn is_paper_study(sc: &Scenario) -> bool {
+    let p = Scenario::paper_default();
+    sc.orbit == p.orbit
+        && sc.keepout.duration_s == p.keepout.duration_s
+        && sc.keepout.step_s == p.keepout.step_s
+        && sc.keepout.atmosphere_height_km == p.keepout.atmosphere_height_km
+        && sc.attitude_cases == p.attitude_cases
+        && sc.seasons == p.seasons
+        && sc.trackers == p.trackers
+        && sc.tracker_noise == p.tracker_noise
+        && sc.covariance == p.covariance
+}
 
 #[cfg(test)]
 mod tests {

@@ -1,0 +1,300 @@
+//! Requirement verdicts: the checks of a study's records against the
+//! scenario's keep-outs and knowledge requirements, and the consistency of
+//! the filter with its Monte Carlo errors, as typed records in SI units.
+//! Formatting (rounding, units, words) is the report's.
+//!
+//! ```
+//! use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+//! use adkit::requirements::{keepout_verdicts, RequirementKind};
+//! let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
+//! let study = adkit::study::keepout::analyse(&sc);
+//! let v = keepout_verdicts(&sc.trackers, &study);
+//! let st1_sun = v
+//!     .iter()
+//!     .find(|v| v.subject == "ST1" && v.kind == RequirementKind::SunKeepout)
+//!     .unwrap();
+//! assert!(!st1_sun.passed);
+//! assert!((st1_sun.margin.to_degrees() + 5.4).abs() < 0.05);
+//! assert_eq!((st1_sun.cases_failing, st1_sun.cases_total), (2, 15));
+//! ```
+
+use crate::covariance::CaseResult;
+use crate::keepout::{KeepoutStudy, TrackerGeometry};
+use crate::montecarlo::{MonteCarloSummary, NeesVerdict};
+use crate::scenario::{Requirements, Scenario};
+
+/// What a requirement constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RequirementKind {
+    /// A tracker's minimum angle to the Sun (rad).
+    SunKeepout,
+    /// A tracker's minimum angle to the Earth limb (rad).
+    EarthLimbKeepout,
+    /// A tracker's minimum angle to the Moon's limb (rad).
+    MoonKeepout,
+    /// Attitude knowledge on one axis, 3σ (rad).
+    AttitudeKnowledge,
+    /// Drift (bias) knowledge on one axis, 3σ (rad/s).
+    DriftKnowledge,
+}
+
+impl RequirementKind {
+    /// The physical quantity of the values.
+    pub fn quantity(self) -> Quantity {
+        match self {
+            RequirementKind::DriftKnowledge => Quantity::AngularRate,
+            _ => Quantity::Angle,
+        }
+    }
+    /// Whether the achieved value must be at least or at most the required one.
+    pub fn limit(self) -> Limit {
+        match self {
+            RequirementKind::AttitudeKnowledge | RequirementKind::DriftKnowledge => Limit::AtMost,
+            _ => Limit::AtLeast,
+        }
+    }
+}
+
+/// The quantity of a verdict's values (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// rad.
+    Angle,
+    /// rad/s.
+    AngularRate,
+}
+
+/// The direction of a requirement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// Achieved ≥ required (a keep-out angle).
+    AtLeast,
+    /// Achieved ≤ required (a knowledge error).
+    AtMost,
+}
+
+/// Where the worst case of a requirement is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum WorstCase {
+    /// A keep-out scan case.
+    Scan {
+        /// Attitude case.
+        attitude: String,
+        /// Season.
+        season: String,
+    },
+    /// An attitude case whose value is the same in every season (the Earth
+    /// limb in LVLH hold).
+    EverySeason {
+        /// Attitude case.
+        attitude: String,
+    },
+    /// The peak over the last orbit of a covariance case.
+    CovariancePeak {
+        /// Covariance case.
+        case: String,
+    },
+}
+
+/// One requirement's verdict, SI (rad or rad/s, per [`RequirementKind::quantity`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RequirementVerdict {
+    /// What is constrained.
+    pub kind: RequirementKind,
+    /// The tracker (keep-outs) or the axis name (knowledge: roll, pitch, yaw).
+    pub subject: String,
+    /// Required value.
+    pub required: f64,
+    /// Achieved (worst) value.
+    pub achieved: f64,
+    /// Margin, positive when met.
+    pub margin: f64,
+    /// Met?
+    pub passed: bool,
+    /// Where the worst case is.
+    pub worst_case: WorstCase,
+    /// Cases that fail the requirement (keep-outs: of the scan cases).
+    pub cases_failing: usize,
+    /// Cases checked.
+    pub cases_total: usize,
+}
+
+/// The axis names of knowledge requirements, in state order.
+pub const AXES: [&str; 3] = ["roll", "pitch", "yaw"];
+
+/// Keep-out verdicts per tracker: Sun, Earth limb and (when the tracker has
+/// one) Moon, each at the worst scan case.
+pub fn keepout_verdicts(
+    trackers: &[TrackerGeometry],
+    study: &KeepoutStudy,
+) -> Vec<RequirementVerdict> {
+    let mut out = Vec::new();
+    for tr in trackers {
+        let cases: Vec<_> = study
+            .cases
+            .iter()
+            .filter(|c| c.tracker == tr.name)
+            .collect();
+        let n = cases.len();
+        if let Some(w) = cases
+            .iter()
+            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
+        {
+            out.push(RequirementVerdict {
+                kind: RequirementKind::SunKeepout,
+                subject: tr.name.clone(),
+                required: tr.sun_keepout_rad,
+                achieved: w.min_sun.angle_rad,
+                margin: w.sun_margin_rad,
+                passed: w.sun_margin_rad >= 0.0,
+                worst_case: WorstCase::Scan {
+                    attitude: w.attitude.clone(),
+                    season: w.season.clone(),
+                },
+                cases_failing: cases.iter().filter(|c| !c.sun_keepout_ok()).count(),
+                cases_total: n,
+            });
+        }
+        if let Some(w) = cases
+            .iter()
+            .min_by(|a, b| a.earth_limb_margin_rad.total_cmp(&b.earth_limb_margin_rad))
+        {
+            out.push(RequirementVerdict {
+                kind: RequirementKind::EarthLimbKeepout,
+                subject: tr.name.clone(),
+                required: tr.earth_limb_keepout_rad,
+                achieved: w.min_earth_limb.angle_rad,
+                margin: w.earth_limb_margin_rad,
+                passed: w.earth_limb_margin_rad >= 0.0,
+                // In LVLH hold the limb angle does not depend on the season.
+                worst_case: WorstCase::EverySeason {
+                    attitude: w.attitude.clone(),
+                },
+                cases_failing: cases.iter().filter(|c| !c.earth_keepout_ok()).count(),
+                cases_total: n,
+            });
+        }
+        if let Some(keepout) = tr.moon_keepout_rad {
+            if let Some((w, m)) = cases
+                .iter()
+                .filter_map(|c| c.moon_margin_rad.map(|m| (c, m)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+            {
+                out.push(RequirementVerdict {
+                    kind: RequirementKind::MoonKeepout,
+                    subject: tr.name.clone(),
+                    required: keepout,
+                    achieved: w.min_moon.map_or(0.0, |x| x.angle_rad),
+                    margin: m,
+                    passed: m >= 0.0,
+                    worst_case: WorstCase::Scan {
+                        attitude: w.attitude.clone(),
+                        season: w.season.clone(),
+                    },
+                    cases_failing: cases.iter().filter(|c| !c.moon_keepout_ok()).count(),
+                    cases_total: n,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Knowledge verdicts per axis: the largest a-priori true-error 3σ over
+/// the last orbit of every covariance case against the requirement.
+pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<RequirementVerdict> {
+    let mut out = Vec::new();
+    for (kind, limits) in [
+        (
+            RequirementKind::AttitudeKnowledge,
+            req.attitude_knowledge_rad_3sigma,
+        ),
+        (RequirementKind::DriftKnowledge, req.drift_rad_per_s_3sigma),
+    ] {
+        let Some(limits) = limits else { continue };
+        let offset = if kind == RequirementKind::AttitudeKnowledge {
+            0
+        } else {
+            3
+        };
+        for (i, ax) in AXES.iter().enumerate() {
+            let values: Vec<(f64, &str)> = cases
+                .iter()
+                .map(|c| {
+                    (
+                        3.0 * c.result.peak_true_prior_sigma()[i + offset],
+                        c.name.as_str(),
+                    )
+                })
+                .collect();
+            let worst = values.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((v, case)) = worst else { continue };
+            out.push(RequirementVerdict {
+                kind,
+                subject: ax.to_string(),
+                required: limits[i],
+                achieved: v,
+                margin: limits[i] - v,
+                passed: v <= limits[i],
+                worst_case: WorstCase::CovariancePeak {
+                    case: case.to_string(),
+                },
+                cases_failing: values.iter().filter(|(x, _)| !(*x <= limits[i])).count(),
+                cases_total: values.len(),
+            });
+        }
+    }
+    out
+}
+
+/// Every verdict of a study: keep-outs per tracker, then knowledge per axis.
+pub fn verdicts(
+    sc: &Scenario,
+    keepout: &KeepoutStudy,
+    covariance: &[CaseResult],
+) -> Vec<RequirementVerdict> {
+    let mut out = keepout_verdicts(&sc.trackers, keepout);
+    out.extend(knowledge_verdicts(&sc.requirements, covariance));
+    out
+}
+
+/// Why a filter is not consistent with its errors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InconsistencyCause {
+    /// The truth has a tracker bias the filter does not estimate.
+    UnestimatedTrackerBias,
+}
+
+/// Whether the filter's covariance is consistent with its errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConsistencyVerdict {
+    /// Consistent, overconfident or underconfident.
+    pub kind: NeesVerdict,
+    /// The NEES evidence: fractions of epochs above and below the 99%
+    /// interval (`None`: expected from the truth model, without runs).
+    pub nees_fractions: Option<(f64, f64)>,
+    /// The known cause of an inconsistency.
+    pub cause: Option<InconsistencyCause>,
+}
+
+impl ConsistencyVerdict {
+    /// The verdict of a Monte Carlo's NEES test.
+    pub fn from_nees(summary: &MonteCarloSummary, truth_has_tracker_bias: bool) -> Self {
+        Self {
+            kind: summary.verdict,
+            nees_fractions: Some((summary.fraction_above, summary.fraction_below)),
+            cause: (summary.verdict == NeesVerdict::Overconfident && truth_has_tracker_bias)
+                .then_some(InconsistencyCause::UnestimatedTrackerBias),
+        }
+    }
+
+    /// The verdict expected without runs: overconfident when the truth has
+    /// an unestimated tracker bias, else none.
+    pub fn expected(truth_has_tracker_bias: bool) -> Option<Self> {
+        truth_has_tracker_bias.then_some(Self {
+            kind: NeesVerdict::Overconfident,
+            nees_fractions: None,
+            cause: Some(InconsistencyCause::UnestimatedTrackerBias),
+        })
+    }
+}
