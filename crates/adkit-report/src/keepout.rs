@@ -83,47 +83,39 @@ pub fn limb_table(sc: &Scenario, study: &KeepoutStudy) -> Table {
     t
 }
 
-/// One-line verdicts per requirement.
+/// One-line verdicts of the Sun and Earth-limb keep-outs per tracker
+/// ([`adkit::requirements::keepout_verdicts`]).
 pub fn verdicts(sc: &Scenario, study: &KeepoutStudy) -> Vec<String> {
+    use adkit::requirements::{RequirementKind, WorstCase};
+    let pass = |p: bool| if p { "PASS" } else { "FAIL" };
     let mut out = Vec::new();
-    for tr in &sc.trackers {
-        let cases: Vec<_> = study
-            .cases
-            .iter()
-            .filter(|c| c.tracker == tr.name)
-            .collect();
-        let worst_sun = cases
-            .iter()
-            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
-            .expect("cases");
-        let worst_limb = cases
-            .iter()
-            .min_by(|a, b| a.earth_limb_margin_rad.total_cmp(&b.earth_limb_margin_rad))
-            .expect("cases");
-        let fails = cases.iter().filter(|c| !c.sun_keepout_ok()).count();
-        out.push(format!(
-            "{}: Sun keep-out {:.1} deg: {} (worst margin {:+.1} deg at {} / {}; {} of {} cases fail)",
-            tr.name,
-            rad_to_deg(tr.sun_keepout_rad),
-            if fails == 0 { "PASS" } else { "FAIL" },
-            rad_to_deg(worst_sun.sun_margin_rad),
-            worst_sun.attitude,
-            worst_sun.season,
-            fails,
-            cases.len()
-        ));
-        out.push(format!(
-            "{}: Earth-limb keep-out {:.1} deg: {} (worst margin {:+.1} deg at {})",
-            tr.name,
-            rad_to_deg(tr.earth_limb_keepout_rad),
-            if worst_limb.earth_keepout_ok() {
-                "PASS"
-            } else {
-                "FAIL"
-            },
-            rad_to_deg(worst_limb.earth_limb_margin_rad),
-            worst_limb.attitude
-        ));
+    for v in adkit::requirements::keepout_verdicts(&sc.trackers, study) {
+        match (v.kind, &v.worst_case) {
+            (RequirementKind::SunKeepout, WorstCase::Scan { attitude, season }) => {
+                out.push(format!(
+                    "{}: Sun keep-out {:.1} deg: {} (worst margin {:+.1} deg at {} / {}; {} of {} cases fail)",
+                    v.subject,
+                    rad_to_deg(v.required),
+                    pass(v.cases_failing == 0),
+                    rad_to_deg(v.margin),
+                    attitude,
+                    season,
+                    v.cases_failing,
+                    v.cases_total
+                ))
+            }
+            (RequirementKind::EarthLimbKeepout, WorstCase::EverySeason { attitude }) => {
+                out.push(format!(
+                    "{}: Earth-limb keep-out {:.1} deg: {} (worst margin {:+.1} deg at {})",
+                    v.subject,
+                    rad_to_deg(v.required),
+                    pass(v.passed),
+                    rad_to_deg(v.margin),
+                    attitude
+                ))
+            }
+            _ => {}
+        }
     }
     out
 }

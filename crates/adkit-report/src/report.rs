@@ -4,6 +4,7 @@
 
 use adkit::covariance::CaseResult;
 use adkit::keepout::KeepoutStudy;
+use adkit::requirements::{Limit, Quantity, RequirementKind, RequirementVerdict, WorstCase};
 use adkit::scenario::Scenario;
 use adkit::units::{rad_per_s_to_deg_per_hr, rad_to_arcsec, rad_to_deg};
 use serde_json::{json, Value};
@@ -98,136 +99,68 @@ impl Verdict {
     }
 }
 
-/// The requirement verdicts of a study: Sun and limb keep-outs per tracker,
-/// and attitude and drift knowledge per axis (worst a-priori true error
-/// over the last orbit of every covariance case).
+/// How a verdict's values are shown: the JSON key unit, the text unit,
+/// decimals and the conversion from SI.
+type Shown = (&'static str, &'static str, usize, fn(f64) -> f64);
+
+/// One library verdict in words and in the `results.json` units.
+pub fn formatted(v: &RequirementVerdict) -> Verdict {
+    let (json_unit, unit, digits, conv): Shown = match v.kind.quantity() {
+        Quantity::Angle if v.kind == RequirementKind::AttitudeKnowledge => {
+            ("arcsec_3sigma", "arcsec", 2, rad_to_arcsec)
+        }
+        Quantity::Angle => ("deg", "deg", 1, rad_to_deg),
+        Quantity::AngularRate => ("deg_per_hr_3sigma", "deg/h", 4, rad_per_s_to_deg_per_hr),
+    };
+    let limit = match v.kind.limit() {
+        Limit::AtLeast => "≥",
+        Limit::AtMost => "≤",
+    };
+    let required = format!("{limit} {:.digits$} {unit}", conv(v.required));
+    let requirement = match v.kind {
+        RequirementKind::SunKeepout => format!("{} Sun keep-out", v.subject),
+        RequirementKind::EarthLimbKeepout => format!("{} Earth-limb keep-out", v.subject),
+        RequirementKind::MoonKeepout => format!("{} Moon keep-out", v.subject),
+        RequirementKind::AttitudeKnowledge => format!("Attitude knowledge, {} (3σ)", v.subject),
+        RequirementKind::DriftKnowledge => format!("Drift knowledge, {} (3σ)", v.subject),
+    };
+    Verdict {
+        requirement,
+        required: if v.kind == RequirementKind::MoonKeepout {
+            format!("{required} from the limb")
+        } else {
+            required
+        },
+        achieved: format!("{:.digits$} {unit}", conv(v.achieved)),
+        margin: format!("{:+.digits$} {unit}", conv(v.margin)),
+        pass: v.passed,
+        worst_case: worst_case_text(&v.worst_case),
+        unit: json_unit,
+        at_least: v.kind.limit() == Limit::AtLeast,
+        required_value: conv(v.required),
+        achieved_value: conv(v.achieved),
+        margin_value: conv(v.margin),
+    }
+}
+
+/// Where a worst case is, in words.
+pub fn worst_case_text(w: &WorstCase) -> String {
+    match w {
+        WorstCase::Scan { attitude, season } => format!("{attitude} / {season}"),
+        WorstCase::EverySeason { attitude } => format!("{attitude} (every season)"),
+        WorstCase::CovariancePeak { case } => format!("{case} (peak over the last orbit)"),
+    }
+}
+
+/// The requirement verdicts of a study ([`adkit::requirements::verdicts`]),
+/// formatted: Sun and limb keep-outs per tracker, and attitude and drift
+/// knowledge per axis (worst a-priori true error over the last orbit of
+/// every covariance case).
 pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
-    let mut out = Vec::new();
-    for tr in &r.sc.trackers {
-        let cases: Vec<_> = r
-            .keepout
-            .cases
-            .iter()
-            .filter(|c| c.tracker == tr.name)
-            .collect();
-        if let Some(w) = cases
-            .iter()
-            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
-        {
-            out.push(Verdict {
-                requirement: format!("{} Sun keep-out", tr.name),
-                required: format!("≥ {:.1} deg", rad_to_deg(tr.sun_keepout_rad)),
-                achieved: format!("{:.1} deg", rad_to_deg(w.min_sun.angle_rad)),
-                margin: format!("{:+.1} deg", rad_to_deg(w.sun_margin_rad)),
-                pass: w.sun_margin_rad >= 0.0,
-                worst_case: format!("{} / {}", w.attitude, w.season),
-                unit: "deg",
-                at_least: true,
-                required_value: rad_to_deg(tr.sun_keepout_rad),
-                achieved_value: rad_to_deg(w.min_sun.angle_rad),
-                margin_value: rad_to_deg(w.sun_margin_rad),
-            });
-        }
-        if let Some(w) = cases
-            .iter()
-            .min_by(|a, b| a.earth_limb_margin_rad.total_cmp(&b.earth_limb_margin_rad))
-        {
-            out.push(Verdict {
-                requirement: format!("{} Earth-limb keep-out", tr.name),
-                required: format!("≥ {:.1} deg", rad_to_deg(tr.earth_limb_keepout_rad)),
-                achieved: format!("{:.1} deg", rad_to_deg(w.min_earth_limb.angle_rad)),
-                margin: format!("{:+.1} deg", rad_to_deg(w.earth_limb_margin_rad)),
-                pass: w.earth_limb_margin_rad >= 0.0,
-                // In LVLH hold the limb angle does not depend on the season.
-                worst_case: format!("{} (every season)", w.attitude),
-                unit: "deg",
-                at_least: true,
-                required_value: rad_to_deg(tr.earth_limb_keepout_rad),
-                achieved_value: rad_to_deg(w.min_earth_limb.angle_rad),
-                margin_value: rad_to_deg(w.earth_limb_margin_rad),
-            });
-        }
-        if tr.moon_keepout_rad.is_some() {
-            if let Some(w) = cases
-                .iter()
-                .filter(|c| c.moon_margin_rad.is_some())
-                .min_by(|a, b| {
-                    a.moon_margin_rad
-                        .unwrap()
-                        .total_cmp(&b.moon_margin_rad.unwrap())
-                })
-            {
-                let m = w.moon_margin_rad.unwrap_or(0.0);
-                out.push(Verdict {
-                    requirement: format!("{} Moon keep-out", tr.name),
-                    required: format!(
-                        "≥ {:.1} deg from the limb",
-                        rad_to_deg(tr.moon_keepout_rad.unwrap_or(0.0))
-                    ),
-                    achieved: format!(
-                        "{:.1} deg",
-                        rad_to_deg(w.min_moon.map_or(0.0, |x| x.angle_rad))
-                    ),
-                    margin: format!("{:+.1} deg", rad_to_deg(m)),
-                    pass: m >= 0.0,
-                    worst_case: format!("{} / {}", w.attitude, w.season),
-                    unit: "deg",
-                    at_least: true,
-                    required_value: rad_to_deg(tr.moon_keepout_rad.unwrap_or(0.0)),
-                    achieved_value: rad_to_deg(w.min_moon.map_or(0.0, |x| x.angle_rad)),
-                    margin_value: rad_to_deg(m),
-                });
-            }
-        }
-    }
-    let req = &r.sc.requirements;
-    for (kind, limits) in [
-        ("attitude", req.attitude_knowledge_rad_3sigma),
-        ("drift", req.drift_rad_per_s_3sigma),
-    ] {
-        let Some(limits) = limits else { continue };
-        for (i, ax) in AXES.iter().enumerate() {
-            let worst = r
-                .covariance
-                .iter()
-                .map(|c| {
-                    let s = c.result.peak_true_prior_sigma();
-                    (
-                        3.0 * if kind == "attitude" { s[i] } else { s[i + 3] },
-                        c.name.as_str(),
-                    )
-                })
-                .max_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((v, case)) = worst else { continue };
-            type Conv = (fn(f64) -> f64, &'static str, &'static str, usize);
-            let (conv, unit, json_unit, digits): Conv = if kind == "attitude" {
-                (rad_to_arcsec, "arcsec", "arcsec_3sigma", 2)
-            } else {
-                (rad_per_s_to_deg_per_hr, "deg/h", "deg_per_hr_3sigma", 4)
-            };
-            out.push(Verdict {
-                requirement: format!(
-                    "{} knowledge, {ax} (3σ)",
-                    if kind == "attitude" {
-                        "Attitude"
-                    } else {
-                        "Drift"
-                    }
-                ),
-                required: format!("≤ {:.digits$} {unit}", conv(limits[i])),
-                achieved: format!("{:.digits$} {unit}", conv(v)),
-                margin: format!("{:+.digits$} {unit}", conv(limits[i] - v)),
-                pass: v <= limits[i],
-                worst_case: format!("{case} (peak over the last orbit)"),
-                unit: json_unit,
-                at_least: false,
-                required_value: conv(limits[i]),
-                achieved_value: conv(v),
-                margin_value: conv(limits[i] - v),
-            });
-        }
-    }
-    out
+    adkit::requirements::verdicts(r.sc, r.keepout, r.covariance)
+        .iter()
+        .map(formatted)
+        .collect()
 }
 
 /// The verdict table.
@@ -256,30 +189,12 @@ pub fn verdict_table(v: &[Verdict]) -> Table {
     t
 }
 
-/// True when the scenario sets up the paper's study, so that the paper's
-/// published numbers can be set beside it: everything they depend on (the
-/// orbit, the keep-out scan, the attitude cases, seasons and trackers, and
-/// the covariance analysis) equals the embedded default's. The title,
-/// requirements, figure case, Monte Carlo and mission settings may differ.
-pub fn is_paper_scenario(sc: &Scenario) -> bool {
-    let p = Scenario::paper_default();
-    sc.orbit == p.orbit
-        && sc.keepout.duration_s == p.keepout.duration_s
-        && sc.keepout.step_s == p.keepout.step_s
-        && sc.keepout.atmosphere_height_km == p.keepout.atmosphere_height_km
-        && sc.attitude_cases == p.attitude_cases
-        && sc.seasons == p.seasons
-        && sc.trackers == p.trackers
-        && sc.tracker_noise == p.tracker_noise
-        && sc.covariance == p.covariance
-}
-
 /// The paper the embedded default reproduces.
 pub const PAPER_REFERENCE: &str =
     "Rhee & Kim (KARI), Precision Attitude Determination Design Using Star Tracker";
 
 /// The paper's published numbers beside adkit's (for the paper's scenario,
-/// [`is_paper_scenario`]).
+/// [`adkit::study::is_paper_study`]).
 pub fn paper_tables(r: &ReportInputs) -> Vec<Table> {
     let paper_sun: [(&str, &str, [f64; 3]); 8] = [
         ("ST1", "roll+30", [40.0, 41.0, 38.0]),
@@ -412,7 +327,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     let vt = verdict_table(&verdict_list);
     let n_fail = verdict_list.iter().filter(|v| !v.pass).count();
 
-    let paper = is_paper_scenario(sc);
+    let paper = adkit::study::is_paper_study(sc);
     let mut figures = vec![figure("fig3_sun_angle", &sun_angle_figure(sc, r.keepout))?];
     for c in r.covariance {
         figures.push(figure(

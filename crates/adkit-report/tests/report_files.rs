@@ -277,7 +277,7 @@ fn hostile_names_are_inert_in_every_output() {
 #[test]
 fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
     let sc = Scenario::paper_default();
-    assert!(adkit_report::report::is_paper_scenario(&sc));
+    assert!(adkit::study::is_paper_study(&sc));
     let keepout = adkit::study::keepout::analyse(&sc);
     let covariance = adkit::study::covariance::analyse(&sc).unwrap();
     let inputs = ReportInputs {
@@ -338,9 +338,9 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
     // A study that differs from the paper's is not compared with it.
     let mut other = sc.clone();
     other.covariance.duration_s *= 0.5;
-    assert!(!adkit_report::report::is_paper_scenario(&other));
+    assert!(!adkit::study::is_paper_study(&other));
     let mut renamed = sc.clone();
     renamed.name = "my title".into();
     renamed.montecarlo.runs = 7;
-    assert!(adkit_report::report::is_paper_scenario(&renamed));
+    assert!(adkit::study::is_paper_study(&renamed));
 }
