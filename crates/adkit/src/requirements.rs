@@ -239,7 +239,7 @@ pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<Requi
                 worst_case: WorstCase::CovariancePeak {
                     case: case.to_string(),
                 },
-                cases_failing: values.iter().filter(|(x, _)| !(*x <= limits[i])).count(),
+                cases_failing: values.iter().filter(|(x, _)| *x > limits[i]).count(),
                 cases_total: values.len(),
             });
         }

@@ -27,6 +27,16 @@ use crate::scenario::Scenario;
 /// orbit, the keep-out scan, the attitude cases, seasons and trackers, and
 /// the covariance analysis) equals the embedded default's. The title,
 /// requirements, figure case, Monte Carlo and mission settings may differ.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let load = |sets: &[&str]| {
+///     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+///     load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario
+/// };
+/// assert!(adkit::study::is_paper_study(&load(&["name=\"renamed\""])));
+/// assert!(!adkit::study::is_paper_study(&load(&["orbit.altitude_km=700"])));
+/// ```
 pub fn is_paper_study(sc: &Scenario) -> bool {
     let p = Scenario::paper_default();
     sc.orbit == p.orbit

@@ -25,6 +25,13 @@ use crate::keepout::Interval;
 use crate::scenario::{MeasurementMode, OutageSpec, Scenario};
 
 /// Outage intervals of each tracker over the run for covariance case `case`.
+///
+/// ```
+/// let sc = adkit::scenario::Scenario::paper_default();
+/// let outages = adkit::study::covariance::tracker_outages(&sc, 1);
+/// assert_eq!(outages.len(), 2);
+/// assert_eq!(outages[0][0].duration_s(), 750.0);
+/// ```
 pub fn tracker_outages(sc: &Scenario, case: usize) -> Vec<Vec<Interval>> {
     let cs = &sc.covariance;
     let period = sc.orbit.period_s();
@@ -103,6 +110,16 @@ pub fn profile(sc: &Scenario) -> LvlhHold {
 }
 
 /// The covariance engine's setup for case `case`.
+///
+/// ```
+/// let sc = adkit::scenario::Scenario::paper_default();
+/// let setup = adkit::study::covariance::setup(&sc, 1);
+/// // The paper's fused measurement, blind twice per orbit in lunar-gap.
+/// assert_eq!(setup.channels.len(), 1);
+/// assert!(!setup.channels[0].outages.is_empty());
+/// let result = adkit::covariance::run(&setup).unwrap();
+/// assert!(result.peak_true_prior_sigma()[0] > result.final_true_sigma()[0]);
+/// ```
 pub fn setup(sc: &Scenario, case: usize) -> CovarianceSetup {
     let cs = &sc.covariance;
     let channels = channels(sc, tracker_outages(sc, case));

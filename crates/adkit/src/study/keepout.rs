@@ -15,6 +15,14 @@ use crate::scenario::Scenario;
 
 /// The keep-out engine's setup for the scenario's attitude cases, seasons
 /// and trackers.
+///
+/// ```
+/// let sc = adkit::scenario::Scenario::paper_default();
+/// let setup = adkit::study::keepout::setup(&sc);
+/// assert_eq!((setup.attitudes.len(), setup.seasons.len()), (5, 3));
+/// let study = adkit::keepout::run_study(&setup);
+/// assert_eq!(study.cases.len(), 2 * 5 * 3);
+/// ```
 pub fn setup(sc: &Scenario) -> StudySetup {
     StudySetup {
         orbit: sc.orbit,
