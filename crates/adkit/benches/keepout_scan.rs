@@ -17,10 +17,10 @@ fn bench(c: &mut Criterion) {
         declination_rad: -23.5f64.to_radians(),
         moon_eci: Some(Unit::new_normalize(Vector3::new(-0.3, 0.8, 0.2))),
     };
-    let scene = LvlhScene {
-        attitude: LvlhHold::new(sc.orbit, EulerOffsets::from_deg(30.0, 0.0, 0.0)),
-        ephem: &sun,
-    };
+    let scene = LvlhScene::seasonal(
+        LvlhHold::new(sc.orbit, EulerOffsets::from_deg(30.0, 0.0, 0.0)),
+        &sun,
+    );
     let settings = ScanSettings {
         duration_s: sc.orbit.period_s(),
         step_s: 1.0,
@@ -35,7 +35,7 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
     c.bench_function("keepout_default_study", |b| {
-        b.iter(|| adkit::keepout::analyse_scenario(&sc))
+        b.iter(|| adkit::study::keepout::analyse(&sc))
     });
 }
 

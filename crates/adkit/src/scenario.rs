@@ -19,10 +19,8 @@
 //!   per section of the file;
 //! - `model.rs`: the checked [`Scenario`] and its parts, in SI units;
 //! - `resources.rs`: bounds on counts, memory and work;
-//! - `adapters.rs`: engine setups built from a checked scenario;
 //! - `error.rs`: [`ScenarioError`] and the helpers that write its messages.
 
-mod adapters;
 mod error;
 mod load;
 mod model;

@@ -19,15 +19,16 @@ use crate::keepout::Snapshot;
 use crate::orbit::{OrbitError, Trajectory};
 
 /// A dated scene: a trajectory, LVLH hold with constant offsets, and a
-/// Sun/Moon source. The Moon direction is taken from the spacecraft when
-/// the source gives the Moon's position.
+/// Sun/Moon source in the same frame (built by [`DatedScene::new`], which
+/// checks it). The Moon direction is taken from the spacecraft when the
+/// source gives the Moon's position.
 pub struct DatedScene<'a> {
     /// The orbit.
-    pub trajectory: &'a dyn Trajectory,
+    trajectory: &'a dyn Trajectory,
     /// Constant body offsets from LVLH.
-    pub dcm_lvlh_from_body: Rotation3<f64>,
+    dcm_lvlh_from_body: Rotation3<f64>,
     /// Sun and Moon, with `t_s` on the trajectory's time axis.
-    pub ephem: &'a dyn SunMoonSource,
+    ephem: &'a dyn SunMoonSource,
 }
 
 impl<'a> DatedScene<'a> {
