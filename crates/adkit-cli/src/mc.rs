@@ -294,7 +294,7 @@ pub fn merge_command(
     }
     let (stats, doc) =
         merged.ok_or_else(|| InputError("merge needs at least one folder".into()))?;
-    if stats.shards.len() as u64 != stats.shard_count {
+    if !stats.is_complete() {
         return Err(InputError(format!(
             "refusing to merge: {} of {} shards given",
             stats.shards.len(),

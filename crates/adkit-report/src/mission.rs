@@ -142,10 +142,11 @@ pub fn mission_summary(
 ) -> String {
     let mut s = String::new();
     match &st.worst_tracker_moon {
-        Some((tr, i)) => s.push_str(&format!(
-            "Worst single-tracker Moon outage: {tr}, {:.1} min from {}; that tracker has {} Moon episodes (mean spacing {:.1} days), at most {} outages per episode, {} outages within 10% of the worst.\n",
-            i.duration_s() / S_PER_MIN,
-            epoch_at(sc, i.start_s),
+        Some(w) => s.push_str(&format!(
+            "Worst single-tracker Moon outage: {}, {:.1} min from {}; that tracker has {} Moon episodes (mean spacing {:.1} days), at most {} outages per episode, {} outages within 10% of the worst.\n",
+            w.tracker,
+            w.interval.duration_s() / S_PER_MIN,
+            epoch_at(sc, w.interval.start_s),
             st.tracker_moon_recurrence.episodes,
             st.tracker_moon_recurrence.mean_episode_spacing_days.unwrap_or(0.0),
             st.tracker_moon_recurrence.max_per_episode,
@@ -203,7 +204,7 @@ pub fn mission_json(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
     });
     json!({
         "timeline": timeline_json(sc, &st.timeline),
-        "worst_tracker_moon_outage": st.worst_tracker_moon.as_ref().map(|(t, i)| json!({"tracker": t, "start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s(), "start_utc": epoch_at(sc, i.start_s)})),
+        "worst_tracker_moon_outage": st.worst_tracker_moon.as_ref().map(|w| { let i = &w.interval; json!({"tracker": w.tracker, "start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s(), "start_utc": epoch_at(sc, i.start_s)}) }),
         "tracker_moon_recurrence": {
             "episodes": st.tracker_moon_recurrence.episodes,
             "mean_episode_spacing_days": st.tracker_moon_recurrence.mean_episode_spacing_days,

@@ -79,14 +79,14 @@ pub struct MissionStudy {
     pub timeline: Timeline,
     /// Orbit period used for per-orbit counts, s.
     pub period_s: f64,
-    /// Per tracker: (name, all bodies, Moon only).
-    pub tracker_stats: Vec<(String, OutageStats, OutageStats)>,
+    /// Per tracker: outages of every body, and of the Moon only.
+    pub tracker_stats: Vec<TrackerOutageStats>,
     /// All trackers blind at once, any body.
     pub all_blind: OutageStats,
     /// All trackers blinded by the Moon at once.
     pub all_blind_moon: OutageStats,
-    /// The worst single-tracker Moon outage: (tracker, interval).
-    pub worst_tracker_moon: Option<(String, Interval)>,
+    /// The worst single-tracker Moon outage.
+    pub worst_tracker_moon: Option<TrackerOutage>,
     /// How the worst all-blind outage recurs.
     pub all_blind_recurrence: Recurrence,
     /// How the worst single-tracker Moon outage recurs (that tracker).
@@ -100,8 +100,28 @@ pub struct MissionStudy {
     pub window_setup: crate::covariance::CovarianceSetup,
 }
 
-/// Per tracker: (name, outage statistics of every body, of the Moon only).
-pub fn tracker_stats(tl: &Timeline, period_s: f64) -> Vec<(String, OutageStats, OutageStats)> {
+/// One tracker's outage statistics over a timeline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerOutageStats {
+    /// Tracker name.
+    pub tracker: String,
+    /// Outages by any body.
+    pub all: OutageStats,
+    /// Outages by the Moon.
+    pub moon: OutageStats,
+}
+
+/// One outage of one tracker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerOutage {
+    /// Tracker name.
+    pub tracker: String,
+    /// When, s from the timeline start.
+    pub interval: Interval,
+}
+
+/// Per tracker: outage statistics of every body and of the Moon only.
+pub fn tracker_stats(tl: &Timeline, period_s: f64) -> Vec<TrackerOutageStats> {
     let d = tl.duration_s;
     tl.trackers
         .iter()
@@ -112,11 +132,11 @@ pub fn tracker_stats(tl: &Timeline, period_s: f64) -> Vec<(String, OutageStats, 
                 .find(|(b, _)| *b == Body::Moon)
                 .map(|(_, v)| v.clone())
                 .unwrap_or_default();
-            (
-                t.tracker.clone(),
-                OutageStats::of(&t.blind, d, period_s),
-                OutageStats::of(&moon, d, period_s),
-            )
+            TrackerOutageStats {
+                tracker: t.tracker.clone(),
+                all: OutageStats::of(&t.blind, d, period_s),
+                moon: OutageStats::of(&moon, d, period_s),
+            }
         })
         .collect()
 }
@@ -130,23 +150,28 @@ pub fn all_blind_moon(tl: &Timeline) -> Vec<Interval> {
         .unwrap_or_default()
 }
 
-/// The longest single-tracker Moon outage: (tracker, interval).
-pub fn worst_tracker_moon(tl: &Timeline) -> Option<(String, Interval)> {
+/// The longest single-tracker Moon outage.
+pub fn worst_tracker_moon(tl: &Timeline) -> Option<TrackerOutage> {
     tl.trackers
         .iter()
         .flat_map(|t| {
             t.by_body
                 .iter()
                 .filter(|(b, _)| *b == Body::Moon)
-                .flat_map(move |(_, v)| v.iter().map(move |i| (t.tracker.clone(), *i)))
+                .flat_map(move |(_, v)| {
+                    v.iter().map(move |i| TrackerOutage {
+                        tracker: t.tracker.clone(),
+                        interval: *i,
+                    })
+                })
         })
-        .max_by(|a, b| a.1.duration_s().total_cmp(&b.1.duration_s()))
+        .max_by(|a, b| a.interval.duration_s().total_cmp(&b.interval.duration_s()))
 }
 
 /// How the Moon outages of the tracker of `worst` recur (none: zeros).
-pub fn tracker_moon_recurrence(tl: &Timeline, worst: Option<&(String, Interval)>) -> Recurrence {
+pub fn tracker_moon_recurrence(tl: &Timeline, worst: Option<&TrackerOutage>) -> Recurrence {
     worst
-        .and_then(|(name, _)| tl.trackers.iter().find(|t| &t.tracker == name))
+        .and_then(|w| tl.trackers.iter().find(|t| t.tracker == w.tracker))
         .and_then(|t| t.by_body.iter().find(|(b, _)| *b == Body::Moon))
         .map(|(_, v)| recurrence(v))
         .unwrap_or(Recurrence {
@@ -165,7 +190,7 @@ pub fn covariance_window(
     tl: &Timeline,
     period_s: f64,
     lead_s: f64,
-    worst_moon: Option<&(String, Interval)>,
+    worst_moon: Option<&TrackerOutage>,
 ) -> (Interval, Interval) {
     let d = tl.duration_s;
     let all_stats = OutageStats::of(&tl.all_blind, d, period_s);
@@ -175,7 +200,7 @@ pub fn covariance_window(
             all_stats.longest_start_s + all_stats.longest_s,
         )
     } else {
-        worst_moon.map_or(Interval::new(d / 2.0, d / 2.0), |w| w.1)
+        worst_moon.map_or(Interval::new(d / 2.0, d / 2.0), |w| w.interval)
     };
     let w0 = (centre.start_s - lead_s).max(0.0);
     let w1 = (centre.end_s + period_s).min(d);

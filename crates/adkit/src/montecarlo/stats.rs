@@ -252,6 +252,12 @@ impl MonteCarloStats {
         }
     }
 
+    /// True when the statistics hold every shard of their campaign (a
+    /// single run, or a merge of all `shard_count` shards).
+    pub fn is_complete(&self) -> bool {
+        self.shards.len() as u64 == self.shard_count
+    }
+
     /// Checks every field against the shard layout: `shard_count ≥ 1`,
     /// `runs_total ≤ MAX_RUNS`, `shards` sorted, distinct and below
     /// `shard_count`, `runs` the number of runs those shards hold, per epoch
@@ -738,6 +744,17 @@ mod tests {
     /// Shard `k` of `n` of 10 runs, each run reaching all 3 epochs.
     fn shard(k: u64, n: u64) -> MonteCarloStats {
         consistent(MonteCarloStats::empty("aa".into(), 1, 10.0, 3, 10, (k, n)))
+    }
+
+    #[test]
+    fn complete_only_with_every_shard() {
+        assert!(shard(0, 1).is_complete());
+        let mut a = shard(0, 3);
+        assert!(!a.is_complete());
+        a.merge(&shard(2, 3)).unwrap();
+        assert!(!a.is_complete());
+        a.merge(&shard(1, 3)).unwrap();
+        assert!(a.is_complete());
     }
 
     #[test]
