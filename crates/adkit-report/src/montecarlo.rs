@@ -14,7 +14,7 @@ use crate::report::McSection;
 use crate::table::{csv_files, Table};
 use crate::OutputFile;
 
-use adkit::requirements::ConsistencyVerdict;
+use adkit::requirements::{ConsistencyVerdict, InconsistencyCause};
 pub use adkit::study::montecarlo::ErrorHistory;
 use adkit::study::montecarlo::Outcome;
 
@@ -57,11 +57,24 @@ pub fn consistency_warning(v: &ConsistencyVerdict) -> Option<String> {
     if v.kind != NeesVerdict::Overconfident {
         return None;
     }
-    // The words name the tracker bias, the one truth-only error that makes
-    // the filter overconfident in adkit's models.
-    Some(match v.nees_fractions {
-        Some((above, _)) => format!("filter is overconfident: the truth model has an unestimated tracker bias (NEES above its 99% chi-square interval at {:.0}% of the epochs)", 100.0 * above),
-        None => "filter is overconfident: the truth model has an unestimated tracker bias (see the budget's tracker_bias row)".to_string(),
+    let cause = match v.cause {
+        Some(InconsistencyCause::UnestimatedTrackerBias) => {
+            ": the truth model has an unestimated tracker bias"
+        }
+        Some(InconsistencyCause::UnestimatedGyroErrors) => {
+            ": the truth model has unestimated gyro scale-factor or misalignment errors"
+        }
+        None => "",
+    };
+    Some(match (v.nees_fractions, v.cause) {
+        (Some((above, _)), _) => format!(
+            "filter is overconfident{cause} (NEES above its 99% chi-square interval at {:.0}% of the epochs)",
+            100.0 * above
+        ),
+        (None, Some(InconsistencyCause::UnestimatedGyroErrors)) => format!(
+            "filter is overconfident{cause} (see the budget's scale_factor and misalignment rows)"
+        ),
+        (None, _) => format!("filter is overconfident{cause} (see the budget's tracker_bias row)"),
     })
 }
 
@@ -409,5 +422,45 @@ pub fn montecarlo_section(m: &McInputs) -> McSection {
         ],
         verdict: verdict_words(m),
         csv: montecarlo_csv(m).to_vec(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use adkit::montecarlo::stats::NeesVerdict;
+
+    fn verdict(cause: Option<InconsistencyCause>) -> ConsistencyVerdict {
+        ConsistencyVerdict {
+            kind: NeesVerdict::Overconfident,
+            nees_fractions: Some((0.42, 0.0)),
+            cause,
+        }
+    }
+
+    /// The warning names the cause the verdict carries, and no other.
+    #[test]
+    fn the_warning_names_the_verdicts_cause() {
+        let w = |c| consistency_warning(&verdict(c)).unwrap();
+        let bias = w(Some(InconsistencyCause::UnestimatedTrackerBias));
+        assert!(
+            bias.contains("unestimated tracker bias") && bias.contains("42%"),
+            "{bias}"
+        );
+        let gyro = w(Some(InconsistencyCause::UnestimatedGyroErrors));
+        assert!(
+            gyro.contains("scale-factor or misalignment") && !gyro.contains("tracker"),
+            "{gyro}"
+        );
+        let none = w(None);
+        assert!(
+            !none.contains("tracker") && !none.contains("gyro") && none.contains("42%"),
+            "{none}"
+        );
+        let consistent = ConsistencyVerdict {
+            kind: NeesVerdict::Consistent,
+            ..verdict(None)
+        };
+        assert_eq!(consistency_warning(&consistent), None);
     }
 }

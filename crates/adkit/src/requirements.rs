@@ -263,6 +263,9 @@ pub fn verdicts(
 pub enum InconsistencyCause {
     /// The truth has a tracker bias the filter does not estimate.
     UnestimatedTrackerBias,
+    /// The truth has gyro scale-factor or misalignment errors the filter
+    /// does not estimate.
+    UnestimatedGyroErrors,
 }
 
 /// Whether the filter's covariance is consistent with its errors.
@@ -278,13 +281,28 @@ pub struct ConsistencyVerdict {
 }
 
 impl ConsistencyVerdict {
-    /// The verdict of a Monte Carlo's NEES test.
-    pub fn from_nees(summary: &MonteCarloSummary, truth_has_tracker_bias: bool) -> Self {
+    /// The verdict of a Monte Carlo's NEES test. An overconfident verdict
+    /// names the truth-only error behind it: the tracker bias when the truth
+    /// has one, else the gyro's scale factor and misalignment when it has
+    /// those, else no cause.
+    pub fn from_nees(
+        summary: &MonteCarloSummary,
+        truth_has_tracker_bias: bool,
+        truth_has_gyro_errors: bool,
+    ) -> Self {
+        let cause = if summary.verdict != NeesVerdict::Overconfident {
+            None
+        } else if truth_has_tracker_bias {
+            Some(InconsistencyCause::UnestimatedTrackerBias)
+        } else if truth_has_gyro_errors {
+            Some(InconsistencyCause::UnestimatedGyroErrors)
+        } else {
+            None
+        };
         Self {
             kind: summary.verdict,
             nees_fractions: Some((summary.fraction_above, summary.fraction_below)),
-            cause: (summary.verdict == NeesVerdict::Overconfident && truth_has_tracker_bias)
-                .then_some(InconsistencyCause::UnestimatedTrackerBias),
+            cause,
         }
     }
 
@@ -296,5 +314,36 @@ impl ConsistencyVerdict {
             nees_fractions: None,
             cause: Some(InconsistencyCause::UnestimatedTrackerBias),
         })
+    }
+}
+
+#[cfg(test)]
+mod consistency_tests {
+    use super::*;
+    use crate::montecarlo::stats::{MonteCarloStats, NeesCriteria};
+
+    /// The cause follows the truth model: tracker bias first, then the
+    /// gyro's truth-only errors, else none; never for a consistent verdict.
+    #[test]
+    fn the_cause_follows_the_truth_model() {
+        let mut s = MonteCarloStats::empty("f".into(), 1, 10.0, 1, 3, (0, 1));
+        s.runs = 3;
+        let mut summary = s.summary(&NeesCriteria::default());
+        summary.verdict = NeesVerdict::Overconfident;
+        let cause = |b, g| ConsistencyVerdict::from_nees(&summary, b, g).cause;
+        assert_eq!(
+            cause(true, true),
+            Some(InconsistencyCause::UnestimatedTrackerBias)
+        );
+        assert_eq!(
+            cause(false, true),
+            Some(InconsistencyCause::UnestimatedGyroErrors)
+        );
+        assert_eq!(cause(false, false), None);
+        summary.verdict = NeesVerdict::Consistent;
+        assert_eq!(
+            ConsistencyVerdict::from_nees(&summary, true, true).cause,
+            None
+        );
     }
 }

@@ -218,10 +218,16 @@ pub fn outcome(sc: &Scenario, stats: &MonteCarloStats) -> Result<Outcome, Outcom
     let summary = stats.summary(&NeesCriteria::default());
     let predicted = predicted(sc)?;
     let samples = sample_histories(sc, stats.seed, stats.runs_total)?;
-    let truth_has_tracker_bias = setup(sc).0.truth_has_tracker_bias;
+    let (mc_setup, _) = setup(sc);
+    let truth_has_tracker_bias = mc_setup.truth_has_tracker_bias;
+    let truth_has_gyro_errors = mc_setup.gyro.has_truth_only_errors();
     Ok(Outcome {
         name: sc.covariance.cases[sc.montecarlo.case].name.clone(),
-        consistency: ConsistencyVerdict::from_nees(&summary, truth_has_tracker_bias),
+        consistency: ConsistencyVerdict::from_nees(
+            &summary,
+            truth_has_tracker_bias,
+            truth_has_gyro_errors,
+        ),
         summary,
         predicted,
         samples,
