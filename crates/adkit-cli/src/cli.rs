@@ -333,7 +333,8 @@ struct KeepoutArgs {
     #[arg(long)]
     json: bool,
     /// Write CSV time series of every angle and the sun-angle figure (SVG
-    /// and PNG) into this folder.
+    /// and PNG) into this folder; with --start/--end, timeline.json and
+    /// outages.csv (every dated outage).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// With --out: replace a folder holding files adkit did not write there.

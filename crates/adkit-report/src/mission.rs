@@ -11,6 +11,7 @@ use serde_json::{json, Value};
 
 use crate::covariance::att_drift_3sigma;
 use crate::table::Table;
+use crate::OutputFile;
 
 fn epoch_at(sc: &Scenario, t_s: f64) -> String {
     sc.mission.as_ref().map_or_else(String::new, |m| {
@@ -217,4 +218,111 @@ pub fn mission_json(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
         "real_outages": {"peak_attitude_3sigma_arcsec": att, "peak_drift_3sigma_deg_per_hr": drift},
         "assumed_gap_case": assumed,
     })
+}
+
+/// The dated outages as a CSV (one row per outage: each tracker per body and
+/// blind by any body, then every tracker blind at once, `tracker = all`),
+/// with its `.csv.json` sidecar.
+pub fn outages_csv(sc: &Scenario, tl: &Timeline) -> [OutputFile; 2] {
+    let header: Vec<String> = [
+        "tracker",
+        "body",
+        "start_s",
+        "end_s",
+        "duration_s",
+        "start_utc",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut s = header.join(",") + "\n";
+    let mut rows = 0;
+    let mut row = |tracker: &str, body: &str, i: &adkit::interval::Interval| {
+        s.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            crate::escape::csv_field(tracker),
+            body,
+            i.start_s,
+            i.end_s,
+            i.duration_s(),
+            epoch_at(sc, i.start_s)
+        ));
+        rows += 1;
+    };
+    for t in &tl.trackers {
+        for (b, v) in &t.by_body {
+            v.iter().for_each(|i| row(&t.tracker, b.as_str(), i));
+        }
+        t.blind.iter().for_each(|i| row(&t.tracker, "any", i));
+    }
+    for (b, v) in &tl.all_blind_by_body {
+        v.iter().for_each(|i| row("all", b.as_str(), i));
+    }
+    tl.all_blind.iter().for_each(|i| row("all", "any", i));
+    let name = "outages.csv";
+    [
+        OutputFile::text(name, s),
+        crate::table::csv_metadata(
+            name,
+            &header,
+            rows,
+            "Dated keep-out outages: per tracker and body (body = any: blind by any body), and every tracker blind at once (tracker = all); times in s from the mission start and as UTC",
+        ),
+    ]
+}
+
+/// The files of a dated keep-out scan: `timeline.json` and `outages.csv`.
+pub fn timeline_files(sc: &Scenario, tl: &Timeline) -> Vec<OutputFile> {
+    let j = serde_json::to_string_pretty(&timeline_json(sc, tl)).expect("JSON values serialise");
+    let mut files = vec![OutputFile::text("timeline.json", j + "\n")];
+    files.extend(outages_csv(sc, tl));
+    files
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+
+    /// One CSV row per interval of the timeline, header first, durations
+    /// equal to end − start, and the sidecar's row count agrees.
+    #[test]
+    fn outages_csv_lists_every_interval() {
+        let sets = ["mission.duration_days=20".to_string()];
+        let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+            .unwrap()
+            .scenario;
+        let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+        let expected: usize = tl
+            .trackers
+            .iter()
+            .map(|t| t.blind.len() + t.by_body.iter().map(|(_, v)| v.len()).sum::<usize>())
+            .sum::<usize>()
+            + tl.all_blind.len()
+            + tl.all_blind_by_body
+                .iter()
+                .map(|(_, v)| v.len())
+                .sum::<usize>();
+        assert!(expected > 0, "20 days of the default see the Moon");
+        let [csv, meta] = outages_csv(&sc, &tl);
+        let text = String::from_utf8(csv.bytes).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next(),
+            Some("tracker,body,start_s,end_s,duration_s,start_utc")
+        );
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), expected);
+        for r in &rows {
+            assert_eq!(r.len(), 6, "{r:?}");
+            let (s, e, d): (f64, f64, f64) = (
+                r[2].parse().unwrap(),
+                r[3].parse().unwrap(),
+                r[4].parse().unwrap(),
+            );
+            assert!((e - s - d).abs() < 1e-9 && d > 0.0, "{r:?}");
+            assert!(r[5].starts_with("2026-"), "{r:?}");
+        }
+        let m: serde_json::Value = serde_json::from_slice(&meta.bytes).unwrap();
+        assert_eq!(m["rows"], expected);
+    }
 }
