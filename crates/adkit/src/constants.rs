@@ -14,6 +14,8 @@ pub const S_PER_DAY: f64 = 86_400.0;
 /// Days per Julian century (the unit of the time argument T of the
 /// ephemeris series).
 pub const DAYS_PER_JULIAN_CENTURY: f64 = 36_525.0;
+/// Days per Julian year.
+pub const DAYS_PER_JULIAN_YEAR: f64 = 365.25;
 /// Mean rate of the Sun's right ascension, rad/s: the node rate a
 /// sun-synchronous orbit must have.
 pub const SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S: f64 =

@@ -15,6 +15,8 @@ pub const S_PER_HOUR: f64 = 3600.0;
 pub const S_PER_MIN: f64 = 60.0;
 /// Minutes per hour.
 pub const MIN_PER_HOUR: f64 = 60.0;
+/// Minutes per day.
+pub const MIN_PER_DAY: f64 = 1440.0;
 /// Degrees of hour angle (or of local solar time) per hour: 360° / 24 h.
 pub const DEG_PER_HOUR_ANGLE: f64 = 15.0;
 

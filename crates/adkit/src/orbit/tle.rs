@@ -61,6 +61,8 @@ use nalgebra::Vector3;
 use sgp4::chrono::{Datelike, Timelike};
 
 use super::{OrbitError, Trajectory};
+use crate::constants::DAYS_PER_JULIAN_YEAR;
+use crate::units::{MIN_PER_DAY, S_PER_MIN};
 
 mod format;
 pub use format::tle_checksum;
@@ -73,7 +75,7 @@ pub const WGS72_EARTH_RADIUS_KM: f64 = 6378.135;
 /// SGP4 means nothing there; the limit only keeps the deep-space resonance
 /// integrator, which steps 720 min at a time from the epoch on every call,
 /// from running for hours on an absurd time.
-pub const MAX_TSINCE_MIN: f64 = 100.0 * 365.25 * 1440.0;
+pub const MAX_TSINCE_MIN: f64 = 100.0 * DAYS_PER_JULIAN_YEAR * MIN_PER_DAY;
 
 /// Why SGP4 could not give a state (the error codes of Vallado et al. 2006).
 #[derive(Debug, Clone, PartialEq)]
@@ -217,7 +219,7 @@ impl TleOrbit {
             (Some(a), Some(b)) => a - b,
             _ => 0.0,
         };
-        (t_s - leaps) / 60.0
+        (t_s - leaps) / S_PER_MIN
     }
 
     /// TEME position (km) and velocity (km/s) `t_min` minutes (SGP4's own
@@ -227,12 +229,14 @@ impl TleOrbit {
         t_min: f64,
     ) -> Result<(Vector3<f64>, Vector3<f64>), OrbitError> {
         if !t_min.is_finite() {
-            return Err(OrbitError::NonFiniteTime { t_s: t_min * 60.0 });
+            return Err(OrbitError::NonFiniteTime {
+                t_s: t_min * S_PER_MIN,
+            });
         }
         if t_min.abs() > MAX_TSINCE_MIN {
             return Err(OrbitError::TimeTooFar {
-                t_s: t_min * 60.0,
-                max_s: MAX_TSINCE_MIN * 60.0,
+                t_s: t_min * S_PER_MIN,
+                max_s: MAX_TSINCE_MIN * S_PER_MIN,
             });
         }
         let fail = |failure| OrbitError::Sgp4Propagation {
@@ -373,10 +377,12 @@ mod tests {
         // inserted at the end of that day.
         let l1 = edit(&edit(L1, 19, "16"), 21, "366.50000000");
         let tle = TleOrbit::from_lines(&l1, L2).unwrap();
-        assert_eq!(tle.tsince_minutes(3600.0), 60.0);
-        assert!((tle.tsince_minutes(86_400.0) - (86_400.0 - 1.0) / 60.0).abs() < 1e-12);
+        use crate::constants::S_PER_DAY;
+        use crate::units::{MIN_PER_HOUR, S_PER_HOUR};
+        assert_eq!(tle.tsince_minutes(S_PER_HOUR), MIN_PER_HOUR);
+        assert!((tle.tsince_minutes(S_PER_DAY) - (S_PER_DAY - 1.0) / S_PER_MIN).abs() < 1e-12);
         // None inserted around the 00005 epoch (2000).
         let tle = TleOrbit::from_lines(L1, L2).unwrap();
-        assert_eq!(tle.tsince_minutes(86_400.0 * 3.0), 4320.0);
+        assert_eq!(tle.tsince_minutes(S_PER_DAY * 3.0), 3.0 * MIN_PER_DAY);
     }
 }

@@ -22,7 +22,7 @@ const CONVERSION_TEXT: [&str; 6] = [
 
 /// Lines where one of those literals is not a unit conversion, matched by
 /// their text (so that moving code between files keeps them allowed).
-const ALLOWED: [(&str, &str); 10] = [
+const ALLOWED: [(&str, &str); 5] = [
     (
         "t.powi(5) * (1.0 / 60.0 - x2",
         "a Taylor-series coefficient (1/60), not minutes",
@@ -43,16 +43,6 @@ const ALLOWED: [(&str, &str); 10] = [
         "deg(60.0), deg(30.0)",
         "an argument of latitude of 60 deg in a test",
     ),
-    // orbit/tle.rs is being split on another branch (issue 10); these
-    // become S_PER_MIN / MIN_PER_DAY after that merge.
-    (
-        "100.0 * 365.25 * 1440.0",
-        "orbit/tle.rs: left for its split",
-    ),
-    ("(t_s - leaps) / 60.0", "orbit/tle.rs: left for its split"),
-    ("t_min * 60.0", "orbit/tle.rs: left for its split"),
-    ("MAX_TSINCE_MIN * 60.0", "orbit/tle.rs: left for its split"),
-    ("tsince_minutes(", "orbit/tle.rs tests: left for its split"),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
