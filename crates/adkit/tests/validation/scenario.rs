@@ -135,6 +135,10 @@ fn bad_input_messages() {
 
     let e = err(&d.replace("name = \"ST2\"", "name = \"ST1\""), &[]);
     assert!(e.contains("duplicate name"), "{e}");
+    // Names that differ only by case collide as file names on macOS and
+    // Windows: refused too.
+    let e = err(d, &["seasons.winter.name=Winter", "seasons.summer.name=winter"]);
+    assert!(e.contains("duplicate name") && e.contains("ignoring case"), "{e}");
 
     let no_trackers = &d[..d.find("[[trackers]]").unwrap()];
     let e = err(no_trackers, &[]);

@@ -175,11 +175,13 @@ impl Check<'_> {
             if !is_safe_name(n) {
                 return Err(self.invalid(format!("{table}[{i}].name"), show_text(n), NAME_RULE));
             }
-            if !seen.insert(n) {
+            // Names become file names: `Winter` and `winter` would collide
+            // on a case-insensitive file system.
+            if !seen.insert(n.to_ascii_lowercase()) {
                 return Err(self.invalid(
                     format!("{table}[{i}].name"),
                     format!("\"{n}\""),
-                    format!("duplicate name: each [[{table}]] name must be unique"),
+                    format!("duplicate name: each [[{table}]] name must be unique, ignoring case (names become file names)"),
                 ));
             }
         }
