@@ -242,7 +242,8 @@ impl Scenario {
                      inclination at {} km ({:.2} deg): its node drifts {:+.3} deg/day \
                      against the mean Sun, but the seasonal analyses hold the node's local \
                      time fixed; omit inclination_deg to use the sun-synchronous value",
-                    format_number(given),
+                    // Shown as written: the value went through radians.
+                    format_number((given * 1e9).round() / 1e9),
                     (given - sso.to_degrees()).abs(),
                     format_number(o.altitude_km),
                     sso.to_degrees(),

@@ -738,6 +738,9 @@ fn far_from_sun_synchronous_inclinations_warn() {
             );
         }
     }
+    // The value is echoed as written, not as it comes back from radians.
+    let w = load(d, &["orbit.inclination_deg=60"]).unwrap().warnings;
+    assert!(w[0].starts_with("orbit.inclination_deg = 60 is "), "{w:?}");
 }
 
 #[test]
