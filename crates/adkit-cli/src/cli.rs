@@ -15,7 +15,7 @@ use crate::report::stage;
 /// spacecraft of Rhee & Kim (KARI), "Precision Attitude Determination Design
 /// Using Star Tracker". `adkit scenario show` prints it as an editable file.
 #[derive(Debug, Parser)]
-#[command(name = "adkit", version, about, long_about)]
+#[command(name = "adkit", version)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -137,8 +137,14 @@ fn bad_input_messages() {
     assert!(e.contains("duplicate name"), "{e}");
     // Names that differ only by case collide as file names on macOS and
     // Windows: refused too.
-    let e = err(d, &["seasons.winter.name=Winter", "seasons.summer.name=winter"]);
-    assert!(e.contains("duplicate name") && e.contains("ignoring case"), "{e}");
+    let e = err(
+        d,
+        &["seasons.winter.name=Winter", "seasons.summer.name=winter"],
+    );
+    assert!(
+        e.contains("duplicate name") && e.contains("ignoring case"),
+        "{e}"
+    );
 
     let no_trackers = &d[..d.find("[[trackers]]").unwrap()];
     let e = err(no_trackers, &[]);
@@ -789,5 +795,21 @@ fn string_choices_are_enums_with_the_allowed_values_in_the_message() {
     assert_eq!(
         l.scenario.covariance.partial_windows,
         adkit::covariance::PartialWindowPolicy::UseValidSamples
+    );
+}
+
+/// Messages name every key at fault and echo the values given.
+#[test]
+fn messages_name_both_keys_and_their_values() {
+    let d = DEFAULT_SCENARIO_TOML;
+    let e = err(d, &["orbit.ltdn_hours=25"]);
+    assert!(
+        e.contains("`orbit.ltdn_hours` = 25 (with orbit.ltan_hours = 10.83"),
+        "{e}"
+    );
+    let e = err(d, &["keepout.orbits=10000"]);
+    assert!(
+        e.contains("`keepout.orbits, keepout.step_s` = 10000 orbits at 1 s"),
+        "{e}"
     );
 }

@@ -20,8 +20,12 @@ impl Check<'_> {
         let step_s = c.positive("keepout.step_s", ks.step_s, "s")?;
         if duration_s / step_s > 2.0e7 {
             return Err(c.invalid(
-                "keepout.step_s",
-                step_s,
+                "keepout.orbits, keepout.step_s",
+                format!(
+                    "{} orbits at {} s",
+                    crate::scenario::format_number(orbits),
+                    crate::scenario::format_number(step_s)
+                ),
                 format!("the scan would take {:.3e} samples (at most 2e7): use a larger step or fewer orbits", duration_s / step_s),
             ));
         }

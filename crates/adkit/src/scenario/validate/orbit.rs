@@ -26,10 +26,14 @@ impl Check<'_> {
             (None, Some(ltdn)) => {
                 (c.range("orbit.ltdn_hours", ltdn, 0.0, 24.0, "h")? + 12.0).rem_euclid(24.0)
             }
-            (Some(_), Some(_)) => {
+            (Some(ltan), Some(ltdn)) => {
                 return Err(c.invalid(
                     "orbit.ltdn_hours",
-                    "(given with orbit.ltan_hours)",
+                    format!(
+                        "{} (with orbit.ltan_hours = {})",
+                        crate::scenario::format_number(ltdn),
+                        crate::scenario::format_number(ltan)
+                    ),
                     "give orbit.ltan_hours or orbit.ltdn_hours (= LTAN ± 12 h), not both",
                 ))
             }
