@@ -28,6 +28,7 @@ A cancelled ``report`` writes nothing.
 from __future__ import annotations
 
 import copy
+import json
 import os
 from typing import Any, Dict, List, Optional, Sequence, Union
 
@@ -587,5 +588,5 @@ def report(
     SHA-256 manifest). An existing folder holding files adkit did not write
     is refused (``OSError``) before anything is computed unless ``force``;
     a symbolic link is always refused. ``runs=0`` skips the Monte Carlo."""
-    data, files, warnings = _adkit.report(scenario, os.fspath(out_dir), force, runs)
-    return ReportResult(data, os.fspath(out_dir), files, warnings)
+    results, files, warnings = _adkit.report(scenario, os.fspath(out_dir), force, runs)
+    return ReportResult(json.loads(results), os.fspath(out_dir), files, warnings)

@@ -401,13 +401,13 @@ pub fn placement<'py>(
 /// file names written and the warnings.
 #[pyfunction]
 #[pyo3(signature = (scenario, out_dir, force = false, runs = None))]
-pub fn report<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyScenario>,
+pub fn report(
+    py: Python<'_>,
+    scenario: &Bound<'_, PyScenario>,
     out_dir: PathBuf,
     force: bool,
     runs: Option<u64>,
-) -> PyResult<(Bound<'py, PyAny>, Vec<String>, Vec<String>)> {
+) -> PyResult<(String, Vec<String>, Vec<String>)> {
     let l = loaded(scenario);
     let runs = runs.unwrap_or(u64::from(l.scenario.montecarlo.runs));
     if runs != 0 && study::montecarlo::check_runs(runs).is_err() {
@@ -426,14 +426,15 @@ pub fn report<'py>(
     let files = py
         .detach(move || adkit_outdir::write_out_dir(&dir, &files, force).map(|()| files))
         .map_err(|e| PyOSError::new_err(e.0))?;
+    // Parsed by Python's json module (exact floats), as a reader of the
+    // file would.
     let results = files
         .iter()
         .find(|f| f.name == "results.json")
+        .map(|f| String::from_utf8_lossy(&f.bytes).into_owned())
         .ok_or_else(|| analysis_error("the report has no results.json"))?;
-    let value: serde_json::Value =
-        serde_json::from_slice(&results.bytes).map_err(analysis_error)?;
     let names = files.iter().map(|f| f.name.clone()).collect();
-    Ok((json_to_py(py, &value)?, names, warnings))
+    Ok((results, names, warnings))
 }
 
 /// The report's files, built as `adkit report` builds them.

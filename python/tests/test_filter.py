@@ -1,0 +1,115 @@
+"""The filter object: the replay gives the estimates of `adkit filter` on
+the shipped example; bad arrays name the argument and the row."""
+
+import numpy as np
+import pytest
+
+import adkit
+
+
+def read_csv(path):
+    """The rows of a measurement CSV (comment lines skipped) as a header
+    and a list of string rows."""
+    lines = [line for line in path.read_text().splitlines() if line and not line.startswith("#")]
+    return lines[0].split(","), [line.split(",") for line in lines[1:]]
+
+
+@pytest.fixture(scope="module")
+def example(repo):
+    d = repo / "examples" / "filter"
+    _, gyro = read_csv(d / "gyro.csv")
+    _, tracker = read_csv(d / "tracker.csv")
+    g = np.array([[float(x) for x in r] for r in gyro])
+    t = np.array([[float(r[0])] + [float(x) for x in r[2:]] for r in tracker])
+    channels = [r[1] for r in tracker]
+    return d, adkit.Scenario.load(d / "scenario.toml"), g, t, channels
+
+
+def test_replay_equals_adkit_filter(cli, example):
+    d, s, g, t, channels = example
+    csv = cli.run("filter", "--gyro", d / "gyro.csv", "--tracker", d / "tracker.csv", "--scenario", d / "scenario.toml").stdout
+    run = adkit.Mekf(s).run(g, t, channels)
+    assert run.to_csv() == csv  # every printed digit
+    # And the arrays are the numbers behind it.
+    est = np.genfromtxt(csv.splitlines(), delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert len(run) == len(est)
+    assert np.allclose(run.time_s, est["time_s"], atol=5e-7, rtol=0)
+    q = np.column_stack([est[c] for c in ("qw", "qx", "qy", "qz")])
+    assert np.allclose(run.q_eci_from_body, q, atol=5e-13, rtol=0)
+    sig = np.degrees(3 * run.attitude_sigma_rad) * 3600
+    assert np.allclose(sig[:, 0], est["attitude_roll_3sigma_arcsec"], atol=5e-5, rtol=0)
+    bias = np.degrees(run.bias_rad_per_s) * 3600
+    assert np.allclose(bias[:, 1], est["bias_y_deg_per_hr"], atol=5e-7, rtol=0)
+    # Without channel names every row goes to the first channel ("fused").
+    assert adkit.Mekf(s).run(g, t).to_csv() == csv
+
+
+def test_sample_by_sample(example):
+    _, s, g, t, _ = example
+    f = adkit.Mekf(s)
+    assert f.channels == ["fused"] and not f.initialised
+    gi = ti = 0
+    updates = []
+    e = None
+    while gi < len(g) and g[gi, 0] < 120:
+        if ti < len(t) and t[ti, 0] < g[gi, 0]:
+            e = f.tracker(t[ti, 0], t[ti, 1:])
+            ti += 1
+        else:
+            e = f.gyro(g[gi, 0], g[gi, 1:])
+            gi += 1
+        if e is not None:
+            updates.append(e)
+    assert f.initialised and len(updates) == 11  # windows end at 10.5 s, ..., 110.5 s
+    assert f.attitude.shape == (4,) and abs(np.linalg.norm(f.attitude) - 1) < 1e-12
+    assert f.bias.shape == (3,)
+    p = f.covariance
+    assert p.shape == (6, 6) and np.allclose(p, p.T) and np.all(np.linalg.eigvalsh(p) > 0)
+    last = updates[-1]
+    assert set(last) >= {"time_s", "q_eci_from_body", "bias_rad_per_s", "attitude_sigma_rad", "channels_used"}
+    # The truth's bias is [2, -1.5, 1] deg/h: the estimate is on its way.
+    assert np.degrees(f.bias[1]) * 3600 < 0
+    with pytest.raises(ValueError, match="time went backwards"):
+        f.gyro(1.0, [0, 0, 0])
+    with pytest.raises(ValueError, match='channel "ST7" is not a channel'):
+        f.tracker(200.0, [1, 0, 0, 0], channel="ST7")
+    with pytest.raises(ValueError, match=r"quaternion norm 2.000000 is not 1"):
+        f.tracker(200.0, [2, 0, 0, 0])
+
+
+def test_bad_arrays_name_the_argument_and_row(example):
+    _, s, g, t, _ = example
+    f = adkit.Mekf(s)
+    with pytest.raises(ValueError, match=r"^gyro: expected an N×4 array \[t, wx, wy, wz\]; got shape \[10, 3\]"):
+        f.run(g[:10, :3], t)
+    with pytest.raises(ValueError, match=r"^tracker: expected an N×5 array"):
+        f.run(g, t[:, 0])
+    bad = g.copy()
+    bad[5, 2] = np.nan
+    with pytest.raises(ValueError, match=r"^gyro row 5: wy_rad_per_s = NaN is not finite"):
+        f.run(bad, t)
+    bad = g.copy()
+    bad[7, 0] = bad[6, 0]
+    with pytest.raises(ValueError, match=r"^gyro row 7: time_s = .* is not after the previous row"):
+        f.run(bad, t)
+    bad = t.copy()
+    bad[3, 0] = 0.1
+    with pytest.raises(ValueError, match=r"^tracker row 3: time_s = 0.1 is not after"):
+        f.run(g, bad)
+    bad = t.copy()
+    bad[4, 1:] *= 1.01
+    with pytest.raises(ValueError, match=r"^tracker row 4: quaternion norm 1.010000 is not 1"):
+        f.run(g, bad)
+    bad = g.copy()
+    bad[9, 1] = 1.0
+    with pytest.raises(ValueError, match=r"^gyro row 9: rate magnitude 57.29"):
+        f.run(bad, t)
+    with pytest.raises(ValueError, match=r"^tracker row 0: tracker \"ST1\" is not a channel of the filter"):
+        f.run(g, t, ["ST1"] * len(t))
+    with pytest.raises(ValueError, match=r"^channels: 3 names for"):
+        f.run(g, t, ["fused"] * 3)
+    with pytest.raises(ValueError, match=r"^gyro: not a numeric array"):
+        f.run([[0, "a", 0, 0]], t)
+    gap = np.delete(g, range(100, 120), axis=0)
+    with pytest.raises(ValueError, match=r"^gyro row 100: gap of 5.250 s in the gyro data"):
+        f.run(gap, t)
