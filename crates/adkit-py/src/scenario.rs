@@ -168,6 +168,12 @@ impl PyScenario {
         self.loaded.warnings.clone()
     }
 
+    /// The orbit period, s.
+    #[getter]
+    fn orbit_period_s(&self) -> f64 {
+        self.scenario().orbit.period_s()
+    }
+
     /// Tracker names, in scenario order.
     #[getter]
     fn trackers(&self) -> Vec<String> {
