@@ -93,9 +93,17 @@ class _Result:
 
     _study = "study"
 
-    def __init__(self, data: Dict[str, Any], arrays: Dict[str, Any]):
+    def __init__(self, data: Dict[str, Any], arrays: Any):
         self._data = data
-        self._arrays = arrays
+        # A dict, or a native builder whose arrays are made on first use.
+        self._arrays_src = arrays
+        self._arrays_dict: Optional[Dict[str, Any]] = arrays if isinstance(arrays, dict) else None
+
+    @property
+    def _arrays(self) -> Dict[str, Any]:
+        if self._arrays_dict is None:
+            self._arrays_dict = self._arrays_src.build()
+        return self._arrays_dict
 
     def to_dict(self) -> Dict[str, Any]:
         """The JSON object the command line prints for this study, as
@@ -106,7 +114,7 @@ class _Result:
     @property
     def arrays(self) -> Dict[str, Any]:
         """The time series as NumPy arrays (the dict itself; arrays are
-        shared, not copied)."""
+        shared, not copied). The keep-out arrays are built on first use."""
         return self._arrays
 
     def keys(self) -> List[str]:

@@ -23,6 +23,7 @@ fn _adkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<mekf::PyMekf>()?;
     m.add_class::<mekf::FilterRunRows>()?;
+    m.add_class::<studies::LazyArrays>()?;
     m.add_function(wrap_pyfunction!(studies::keepout, m)?)?;
     m.add_function(wrap_pyfunction!(studies::covariance, m)?)?;
     m.add_function(wrap_pyfunction!(studies::montecarlo, m)?)?;

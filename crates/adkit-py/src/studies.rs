@@ -70,18 +70,32 @@ fn covariance_series<'py>(py: Python<'py>, r: &CovarianceResult) -> PyResult<Bou
     Ok(d)
 }
 
-/// `adkit keepout --json` and the sampled angles.
-#[pyfunction]
-pub fn keepout<'py>(py: Python<'py>, scenario: &Bound<'py, PyScenario>) -> PyResult<Out<'py>> {
-    let l = loaded(scenario);
-    let l2 = l.clone();
-    let (st, json) = detached(py, move |_| {
-        let sc = &l2.scenario;
-        let st = study::keepout::analyse(sc);
-        let json = adkit_report::keepout::keepout_json(sc, &st);
-        (st, json)
-    })?;
-    let sc = &l.scenario;
+/// Arrays built when first asked for (the Python layer caches them), so a
+/// study whose arrays are large next to its run time (the keep-out scan)
+/// costs nothing for them unless they are used.
+#[pyclass(name = "_LazyArrays", module = "adkit", frozen)]
+pub struct LazyArrays {
+    build: Box<BuildArrays>,
+}
+
+/// What builds a study's arrays.
+type BuildArrays = dyn Fn(Python<'_>) -> PyResult<Py<PyDict>> + Send + Sync;
+
+#[pymethods]
+impl LazyArrays {
+    /// The arrays (built anew at each call).
+    fn build(&self, py: Python<'_>) -> PyResult<Py<PyDict>> {
+        (self.build)(py)
+    }
+}
+
+/// The keep-out arrays: times, latitudes, and per case (rows in JSON
+/// order) the sampled angles and margins, deg.
+fn keepout_arrays<'py>(
+    py: Python<'py>,
+    sc: &adkit::scenario::Scenario,
+    st: &adkit::keepout::KeepoutStudy,
+) -> PyResult<Bound<'py, PyDict>> {
     let n = st.times_s.len();
     let c = st.cases.len();
     let arrays = PyDict::new(py);
@@ -130,7 +144,28 @@ pub fn keepout<'py>(py: Python<'py>, scenario: &Bound<'py, PyScenario>) -> PyRes
         }
         arrays.set_item(name, array2_flat(py, v, c, n))?;
     }
-    Ok((json_to_py(py, &json)?, arrays))
+    Ok(arrays)
+}
+
+/// `adkit keepout --json` and the sampled angles (built on first use).
+#[pyfunction]
+pub fn keepout<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+) -> PyResult<(Bound<'py, PyAny>, LazyArrays)> {
+    let l = loaded(scenario);
+    let l2 = l.clone();
+    let (st, json) = detached(py, move |_| {
+        let sc = &l2.scenario;
+        let st = study::keepout::analyse(sc);
+        let json = adkit_report::keepout::keepout_json(sc, &st);
+        (st, json)
+    })?;
+    let st = Arc::new(st);
+    let lazy = LazyArrays {
+        build: Box::new(move |py| keepout_arrays(py, &l.scenario, &st).map(Bound::unbind)),
+    };
+    Ok((json_to_py(py, &json)?, lazy))
 }
 
 /// `adkit covariance --json` and every case's time series.
