@@ -100,7 +100,10 @@ refused. Both files are streamed, so their length does not bound memory.
 
 A tracker sample whose residual lies more than filter.innovation_gate_sigma
 (default 8) from its predicted covariance (Mahalanobis distance) is rejected
-and counted; the first rejected line numbers are reported.
+and counted; the first rejected line numbers are reported. When the gate
+rejects all of a channel's samples for 3 consecutive update windows (the
+estimate has left the data), the filter re-initialises its attitude from that
+channel's next sample, as at start-up, and reports it with the rejections.
 
 Output, estimate.csv: one row per update epoch (window end), the state after
 the update; q = q_eci_from_body estimate, scalar first; 3-sigma from the

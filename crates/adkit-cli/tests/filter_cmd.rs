@@ -201,6 +201,68 @@ fn example_estimate_matches_the_known_truth_within_its_3_sigma() {
     }
 }
 
+#[test]
+fn gate_lock_out_after_a_gyro_glitch_re_initialises_and_recovers() {
+    // A 0.1 rad/s glitch in one gyro row (line 500, t = 124.25 s) moves the
+    // estimate 1.4° off, beyond the 8σ gate: before the re-initialisation
+    // every later tracker sample was rejected (831) and the final attitude
+    // was 1.41° off while the filter claimed 150″ 3σ.
+    let gyro = std::fs::read_to_string(example("gyro.csv")).unwrap();
+    let mut l: Vec<String> = gyro.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = l[499].split(',').map(str::to_string).collect();
+    assert_eq!(cells[0], "124.25");
+    cells[1] = "0.1".into();
+    l[499] = cells.join(",");
+    let tmp = tempfile::tempdir().unwrap();
+    let gp = tmp.path().join("g.csv");
+    std::fs::write(&gp, l.join("\n") + "\n").unwrap();
+    let (g, t, s) = (
+        gp.display().to_string(),
+        example("tracker.csv"),
+        example("scenario.toml"),
+    );
+    let out = tmp.path().join("out");
+    let out_s = out.display().to_string();
+    let o = adkit(&[
+        "filter", "--gyro", &g, "--tracker", &t, "--scenario", &s, "--out", &out_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        summary.contains("; filter re-initialised from the tracker 1 time after 3 update windows"),
+        "{summary}"
+    );
+    let (_, rows) = csv(&std::fs::read_to_string(out.join("estimate.csv")).unwrap());
+    let rejected: u64 = rows.iter().map(|r| r[15].parse::<u64>().unwrap()).sum();
+    assert!((1..200).contains(&rejected), "{rejected} samples rejected");
+    // Recovered: the final attitude against the truth within the filter's 3σ.
+    let truth = std::fs::read_to_string(example("truth.csv")).unwrap();
+    let (_, truth) = csv(&truth);
+    let last = rows.last().unwrap();
+    let t_end: f64 = last[0].parse().unwrap();
+    let k = truth
+        .iter()
+        .position(|r| r[0].parse::<f64>().unwrap() > t_end)
+        .unwrap();
+    let (t0, t1): (f64, f64) = (
+        truth[k - 1][0].parse().unwrap(),
+        truth[k][0].parse().unwrap(),
+    );
+    let q = |r: &[String]| -> [f64; 4] { nums(r, 1..5).try_into().unwrap() };
+    let q_true = slerp(q(&truth[k - 1]), q(&truth[k]), (t_end - t0) / (t1 - t0));
+    let err = attitude_error(q_true, q(last)).map(|x| x * RAD_TO_ARCSEC);
+    let att_3s = nums(last, 8..11);
+    for i in 0..3 {
+        assert!(
+            err[i].abs() < att_3s[i],
+            "axis {i}: attitude error {}″ ≥ filter 3σ {}″",
+            err[i],
+            att_3s[i]
+        );
+        assert!(att_3s[i] < 10.0, "axis {i}: 3σ {}″", att_3s[i]);
+    }
+}
+
 /// A small valid data set: gyro every 0.25 s and a fused attitude every
 /// 0.5 s for 20 s, at rest with a constant attitude.
 fn gyro_text() -> String {

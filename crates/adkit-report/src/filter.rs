@@ -40,6 +40,19 @@ pub fn rejected_text(r: &Rejected) -> String {
             lines.join(", ")
         ));
     }
+    let m = r.reinitialisations;
+    if m > 0 {
+        let lines: Vec<String> = r.reinit_lines.iter().map(|l| l.to_string()).collect();
+        s.push_str(&format!(
+            "; filter re-initialised from the tracker {m} time{} after {} update windows \
+             with all samples rejected (tracker file line{} {}{})",
+            if m == 1 { "" } else { "s" },
+            adkit::filter::REINIT_AFTER_WINDOWS,
+            if m == 1 { "" } else { "s" },
+            lines.join(", "),
+            if (r.reinit_lines.len() as u64) < m { ", ..." } else { "" }
+        ));
+    }
     s
 }
 
@@ -156,12 +169,25 @@ mod tests {
             total: 12,
             first_lines: (1..=10).collect(),
             gate_sigma: 8.0,
+            reinitialisations: 0,
+            reinit_lines: vec![],
         };
         assert_eq!(
             rejected_text(&rej),
             "12 tracker samples rejected by the 8-sigma innovation gate \
              (tracker file lines 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, ...)"
         );
+        rej.reinitialisations = 1;
+        rej.reinit_lines = vec![340];
+        assert_eq!(
+            rejected_text(&rej),
+            "12 tracker samples rejected by the 8-sigma innovation gate \
+             (tracker file lines 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, ...); \
+             filter re-initialised from the tracker 1 time after 3 update windows \
+             with all samples rejected (tracker file line 340)"
+        );
+        rej.reinitialisations = 0;
+        rej.reinit_lines.clear();
         rej.total = 0;
         rej.first_lines.clear();
         assert_eq!(

@@ -66,6 +66,17 @@
 //! sample that met it. Without a gate (`None`, as in the Monte Carlo, whose
 //! samples follow the filter's own model) no test is made.
 //!
+//! A gate can lock the filter out: once the estimate has left the truth by
+//! more than the gate (a gyro glitch, say), every sample is rejected and
+//! the covariance only grows. So when a channel had samples in
+//! [`REINIT_AFTER_WINDOWS`] consecutive windows and the gate rejected all
+//! of them, the filter re-initialises from that channel's next sample as
+//! at start-up (attitude from the sample, attitude covariance back to the
+//! initial σ with its cross terms cleared; bias estimate and its covariance
+//! kept; the window grid unchanged; the open window's sums cleared), and
+//! counts it in [`Filter::reinitialisations`]. Without a gate it never
+//! happens.
+//!
 //! A window closes when a gyro or tracker sample later than its end arrives,
 //! or when [`Filter::advance`] is called at (or after) its end; a scheduler
 //! that feeds all samples of a tick calls `advance` after them, so the update
@@ -77,6 +88,11 @@
 
 mod propagate;
 mod reset;
+
+/// Consecutive windows in which the gate rejected all of a channel's
+/// samples after which the filter re-initialises from that channel (see
+/// the module notes).
+pub const REINIT_AFTER_WINDOWS: u32 = 3;
 mod update;
 
 pub use propagate::{normalise, propagate_attitude, renormalise_product, rotation_step};
@@ -238,6 +254,11 @@ pub struct Filter {
     gate_sq: Option<f64>,
     rejected: [u32; MAX_CHANNELS],
     rejected_total: u64,
+    // Consecutive windows with all of a channel's samples rejected, and the
+    // re-initialisations they caused.
+    locked_out: [u32; MAX_CHANNELS],
+    reinit_total: u64,
+    last_reinit_s: f64,
     expected: [u32; MAX_CHANNELS],
     update_interval_s: f64,
     policy: PartialWindowPolicy,
@@ -353,6 +374,9 @@ impl Filter {
             gate_sq,
             rejected: [0; MAX_CHANNELS],
             rejected_total: 0,
+            locked_out: [0; MAX_CHANNELS],
+            reinit_total: 0,
+            last_reinit_s: f64::NAN,
             expected,
             update_interval_s: t_up,
             policy: config.partial_windows,
@@ -458,6 +482,35 @@ impl Filter {
     /// Tracker samples rejected by the innovation gate so far.
     pub fn rejected_samples(&self) -> u64 {
         self.rejected_total
+    }
+    /// Times the filter re-initialised from a tracker sample after the gate
+    /// locked it out (see the module notes).
+    pub fn reinitialisations(&self) -> u64 {
+        self.reinit_total
+    }
+    /// Time of the last re-initialisation, s (NaN: none).
+    pub fn last_reinitialisation_s(&self) -> f64 {
+        self.last_reinit_s
+    }
+
+    /// Re-initialises the attitude from a sample at the filter's time: the
+    /// attitude covariance back to `P0`'s, its cross terms cleared, the
+    /// bias and its covariance kept, the open window's sums cleared (its
+    /// rejected counts kept for the report).
+    #[cold]
+    fn reinitialise(&mut self, q: UnitQuaternion<f64>) {
+        self.q = UnitQuaternion::new_normalize(q.into_inner());
+        let p0 = self.p0;
+        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&p0.fixed_view::<3, 3>(0, 0));
+        self.p.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
+        self.p.fixed_view_mut::<3, 3>(3, 0).fill(0.0);
+        self.pxs = [Matrix6x3::zeros(); MAX_CHANNELS];
+        self.pss = [[Matrix3::zeros(); MAX_CHANNELS]; MAX_CHANNELS];
+        self.s = [Vector3::zeros(); MAX_CHANNELS];
+        self.count = [0; MAX_CHANNELS];
+        self.locked_out = [0; MAX_CHANNELS];
+        self.reinit_total += 1;
+        self.last_reinit_s = self.t;
     }
 
     /// Moves the attitude from its time to `t_target` with the measured
@@ -611,6 +664,10 @@ impl Filter {
         } else {
             self.q.inverse() * qm * q_bt.inverse()
         };
+        if self.locked_out[channel] >= REINIT_AFTER_WINDOWS {
+            self.reinitialise(qm * q_bt.inverse());
+            return Ok(report);
+        }
         let r = small_angle_vector(&dq);
         if let Some(gate_sq) = self.gate_sq {
             let pff: Matrix3<f64> = self.p.fixed_view::<3, 3>(0, 0).into_owned();
@@ -677,6 +734,13 @@ impl Filter {
             let n = self.count[k];
             *u = n > 0
                 && (self.policy == PartialWindowPolicy::UseValidSamples || n >= self.expected[k]);
+        }
+        for k in 0..self.n_channels {
+            if self.count[k] > 0 {
+                self.locked_out[k] = 0;
+            } else if self.rejected[k] > 0 {
+                self.locked_out[k] += 1;
+            }
         }
         let attitude_prior = self.q;
         let bias_prior = self.b;
@@ -896,6 +960,46 @@ mod tests {
             reports.extend(f.advance(t).unwrap());
         }
         (f, reports)
+    }
+
+    #[test]
+    fn gate_lock_out_after_a_gyro_glitch_re_initialises_from_the_tracker() {
+        // A 0.1 rad/s glitch in one gyro sample moves the estimate 1.4°
+        // off: far beyond the 8σ gate, so every later sample is rejected.
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.2, 1.0);
+        let run = |gate: Option<f64>| {
+            let mut cfg = config(arcsec_to_rad(5.0), 0.5);
+            cfg.innovation_gate_sigma = gate;
+            let mut f = Filter::with_state(&cfg, 0.0, q, Vector3::zeros()).unwrap();
+            for g in 1..=480 {
+                let t = 0.25 * g as f64;
+                let w = if g == 100 {
+                    Vector3::new(0.1, 0.0, 0.0)
+                } else {
+                    Vector3::zeros()
+                };
+                f.feed_gyro(t, &w).unwrap();
+                if g % 2 == 0 {
+                    f.feed_tracker(t, 0, &q).unwrap();
+                }
+                f.advance(t).unwrap();
+            }
+            f
+        };
+        let f = run(Some(8.0));
+        assert_eq!(f.reinitialisations(), 1);
+        // Rejected from the glitch (t = 25 s) through three whole windows
+        // (30-40, 40-50, 50-60 s); the next sample re-initialises.
+        assert_eq!(f.last_reinitialisation_s(), 60.5);
+        let err = (f.attitude().inverse() * q).angle();
+        let sigma = f.covariance()[(0, 0)].sqrt();
+        assert!(err < 3.0 * sigma, "error {err} rad, 1σ {sigma} rad");
+        assert!(err < arcsec_to_rad(10.0), "error {err} rad");
+        // Without a gate the glitch is corrected by the updates; no
+        // re-initialisation.
+        let g = run(None);
+        assert_eq!(g.reinitialisations(), 0);
+        assert_eq!(g.rejected_samples(), 0);
     }
 
     #[test]

@@ -215,6 +215,13 @@ pub struct Rejected {
     pub first_lines: Vec<usize>,
     /// The gate, σ (`inf`: no gate).
     pub gate_sigma: f64,
+    /// Times the filter re-initialised from the tracker after the gate had
+    /// rejected all of a channel's samples for
+    /// [`crate::filter::REINIT_AFTER_WINDOWS`] consecutive windows.
+    pub reinitialisations: u64,
+    /// Tracker file lines of the samples it re-initialised from (the first
+    /// few, at most [`REJECTED_LINES_SHOWN`]).
+    pub reinit_lines: Vec<usize>,
 }
 
 /// What a replay produced.
@@ -356,7 +363,8 @@ impl FilterReplay {
                 runner.feed(&s, g_next.as_ref())?;
             }
         }
-        let (rows, rejected_total, rejected_lines) = runner.finish()?;
+        let reinit_lines = runner.reinit_lines.clone();
+        let (rows, rejected_total, rejected_lines, reinitialisations) = runner.finish()?;
         if rows.is_empty() {
             return Err(ReplayError::NoUpdateEpoch {
                 tracker_source: tracker_source.to_string(),
@@ -370,6 +378,8 @@ impl FilterReplay {
                 total: rejected_total,
                 first_lines: rejected_lines,
                 gate_sigma: self.gate_sigma,
+                reinitialisations,
+                reinit_lines,
             },
             ignored_early,
             first_gyro_s,
@@ -448,6 +458,7 @@ struct Runner<'a> {
     tracker_source: &'a str,
     rows: Vec<EstimateRow>,
     rejected_lines: Vec<usize>,
+    reinit_lines: Vec<usize>,
     last_t: Option<f64>,
 }
 
@@ -467,6 +478,7 @@ impl<'a> Runner<'a> {
             tracker_source,
             rows: Vec::new(),
             rejected_lines: Vec::new(),
+            reinit_lines: Vec::new(),
             last_t: None,
         })
     }
@@ -520,6 +532,7 @@ impl<'a> Runner<'a> {
             let [w, x, y, z] = *q_wxyz;
             let q = normalise([x, y, z, w].into());
             let before = f.rejected_samples();
+            let reinits = f.reinitialisations();
             if let Some(r) = f.feed_tracker(t, *channel, &q).map_err(at)? {
                 // Not reached: the windows before `t` are closed above.
                 self.rows.push(row_from_state(f, &r, names));
@@ -527,12 +540,16 @@ impl<'a> Runner<'a> {
             if f.rejected_samples() > before && self.rejected_lines.len() < REJECTED_LINES_SHOWN {
                 self.rejected_lines.push(line);
             }
+            if f.reinitialisations() > reinits && self.reinit_lines.len() < REJECTED_LINES_SHOWN {
+                self.reinit_lines.push(line);
+            }
         }
         Ok(())
     }
 
     /// Closes a window that ends exactly at the last sample.
-    fn finish(mut self) -> Result<(Vec<EstimateRow>, u64, Vec<usize>), ReplayError> {
+    #[allow(clippy::type_complexity)]
+    fn finish(mut self) -> Result<(Vec<EstimateRow>, u64, Vec<usize>, u64), ReplayError> {
         if let Some(last) = self.last_t {
             if let Some(r) = self
                 .f
@@ -542,6 +559,11 @@ impl<'a> Runner<'a> {
                 self.rows.push(row_from_state(&self.f, &r, self.names));
             }
         }
-        Ok((self.rows, self.f.rejected_samples(), self.rejected_lines))
+        Ok((
+            self.rows,
+            self.f.rejected_samples(),
+            self.rejected_lines,
+            self.f.reinitialisations(),
+        ))
     }
 }
