@@ -120,6 +120,62 @@ impl Moments {
     }
 }
 
+/// The first physically impossible sum of `n` samples' moments, as (field,
+/// value, reason): a negative sum of squares or NEES, or a sum whose square
+/// exceeds `n` times the sum of squares (Cauchy-Schwarz, with the rounding of
+/// the fixed-point quantisation allowed for: each sum is off by at most
+/// half a unit per sample).
+fn impossible_moments(m: &Moments, n: u64) -> Option<(String, String, String)> {
+    let nf = n as f64;
+    for i in 0..6 {
+        let (sum, sq) = (m.sum[i], m.sum_sq[i]);
+        if sq.0 < 0 {
+            return Some((
+                format!("sum_sq[{i}]"),
+                sq.0.to_string(),
+                "a sum of squares cannot be negative".into(),
+            ));
+        }
+        if n == 0 && (sum.0 != 0 || sq.0 != 0) {
+            return Some((
+                format!("sum[{i}]"),
+                sum.0.to_string(),
+                "sums of no samples must be zero".into(),
+            ));
+        }
+        // |Σe| ≤ |S|·2⁻¹⁰⁰ + n·2⁻¹⁰¹ and Σe² ≥ Q·2⁻¹⁰² − n·2⁻¹⁰³, so
+        // (Σe)² ≤ nΣe² bounds the stored sums as below (f64: relative 1e-9).
+        let s_lo = (sum.to_f64(VALUE_SCALE_LOG2).abs() - nf * pow2(-VALUE_SCALE_LOG2 - 1)).max(0.0);
+        let q_hi = sq.to_f64(SQUARE_SCALE_LOG2) + nf * pow2(-SQUARE_SCALE_LOG2 - 1);
+        if s_lo * s_lo > nf * q_hi * (1.0 + 1e-9) {
+            return Some((
+                format!("sum[{i}]"),
+                sum.0.to_string(),
+                format!(
+                    "its square exceeds count ({n}) times sum_sq[{i}] ({}): no set of \
+                     errors has these sums",
+                    sq.0
+                ),
+            ));
+        }
+    }
+    if m.nees.0 < 0 {
+        return Some((
+            "nees".into(),
+            m.nees.0.to_string(),
+            "a sum of NEES values cannot be negative".into(),
+        ));
+    }
+    if n == 0 && m.nees.0 != 0 {
+        return Some((
+            "nees".into(),
+            m.nees.0.to_string(),
+            "sums of no samples must be zero".into(),
+        ));
+    }
+    None
+}
+
 /// Sums at one update epoch over the runs that reached it.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct EpochSums {
@@ -370,7 +426,22 @@ impl MonteCarloStats {
                     format!("more than the epoch's count {}", e.count),
                 );
             }
+            for (set, m) in [("prior", &e.prior), ("post", &e.post)] {
+                if let Some((field, value, reason)) = impossible_moments(m, e.count) {
+                    return bad(&format!("epochs[{i}].{set}.{field}"), value, reason);
+                }
+            }
             prev = e.count;
+        }
+        // Each run adds 2 × 13 values per epoch it reaches (6 errors, their
+        // squares and the NEES, before and after the update).
+        let values: u128 = self.epochs.iter().map(|e| u128::from(e.count) * 26).sum();
+        if u128::from(self.clipped) > values {
+            return bad(
+                "clipped",
+                self.clipped.to_string(),
+                format!("more than the {values} values summed"),
+            );
         }
         Ok(())
     }
@@ -818,5 +889,53 @@ mod tests {
         let mut s = shard(0, 1);
         s.update_interval_s = 0.0;
         assert_eq!(field(&s), "update_interval_s");
+    }
+
+    #[test]
+    fn layout_check_refuses_impossible_sums() {
+        let field = |s: &MonteCarloStats| s.check_layout().unwrap_err().field;
+        // Real sums: two samples per epoch, e = ±1e-6 and 3e-6 rad.
+        let mut base = shard(0, 1);
+        for e in &mut base.epochs {
+            for m in [&mut e.prior, &mut e.post] {
+                *m = Moments::default();
+                for _ in 0..e.count {
+                    m.add(&[1e-6, -1e-6, 3e-6, 0.0, 1e-9, -2.0], 1.5);
+                }
+            }
+        }
+        base.clipped = 0;
+        base.check_layout().unwrap();
+        // A negative sum of squares.
+        let mut s = base.clone();
+        s.epochs[1].post.sum_sq[2].0 = -1;
+        assert_eq!(field(&s), "epochs[1].post.sum_sq[2]");
+        // Σe² too small for Σe (n·Σe² < (Σe)²): here Σe² zeroed.
+        let mut s = base.clone();
+        s.epochs[0].prior.sum_sq[0].0 = 0;
+        let err = s.check_layout().unwrap_err();
+        assert_eq!(err.field, "epochs[0].prior.sum[0]");
+        assert!(err.reason.contains("count"), "{}", err.reason);
+        // Σe inflated beyond √(n·Σe²).
+        let mut s = base.clone();
+        s.epochs[2].post.sum[4].0 *= 3;
+        assert_eq!(field(&s), "epochs[2].post.sum[4]");
+        // The rounding of exact sums is allowed: all samples at the limit
+        // and a one-unit change of either sum.
+        let mut s = base.clone();
+        s.epochs[0].prior.sum[5].0 -= 1;
+        s.epochs[0].prior.sum_sq[5].0 -= 1;
+        s.check_layout().unwrap();
+        // A negative NEES sum.
+        let mut s = base.clone();
+        s.epochs[0].post.nees.0 = -5;
+        assert_eq!(field(&s), "epochs[0].post.nees");
+        // More clipped values than values summed.
+        let mut s = base.clone();
+        let values: u64 = s.epochs.iter().map(|e| e.count * 26).sum();
+        s.clipped = values;
+        s.check_layout().unwrap();
+        s.clipped = values + 1;
+        assert_eq!(field(&s), "clipped");
     }
 }
