@@ -73,6 +73,21 @@ const LEGACY_OLD_TAG: &str = ".adkit-old-";
 /// A staging folder whose owner cannot be shown dead is stale after a day
 /// (a run keeps its staging folder for the seconds its writing takes).
 const STALE_AGE: Duration = Duration::from_secs(24 * 3600);
+/// A staging folder of this host whose owner is dead is stale only after
+/// this long (a PID alone is not proof: the folder may be shared).
+const DEAD_OWNER_AGE: Duration = Duration::from_secs(10 * 60);
+/// File extensions older versions wrote into their staging and replaced
+/// folders (and the `.adkit-report` marker).
+const LEGACY_EXTENSIONS: [&str; 8] = [
+    "csv",
+    "json",
+    "svg",
+    "png",
+    "html",
+    "md",
+    "toml",
+    "adkit-report",
+];
 /// How many offending names an error lists.
 const LISTED: usize = 8;
 
@@ -332,7 +347,11 @@ pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()
         .prefix(&format!(".{}{STAGING_TAG}", t.name.to_string_lossy()))
         .tempdir_in(&t.parent)
         .map_err(cant_write)?;
-    let marker = format!("adkit staging folder\npid={}\n", std::process::id());
+    let marker = format!(
+        "adkit staging folder\npid={}\nhost={}\n",
+        std::process::id(),
+        hostname()
+    );
     create_new(&tmp.path().join(STAGING_MARKER), marker.as_bytes()).map_err(cant_write)?;
     let new = tmp.path().join("new");
     fs::create_dir(&new).map_err(cant_write)?;
@@ -388,12 +407,13 @@ pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()
 
 /// Removes the staging folders in `parent` that killed runs left behind,
 /// only those provably adkit's and stale:
-/// - `.NAME.adkit-tmp-*` holding this version's marker, whose owner process
-///   is dead or which is older than a day; a replaced folder found in it
-///   whose NAME is absent is moved back first;
+/// - `.NAME.adkit-tmp-*` holding this version's marker, either written on
+///   this host by a process that is dead, more than 10 minutes ago, or more
+///   than a day ago (the folder may be shared between hosts or containers,
+///   whose PIDs this host cannot see); a replaced folder found in it whose
+///   NAME is absent is moved back first;
 /// - older versions' `.NAME.adkit-tmp-PID` and `.NAME.adkit-old-PID`
-///   holding only regular files, whose PID is dead or which are older than
-///   a day.
+///   holding only regular files with names adkit writes, older than a day.
 ///
 /// Links are never followed (a link is not a folder here, and
 /// `remove_dir_all` removes links, not their targets). Errors are ignored.
@@ -413,8 +433,8 @@ fn clean_stale(parent: &Path) {
         {
             continue;
         }
-        if let Some(pid) = staging_owner(&path) {
-            if is_stale(pid, &path.join(STAGING_MARKER)) {
+        if let Some((pid, host)) = staging_owner(&path) {
+            if is_stale(pid, host.as_deref(), &path.join(STAGING_MARKER)) {
                 let target = name[1..]
                     .rsplit_once(STAGING_TAG)
                     .map(|(n, _)| parent.join(n));
@@ -428,30 +448,67 @@ fn clean_stale(parent: &Path) {
                 }
                 let _ = fs::remove_dir_all(&path);
             }
-        } else if let Some(pid) = legacy_owner(name) {
+        } else if legacy_owner(name).is_some() {
             let flat = fs::read_dir(&path).is_ok_and(|d| {
-                d.flatten()
-                    .all(|f| f.file_type().is_ok_and(|t| t.is_file()))
+                d.flatten().all(|f| {
+                    f.file_type().is_ok_and(|t| t.is_file())
+                        && f.file_name().to_str().is_some_and(legacy_file_name)
+                })
             });
-            if flat && is_stale(pid, &path) {
+            if flat && age(&path).is_some_and(|a| a > STALE_AGE) {
                 let _ = fs::remove_dir_all(&path);
             }
         }
     }
 }
 
-/// The owner PID in the marker of a staging folder of this version.
-fn staging_owner(folder: &Path) -> Option<u32> {
+/// The owner PID and host (None: not recorded) in the marker of a staging
+/// folder of this version.
+fn staging_owner(folder: &Path) -> Option<(u32, Option<String>)> {
     let p = folder.join(STAGING_MARKER);
     let m = fs::symlink_metadata(&p).ok()?;
-    if !m.is_file() || m.len() > 256 {
+    if !m.is_file() || m.len() > 512 {
         return None;
     }
     let text = fs::read_to_string(&p).ok()?;
-    text.strip_prefix("adkit staging folder\npid=")?
-        .trim_end()
-        .parse()
+    let rest = text.strip_prefix("adkit staging folder\npid=")?;
+    let mut lines = rest.lines();
+    let pid = lines.next()?.trim_end().parse().ok()?;
+    let host = lines
+        .next()
+        .and_then(|l| l.strip_prefix("host="))
+        .map(|h| h.trim_end().to_string());
+    Some((pid, host))
+}
+
+/// This host's name (`unknown` when it cannot be read), as recorded in a
+/// staging marker.
+fn hostname() -> String {
+    ["/proc/sys/kernel/hostname", "/etc/hostname"]
+        .iter()
+        .find_map(|p| {
+            let h = fs::read_to_string(p).ok()?;
+            let h = h.trim();
+            (!h.is_empty() && h.len() <= 255 && !h.contains(['\n', '\r'])).then(|| h.to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// True for the file names older versions wrote into their staging and
+/// replaced folders.
+fn legacy_file_name(name: &str) -> bool {
+    name == ".adkit-report"
+        || name
+            .rsplit_once('.')
+            .is_some_and(|(stem, ext)| !stem.is_empty() && LEGACY_EXTENSIONS.contains(&ext))
+}
+
+/// How long ago `path` was last modified (None: unknown or in the future).
+fn age(path: &Path) -> Option<Duration> {
+    fs::symlink_metadata(path)
+        .and_then(|m| m.modified())
         .ok()
+        .and_then(|t| SystemTime::now().duration_since(t).ok())
 }
 
 /// The PID of an older version's `.NAME.adkit-tmp-PID` or `.NAME.adkit-old-PID`.
@@ -464,19 +521,22 @@ fn legacy_owner(name: &str) -> Option<u32> {
     })
 }
 
-/// True when `pid` (not this process) is shown dead, or `path` was last
-/// modified more than [`STALE_AGE`] ago.
-fn is_stale(pid: u32, path: &Path) -> bool {
-    if pid == std::process::id() {
+/// True when `path` was last modified more than [`STALE_AGE`] ago, or
+/// `host` is this host, `pid` (not this process) is shown dead there and
+/// `path` was last modified more than [`DEAD_OWNER_AGE`] ago.
+fn is_stale(pid: u32, host: Option<&str>, path: &Path) -> bool {
+    let Some(age) = age(path) else {
         return false;
+    };
+    if age > STALE_AGE {
+        return true;
     }
-    let dead = Path::new("/proc/self").is_dir() && !Path::new(&format!("/proc/{pid}")).exists();
-    let old = fs::symlink_metadata(path)
-        .and_then(|m| m.modified())
-        .ok()
-        .and_then(|t| SystemTime::now().duration_since(t).ok())
-        .is_some_and(|age| age > STALE_AGE);
-    dead || old
+    let here = hostname();
+    let same_host = here != "unknown" && host == Some(here.as_str());
+    let dead = pid != std::process::id()
+        && Path::new("/proc/self").is_dir()
+        && !Path::new(&format!("/proc/{pid}")).exists();
+    same_host && dead && age > DEAD_OWNER_AGE
 }
 
 #[cfg(test)]
@@ -511,6 +571,54 @@ mod tests {
         ] {
             assert_eq!(legacy_owner(no), None, "{no}");
         }
+    }
+
+    #[test]
+    fn markers_give_pid_and_host_and_legacy_names_are_adkits() {
+        let d = tempfile::tempdir().unwrap();
+        let f = d.path();
+        fs::write(
+            f.join(STAGING_MARKER),
+            "adkit staging folder\npid=12\nhost=node7\n",
+        )
+        .unwrap();
+        assert_eq!(staging_owner(f), Some((12, Some("node7".into()))));
+        fs::write(f.join(STAGING_MARKER), "adkit staging folder\npid=12\n").unwrap();
+        assert_eq!(staging_owner(f), Some((12, None)));
+        assert!(!hostname().is_empty() && !hostname().contains('\n'));
+        for ok in [
+            "index.html",
+            "a.csv",
+            "results.json",
+            ".adkit-report",
+            "x.toml",
+        ] {
+            assert!(legacy_file_name(ok), "{ok}");
+        }
+        for no in ["ch1.tex", "notes.txt", "csv", ".csv", "a.CSV"] {
+            assert!(!legacy_file_name(no), "{no}");
+        }
+        // A fresh marker of this host whose owner is dead is not yet stale;
+        // one of another host is not stale until it is a day old.
+        let m = f.join(STAGING_MARKER);
+        let dead = u32::MAX - 1;
+        let here = hostname();
+        assert!(!is_stale(dead, Some(&here), &m));
+        let set_age = |secs: u64| {
+            fs::File::options()
+                .write(true)
+                .open(&m)
+                .unwrap()
+                .set_modified(SystemTime::now() - Duration::from_secs(secs))
+                .unwrap();
+        };
+        set_age(11 * 60);
+        assert!(is_stale(dead, Some(&here), &m));
+        assert!(!is_stale(dead, Some("another-host"), &m));
+        assert!(!is_stale(dead, None, &m));
+        assert!(!is_stale(std::process::id(), Some(&here), &m));
+        set_age(25 * 3600);
+        assert!(is_stale(dead, Some("another-host"), &m));
     }
 
     #[test]

@@ -769,41 +769,122 @@ fn links_planted_at_staging_names_are_not_followed() {
     }
 }
 
+/// Sets the modification time of `path` (a file or a folder) `secs` ago.
+#[cfg(target_os = "linux")]
+fn age_by(path: &Path, secs: u64) {
+    std::fs::File::open(path)
+        .unwrap()
+        .set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(secs))
+        .unwrap();
+}
+
 #[cfg(target_os = "linux")]
 #[test]
 fn stale_staging_folders_do_not_leak_and_are_removed() {
+    const DAY: u64 = 24 * 3600;
     let d = tempfile::tempdir().unwrap();
-    let mk = |rel: &str, files: &[(&str, &str)]| {
+    let mk = |rel: &str, files: &[(&str, &str)], age_s: u64| {
         let p = d.path().join(rel);
         std::fs::create_dir_all(&p).unwrap();
         for (n, t) in files {
             std::fs::write(p.join(n), t).unwrap();
+            age_by(&p.join(n), age_s);
         }
+        age_by(&p, age_s);
     };
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .unwrap()
+        .trim()
+        .to_string();
     // Older versions' staging and replaced folders, named by PID, for the
-    // PIDs the next process may be given (one of them would be ours).
+    // PIDs the next process may be given (one of them would be ours), a day
+    // old and holding only files adkit writes.
     let p = dead_pid();
     for pid in p..p + 3000 {
-        mk(&format!(".ko.adkit-tmp-{pid}"), &[("leak.txt", "stale")]);
+        mk(
+            &format!(".ko.adkit-tmp-{pid}"),
+            &[("leak.csv", "stale")],
+            DAY + 60,
+        );
     }
     mk(
         &format!(".ko.adkit-old-{p}"),
         &[(".adkit-report", ""), ("index.html", "old")],
+        DAY + 60,
     );
-    // This version's staging folder of a killed run (owner dead) ...
-    let marker = format!("adkit staging folder\npid={p}\n");
-    mk(".ko.adkit-tmp-Ab3xYz", &[(".adkit-staging", &marker)]);
-    mk(".ko.adkit-tmp-Ab3xYz/new", &[("leak.txt", "stale")]);
+    // This version's staging folder of a run killed on this host (owner
+    // dead) 11 minutes ago ...
+    let marker = |host: &str| format!("adkit staging folder\npid={p}\nhost={host}\n");
+    let here = marker(&host);
+    mk(".ko.adkit-tmp-Ab3xYz/new", &[("leak.txt", "stale")], 0);
+    mk(
+        ".ko.adkit-tmp-Ab3xYz",
+        &[(".adkit-staging", &here)],
+        11 * 60,
+    );
     // ... and one killed after it moved the folder it replaced away: that
     // folder is put back.
-    mk(".prev.adkit-tmp-Qw7rTy", &[(".adkit-staging", &marker)]);
-    mk(".prev.adkit-tmp-Qw7rTy/old", &[("index.html", "previous")]);
-    // Not provably adkit's: no marker, a marker naming a live process, a
-    // subfolder in an old-style folder.
-    mk(".ko.adkit-tmp-nomark", &[("notes.txt", "mine")]);
-    let live = format!("adkit staging folder\npid={}\n", std::process::id());
-    mk(".ko.adkit-tmp-Live01", &[(".adkit-staging", &live)]);
-    mk(&format!(".ko.adkit-old-{p}1/sub"), &[("notes.txt", "mine")]);
+    mk(
+        ".prev.adkit-tmp-Qw7rTy/old",
+        &[("index.html", "previous")],
+        0,
+    );
+    mk(
+        ".prev.adkit-tmp-Qw7rTy",
+        &[(".adkit-staging", &here)],
+        11 * 60,
+    );
+    // Another host's, a day old: its owner cannot be seen, but it is stale.
+    mk(
+        ".ko.adkit-tmp-Other2",
+        &[(".adkit-staging", &marker("other-node"))],
+        DAY + 60,
+    );
+    // Not provably adkit's or not provably stale: no marker, a marker naming
+    // a live process, a subfolder in an old-style folder; a seconds-old
+    // folder of a dead PID on this host, an hour-old one of another host
+    // (shared folders: its PID is not in this host's /proc), a marker
+    // without a host; old-style folders that are fresh or hold a user's file.
+    mk(".ko.adkit-tmp-nomark", &[("notes.txt", "mine")], DAY + 60);
+    let live = format!(
+        "adkit staging folder\npid={}\nhost={host}\n",
+        std::process::id()
+    );
+    mk(
+        ".ko.adkit-tmp-Live01",
+        &[(".adkit-staging", &live)],
+        11 * 60,
+    );
+    mk(
+        &format!(".ko.adkit-old-{p}1/sub"),
+        &[("notes.csv", "mine")],
+        DAY + 60,
+    );
+    mk(&format!(".ko.adkit-old-{p}1"), &[], DAY + 60);
+    mk(".ko.adkit-tmp-Fresh1", &[(".adkit-staging", &here)], 0);
+    mk(
+        ".ko.adkit-tmp-Other1",
+        &[(".adkit-staging", &marker("other-node"))],
+        3600,
+    );
+    mk(
+        ".ko.adkit-tmp-NoHost",
+        &[(
+            ".adkit-staging",
+            &format!("adkit staging folder\npid={p}\n"),
+        )],
+        3600,
+    );
+    mk(
+        &format!(".ko.adkit-old-{p}2"),
+        &[("index.html", "recent")],
+        60,
+    );
+    mk(
+        ".thesis.adkit-old-3999999",
+        &[("ch1.tex", "mine")],
+        DAY + 60,
+    );
 
     let out = d.path().join("ko");
     let o = adkit(&[
@@ -816,16 +897,18 @@ fn stale_staging_folders_do_not_leak_and_are_removed() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.join("sun_angle.png").is_file());
     assert!(
-        !out.join("leak.txt").exists(),
+        !out.join("leak.txt").exists() && !out.join("leak.csv").exists(),
         "no stale file in the output"
     );
     assert!(!out.join("new").exists() && !out.join(".adkit-staging").exists());
     let left = names(d.path());
     for gone in [
         format!(".ko.adkit-tmp-{p}"),
+        format!(".ko.adkit-tmp-{}", p + 2999),
         format!(".ko.adkit-old-{p}"),
         ".ko.adkit-tmp-Ab3xYz".into(),
         ".prev.adkit-tmp-Qw7rTy".into(),
+        ".ko.adkit-tmp-Other2".into(),
     ] {
         assert!(!left.contains(&gone), "{gone} removed: {left:?}");
     }
@@ -837,9 +920,18 @@ fn stale_staging_folders_do_not_leak_and_are_removed() {
         ".ko.adkit-tmp-nomark".to_string(),
         ".ko.adkit-tmp-Live01".into(),
         format!(".ko.adkit-old-{p}1"),
+        ".ko.adkit-tmp-Fresh1".into(),
+        ".ko.adkit-tmp-Other1".into(),
+        ".ko.adkit-tmp-NoHost".into(),
+        format!(".ko.adkit-old-{p}2"),
+        ".thesis.adkit-old-3999999".into(),
     ] {
         assert!(left.contains(&kept), "{kept} kept: {left:?}");
     }
+    assert_eq!(
+        std::fs::read_to_string(d.path().join(".thesis.adkit-old-3999999/ch1.tex")).unwrap(),
+        "mine"
+    );
 }
 
 #[test]

@@ -224,7 +224,15 @@ fn gate_lock_out_after_a_gyro_glitch_re_initialises_and_recovers() {
     let out = tmp.path().join("out");
     let out_s = out.display().to_string();
     let o = adkit(&[
-        "filter", "--gyro", &g, "--tracker", &t, "--scenario", &s, "--out", &out_s,
+        "filter",
+        "--gyro",
+        &g,
+        "--tracker",
+        &t,
+        "--scenario",
+        &s,
+        "--out",
+        &out_s,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let summary = String::from_utf8(o.stdout).unwrap();

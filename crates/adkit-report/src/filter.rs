@@ -50,7 +50,11 @@ pub fn rejected_text(r: &Rejected) -> String {
             adkit::filter::REINIT_AFTER_WINDOWS,
             if m == 1 { "" } else { "s" },
             lines.join(", "),
-            if (r.reinit_lines.len() as u64) < m { ", ..." } else { "" }
+            if (r.reinit_lines.len() as u64) < m {
+                ", ..."
+            } else {
+                ""
+            }
         ));
     }
     s

@@ -501,7 +501,9 @@ impl Filter {
     fn reinitialise(&mut self, q: UnitQuaternion<f64>) {
         self.q = UnitQuaternion::new_normalize(q.into_inner());
         let p0 = self.p0;
-        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&p0.fixed_view::<3, 3>(0, 0));
+        self.p
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&p0.fixed_view::<3, 3>(0, 0));
         self.p.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
         self.p.fixed_view_mut::<3, 3>(3, 0).fill(0.0);
         self.pxs = [Matrix6x3::zeros(); MAX_CHANNELS];
