@@ -84,6 +84,8 @@ examples=$(cd "$(dirname "$0")/../examples" && pwd)
 run low_grade_covariance_json covariance --scenario "$examples/low-grade/scenario.toml" --json
 run fixed_placement_keepout_json keepout --scenario "$examples/paper-fixed-placement/scenario.toml" --json
 run filter_out filter --scenario "$examples/filter/scenario.toml" --gyro "$examples/filter/gyro.csv" --tracker "$examples/filter/tracker.csv" --out @OUT@
+# The main command: the whole HTML report folder (it embeds no time or path).
+run report_out report --quiet --runs 6 --set mission.duration_days=3 --out @OUT@
 
 # stdout, stderr, exit codes and --out folders are all compared.
 if [ $record = 1 ]; then

@@ -405,29 +405,25 @@ pub fn run(cli: Cli) -> Result<()> {
                 dated_option_error(e, a.scenario.set.len(), &sets, start, end, a.step)
             })?;
             let sc = &loaded.scenario;
-            check_out(a.out.as_deref(), a.force)?;
-            let pb = stage(false, "dated keep-out timeline");
-            let tl = adkit::study::mission::timeline(sc, None)?;
-            pb.finish_and_clear();
-            if let Some(dir) = &a.out {
-                let j =
-                    serde_json::to_string_pretty(&adkit_report::mission::timeline_json(sc, &tl))?
-                        + "\n";
-                write_out_dir(
-                    dir,
-                    &[adkit_report::OutputFile::text("timeline.json", j)],
-                    a.force,
-                )?;
-            }
-            if a.json {
-                print_stdout(
-                    &(serde_json::to_string_pretty(&adkit_report::mission::timeline_json(
-                        sc, &tl,
-                    ))? + "\n"),
-                )
-            } else {
-                print_stdout(&adkit_report::mission::timeline_text(sc, &tl))
-            }
+            study_command(
+                a.out.as_deref(),
+                a.force,
+                a.json,
+                || {
+                    staged("dated keep-out timeline", || {
+                        adkit::study::mission::timeline(sc, None)
+                    })
+                },
+                |tl| {
+                    let j = adkit_report::mission::timeline_json(sc, tl);
+                    Ok(vec![adkit_report::OutputFile::text(
+                        "timeline.json",
+                        json_text(&j)?,
+                    )])
+                },
+                |tl| adkit_report::mission::timeline_json(sc, tl),
+                |tl| adkit_report::mission::timeline_text(sc, tl),
+            )
         }
         Command::Montecarlo(a) => match a.merge {
             Some(MonteCarloCommand::Merge {
@@ -491,60 +487,64 @@ pub fn run(cli: Cli) -> Result<()> {
             if a_runs > 0 {
                 crate::mc::check_mission_runs(a_runs)?;
             }
-            check_out(a.out.as_deref(), a.force)?;
-            let pb = stage(false, "dated mission: keep-out timeline and covariance");
-            let st = adkit::study::mission::analyse(sc)?;
-            pb.finish_and_clear();
-            let pb = stage(false, "covariance analysis");
-            let cases = adkit::study::covariance::analyse(sc)?;
-            pb.finish_and_clear();
-            let assumed = adkit_report::mission::assumed_outage_case(&cases);
-            let mut j = adkit_report::mission::mission_json(sc, &st, assumed);
-            let mc_text = if a_runs > 0 {
-                let (mj, mt) = crate::mc::mission_montecarlo(sc, &st, a_runs, a.json)?;
-                j["montecarlo"] = mj;
-                mt
-            } else {
-                String::new()
+            // The study, the covariance case it is set beside, its JSON
+            // (with the Monte Carlo's, when run) and the Monte Carlo's text.
+            let analyse = || -> Result<_> {
+                let st = staged("dated mission: keep-out timeline and covariance", || {
+                    adkit::study::mission::analyse(sc)
+                })?;
+                let assumed = staged("covariance analysis", || {
+                    adkit::study::covariance::assumed_outage_case(sc)
+                        .map(|i| adkit::study::covariance::analyse_case(sc, i))
+                        .transpose()
+                })?;
+                let mut j = adkit_report::mission::mission_json(sc, &st, assumed.as_ref());
+                let mc_text = if a_runs > 0 {
+                    let (mj, mt) = crate::mc::mission_montecarlo(sc, &st, a_runs, a.json)?;
+                    j["montecarlo"] = mj;
+                    mt
+                } else {
+                    String::new()
+                };
+                Ok((st, assumed, j, mc_text))
             };
-            if let Some(dir) = &a.out {
-                write_out_dir(
-                    dir,
-                    &[adkit_report::OutputFile::text(
+            study_command(
+                a.out.as_deref(),
+                a.force,
+                a.json,
+                analyse,
+                |(_, _, j, _)| {
+                    Ok(vec![adkit_report::OutputFile::text(
                         "mission.json",
-                        serde_json::to_string_pretty(&j)? + "\n",
-                    )],
-                    a.force,
-                )?;
-            }
-            if a.json {
-                print_stdout(&(serde_json::to_string_pretty(&j)? + "\n"))
-            } else {
-                print_stdout(&(adkit_report::mission::mission_text(sc, &st, assumed) + &mc_text))
-            }
+                        json_text(j)?,
+                    )])
+                },
+                |(_, _, j, _)| j.clone(),
+                |(st, assumed, _, mc_text)| {
+                    adkit_report::mission::mission_text(sc, st, assumed.as_ref()) + mc_text
+                },
+            )
         }
         Command::Keepout(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
-            check_out(a.out.as_deref(), a.force)?;
-            let pb = stage(false, "keep-out study");
-            let study = adkit::study::keepout::analyse(sc);
-            pb.finish_and_clear();
-            if let Some(dir) = &a.out {
-                let pb = stage(false, "figures");
-                let files = adkit_report::keepout::keepout_files(sc, &study)?;
-                pb.finish_and_clear();
-                write_out_dir(dir, &files, a.force)?;
-            }
-            if a.json {
-                print_stdout(
-                    &(serde_json::to_string_pretty(&adkit_report::keepout::keepout_json(
-                        sc, &study,
-                    ))? + "\n"),
-                )
-            } else {
-                print_stdout(&adkit_report::keepout::keepout_text(sc, &study))
-            }
+            study_command(
+                a.out.as_deref(),
+                a.force,
+                a.json,
+                || {
+                    staged("keep-out study", || {
+                        Ok::<_, anyhow::Error>(adkit::study::keepout::analyse(sc))
+                    })
+                },
+                |study| {
+                    staged("figures", || {
+                        adkit_report::keepout::keepout_files(sc, study)
+                    })
+                },
+                |study| adkit_report::keepout::keepout_json(sc, study),
+                |study| adkit_report::keepout::keepout_text(sc, study),
+            )
         }
         Command::Ephem(a) => {
             let epoch = adkit::time::parse_epoch(&a.epoch)
@@ -597,27 +597,66 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Covariance(a) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
-            check_out(a.out.as_deref(), a.force)?;
-            let pb = stage(false, "covariance analysis");
-            let cases = adkit::study::covariance::analyse(sc)?;
-            pb.finish_and_clear();
-            if let Some(dir) = &a.out {
-                let pb = stage(false, "figures");
-                let files = adkit_report::covariance::covariance_files(sc, &cases)?;
-                pb.finish_and_clear();
-                write_out_dir(dir, &files, a.force)?;
-            }
-            if a.json {
-                print_stdout(
-                    &(serde_json::to_string_pretty(&adkit_report::covariance::covariance_json(
-                        sc, &cases,
-                    ))? + "\n"),
-                )
-            } else {
-                print_stdout(&adkit_report::covariance::covariance_text(sc, &cases))
-            }
+            study_command(
+                a.out.as_deref(),
+                a.force,
+                a.json,
+                || {
+                    staged("covariance analysis", || {
+                        adkit::study::covariance::analyse(sc)
+                    })
+                },
+                |cases| {
+                    staged("figures", || {
+                        adkit_report::covariance::covariance_files(sc, cases)
+                    })
+                },
+                |cases| adkit_report::covariance::covariance_json(sc, cases),
+                |cases| adkit_report::covariance::covariance_text(sc, cases),
+            )
         }
     }
+}
+
+/// The shape of the keep-out, covariance and mission commands: check the
+/// `--out` folder before any work, run the study, write its files into the
+/// folder (when one is given), then print its JSON or its text.
+fn study_command<S>(
+    out: Option<&Path>,
+    force: bool,
+    json: bool,
+    analyse: impl FnOnce() -> Result<S>,
+    files: impl FnOnce(&S) -> Result<Vec<adkit_report::OutputFile>>,
+    to_json: impl FnOnce(&S) -> serde_json::Value,
+    to_text: impl FnOnce(&S) -> String,
+) -> Result<()> {
+    check_out(out, force)?;
+    let study = analyse()?;
+    if let Some(dir) = out {
+        let files = files(&study)?;
+        write_out_dir(dir, &files, force)?;
+    }
+    if json {
+        print_stdout(&json_text(&to_json(&study))?)
+    } else {
+        print_stdout(&to_text(&study))
+    }
+}
+
+/// `f` under a spinner labelled `label` (cleared when it ends).
+fn staged<T, E>(label: &str, f: impl FnOnce() -> Result<T, E>) -> Result<T>
+where
+    anyhow::Error: From<E>,
+{
+    let pb = stage(false, label);
+    let t = f()?;
+    pb.finish_and_clear();
+    Ok(t)
+}
+
+/// Pretty JSON with a final newline, as every command prints and writes it.
+fn json_text(v: &serde_json::Value) -> Result<String> {
+    Ok(serde_json::to_string_pretty(v)? + "\n")
 }
 
 /// Checks an `--out` folder before any work is done.

@@ -69,9 +69,12 @@ pub fn run(
         keepout: &keepout,
         covariance: &covariance,
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
-        mission: mission
-            .as_ref()
-            .map(|st| (st, adkit_report::mission::assumed_outage_case(&covariance))),
+        mission: mission.as_ref().map(|st| {
+            (
+                st,
+                adkit::study::covariance::assumed_outage_case(sc).map(|i| &covariance[i]),
+            )
+        }),
     };
     let pb = stage(quiet, "figures and report");
     let files = adkit_report::report::report_files(&inputs)?;

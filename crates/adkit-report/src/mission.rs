@@ -114,16 +114,6 @@ fn three(v: [f64; 3], d: usize) -> String {
         .join(" / ")
 }
 
-/// The covariance case the mission study is set beside: the one called
-/// `lunar-gap` (the embedded default's assumed gaps) when there is one,
-/// else the last case with an outage; none when no case has an outage.
-pub fn assumed_outage_case(cases: &[CaseResult]) -> Option<&CaseResult> {
-    cases
-        .iter()
-        .find(|c| c.name == "lunar-gap")
-        .or_else(|| cases.iter().rev().find(|c| !c.outages.is_empty()))
-}
-
 /// The mission study beside the scenario's assumed outage case.
 pub fn mission_text(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&CaseResult>) -> String {
     let mut s = timeline_text(sc, &st.timeline);
@@ -134,7 +124,7 @@ pub fn mission_text(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
 
 /// The study's findings in sentences: worst outages, recurrence, and the
 /// covariance through the worst one beside the scenario's assumed outage
-/// case ([`assumed_outage_case`]).
+/// case (`adkit::study::covariance::assumed_outage_case`).
 pub fn mission_summary(
     sc: &Scenario,
     st: &MissionStudy,
@@ -195,7 +185,7 @@ pub fn mission_summary(
 
 /// JSON of the mission study.
 /// `assumed_gap_case` is the covariance case it is set beside
-/// ([`assumed_outage_case`]), or null.
+/// (`adkit::study::covariance::assumed_outage_case`), or null.
 pub fn mission_json(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&CaseResult>) -> Value {
     let (att, drift) = att_drift_3sigma(&st.covariance_real.result.peak_true_prior_sigma());
     let assumed = assumed_case.map(|p| {

@@ -144,7 +144,7 @@ fn hostile_names_are_inert_in_every_output() {
         montecarlo: Some(&mc),
         mission: Some((
             &mission,
-            adkit_report::mission::assumed_outage_case(&covariance),
+            adkit::study::covariance::assumed_outage_case(&sc).map(|i| &covariance[i]),
         )),
     };
     let files = report_files(&inputs).unwrap();

@@ -136,24 +136,158 @@ pub fn setup(sc: &Scenario, case: usize) -> CovarianceSetup {
     }
 }
 
+/// The merged outages of covariance case `case`'s measurement channels:
+/// the intervals in which some channel is blind (in fused mode, only when
+/// every tracker is).
+fn case_outages(sc: &Scenario, case: usize) -> Vec<Interval> {
+    outages_of(&channels(sc, tracker_outages(sc, case)))
+}
+
+fn outages_of(channels: &[Channel]) -> Vec<Interval> {
+    union(
+        channels
+            .iter()
+            .flat_map(|c| c.outages.iter().copied())
+            .collect(),
+    )
+}
+
+/// The covariance case a mission study is set beside: the one called
+/// `lunar-gap` (the embedded default's assumed gaps) when there is one,
+/// else the last case whose measurement has an outage; `None` when no case
+/// has one. Decided from the scenario's case definitions, without running
+/// the covariance analysis.
+///
+/// ```
+/// let sc = adkit::scenario::Scenario::paper_default();
+/// let i = adkit::study::covariance::assumed_outage_case(&sc).unwrap();
+/// assert_eq!(sc.covariance.cases[i].name, "lunar-gap");
+/// ```
+pub fn assumed_outage_case(sc: &Scenario) -> Option<usize> {
+    let cases = &sc.covariance.cases;
+    cases
+        .iter()
+        .position(|c| c.name == "lunar-gap")
+        .or_else(|| {
+            (0..cases.len())
+                .rev()
+                .find(|&i| !case_outages(sc, i).is_empty())
+        })
+}
+
+/// Runs covariance case `case` of the scenario (one element of
+/// [`analyse`]).
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets = ["covariance.orbits=2".to_string()];
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let i = adkit::study::covariance::assumed_outage_case(&sc).unwrap();
+/// let case = adkit::study::covariance::analyse_case(&sc, i).unwrap();
+/// assert_eq!(case.name, "lunar-gap");
+/// // Two outages per orbit, merged, over two orbits.
+/// assert!(case.outages.len() >= 2);
+/// assert!(case.result.peak_true_prior_sigma()[0] > case.result.final_true_sigma()[0]);
+/// ```
+pub fn analyse_case(sc: &Scenario, case: usize) -> Result<CaseResult, CovarianceError> {
+    let setup = setup(sc, case);
+    let outages = outages_of(&setup.channels);
+    Ok(CaseResult {
+        name: sc.covariance.cases[case].name.clone(),
+        result: run(&setup)?,
+        outages,
+    })
+}
+
 /// Runs every covariance case of the scenario, in parallel.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["covariance.orbits=2"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let cases = adkit::study::covariance::analyse(&sc).unwrap();
+/// let names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+/// assert_eq!(names, ["no-gap", "lunar-gap"]);
+/// // The gaps cost knowledge: a higher peak attitude sigma.
+/// let peak = |i: usize| cases[i].result.peak_true_prior_sigma()[0];
+/// assert!(peak(1) > peak(0));
+/// ```
 pub fn analyse(sc: &Scenario) -> Result<Vec<CaseResult>, CovarianceError> {
     (0..sc.covariance.cases.len())
         .into_par_iter()
-        .map(|i| {
-            let setup = setup(sc, i);
-            let outages = union(
-                setup
-                    .channels
-                    .iter()
-                    .flat_map(|c| c.outages.iter().copied())
-                    .collect(),
-            );
-            Ok(CaseResult {
-                name: sc.covariance.cases[i].name.clone(),
-                result: run(&setup)?,
-                outages,
-            })
-        })
+        .map(|i| analyse_case(sc, i))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::CovarianceCase;
+
+    fn with_cases(cases: Vec<CovarianceCase>) -> Scenario {
+        let mut sc = Scenario::paper_default();
+        sc.covariance.cases = cases;
+        sc
+    }
+
+    fn case(name: &str, outages: Vec<OutageSpec>) -> CovarianceCase {
+        CovarianceCase {
+            name: name.into(),
+            outages,
+        }
+    }
+
+    fn gap(trackers: Vec<usize>) -> OutageSpec {
+        OutageSpec::Interval {
+            trackers,
+            interval: Interval::new(100.0, 400.0),
+        }
+    }
+
+    #[test]
+    fn assumed_outage_case_prefers_the_paper_name() {
+        let sc = Scenario::paper_default();
+        let i = assumed_outage_case(&sc).unwrap();
+        assert_eq!(sc.covariance.cases[i].name, "lunar-gap");
+        // `lunar-gap` wins even when a later case has an outage too.
+        let mut cases = sc.covariance.cases.clone();
+        cases.push(case("later", vec![gap(vec![0, 1])]));
+        let sc = with_cases(cases);
+        assert_eq!(
+            sc.covariance.cases[assumed_outage_case(&sc).unwrap()].name,
+            "lunar-gap"
+        );
+    }
+
+    #[test]
+    fn assumed_outage_case_is_the_last_user_case_with_an_outage() {
+        let sc = with_cases(vec![
+            case("first", vec![gap(vec![0, 1])]),
+            case("second", vec![gap(vec![0, 1])]),
+            case("clear", vec![]),
+            // Fused: one tracker blind is no measurement outage.
+            case("one-blind", vec![gap(vec![0])]),
+        ]);
+        assert_eq!(assumed_outage_case(&sc), Some(1));
+        let mut per_tracker = sc.clone();
+        per_tracker.covariance.measurement = MeasurementMode::PerTracker;
+        assert_eq!(assumed_outage_case(&per_tracker), Some(3));
+    }
+
+    #[test]
+    fn assumed_outage_case_is_none_without_an_outage() {
+        let sc = with_cases(vec![case("clear", vec![]), case("also-clear", vec![])]);
+        assert_eq!(assumed_outage_case(&sc), None);
+    }
+
+    #[test]
+    fn assumed_outage_case_agrees_with_the_results() {
+        let sc = with_cases(vec![
+            case("first", vec![gap(vec![0, 1])]),
+            case("clear", vec![]),
+        ]);
+        for i in 0..sc.covariance.cases.len() {
+            assert_eq!(case_outages(&sc, i), setup(&sc, i).channels[0].outages);
+        }
+    }
 }

@@ -244,6 +244,13 @@ impl FilterReplay {
     /// The filter of the scenario's first covariance case, with its
     /// innovation gate (recorded data are gated; an infinite gate still
     /// checks the covariance).
+    ///
+    /// ```
+    /// let sc = adkit::scenario::Scenario::paper_default();
+    /// let replay = adkit::study::filter::FilterReplay::new(&sc).unwrap();
+    /// assert_eq!(replay.channel_names(), ["fused"]);
+    /// assert_eq!(replay.config().update_interval_s, 10.0);
+    /// ```
     pub fn new(sc: &Scenario) -> Result<Self, ReplayError> {
         if sc.covariance.cases.is_empty() {
             return Err(ReplayError::NoCovarianceCase);
@@ -272,6 +279,20 @@ impl FilterReplay {
 
     /// Runs the filter over gyro and tracker rows, each in increasing time.
     /// `gyro_source` and `tracker_source` name them in error messages.
+    ///
+    /// ```
+    /// use adkit::io::measurements::{GyroRow, TrackerRow};
+    /// let sc = adkit::scenario::Scenario::paper_default();
+    /// let replay = adkit::study::filter::FilterReplay::new(&sc).unwrap();
+    /// // 30 s at rest: gyro every 0.25 s, the fused attitude every 0.5 s.
+    /// let gyro = (1..=120).map(|k| Ok(GyroRow { line: k, t_s: 0.25 * k as f64, omega_body: [0.0; 3] }));
+    /// let q = [1.0, 0.0, 0.0, 0.0];
+    /// let tracker = (1..=60).map(|k| Ok(TrackerRow { line: k, t_s: 0.5 * k as f64, tracker: "fused".into(), q }));
+    /// let run = replay.run(gyro, tracker, "gyro", "tracker").unwrap();
+    /// // An update every 10 s from the first tracker sample.
+    /// assert_eq!(run.rows.len(), 2);
+    /// assert_eq!(run.rejected.total, 0);
+    /// ```
     pub fn run<G, T>(
         &self,
         gyro: G,

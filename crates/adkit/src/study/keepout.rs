@@ -43,6 +43,18 @@ pub fn setup(sc: &Scenario) -> StudySetup {
 }
 
 /// Runs the scenario's keep-out study, attitude × season scenes in parallel.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["keepout.step_s=20"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let study = adkit::study::keepout::analyse(&sc);
+/// // Two trackers × five attitude cases × three seasons.
+/// assert_eq!(study.cases.len(), 30);
+/// let c = study.case("ST1", "nominal", "equinox").unwrap();
+/// let min_sun_deg = c.scan.min_sun.angle_rad.to_degrees();
+/// assert!(min_sun_deg > 0.0 && min_sun_deg < 180.0, "{min_sun_deg}");
+/// ```
 pub fn analyse(sc: &Scenario) -> KeepoutStudy {
     run_study(&setup(sc))
 }

@@ -41,6 +41,17 @@ impl Trajectory for Shifted<'_> {
 
 /// The keep-out timeline of the scenario's mission (time 0 = mission
 /// start), over `duration_s` or the mission's whole length.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["mission.duration_days=1"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// // The first six hours only.
+/// let tl = adkit::study::mission::timeline(&sc, Some(6.0 * 3600.0)).unwrap();
+/// assert_eq!(tl.duration_s, 6.0 * 3600.0);
+/// assert_eq!(tl.trackers.len(), 2);
+/// assert!(tl.all_blind.iter().all(|i| i.end_s <= tl.duration_s));
+/// ```
 pub fn timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeline, MissionError> {
     let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
     with_scene(sc, |scene| {
@@ -78,6 +89,18 @@ pub fn with_scene<R>(sc: &Scenario, f: impl FnOnce(&DatedScene) -> R) -> Result<
 /// the covariance of case 0's filter from `covariance.orbits` before the
 /// worst all-blind outage to one orbit after, with every tracker's real
 /// outages.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["mission.duration_days=1", "covariance.orbits=2"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let st = adkit::study::mission::analyse(&sc).unwrap();
+/// assert_eq!(st.tracker_stats.len(), 2);
+/// // The covariance window lies inside the day.
+/// assert!(st.covariance_window.start_s >= 0.0 && st.covariance_window.end_s <= 86_400.0);
+/// let att_arcsec = st.covariance_real.result.peak_true_prior_sigma()[0].to_degrees() * 3600.0;
+/// assert!(att_arcsec > 0.1 && att_arcsec < 100.0, "{att_arcsec}");
+/// ```
 pub fn analyse(sc: &Scenario) -> Result<MissionStudy, MissionError> {
     let tl = timeline(sc, None)?;
     let period = sc.orbit.period_s();

@@ -133,6 +133,19 @@ pub enum StatsMismatch {
 
 /// Checks that statistics are those of the scenario's Monte Carlo: its
 /// setup fingerprint, epoch count and update interval.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["montecarlo.orbits=1"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// use adkit::study::montecarlo::{check_stats, run, StatsMismatch};
+/// let stats = run(&sc, 2, 1, (0, 1), None).unwrap();
+/// assert!(check_stats(&sc, &stats).is_ok());
+/// // Statistics of a longer run are not this scenario's.
+/// let other: Vec<String> = vec!["montecarlo.orbits=2".into()];
+/// let longer = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &other).unwrap().scenario;
+/// assert!(matches!(check_stats(&longer, &stats), Err(StatsMismatch::Fingerprint { .. })));
+/// ```
 pub fn check_stats(sc: &Scenario, stats: &MonteCarloStats) -> Result<(), StatsMismatch> {
     let (setup, profile) = setup(sc);
     let plan = RunPlan::new(&setup, profile.q_eci_from_body(0.0))?;
@@ -214,6 +227,18 @@ pub struct Outcome {
 
 /// Summarises complete statistics of the scenario's Monte Carlo against
 /// the covariance prediction.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["montecarlo.orbits=1"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let stats = adkit::study::montecarlo::run(&sc, 4, 1, (0, 1), None).unwrap();
+/// let out = adkit::study::montecarlo::outcome(&sc, &stats).unwrap();
+/// assert_eq!(out.name, "lunar-gap");
+/// assert_eq!(out.samples.len(), 4);
+/// let att_arcsec = out.summary.attitude_3sigma[0].to_degrees() * 3600.0;
+/// assert!(att_arcsec > 1.0 && att_arcsec < 100.0, "{att_arcsec}");
+/// ```
 pub fn outcome(sc: &Scenario, stats: &MonteCarloStats) -> Result<Outcome, OutcomeError> {
     let summary = stats.summary(&NeesCriteria::default());
     let predicted = predicted(sc)?;
@@ -238,6 +263,16 @@ pub fn expected_consistency(sc: &Scenario) -> Option<ConsistencyVerdict> {
 
 /// A Monte Carlo of `runs` runs from the scenario's seed through a mission
 /// study's covariance window (its real outages).
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["mission.duration_days=1", "covariance.orbits=2"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let st = adkit::study::mission::analyse(&sc).unwrap();
+/// let stats = adkit::study::montecarlo::through_mission_window(&sc, &st, 2, None).unwrap();
+/// assert_eq!((stats.runs, stats.seed), (2, sc.montecarlo.seed));
+/// assert!(stats.failures.is_empty());
+/// ```
 pub fn through_mission_window(
     sc: &Scenario,
     st: &crate::mission::MissionStudy,

@@ -17,6 +17,18 @@ use crate::scenario::Scenario;
 
 /// Evaluates one boresight with the keep-out angles of `template` over the
 /// scenario's attitude cases and seasons (one orbit at `step_s`).
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
+/// // The first tracker's own boresight, sampled every 20 s.
+/// let t = &sc.trackers[0];
+/// let c = adkit::study::placement::evaluate(&sc, t, t.boresight_body, 20.0);
+/// assert_eq!(c.boresight_body, t.boresight_body);
+/// // Its worst margins over every attitude case and season.
+/// assert!(c.worst_sun_margin_rad.abs() < std::f64::consts::PI);
+/// assert!(c.score() <= c.worst_sun_margin_rad);
+/// ```
 pub fn evaluate(
     sc: &Scenario,
     template: &TrackerGeometry,
@@ -29,6 +41,15 @@ pub fn evaluate(
 /// Scans a grid of boresights (azimuth and elevation every `grid_deg`) and
 /// returns the `top` best, best first, with the keep-out angles of the
 /// scenario's first tracker.
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets: Vec<String> = ["keepout.step_s=20"].map(String::from).into();
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let best = adkit::study::placement::search(&sc, 60.0, 2);
+/// assert_eq!(best.len(), 2);
+/// assert!(best[0].score() >= best[1].score());
+/// ```
 pub fn search(sc: &Scenario, grid_deg: f64, top: usize) -> Vec<PlacementCandidate> {
     placement::search(&super::keepout::setup(sc), &sc.trackers[0], grid_deg, top)
 }
