@@ -418,13 +418,7 @@ pub fn run(cli: Cli) -> Result<()> {
                         adkit::study::mission::timeline(sc, None)
                     })
                 },
-                |tl| {
-                    let j = adkit_report::mission::timeline_json(sc, tl);
-                    Ok(vec![adkit_report::OutputFile::text(
-                        "timeline.json",
-                        json_text(&j)?,
-                    )])
-                },
+                |tl| Ok(adkit_report::mission::timeline_files(sc, tl)),
                 |tl| adkit_report::mission::timeline_json(sc, tl),
                 |tl| adkit_report::mission::timeline_text(sc, tl),
             )
@@ -517,11 +511,23 @@ pub fn run(cli: Cli) -> Result<()> {
                 a.force,
                 a.json,
                 analyse,
-                |(_, _, j, _)| {
-                    Ok(vec![adkit_report::OutputFile::text(
+                |(st, _, j, _)| {
+                    let mut files = vec![adkit_report::OutputFile::text(
                         "mission.json",
                         json_text(j)?,
-                    )])
+                    )];
+                    files.extend(adkit_report::mission::outages_csv(sc, &st.timeline));
+                    // The covariance through the worst real outage: its CSV
+                    // and Figures 4-5 (its numbers are in mission.json).
+                    files.extend(
+                        adkit_report::covariance::covariance_files(
+                            sc,
+                            std::slice::from_ref(&st.covariance_real),
+                        )?
+                        .into_iter()
+                        .filter(|f| f.name != "covariance.json"),
+                    );
+                    Ok(files)
                 },
                 |(_, _, j, _)| j.clone(),
                 |(st, assumed, _, mc_text)| {

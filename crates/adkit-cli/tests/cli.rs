@@ -2021,3 +2021,45 @@ fn montecarlo_merge_refuses_tampered_shards() {
     std::fs::remove_file(t.join("shard.json")).unwrap();
     merge(&[&t, &s2[1]], &["cannot read shard.json"]);
 }
+
+/// `mission --out` and `keepout --start/--end --out` write what their help
+/// promises: CSV (every dated outage, header first), figures and JSON.
+#[test]
+fn dated_out_folders_hold_csv_figures_and_json() {
+    let d = tempfile::tempdir().unwrap();
+    let mo = d.path().join("mo");
+    let o = adkit(&[
+        "mission",
+        "--set",
+        "mission.duration_days=5",
+        "--out",
+        mo.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "mission.json",
+        "outages.csv",
+        "outages.csv.json",
+        "covariance_real-outages.csv",
+        "fig4_attitude_real-outages.svg",
+        "fig4_attitude_real-outages.png",
+        "fig5_drift_real-outages.svg",
+    ] {
+        assert!(mo.join(f).is_file(), "mission --out lacks {f}");
+    }
+    let ko = d.path().join("ko");
+    let o = adkit(&[
+        "keepout",
+        "--start",
+        "2026-01-01",
+        "--end",
+        "2026-01-10",
+        "--out",
+        ko.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(ko.join("outages.csv")).unwrap();
+    assert!(csv.starts_with("tracker,body,start_s,end_s,duration_s,start_utc\n"));
+    assert!(csv.lines().count() > 1, "nine days see the Moon");
+    assert!(ko.join("timeline.json").is_file());
+}
