@@ -358,9 +358,12 @@ pub fn mission<'py>(py: Python<'py>, scenario: &Bound<'py, PyScenario>) -> PyRes
     let (st, json) = detached(py, move |_| {
         let sc = &l.scenario;
         let st = study::mission::analyse(sc).map_err(|e| e.to_string())?;
-        let cases = study::covariance::analyse(sc).map_err(|e| e.to_string())?;
-        let assumed = adkit_report::mission::assumed_outage_case(&cases);
-        let json = adkit_report::mission::mission_json(sc, &st, assumed);
+        // As `adkit mission`: only the scenario's assumed outage case is run.
+        let assumed = study::covariance::assumed_outage_case(sc)
+            .map(|i| study::covariance::analyse_case(sc, i))
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        let json = adkit_report::mission::mission_json(sc, &st, assumed.as_ref());
         Ok::<_, String>((st, json))
     })?
     .map_err(analysis_error)?;
@@ -509,9 +512,12 @@ fn report_files(
         keepout: &keepout,
         covariance: &covariance,
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
-        mission: mission
-            .as_ref()
-            .map(|st| (st, adkit_report::mission::assumed_outage_case(&covariance))),
+        mission: mission.as_ref().map(|st| {
+            (
+                st,
+                study::covariance::assumed_outage_case(sc).map(|i| &covariance[i]),
+            )
+        }),
     };
     let files = adkit_report::report::report_files(&inputs).map_err(|e| e.to_string())?;
     Ok((files, warnings))
