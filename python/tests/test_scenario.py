@@ -100,3 +100,13 @@ def test_errors_in_a_file_name_the_file_and_key(tmp_path, cli):
     with pytest.raises(adkit.ScenarioError, match=r"^mine\.toml:1:\d+: TOML syntax error") as info:
         adkit.Scenario.from_toml("name = \n", origin="mine.toml")
     assert info.value.key_path is None and info.value.value is None
+
+
+def test_float_overrides_are_written_as_a_person_would(cli):
+    # 1e308 reaches the override as `1e+308`, not as 309 digits, so the
+    # message is the one `--set orbit.altitude_km=1e+308` gives.
+    with pytest.raises(adkit.ScenarioError) as info:
+        adkit.Scenario.paper().with_(**{"orbit.altitude_km": 1e308})
+    assert str(info.value) == cli.error("scenario", "show", "--set", "orbit.altitude_km=1e+308")
+    assert len(str(info.value)) < 200 and info.value.value == "1e+308"
+    assert adkit.Scenario.paper().with_(**{"orbit.altitude_km": 700.5}).to_toml().count("700.5") >= 1

@@ -109,6 +109,13 @@ fn toml_value(v: &Bound<'_, PyAny>) -> PyResult<toml_edit::Value> {
         return Ok(i.into());
     }
     if let Ok(f) = v.cast::<PyFloat>() {
+        // Python's repr is the shortest round-trip text (`1e+308`, `0.1`,
+        // `inf`, `nan`) and is valid TOML: the override then reads, and its
+        // error messages echo, the number as a person wrote it, not as 309
+        // digits.
+        if let Ok(t) = f.repr()?.extract::<String>()?.parse::<toml_edit::Value>() {
+            return Ok(t);
+        }
         return Ok(f.value().into());
     }
     if v.is_instance_of::<PyString>() {
