@@ -51,13 +51,7 @@ fn covariance_series<'py>(py: Python<'py>, r: &CovarianceResult) -> PyResult<Bou
         "updated",
         PyArray1::from_vec(py, e.iter().map(|x| x.updated).collect::<Vec<bool>>()),
     )?;
-    type Pick = fn(&EpochVariances) -> StateVariance;
-    let picks: [(&str, Pick); 4] = [
-        ("true_prior", |x| x.true_prior),
-        ("true_post", |x| x.true_post),
-        ("filter_prior", |x| x.filter_prior),
-        ("filter_post", |x| x.filter_post),
-    ];
+    let picks = EpochVariances::SETS;
     for (label, pick) in picks {
         let (att, drift): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
             e.iter().map(|x| att_drift(&pick(x))).unzip();

@@ -156,13 +156,7 @@ pub fn case_csv(c: &CovarianceCaseResult) -> [OutputFile; 2] {
     let t: Vec<f64> = e.iter().map(|x| x.t_s).collect();
     let mut header = vec!["time_s".to_string()];
     let mut cols: Vec<Vec<f64>> = Vec::new();
-    type Pick = fn(&EpochVariances) -> StateVariance;
-    let picks: [(&str, Pick); 4] = [
-        ("true_prior", |x| x.true_prior),
-        ("true_post", |x| x.true_post),
-        ("filter_prior", |x| x.filter_prior),
-        ("filter_post", |x| x.filter_post),
-    ];
+    let picks = EpochVariances::SETS;
     for (label, f) in picks {
         for (i, ax) in AXES.iter().enumerate() {
             header.push(format!("{label}_attitude_{ax}_3sigma_arcsec"));

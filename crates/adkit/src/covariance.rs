@@ -302,6 +302,20 @@ pub struct EpochVariances {
     pub true_post: StateVariance,
 }
 
+/// Picks one of an epoch's four variance sets.
+pub type VariancePick = fn(&EpochVariances) -> StateVariance;
+
+impl EpochVariances {
+    /// The four variance sets with the labels output files use, in their
+    /// column order.
+    pub const SETS: [(&'static str, VariancePick); 4] = [
+        ("true_prior", |x| x.true_prior),
+        ("true_post", |x| x.true_post),
+        ("filter_prior", |x| x.filter_prior),
+        ("filter_post", |x| x.filter_post),
+    ];
+}
+
 /// The result of one covariance case.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CovarianceResult {

@@ -138,6 +138,16 @@ fn clip_segment(
     Some((a, b))
 }
 
+/// The finite points of a series that fall inside the axis ranges.
+pub(super) fn visible_points(se: &Series, xr: (f64, f64), yr: (f64, f64)) -> Vec<(f64, f64)> {
+    se.xs
+        .iter()
+        .zip(&se.ys)
+        .map(|(&x, &y)| (x, y))
+        .filter(|&p| p.0.is_finite() && p.1.is_finite() && inside(p, xr, yr))
+        .collect()
+}
+
 pub(super) fn inside(p: (f64, f64), xr: (f64, f64), yr: (f64, f64)) -> bool {
     p.0 >= xr.0 && p.0 <= xr.1 && p.1 >= yr.0 && p.1 <= yr.1
 }
@@ -235,14 +245,7 @@ fn obstacles(plot: &LinePlot, xr: (f64, f64), yr: (f64, f64)) -> (Vec<Path>, Vec
     let mut paths = Vec::new();
     for se in &plot.series {
         let (lines, singles) = if se.style == LineStyle::Points {
-            let pts = se
-                .xs
-                .iter()
-                .zip(&se.ys)
-                .map(|(&x, &y)| (x, y))
-                .filter(|&p| p.0.is_finite() && p.1.is_finite() && inside(p, xr, yr))
-                .collect();
-            (Vec::new(), pts)
+            (Vec::new(), visible_points(se, xr, yr))
         } else {
             polylines(se, xr, yr)
         };

@@ -45,7 +45,9 @@ fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Render(e.to_string())
 }
 
-use super::layout::{band_polygons, inside, legend_labels, place_legend, polylines, ranges};
+use super::layout::{
+    band_polygons, legend_labels, place_legend, polylines, ranges, visible_points,
+};
 use super::model::{LinePlot, LineStyle, Series};
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -355,13 +357,7 @@ where
     let dot_r = px(2.0, s);
     if se.style == LineStyle::Points {
         let r = px(3.0, s);
-        let pts: Vec<(f64, f64)> = se
-            .xs
-            .iter()
-            .zip(&se.ys)
-            .map(|(&x, &y)| (x, y))
-            .filter(|&p| p.0.is_finite() && p.1.is_finite() && inside(p, xr, yr))
-            .collect();
+        let pts = visible_points(se, xr, yr);
         chart
             .draw_series(pts.into_iter().map(|p| Circle::new(p, r, color.filled())))
             .map_err(err)?;
