@@ -33,7 +33,8 @@ pub use error::{format_number, ScenarioError};
 pub use load::{load_scenario, LoadedScenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
 pub use model::{
     AttitudeCase, CovarianceCase, CovarianceSettings, KeepoutSettings, MeasurementMode, Mission,
-    MissionOrbit, MonteCarloSettings, OutageSpec, Requirements, Scenario, Season, SSO_WARNING_DEG,
+    MissionOrbit, MonteCarloSettings, Obstruction, OutageSpec, Requirements, Scenario, Season,
+    SSO_WARNING_DEG,
 };
 pub use resources::ResourceEstimate;
 pub use validate::{is_safe_name, MAX_TITLE_CHARS, NAME_RULE};

@@ -72,6 +72,8 @@ pub struct Scenario {
     pub requirements: Requirements,
     /// A dated mission, when given.
     pub mission: Option<Mission>,
+    /// Body-fixed obstruction cones, in file order (may be empty).
+    pub obstructions: Vec<Obstruction>,
 }
 
 /// How the dated mission's orbit is given.
@@ -132,6 +134,26 @@ pub struct Requirements {
     pub attitude_knowledge_rad_3sigma: Option<[f64; 3]>,
     /// Drift knowledge, rad/s (3σ).
     pub drift_rad_per_s_3sigma: Option<[f64; 3]>,
+    /// Keep-out availability: at least this many trackers available at
+    /// every instant, 1 ≤ k ≤ number of trackers (absent in the file: every
+    /// tracker, so k = n).
+    pub trackers_available_min: usize,
+    /// True when `trackers_available_min` was given (false: k = n by default).
+    pub trackers_available_min_given: bool,
+    /// Optional: the k available trackers must include k whose boresights
+    /// are pairwise at least this far apart, rad.
+    pub available_separation_min_rad: Option<f64>,
+}
+
+/// A body-fixed obstruction cone (`[[obstructions]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstruction {
+    /// Name.
+    pub name: String,
+    /// Cone axis, body frame.
+    pub direction_body: nalgebra::Unit<nalgebra::Vector3<f64>>,
+    /// Half-angle every boresight must stay outside, rad.
+    pub half_angle_rad: f64,
 }
 
 /// How tracker measurements reach the filter.

@@ -104,6 +104,26 @@ pub struct RawScenario {
     /// A dated mission (`[mission]`): real Sun, Moon and orbit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mission: Option<RawMission>,
+    /// Body-fixed obstruction cones (`[[obstructions]]`: solar arrays,
+    /// antennas) that no tracker field of view may include.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstructions: Vec<RawObstruction>,
+}
+
+/// `[[obstructions]]`: a keep-out cone fixed in the body frame (a solar
+/// array, an antenna): every tracker boresight must stay at least
+/// `half_angle_deg` from `direction_body` (the half-angle includes the
+/// tracker's field of view and any margin the user wants).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawObstruction {
+    /// Name (used in messages and outputs).
+    pub name: String,
+    /// Cone axis in the body frame (normalised on load); required.
+    #[serde(default, deserialize_with = "exact_array")]
+    pub direction_body: Option<[f64; 3]>,
+    /// Cone half-angle, deg, in (0, 180).
+    pub half_angle_deg: f64,
 }
 
 /// `[mission]`: dated keep-out timelines.
@@ -168,6 +188,15 @@ pub struct RawRequirements {
     #[serde(deserialize_with = "exact_array")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub drift_deg_per_hr_3sigma: Option<[f64; 3]>,
+    /// Keep-out availability: at least this many trackers must be available
+    /// at every instant (absent: every tracker).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trackers_available_min: Option<u32>,
+    /// Optional: the available trackers counted towards
+    /// `trackers_available_min` must include a set of that size whose
+    /// boresights are pairwise at least this far apart, deg.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub available_separation_min_deg: Option<f64>,
 }
 
 /// `[gyro]`: the Farrenkopf gyro (3σ values; alternatives in datasheet units).

@@ -25,6 +25,8 @@ pub const MAX_TRACKERS: usize = 16;
 pub const MAX_ATTITUDE_CASES: usize = 64;
 /// At most this many seasons.
 pub const MAX_SEASONS: usize = 64;
+/// Most `[[obstructions]]` entries.
+pub const MAX_OBSTRUCTIONS: usize = 64;
 /// At most this many covariance cases.
 pub const MAX_COVARIANCE_CASES: usize = 32;
 /// At most this many outage entries per covariance case.
@@ -184,6 +186,12 @@ impl Check<'_> {
             "attitude cases",
         )?;
         limit("seasons", raw.seasons.len(), MAX_SEASONS, "seasons")?;
+        limit(
+            "obstructions",
+            raw.obstructions.len(),
+            MAX_OBSTRUCTIONS,
+            "obstructions",
+        )?;
         limit(
             "covariance.cases",
             raw.covariance.cases.len(),

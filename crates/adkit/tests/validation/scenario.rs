@@ -813,3 +813,88 @@ fn messages_name_both_keys_and_their_values() {
         "{e}"
     );
 }
+
+#[test]
+fn availability_requirement_and_obstructions_are_checked() {
+    // Absent: every tracker must be available (k = n).
+    let s = load(DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
+    assert_eq!(s.requirements.trackers_available_min, 2);
+    assert!(!s.requirements.trackers_available_min_given);
+    assert!(s.requirements.available_separation_min_rad.is_none());
+    assert!(s.obstructions.is_empty());
+
+    let s = load(
+        DEFAULT_SCENARIO_TOML,
+        &[
+            "requirements.trackers_available_min=1",
+            "requirements.available_separation_min_deg=45",
+        ],
+    )
+    .unwrap()
+    .scenario;
+    assert_eq!(s.requirements.trackers_available_min, 1);
+    assert!(s.requirements.trackers_available_min_given);
+    assert!(
+        (s.requirements.available_separation_min_rad.unwrap() - 45f64.to_radians()).abs() < 1e-15
+    );
+
+    let e = err(
+        DEFAULT_SCENARIO_TOML,
+        &["requirements.trackers_available_min=3"],
+    );
+    assert!(
+        e.contains("requirements.trackers_available_min") && e.contains("allowed 1 to 2"),
+        "{e}"
+    );
+    let e = err(
+        DEFAULT_SCENARIO_TOML,
+        &["requirements.trackers_available_min=0"],
+    );
+    assert!(e.contains("allowed 1 to 2"), "{e}");
+    let e = err(
+        DEFAULT_SCENARIO_TOML,
+        &["requirements.available_separation_min_deg=181"],
+    );
+    assert!(
+        e.contains("requirements.available_separation_min_deg"),
+        "{e}"
+    );
+
+    let with = |body: &str| format!("{DEFAULT_SCENARIO_TOML}\n[[obstructions]]\n{body}\n");
+    let s = load(
+        &with("name = \"array\"\ndirection_body = [0, 2, 0]\nhalf_angle_deg = 40"),
+        &[],
+    )
+    .unwrap()
+    .scenario;
+    assert_eq!(s.obstructions.len(), 1);
+    assert_eq!(s.obstructions[0].direction_body.y, 1.0);
+    assert!((s.obstructions[0].half_angle_rad - 40f64.to_radians()).abs() < 1e-15);
+    let e = err(&with("name = \"array\"\nhalf_angle_deg = 40"), &[]);
+    assert!(e.contains("obstructions.array.direction_body"), "{e}");
+    let e = err(
+        &with("name = \"array\"\ndirection_body = [0, 0, 0]\nhalf_angle_deg = 40"),
+        &[],
+    );
+    assert!(
+        e.contains("obstructions.array.direction_body") && e.contains("non-zero"),
+        "{e}"
+    );
+    for bad in ["0", "180", "-5"] {
+        let e = err(
+            &with(&format!(
+                "name = \"array\"\ndirection_body = [0, 1, 0]\nhalf_angle_deg = {bad}"
+            )),
+            &[],
+        );
+        assert!(
+            e.contains("obstructions.array.half_angle_deg"),
+            "{bad}: {e}"
+        );
+    }
+    let e = err(
+        &with("name = \"a\"\ndirection_body = [0, 1, 0, 1]\nhalf_angle_deg = 4"),
+        &[],
+    );
+    assert!(e.contains("length 3"), "{e}");
+}

@@ -9,6 +9,7 @@ mod covariance;
 mod keepout;
 mod mission;
 mod montecarlo;
+mod obstructions;
 mod orbit;
 mod requirements;
 mod sensors;
@@ -296,7 +297,8 @@ impl Scenario {
             .as_ref()
             .map(|m| c.mission(m, &orbit, &attitude_cases))
             .transpose()?;
-        let requirements = c.requirements(&raw.requirements)?;
+        let requirements = c.requirements(&raw.requirements, trackers.len())?;
+        let obstructions = c.obstructions(&raw.obstructions)?;
 
         let scenario = Scenario {
             name: raw.name.clone(),
@@ -311,6 +313,7 @@ impl Scenario {
             montecarlo,
             requirements,
             mission,
+            obstructions,
         };
         c.resources(&scenario)?;
         Ok(scenario)

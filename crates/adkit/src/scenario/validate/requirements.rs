@@ -3,13 +3,14 @@
 use super::Check;
 use crate::scenario::raw::RawRequirements;
 use crate::scenario::{Requirements, ScenarioError};
-use crate::units::{arcsec_to_rad, deg_per_hr_to_rad_per_s};
+use crate::units::{arcsec_to_rad, deg_per_hr_to_rad_per_s, deg_to_rad};
 
 impl Check<'_> {
     /// Checks `[requirements]`.
     pub(super) fn requirements(
         &self,
         req: &RawRequirements,
+        n_trackers: usize,
     ) -> Result<Requirements, ScenarioError> {
         let c = self;
         let per_axis = |key: &str,
@@ -39,6 +40,31 @@ impl Check<'_> {
                 deg_per_hr_to_rad_per_s,
                 "deg/h",
             )?,
+            trackers_available_min: match req.trackers_available_min {
+                None => n_trackers,
+                Some(k) if k >= 1 && (k as usize) <= n_trackers => k as usize,
+                Some(k) => {
+                    return Err(c.invalid(
+                        "requirements.trackers_available_min",
+                        k,
+                        format!("allowed 1 to {n_trackers} (the number of [[trackers]])"),
+                    ))
+                }
+            },
+            trackers_available_min_given: req.trackers_available_min.is_some(),
+            available_separation_min_rad: req
+                .available_separation_min_deg
+                .map(|d| {
+                    c.range(
+                        "requirements.available_separation_min_deg",
+                        d,
+                        0.0,
+                        180.0,
+                        "deg",
+                    )
+                    .map(deg_to_rad)
+                })
+                .transpose()?,
         })
     }
 }
