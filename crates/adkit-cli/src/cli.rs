@@ -65,6 +65,84 @@ enum Command {
     /// star-tracker files; the estimate, bias and 3-sigma at every update.
     #[command(long_about = FILTER_LONG_ABOUT)]
     Filter(FilterArgs),
+    /// Trade study: designs made from scenario keys (the paths of --set)
+    /// with lists or ranges of values, as a grid (every combination) or
+    /// zipped; every design analysed in parallel (keep-out margins,
+    /// covariance 3-sigma and peaks, requirement verdicts) into one table.
+    /// A design that fails validation or analysis is a row with its error.
+    #[command(long_about = SWEEP_LONG_ABOUT)]
+    Sweep(SweepArgs),
+    /// Inverse design: for each knowledge requirement (attitude and drift,
+    /// per axis, worst covariance case), the largest value of each --param
+    /// key that still meets it, the others fixed, and the current design's
+    /// margin in the key's units and as a factor.
+    Design(DesignArgs),
+}
+
+const SWEEP_LONG_ABOUT: &str = "\
+Trade study: designs made from scenario keys with lists or ranges of values,
+every design analysed in parallel into one table.
+
+The spec is a [sweep] table, in SPEC.toml or in the scenario:
+
+  [sweep]
+  mode = \"grid\"        # every combination (the first key varies slowest), or \"zip\"
+  [sweep.keys]
+  \"gyro.arw_deg_per_sqrt_s_3sigma\" = [2.9e-6, 5.9e-6, 1.2e-5]
+  \"fused_measurement.nea_arcsec_3sigma\" = { log_from = 5.0, to = 40.0, count = 8 }
+  \"trackers.ST1.sun_keepout_deg\" = { from = 25.0, to = 35.0, count = 5 }
+
+Keys are scenario key paths exactly as --set takes them; each design is the
+scenario with the command line's --set and then the design's values applied,
+checked as --set is (a bad value makes a row with the same message). At most
+100000 designs.
+
+Output: a text table (worst peaks, keep-out margins, requirements met), or
+with --json a list of rows: the swept keys as written with their values,
+then the metrics under stable names (CASE.AXIS.attitude_3sigma_arcsec,
+..._drift_3sigma_deg_per_hr, peak_..., filter_..., filter_peak_...;
+keepout.BODY.min_margin_deg; req.KIND.SUBJECT.pass and .margin_UNIT;
+req.all_pass), and an error field in a failed design's row. --out DIR writes
+sweep.csv (header first, units in the names), sweep.json and figures: for one
+key (or zip) a line plot per metric with the requirement, for a two-key grid
+a heatmap with the requirement's contour.";
+
+#[derive(Debug, Args)]
+struct SweepArgs {
+    /// Sweep spec file holding a [sweep] table (default: the scenario's [sweep]).
+    #[arg(value_name = "SPEC.toml")]
+    spec: Option<PathBuf>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// A list of rows as JSON to stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write sweep.csv, sweep.json and the figures (SVG and PNG) into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct DesignArgs {
+    /// A scenario key (a --set path) whose largest value meeting each
+    /// requirement is sought, e.g. gyro.arw_deg_per_sqrt_s_3sigma or
+    /// covariance.cases.lunar-gap.outages.0.duration_min (repeatable).
+    #[arg(long = "param", value_name = "KEY", required = true)]
+    params: Vec<String>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// JSON to stdout.
+    #[arg(long)]
+    json: bool,
+    /// No spinner.
+    #[arg(long)]
+    quiet: bool,
 }
 
 const FILTER_LONG_ABOUT: &str = "\
@@ -595,6 +673,22 @@ pub fn run(cli: Cli) -> Result<()> {
             &a.scenario.set,
             a.out.as_deref(),
             a.force,
+        ),
+        Command::Sweep(a) => crate::sweep_cmd::sweep_command(
+            a.spec.as_deref(),
+            a.scenario.scenario.as_deref(),
+            &a.scenario.set,
+            a.json,
+            a.out.as_deref(),
+            a.force,
+            a.quiet,
+        ),
+        Command::Design(a) => crate::sweep_cmd::design_command(
+            &a.params,
+            a.scenario.scenario.as_deref(),
+            &a.scenario.set,
+            a.json,
+            a.quiet,
         ),
         Command::Report(a) => crate::report::run(
             a.scenario.scenario.as_deref(),

@@ -33,9 +33,10 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
     })
 }
 
-/// Loads the scenario file (or the embedded default) with overrides.
-pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
-    let (origin, text) = match path {
+/// The scenario file's name for messages and its text (or the embedded
+/// default's).
+pub fn read_scenario(path: Option<&Path>) -> Result<(String, String)> {
+    Ok(match path {
         Some(p) => {
             let text = fs::read_to_string(p).map_err(|e| {
                 InputError(format!("cannot read scenario file {}: {e}", p.display()))
@@ -46,7 +47,12 @@ pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
             EMBEDDED_ORIGIN.to_string(),
             DEFAULT_SCENARIO_TOML.to_string(),
         ),
-    };
+    })
+}
+
+/// Loads the scenario file (or the embedded default) with overrides.
+pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
+    let (origin, text) = read_scenario(path)?;
     let loaded = load_scenario(&origin, &text, sets)?;
     for w in &loaded.warnings {
         eprintln!("adkit: warning: {w}");

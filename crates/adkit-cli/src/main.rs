@@ -8,6 +8,7 @@ mod filter_cmd;
 mod io;
 mod mc;
 mod report;
+mod sweep_cmd;
 
 use std::process::ExitCode;
 

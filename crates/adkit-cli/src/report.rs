@@ -43,6 +43,14 @@ pub fn run(
     let covariance = adkit::study::covariance::analyse(sc)?;
     pb.finish_and_clear();
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
+    let sweep = match &sc.sweep {
+        Some(spec) => {
+            let (origin, text) = crate::io::read_scenario(scenario)?;
+            let source = adkit::scenario::ScenarioSource::parse(&origin, &text)?;
+            Some(crate::sweep_cmd::run_sweep(&source, sets, spec, quiet)?)
+        }
+        None => None,
+    };
     let mission = match sc.mission {
         Some(_) => {
             let pb = stage(quiet, "dated mission: keep-out timeline");
@@ -69,6 +77,7 @@ pub fn run(
         keepout: &keepout,
         covariance: &covariance,
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
+        sweep: sweep.as_ref(),
         mission: mission.as_ref().map(|st| {
             (
                 st,

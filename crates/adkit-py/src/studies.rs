@@ -491,6 +491,16 @@ fn report_files(
         Some(_) => Some(study::mission::analyse(sc).map_err(|e| e.to_string())?),
         None => None,
     };
+    // The sweep's designs are made from the resolved document (the file
+    // with its overrides and defaults), which loads to the same scenario.
+    let sweep = match &sc.sweep {
+        Some(spec) => {
+            let source = adkit::scenario::ScenarioSource::parse("<scenario>", &l.document)
+                .map_err(|e| e.to_string())?;
+            Some(study::sweep::run(&source, &[], spec, &|| {}).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
     let consistency = match &montecarlo {
         Some((_, v)) => Some(*v),
         None => study::montecarlo::expected_consistency(sc),
@@ -512,6 +522,7 @@ fn report_files(
                 study::covariance::assumed_outage_case(sc).map(|i| &covariance[i]),
             )
         }),
+        sweep: sweep.as_ref(),
     };
     let files = adkit_report::report::report_files(&inputs).map_err(|e| e.to_string())?;
     Ok((files, warnings))

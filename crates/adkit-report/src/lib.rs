@@ -15,6 +15,7 @@ pub mod montecarlo;
 pub mod output;
 pub mod plot;
 pub mod report;
+pub mod sweep;
 pub mod table;
 
 pub use output::OutputFile;

@@ -10,14 +10,19 @@
 //! are broken at them), empty series are allowed, and degenerate ranges are
 //! padded.
 //!
+//! A [`HeatMap`] (a value on a grid of two swept keys, with a contour) is
+//! rendered by [`render_heatmap_svg`] and [`render_heatmap_png`].
+//!
 //! `model.rs` holds the plot data types, `layout.rs` the data ranges,
 //! clipping and legend placement, and `render.rs` the drawing with
 //! plotters and the embedded font.
 
+mod heatmap;
 mod layout;
 mod model;
 mod render;
 
+pub use heatmap::{contour_segments, render_heatmap_png, render_heatmap_svg, HeatMap};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
 

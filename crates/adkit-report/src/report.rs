@@ -48,6 +48,8 @@ pub struct ReportInputs<'a> {
     pub montecarlo: Option<&'a McSection>,
     /// Dated mission study, when the scenario has a `[mission]`.
     pub mission: Option<(&'a adkit::mission::MissionStudy, Option<&'a CaseResult>)>,
+    /// The scenario's sweep (`[sweep]`), when it has one.
+    pub sweep: Option<&'a adkit::study::sweep::SweepResult>,
 }
 
 /// One requirement's verdict.
@@ -346,7 +348,19 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         }
     }
 
-    let results = json!({
+    let mut sweep_figures = Vec::new();
+    if let Some(sw) = r.sweep {
+        for (stem, f) in crate::sweep::sweep_figures(sw) {
+            sweep_figures.push(Figure {
+                svg: f.svg(1000, 560)?,
+                png: f.png(1000, 560)?,
+                title: f.title().to_string(),
+                stem,
+            });
+        }
+    }
+
+    let mut results = json!({
         "scenario": sc.name,
         "adkit_version": env!("CARGO_PKG_VERSION"),
         "verdicts": verdict_list.iter().map(Verdict::to_json).collect::<Vec<_>>(),
@@ -357,6 +371,9 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         "montecarlo": r.montecarlo.map(|m| m.json.clone()),
         "mission": r.mission.map(|(st, case)| crate::mission::mission_json(sc, st, case)),
     });
+    if let Some(sw) = r.sweep {
+        results["sweep"] = crate::sweep::sweep_json(sw);
+    }
 
     // Markdown.
     let mut md = format!("# adkit design report: {}\n\n", md_inline(&sc.name));
@@ -402,6 +419,14 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         md.push_str(&md_code_block(&crate::mission::mission_summary(
             sc, st, case,
         )));
+    }
+    if let Some(sw) = r.sweep {
+        md.push_str("\n## Trade study (sweep)\n\n");
+        md.push_str(&crate::sweep::sweep_text_table(sw).to_markdown());
+        md.push_str("\nThe whole table, with every metric: `sweep.csv`.\n\n");
+        for f in &sweep_figures {
+            md.push_str(&format!("![{}]({}.png)\n", md_inline(&f.stem), f.stem));
+        }
     }
     if paper {
         md.push_str("\n## Comparison with the paper\n\n");
@@ -516,6 +541,18 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             esc(&crate::mission::mission_summary(sc, st, case))
         ));
     }
+    if let Some(sw) = r.sweep {
+        h.push_str("<h2 id=\"sweep\">Trade study (sweep)</h2>");
+        h.push_str(&html_table(
+            &crate::sweep::sweep_text_table(sw),
+            "data",
+            "sweep-table",
+        ));
+        h.push_str("<p class=\"note\">The whole table, with every metric: sweep.csv.</p>");
+        for f in &sweep_figures {
+            h.push_str(&fig_html(f));
+        }
+    }
     if paper {
         h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
         for (i, t) in paper_tables(r).iter().enumerate() {
@@ -545,7 +582,10 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     if let Some(mc) = r.montecarlo {
         files.extend(mc.csv.iter().cloned());
     }
-    for f in figures.into_iter().chain(mc_figures) {
+    if let Some(sw) = r.sweep {
+        files.extend(crate::sweep::sweep_table_files(sw));
+    }
+    for f in figures.into_iter().chain(mc_figures).chain(sweep_figures) {
         files.push(OutputFile::binary(format!("{}.png", f.stem), f.png));
         files.push(OutputFile::text(format!("{}.svg", f.stem), f.svg));
     }

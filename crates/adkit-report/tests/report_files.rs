@@ -146,6 +146,7 @@ fn hostile_names_are_inert_in_every_output() {
             &mission,
             adkit::study::covariance::assumed_outage_case(&sc).map(|i| &covariance[i]),
         )),
+        sweep: None,
     };
     let files = report_files(&inputs).unwrap();
 
@@ -287,6 +288,7 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
         covariance: &covariance,
         montecarlo: None,
         mission: None,
+        sweep: None,
     };
     let files = report_files(&inputs).unwrap();
     let html = text(&files, "index.html");

@@ -18,7 +18,7 @@
 //! assert_eq!((st1_sun.cases_failing, st1_sun.cases_total), (2, 15));
 //! ```
 
-use crate::covariance::CaseResult;
+use crate::covariance::{CaseResult, StateSigma};
 use crate::keepout::{KeepoutStudy, TrackerGeometry};
 use crate::montecarlo::{MonteCarloSummary, NeesVerdict};
 use crate::scenario::{Requirements, Scenario};
@@ -203,6 +203,19 @@ pub fn keepout_verdicts(
 /// Knowledge verdicts per axis: the largest a-priori true-error 3σ over
 /// the last orbit of every covariance case against the requirement.
 pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<RequirementVerdict> {
+    let peaks: Vec<(&str, StateSigma)> = cases
+        .iter()
+        .map(|c| (c.name.as_str(), c.result.peak_true_prior_sigma()))
+        .collect();
+    knowledge_verdicts_from_peaks(req, &peaks)
+}
+
+/// [`knowledge_verdicts`] from each case's name and its largest a-priori
+/// true-error 1σ over the last orbit (however it was computed).
+pub fn knowledge_verdicts_from_peaks(
+    req: &Requirements,
+    peaks: &[(&str, StateSigma)],
+) -> Vec<RequirementVerdict> {
     let mut out = Vec::new();
     for (kind, limits) in [
         (
@@ -218,14 +231,9 @@ pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<Requi
             3
         };
         for (i, ax) in AXES.iter().enumerate() {
-            let values: Vec<(f64, &str)> = cases
+            let values: Vec<(f64, &str)> = peaks
                 .iter()
-                .map(|c| {
-                    (
-                        3.0 * c.result.peak_true_prior_sigma()[i + offset],
-                        c.name.as_str(),
-                    )
-                })
+                .map(|(name, peak)| (3.0 * peak[i + offset], *name))
                 .collect();
             let worst = values.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0));
             let Some((v, case)) = worst else { continue };

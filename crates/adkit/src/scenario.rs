@@ -30,10 +30,17 @@ mod resources;
 mod validate;
 
 pub use error::{format_number, ScenarioError};
-pub use load::{load_scenario, LoadedScenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+pub use load::{
+    load_scenario, load_sweep_spec, LoadedScenario, ScenarioSource, DEFAULT_SCENARIO_TOML,
+    EMBEDDED_ORIGIN,
+};
 pub use model::{
     AttitudeCase, CovarianceCase, CovarianceSettings, KeepoutSettings, MeasurementMode, Mission,
-    MissionOrbit, MonteCarloSettings, OutageSpec, Requirements, Scenario, Season, SSO_WARNING_DEG,
+    MissionOrbit, MonteCarloSettings, OutageSpec, Requirements, Scenario, Season, SweepKey,
+    SweepMode, SweepSpec, SweepValue, SSO_WARNING_DEG,
 };
+pub use resources::MAX_SWEEP_DESIGNS;
 pub use resources::ResourceEstimate;
-pub use validate::{is_safe_name, MAX_TITLE_CHARS, NAME_RULE};
+pub use validate::{
+    is_safe_name, range_values, sweep_key_path, MAX_TITLE_CHARS, NAME_RULE,
+};

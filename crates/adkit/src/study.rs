@@ -7,18 +7,21 @@
 //! ```
 //!
 //! One file per study: [`keepout`], [`placement`], [`covariance`],
-//! [`montecarlo`], [`mission`] and [`filter`] (replay of recorded
-//! measurements). The engines know nothing of [`Scenario`]; a test below
+//! [`montecarlo`], [`mission`], [`filter`] (replay of recorded
+//! measurements), and the trade studies over them: [`sweep`] and the
+//! inverse [`design`]. The engines know nothing of [`Scenario`]; a test below
 //! greps their sources to keep it so.
 //!
 //! [`Scenario`]: crate::scenario::Scenario
 
 pub mod covariance;
+pub mod design;
 pub mod filter;
 pub mod keepout;
 pub mod mission;
 pub mod montecarlo;
 pub mod placement;
+pub mod sweep;
 
 use crate::scenario::Scenario;
 

@@ -6,8 +6,8 @@
 use toml_edit::{DocumentMut, Item, Value};
 
 use super::overrides::apply_override;
-use super::raw::{self, RawScenario};
-use super::{MeasurementMode, Scenario, ScenarioError};
+use super::raw::{self, RawScenario, RawSweepFile};
+use super::{MeasurementMode, Scenario, ScenarioError, SweepSpec};
 
 /// The paper's spacecraft (Rhee & Kim), as a commented scenario file.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("default.toml");
@@ -126,35 +126,180 @@ pub fn load_scenario(
     text: &str,
     overrides: &[String],
 ) -> Result<LoadedScenario, ScenarioError> {
-    let file: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
-        let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
-        let message = e.message().trim().replace('\n', "; ");
-        ScenarioError::Syntax {
+    ScenarioSource::parse(origin, text)?.load(overrides)
+}
+
+/// A scenario file parsed once, from which scenarios with different
+/// overrides are made (the designs of a sweep), each checked as
+/// [`load_scenario`] checks it, with the same messages.
+#[derive(Debug, Clone)]
+pub struct ScenarioSource {
+    origin: String,
+    file: DocumentMut,
+}
+
+impl ScenarioSource {
+    /// Parses `text` (from `origin`); a TOML syntax error names its line.
+    pub fn parse(origin: &str, text: &str) -> Result<Self, ScenarioError> {
+        let file: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+            let message = e.message().trim().replace('\n', "; ");
+            ScenarioError::Syntax {
+                origin: origin.into(),
+                line,
+                column,
+                message: if message.is_empty() {
+                    "a key or value is missing or malformed here".into()
+                } else {
+                    message
+                },
+            }
+        })?;
+        Ok(Self {
             origin: origin.into(),
-            line,
-            column,
-            message: if message.is_empty() {
-                "a key or value is missing or malformed here".into()
-            } else {
-                message
-            },
-        }
-    })?;
-    let mut doc = file.clone();
-    for spec in overrides {
-        apply_override(&mut doc, spec)?;
+            file,
+        })
     }
-    let (raw, scenario) = match check_document(origin, &doc) {
-        Ok(ok) => ok,
-        Err(e) if overrides.is_empty() => return Err(e),
-        Err(e) => return Err(blame(origin, &file, overrides, e)),
+
+    /// The origin named in messages.
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// The scenario with `overrides` applied, with its resolved document
+    /// and warnings ([`load_scenario`]).
+    pub fn load(&self, overrides: &[String]) -> Result<LoadedScenario, ScenarioError> {
+        let (doc, raw, scenario) = self.checked(overrides)?;
+        let warnings = scenario.warnings();
+        Ok(LoadedScenario {
+            document: with_defaults(&doc, &raw, &scenario),
+            scenario,
+            warnings,
+        })
+    }
+
+    /// The checked scenario with `overrides` applied, without the resolved
+    /// document (cheaper; the same errors as [`ScenarioSource::load`]).
+    pub fn scenario(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
+        Ok(self.checked(overrides)?.2)
+    }
+
+    /// Whether `key` (a path as `--set` takes it) names a key of the
+    /// scenario schema: `Err` with the message of `--set key=value` when
+    /// the path cannot be set or the schema has no such key. A value out
+    /// of range or of the wrong type is no error here.
+    pub fn check_key_path(
+        &self,
+        overrides: &[String],
+        key: &str,
+        value: &str,
+    ) -> Result<(), String> {
+        let mut doc = self.file.clone();
+        for spec in overrides {
+            apply_override(&mut doc, spec).map_err(|e| e.to_string())?;
+        }
+        let spec = format!("{key}={value}");
+        apply_override(&mut doc, &spec).map_err(|e| e.to_string())?;
+        match deserialize::<RawScenario>(&self.origin, &doc, &doc.to_string()) {
+            Err(e @ ScenarioError::UnknownKey { .. }) => Err(e.without_position().detail()),
+            _ => Ok(()),
+        }
+    }
+
+    /// The number at `key` (a path as `--set` takes it) in the resolved
+    /// scenario with `overrides` (defaults filled in), in the key's own units.
+    pub fn number_at(&self, overrides: &[String], key: &str) -> Result<f64, ScenarioError> {
+        let loaded = self.load(overrides)?;
+        let doc: DocumentMut = loaded.document.parse().map_err(|e: toml_edit::TomlError| {
+            ScenarioError::Override {
+                spec: key.into(),
+                message: e.to_string(),
+            }
+        })?;
+        let not_found = |why: &str| ScenarioError::Invalid {
+            origin: self.origin.clone(),
+            key_path: key.into(),
+            value: "(absent)".into(),
+            allowed: why.into(),
+        };
+        let segments: Vec<&str> = key.split('.').collect();
+        let v = number_in(doc.as_item(), &segments)
+            .ok_or_else(|| not_found("the scenario has no number at this key"))?;
+        Ok(v)
+    }
+
+    fn checked(
+        &self,
+        overrides: &[String],
+    ) -> Result<(DocumentMut, RawScenario, Scenario), ScenarioError> {
+        let origin = self.origin.as_str();
+        let mut doc = self.file.clone();
+        for spec in overrides {
+            apply_override(&mut doc, spec)?;
+        }
+        match check_document(origin, &doc) {
+            Ok((raw, scenario)) => Ok((doc, raw, scenario)),
+            Err(e) if overrides.is_empty() => Err(e),
+            Err(e) => Err(blame(origin, &self.file, overrides, e)),
+        }
+    }
+}
+
+/// The number at `segments` under `item`: tables by key, arrays of tables
+/// by entry name or index (as `--set` addresses them).
+fn number_in(item: &Item, segments: &[&str]) -> Option<f64> {
+    let Some((seg, rest)) = segments.split_first() else {
+        return item
+            .as_float()
+            .or_else(|| item.as_integer().map(|i| i as f64));
     };
-    let warnings = scenario.warnings();
-    Ok(LoadedScenario {
-        document: with_defaults(&doc, &raw, &scenario),
-        scenario,
-        warnings,
-    })
+    match item {
+        Item::ArrayOfTables(a) => {
+            let i = a
+                .iter()
+                .position(|t| t.get("name").and_then(Item::as_str) == Some(seg))
+                .or_else(|| seg.parse::<usize>().ok())?;
+            number_in_table(a.get(i)?, rest)
+        }
+        Item::Table(t) => number_in_table(t, segments),
+        Item::Value(v) => number_in_value(v, segments),
+        Item::None => None,
+    }
+}
+
+fn number_in_table(t: &dyn toml_edit::TableLike, segments: &[&str]) -> Option<f64> {
+    let (seg, rest) = segments.split_first()?;
+    number_in(t.get(seg)?, rest)
+}
+
+fn number_in_value(v: &Value, segments: &[&str]) -> Option<f64> {
+    let Some((seg, rest)) = segments.split_first() else {
+        return v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    };
+    match v {
+        Value::InlineTable(t) => number_in_value(t.get(seg)?, rest),
+        Value::Array(a) => {
+            let i = a
+                .iter()
+                .position(|e| {
+                    e.as_inline_table()
+                        .and_then(|t| t.get("name"))
+                        .and_then(Value::as_str)
+                        == Some(seg)
+                })
+                .or_else(|| seg.parse::<usize>().ok())?;
+            number_in_value(a.get(i)?, rest)
+        }
+        _ => None,
+    }
+}
+
+/// Reads a separate sweep spec file: a `[sweep]` table and nothing else,
+/// checked as a scenario's `[sweep]` is.
+pub fn load_sweep_spec(origin: &str, text: &str) -> Result<SweepSpec, ScenarioError> {
+    let doc = ScenarioSource::parse(origin, text)?.file;
+    let raw: RawSweepFile = deserialize(origin, &doc, &doc.to_string())?;
+    super::validate::check_sweep(origin, &raw.sweep)
 }
 
 /// Deserializes and validates a document.
@@ -239,9 +384,13 @@ fn named_path(doc: &DocumentMut, path: &str) -> String {
     out
 }
 
-fn deserialize(origin: &str, doc: &DocumentMut, text: &str) -> Result<RawScenario, ScenarioError> {
+fn deserialize<T: serde::de::DeserializeOwned>(
+    origin: &str,
+    doc: &DocumentMut,
+    text: &str,
+) -> Result<T, ScenarioError> {
     let de = toml::Deserializer::new(text);
-    serde_path_to_error::deserialize::<_, RawScenario>(de).map_err(|e| {
+    serde_path_to_error::deserialize::<_, T>(de).map_err(|e| {
         let serde_path = e.path().to_string();
         let path = named_path(doc, &serde_path);
         let inner = e.inner();

@@ -72,6 +72,8 @@ pub struct Scenario {
     pub requirements: Requirements,
     /// A dated mission, when given.
     pub mission: Option<Mission>,
+    /// A trade study (`[sweep]`), when given.
+    pub sweep: Option<SweepSpec>,
 }
 
 /// How the dated mission's orbit is given.
@@ -264,3 +266,113 @@ impl Scenario {
 /// How far (deg) a given inclination may be from the J2 sun-synchronous one
 /// before [`Scenario::warnings`] warns.
 pub const SSO_WARNING_DEG: f64 = 0.5;
+
+pub use super::raw::SweepMode;
+
+/// One value of a swept key, as TOML has it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SweepValue {
+    /// A float (ranges give floats).
+    Float(f64),
+    /// An integer.
+    Integer(i64),
+    /// A boolean.
+    Bool(bool),
+    /// A string.
+    String(String),
+}
+
+impl SweepValue {
+    /// The value as the right-hand side of a `--set` (TOML text that parses
+    /// back to the same value; floats shortest, as messages write them).
+    pub fn toml_text(&self) -> String {
+        match self {
+            SweepValue::Float(v) if v.is_nan() => "nan".into(),
+            SweepValue::Float(v) if v.is_infinite() => {
+                if *v > 0.0 { "inf".into() } else { "-inf".into() }
+            }
+            SweepValue::Float(v) => format_number(*v),
+            SweepValue::Integer(i) => i.to_string(),
+            SweepValue::Bool(b) => b.to_string(),
+            SweepValue::String(s) => toml_edit::Value::from(s.as_str()).to_string(),
+        }
+    }
+
+    /// The value as a number, when it is one.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            SweepValue::Float(v) => Some(*v),
+            SweepValue::Integer(i) => Some(*i as f64),
+            _ => None,
+        }
+    }
+}
+
+/// One swept key: its path as `--set` takes it, and its values in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepKey {
+    /// The key path exactly as written (`gyro.arw_deg_per_sqrt_s_3sigma`).
+    pub path: String,
+    /// Its values (ranges expanded).
+    pub values: Vec<SweepValue>,
+}
+
+/// A checked sweep spec: keys in the order written, each with at least one
+/// value, and at most [`super::resources::MAX_SWEEP_DESIGNS`] designs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSpec {
+    /// Grid or zip.
+    pub mode: SweepMode,
+    /// The keys.
+    pub keys: Vec<SweepKey>,
+}
+
+impl SweepSpec {
+    /// Number of designs: the product of the list lengths (grid) or their
+    /// common length (zip).
+    pub fn design_count(&self) -> usize {
+        match self.mode {
+            SweepMode::Grid => self
+                .keys
+                .iter()
+                .fold(1usize, |n, k| n.saturating_mul(k.values.len())),
+            SweepMode::Zip => self.keys.first().map_or(0, |k| k.values.len()),
+        }
+    }
+
+    /// The value index of each key in design `i` (`i < design_count()`):
+    /// in a grid the last key varies fastest.
+    pub fn design_indices(&self, i: usize) -> Vec<usize> {
+        match self.mode {
+            SweepMode::Zip => vec![i; self.keys.len()],
+            SweepMode::Grid => {
+                let mut rest = i;
+                let mut out = vec![0; self.keys.len()];
+                for (k, key) in self.keys.iter().enumerate().rev() {
+                    let n = key.values.len();
+                    out[k] = rest % n;
+                    rest /= n;
+                }
+                out
+            }
+        }
+    }
+
+    /// The values of design `i`, one per key.
+    pub fn design(&self, i: usize) -> Vec<&SweepValue> {
+        self.design_indices(i)
+            .into_iter()
+            .zip(&self.keys)
+            .map(|(j, k)| &k.values[j])
+            .collect()
+    }
+
+    /// The `--set` overrides that make design `i`.
+    pub fn overrides(&self, i: usize) -> Vec<String> {
+        self.design(i)
+            .into_iter()
+            .zip(&self.keys)
+            .map(|(v, k)| format!("{}={}", k.path, v.toml_text()))
+            .collect()
+    }
+}

@@ -104,6 +104,82 @@ pub struct RawScenario {
     /// A dated mission (`[mission]`): real Sun, Moon and orbit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mission: Option<RawMission>,
+    /// A trade study (`[sweep]`), run by `adkit sweep` and `adkit report`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<RawSweep>,
+}
+
+/// `[sweep]`'s `mode`: how the keys' value lists make designs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SweepMode {
+    /// Every combination of the keys' values (the first key varies slowest).
+    Grid,
+    /// The keys stepped together (all lists of one length).
+    Zip,
+}
+
+fn default_sweep_mode() -> SweepMode {
+    SweepMode::Grid
+}
+
+/// `[sweep]`: a trade study over scenario keys.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSweep {
+    /// `"grid"` (default) or `"zip"`.
+    #[serde(default = "default_sweep_mode", deserialize_with = "choice")]
+    pub mode: SweepMode,
+    /// `[sweep.keys]`: scenario key paths (as `--set` takes them) with a
+    /// list of values, `{ from, to, count }` or `{ log_from, to, count }`.
+    pub keys: OrderedTable,
+}
+
+/// A separate sweep spec file: a `[sweep]` table and nothing else.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSweepFile {
+    /// The spec.
+    pub sweep: RawSweep,
+}
+
+/// A TOML table kept in the order it is written (the order of a sweep's
+/// keys is the order of its designs).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OrderedTable(pub Vec<(String, toml::Value)>);
+
+impl<'de> Deserialize<'de> for OrderedTable {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = OrderedTable;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<OrderedTable, A::Error> {
+                let mut out = Vec::new();
+                while let Some((k, v)) = map.next_entry::<String, toml::Value>()? {
+                    out.push((k, v));
+                }
+                Ok(OrderedTable(out))
+            }
+        }
+        d.deserialize_map(Visit)
+    }
+}
+
+impl Serialize for OrderedTable {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
 }
 
 /// `[mission]`: dated keep-out timelines.

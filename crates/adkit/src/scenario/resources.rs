@@ -31,6 +31,9 @@ pub const MAX_COVARIANCE_CASES: usize = 32;
 pub const MAX_OUTAGES_PER_CASE: usize = 1000;
 /// At most this many gaps per orbit in one per-orbit outage entry.
 pub const MAX_GAPS_PER_ORBIT: u32 = 1000;
+/// At most this many designs in one sweep (checked on the spec, before any
+/// design is made).
+pub const MAX_SWEEP_DESIGNS: usize = 100_000;
 
 /// The memory a scenario may ask for, bytes (4 GiB): a laptop's share.
 pub const MEMORY_LIMIT_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;

@@ -12,7 +12,10 @@ mod montecarlo;
 mod orbit;
 mod requirements;
 mod sensors;
+mod sweep;
 mod trackers;
+
+pub use sweep::{range_values, sweep_key_path};
 
 use nalgebra::{Unit, Vector3};
 
@@ -268,6 +271,14 @@ impl Check<'_> {
     }
 }
 
+/// Checks a `[sweep]` table of a separate spec file (from `origin`).
+pub(super) fn check_sweep(
+    origin: &str,
+    raw: &super::raw::RawSweep,
+) -> Result<super::SweepSpec, ScenarioError> {
+    Check { origin }.sweep(raw)
+}
+
 impl Scenario {
     /// The single validating step from the raw file to a checked scenario.
     ///
@@ -297,6 +308,7 @@ impl Scenario {
             .map(|m| c.mission(m, &orbit, &attitude_cases))
             .transpose()?;
         let requirements = c.requirements(&raw.requirements)?;
+        let sweep = raw.sweep.as_ref().map(|s| c.sweep(s)).transpose()?;
 
         let scenario = Scenario {
             name: raw.name.clone(),
@@ -311,6 +323,7 @@ impl Scenario {
             montecarlo,
             requirements,
             mission,
+            sweep,
         };
         c.resources(&scenario)?;
         Ok(scenario)
