@@ -2063,3 +2063,423 @@ fn dated_out_folders_hold_csv_figures_and_json() {
     assert!(csv.lines().count() > 1, "nine days see the Moon");
     assert!(ko.join("timeline.json").is_file());
 }
+
+// ---- Trade studies: `adkit sweep` and `adkit design`.
+
+/// The cheap settings of the sweep tests (the numbers compared are those
+/// of the same settings run by the other commands).
+const QUICK: [&str; 4] = [
+    "--set",
+    "covariance.orbits=2",
+    "--set",
+    "keepout.step_s=20",
+];
+
+fn json_out(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn sweep_json(dir: &Path, spec: &str, extra: &[&str]) -> serde_json::Value {
+    let f = write(dir, "spec.toml", spec);
+    let mut a = vec!["sweep", f.as_str(), "--json", "--quiet"];
+    a.extend(QUICK);
+    a.extend(extra);
+    json_out(&adkit(&a))
+}
+
+#[test]
+fn the_sweep_row_of_the_default_equals_covariance_and_keepout_json() {
+    let d = tempfile::tempdir().unwrap();
+    // One design: the default's own ARW, written as the default writes it.
+    let rows = sweep_json(
+        d.path(),
+        "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [5.8903e-6]\n",
+        &[],
+    );
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    let row = &rows[0];
+    assert_eq!(row["gyro.arw_deg_per_sqrt_s_3sigma"], 5.8903e-6);
+    let mut a = vec!["covariance", "--json"];
+    a.extend(QUICK);
+    let cov = json_out(&adkit(&a));
+    let mut n = 0;
+    for case in cov["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        for field in [
+            "attitude_3sigma_arcsec",
+            "drift_3sigma_deg_per_hr",
+            "peak_attitude_3sigma_arcsec",
+            "peak_drift_3sigma_deg_per_hr",
+            "filter_attitude_3sigma_arcsec",
+            "filter_drift_3sigma_deg_per_hr",
+            "filter_peak_attitude_3sigma_arcsec",
+            "filter_peak_drift_3sigma_deg_per_hr",
+        ] {
+            for (i, ax) in ["roll", "pitch", "yaw"].iter().enumerate() {
+                let key = format!("{name}.{ax}.{field}");
+                assert_eq!(row[&key], case[field][i], "{key}");
+                n += 1;
+            }
+        }
+    }
+    assert_eq!(n, 2 * 8 * 3);
+    // The keep-out minima: the smallest margin of every case of keepout --json.
+    let mut a = vec!["keepout", "--json"];
+    a.extend(QUICK);
+    let ko = json_out(&adkit(&a));
+    for (body, field) in [("sun", "sun_margin_deg"), ("earth_limb", "earth_limb_margin_deg")] {
+        let min = ko["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c[field].as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        let got = row[format!("keepout.{body}.min_margin_deg")].as_f64().unwrap();
+        assert!((got - min).abs() < 1e-12, "{body}: {got} vs {min}");
+    }
+    // Verdicts: ST1's Sun keep-out fails (README), knowledge passes at the
+    // default; the margins are the requirement minus the worst peak.
+    assert_eq!(row["req.sun_keepout.ST1.pass"], false);
+    let peak = cov["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["peak_attitude_3sigma_arcsec"][0].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let m = row["req.attitude_knowledge.roll.margin_arcsec"].as_f64().unwrap();
+    assert!((m - (12.0 - peak)).abs() < 1e-9, "{m} {peak}");
+    assert_eq!(row["req.attitude_knowledge.roll.pass"], true);
+    assert_eq!(row["req.all_pass"], false);
+}
+
+#[test]
+fn grid_and_zip_rows_come_in_order_with_log_values() {
+    let d = tempfile::tempdir().unwrap();
+    let grid = sweep_json(
+        d.path(),
+        "[sweep]\nmode = \"grid\"\n[sweep.keys]\n\"fused_measurement.nea_arcsec_3sigma\" = { log_from = 5.0, to = 40.0, count = 4 }\n\"trackers.ST1.sun_keepout_deg\" = [25, 35]\n",
+        &[],
+    );
+    let rows = grid.as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    let nea: Vec<f64> = rows
+        .iter()
+        .map(|r| r["fused_measurement.nea_arcsec_3sigma"].as_f64().unwrap())
+        .collect();
+    assert_eq!(nea, [5.0, 5.0, 10.0, 10.0, 20.0, 20.0, 40.0, 40.0]);
+    let ko: Vec<f64> = rows
+        .iter()
+        .map(|r| r["trackers.ST1.sun_keepout_deg"].as_f64().unwrap())
+        .collect();
+    assert_eq!(ko, [25.0, 35.0, 25.0, 35.0, 25.0, 35.0, 25.0, 35.0]);
+    // The swept keys come first in each row, as written.
+    let keys: Vec<&String> = rows[0].as_object().unwrap().keys().take(2).collect();
+    assert_eq!(keys, ["fused_measurement.nea_arcsec_3sigma", "trackers.ST1.sun_keepout_deg"]);
+    // More tracker noise, more attitude error; the keep-out angle moves ST1's margin by 10 deg.
+    let att = |r: &serde_json::Value| r["no-gap.roll.attitude_3sigma_arcsec"].as_f64().unwrap();
+    assert!(att(&rows[0]) < att(&rows[2]) && att(&rows[2]) < att(&rows[4]));
+    let ko_margin = |r: &serde_json::Value| r["req.sun_keepout.ST1.margin_deg"].as_f64().unwrap();
+    assert!((ko_margin(&rows[0]) - ko_margin(&rows[1]) - 10.0).abs() < 1e-9);
+    let zip = sweep_json(
+        d.path(),
+        "[sweep]\nmode = \"zip\"\n[sweep.keys]\n\"fused_measurement.nea_arcsec_3sigma\" = [5.0, 40.0]\n\"trackers.ST1.sun_keepout_deg\" = { from = 25, to = 35, count = 2 }\n",
+        &[],
+    );
+    let z = zip.as_array().unwrap();
+    assert_eq!(z.len(), 2);
+    assert_eq!(z[1]["fused_measurement.nea_arcsec_3sigma"], 40.0);
+    assert_eq!(z[1]["trackers.ST1.sun_keepout_deg"], 35.0);
+    // The zipped designs are the grid's first and last.
+    assert_eq!(z[0]["no-gap.roll.attitude_3sigma_arcsec"], rows[0]["no-gap.roll.attitude_3sigma_arcsec"]);
+    assert_eq!(z[1]["no-gap.roll.attitude_3sigma_arcsec"], rows[7]["no-gap.roll.attitude_3sigma_arcsec"]);
+}
+
+#[test]
+fn a_failing_design_is_a_row_with_the_set_message() {
+    let d = tempfile::tempdir().unwrap();
+    let rows = sweep_json(
+        d.path(),
+        "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [5.8903e-6, -1.0, \"fast\"]\n",
+        &[],
+    );
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    assert!(rows[0].get("error").is_none());
+    for (i, v) in [(1, "-1"), (2, "\"fast\"")] {
+        let mut a = vec!["covariance".to_string()];
+        a.extend(QUICK.map(String::from));
+        a.extend(["--set".into(), format!("gyro.arw_deg_per_sqrt_s_3sigma={v}")]);
+        let o = run_s(&a);
+        assert_eq!(o.status.code(), Some(2));
+        let want = stderr(&o).trim().strip_prefix("adkit: error: ").unwrap().to_string();
+        assert_eq!(rows[i]["error"], want.as_str(), "row {i}");
+        assert!(rows[i].get("no-gap.roll.attitude_3sigma_arcsec").is_none());
+    }
+}
+
+#[test]
+fn a_sweep_is_the_same_on_one_and_two_threads() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(
+        d.path(),
+        "spec.toml",
+        "[sweep]\n[sweep.keys]\n\"gyro.rrw_deg_per_sqrt_s3_3sigma\" = { log_from = 1e-8, to = 1e-7, count = 3 }\n\"trackers.ST2.sun_keepout_deg\" = [20, 30]\n",
+    );
+    let run = |threads: &str| {
+        let mut a = vec!["sweep", f.as_str(), "--json", "--quiet"];
+        a.extend(QUICK);
+        let o = Command::new(env!("CARGO_BIN_EXE_adkit"))
+            .args(&a)
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        o.stdout
+    };
+    assert_eq!(run("1"), run("2"));
+}
+
+#[test]
+fn bad_sweep_specs_are_refused_naming_the_key() {
+    let d = tempfile::tempdir().unwrap();
+    let f = |name: &str, text: &str| write(d.path(), name, text);
+    let arw = "\"gyro.arw_deg_per_sqrt_s_3sigma\"";
+    let cases: Vec<(String, Vec<String>)> = vec![
+        (format!("[sweep]\nmode = \"diagonal\"\n[sweep.keys]\n{arw} = [1e-6]\n"), vec!["sweep.mode".into(), "\"grid\", \"zip\"".into()]),
+        (format!("[sweep]\nmode = \"zip\"\n[sweep.keys]\n{arw} = [1e-6, 2e-6]\n\"fused_measurement.nea_arcsec_3sigma\" = [5.0]\n"), vec!["sweep.keys.\"fused_measurement.nea_arcsec_3sigma\"".into(), "zip".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 0 }}\n"), vec![format!("sweep.keys.{arw}.count"), "at least 1".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = {{ log_from = 0.0, to = 2e-6, count = 3 }}\n"), vec![format!("sweep.keys.{arw}.log_from"), "greater than 0".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = {{ log_from = 1.0, to = -2.0, count = 3 }}\n"), vec![format!("sweep.keys.{arw}.to"), "greater than 0".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = {{ from = 1.0, upto = 2.0, count = 3 }}\n"), vec![format!("sweep.keys.{arw}.upto")]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = []\n"), vec![format!("sweep.keys.{arw}"), "at least one value".into()]),
+        ("[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sgima\" = [1e-6]\n".into(), vec!["sweep.keys.\"gyro.arw_deg_per_sqrt_s_3sgima\"".into(), "did you mean".into()]),
+        ("[sweep]\n[sweep.keys]\n\"trackers.ST7.sun_keepout_deg\" = [30]\n".into(), vec!["sweep.keys.\"trackers.ST7.sun_keepout_deg\"".into(), "ST7".into()]),
+        ("[sweep]\n[sweep.keys]\n\"gyro\" = [1]\n".into(), vec!["sweep.keys.gyro".into(), "is a table".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 1000 }}\n\"fused_measurement.nea_arcsec_3sigma\" = {{ from = 1, to = 2, count = 1000 }}\n"), vec!["sweep.keys".into(), "1000000 designs".into(), "at most 100000".into()]),
+        ("[sweep]\n[sweep.keys]\n".into(), vec!["sweep.keys".into(), "at least one key".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = [1e-6]\n[gyro]\nx = 1\n"), vec!["unknown key `gyro`".into()]),
+        (format!("[sweep]\nkeys = 3\n"), vec!["sweep.keys".into()]),
+        (format!("[sweep]\n[sweep.keys]\n{arw} = [[1.0]]\n"), vec![format!("sweep.keys.{arw}[0]"), "a number, string or boolean".into()]),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let p = f(&format!("bad{i}.toml"), text);
+        let needles: Vec<&str> = needles.iter().map(String::as_str).collect();
+        expect_input_error(&["sweep", &p, "--quiet"], &needles);
+    }
+    // The same checks in a scenario's own [sweep] (also for other commands).
+    let sc = f(
+        "sc.toml",
+        &format!("{DEFAULT}\n[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 0 }}\n"),
+    );
+    expect_input_error(&["keepout", "--scenario", &sc], &["sweep.keys", "count", "at least 1"]);
+    // No spec and no [sweep].
+    expect_input_error(&["sweep", "--quiet"], &["no sweep", "[sweep]"]);
+    expect_input_error(&["sweep", "/nonexistent/spec.toml"], &["cannot read sweep spec"]);
+}
+
+#[test]
+fn a_scenario_sweep_round_trips_and_leaves_other_commands_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let sc = write(
+        d.path(),
+        "sc.toml",
+        &format!("{DEFAULT}\n[sweep]\n[sweep.keys]\n# the gyro\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [2.9e-6, 5.8903e-6]\n\"fused_measurement.nea_arcsec_3sigma\" = {{ log_from = 5.0, to = 20.0, count = 3 }}\n"),
+    );
+    // `scenario show` prints a file that loads back, with the sweep in it.
+    let shown = adkit(&["scenario", "show", "--scenario", &sc]);
+    assert!(shown.status.success(), "{}", stderr(&shown));
+    let text = String::from_utf8(shown.stdout).unwrap();
+    assert!(text.contains("mode = \"grid\" # default"), "{text}");
+    let back = write(d.path(), "back.toml", &text);
+    let again = adkit(&["scenario", "show", "--scenario", &back]);
+    assert_eq!(String::from_utf8(again.stdout).unwrap(), text);
+    // Other commands do as they did without it.
+    let mut a = vec!["keepout", "--json", "--scenario", sc.as_str()];
+    a.extend(QUICK);
+    let with = adkit(&a);
+    let mut a = vec!["keepout", "--json"];
+    a.extend(QUICK);
+    let without = adkit(&a);
+    assert!(with.status.success(), "{}", stderr(&with));
+    assert_eq!(with.stdout, without.stdout);
+    // `adkit sweep` without a spec runs the scenario's, and so do files
+    // loaded back from `scenario show`.
+    let mut a = vec!["sweep", "--json", "--quiet", "--scenario", back.as_str()];
+    a.extend(QUICK);
+    let rows = json_out(&adkit(&a));
+    assert_eq!(rows.as_array().unwrap().len(), 6);
+}
+
+/// A scenario whose sweep's values are hostile strings (the free-text title).
+fn hostile_sweep_scenario(dir: &Path) -> String {
+    write(
+        dir,
+        "hostile.toml",
+        &format!("{DEFAULT}\n[sweep]\n[sweep.keys]\nname = [\"=cmd|' /C calc'!A0\", \"a,b \\\"q\\\"\", \"<script>alert(1)</script>\"]\n"),
+    )
+}
+
+#[test]
+fn hostile_sweep_values_are_escaped_in_csv_and_html() {
+    let d = tempfile::tempdir().unwrap();
+    let sc = hostile_sweep_scenario(d.path());
+    let out = d.path().join("sw");
+    let mut a = vec!["sweep", "--quiet", "--scenario", sc.as_str(), "--out", out.to_str().unwrap()];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("name,no-gap.roll.attitude_3sigma_arcsec,"), "{}", lines[0]);
+    assert_eq!(lines.len(), 4);
+    assert!(lines[1].starts_with("'=cmd|' /C calc'!A0,"), "{}", lines[1]);
+    assert!(lines[2].starts_with("\"a,b \"\"q\"\"\","), "{}", lines[2]);
+    // Every row has as many fields as the header (quoted commas are one field).
+    let fields = |l: &str| {
+        let mut n = 1;
+        let mut quoted = false;
+        for c in l.chars() {
+            match c {
+                '"' => quoted = !quoted,
+                ',' if !quoted => n += 1,
+                _ => {}
+            }
+        }
+        n
+    };
+    for l in &lines {
+        assert_eq!(fields(l), fields(lines[0]), "{l}");
+    }
+    // The report's sweep section escapes them in HTML and Markdown.
+    let rep = d.path().join("rep");
+    let mut a = vec![
+        "report", "--quiet", "--runs", "0", "--scenario", sc.as_str(), "--out", rep.to_str().unwrap(),
+    ];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(rep.join("index.html")).unwrap();
+    assert!(html.contains("<h2 id=\"sweep\">"));
+    assert!(!html.contains("<script>alert"), "raw script in the HTML");
+    assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("## Trade study (sweep)") && !md.contains("<script>"));
+    assert!(rep.join("sweep.csv").exists() && rep.join("sweep.json").exists());
+}
+
+#[test]
+fn sweep_out_writes_the_table_and_figures() {
+    let d = tempfile::tempdir().unwrap();
+    let one_d = write(
+        d.path(),
+        "one.toml",
+        "[sweep]\n[sweep.keys]\n\"fused_measurement.bias_arcsec_3sigma\" = { from = 6, to = 14, count = 3 }\n",
+    );
+    let out = d.path().join("one");
+    let mut a = vec!["sweep", one_d.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("Sweep: 3 design(s)"), "{text}");
+    for f in ["sweep.csv", "sweep.csv.json", "sweep.json", "sweep_attitude.svg", "sweep_attitude.png", "sweep_drift.png", "sweep_keepout.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let svg = std::fs::read_to_string(out.join("sweep_attitude.svg")).unwrap();
+    assert!(svg.contains("requirement 12"), "the requirement line is labelled");
+    let two_d = write(
+        d.path(),
+        "two.toml",
+        "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [2.9e-6, 5.9e-6]\n\"fused_measurement.bias_arcsec_3sigma\" = [6, 14]\n",
+    );
+    let out = d.path().join("two");
+    let mut a = vec!["sweep", two_d.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("sweep_attitude_heatmap.png").exists());
+    // CSV numbers read back to the JSON's.
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let row1: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "lunar-gap.yaw.peak_attitude_3sigma_arcsec").unwrap();
+    assert_eq!(row1[col].parse::<f64>().unwrap(), json[0]["lunar-gap.yaw.peak_attitude_3sigma_arcsec"].as_f64().unwrap());
+    // --out refuses a foreign folder before computing.
+    std::fs::write(out.join("mine.txt"), "x").unwrap();
+    let o = adkit(&a);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn the_inverse_design_limit_meets_the_requirement_and_just_above_fails() {
+    let mut a = vec!["design", "--param", "gyro.arw_deg_per_sqrt_s_3sigma", "--json", "--quiet"];
+    a.extend(QUICK);
+    let j = json_out(&adkit(&a));
+    let p = &j[0];
+    assert_eq!(p["key"], "gyro.arw_deg_per_sqrt_s_3sigma");
+    assert_eq!(p["current"], 5.8903e-6);
+    let reqs = p["requirements"].as_array().unwrap();
+    assert_eq!(reqs.len(), 6, "attitude and drift, three axes each");
+    let roll = reqs
+        .iter()
+        .find(|r| r["requirement"] == "attitude_knowledge" && r["subject"] == "roll")
+        .unwrap();
+    assert_eq!(roll["outcome"], "found", "{roll}");
+    assert_eq!(roll["monotone"], true);
+    let x = roll["largest_meeting"].as_f64().unwrap();
+    assert!(x > 5.8903e-6, "the default meets it, so the limit is above: {x}");
+    // Independently: the worst peak roll attitude of `adkit covariance` at x
+    // and just above it.
+    let worst_peak = |arw: f64| {
+        let mut a = vec!["covariance".to_string(), "--json".into()];
+        a.extend(QUICK.map(String::from));
+        a.extend(["--set".into(), format!("gyro.arw_deg_per_sqrt_s_3sigma={arw:e}")]);
+        let cov = json_out(&run_s(&a));
+        cov["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["peak_attitude_3sigma_arcsec"][0].as_f64().unwrap())
+            .fold(0.0, f64::max)
+    };
+    let at = worst_peak(x);
+    assert!(at <= 12.0, "meets at the limit: {at}");
+    assert!((12.0 - at) / 12.0 < 1e-3, "within the tolerance of the limit: {at}");
+    let above = worst_peak(x * (1.0 + 2e-3));
+    assert!(above > 12.0, "fails just above the limit: {above}");
+    // The text says it in words.
+    let mut a = vec!["design", "--param", "gyro.arw_deg_per_sqrt_s_3sigma", "--quiet"];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("gyro.arw_deg_per_sqrt_s_3sigma may grow"), "{text}");
+    assert!(text.contains("before roll attitude knowledge fails"), "{text}");
+}
+
+#[test]
+fn design_reports_requirements_met_or_failed_everywhere_and_bad_params() {
+    // The initial bias uncertainty only sets the start-up transient: met
+    // for every value up to the end of the search.
+    let mut a = vec!["design", "--param", "gyro.initial_bias_deg_per_hr_3sigma", "--json", "--quiet"];
+    a.extend(QUICK);
+    let j = json_out(&adkit(&a));
+    for r in j[0]["requirements"].as_array().unwrap() {
+        assert_eq!(r["outcome"], "met_everywhere", "{r}");
+    }
+    // With a 1 arcsec requirement the tracker bias fails down to its
+    // smallest value... and 0 is allowed, so the search halves to its end.
+    let mut a = vec![
+        "design", "--param", "fused_measurement.nea_arcsec_3sigma", "--json", "--quiet",
+        "--set", "requirements.attitude_knowledge_arcsec_3sigma=[0.5,0.5,0.5]",
+    ];
+    a.extend(QUICK);
+    let j = json_out(&adkit(&a));
+    let roll = &j[0]["requirements"][0];
+    assert_eq!(roll["outcome"], "fails_everywhere", "{roll}");
+    expect_input_error(&["design", "--param", "gyro.nonsense"], &["--param gyro.nonsense"]);
+    expect_input_error(&["design", "--param", "trackers.ST1.name"], &["--param trackers.ST1.name", "not a number"]);
+}

@@ -277,7 +277,16 @@ pub fn sweep_text_table(r: &SweepResult) -> Table {
         ..Table::default()
     };
     for row in &r.rows {
-        let mut cells: Vec<String> = row.values.iter().map(|v| v.toml_text()).collect();
+        let mut cells: Vec<String> = row
+            .values
+            .iter()
+            .map(|v| match v {
+                // Six significant digits in the text table (every digit in
+                // the CSV and JSON).
+                SweepValue::Float(x) => SweepValue::Float(sig(*x, 6)).toml_text(),
+                other => other.toml_text(),
+            })
+            .collect();
         match &row.outcome {
             Ok(m) => {
                 let (a, d) = worst_peaks(m);
@@ -496,39 +505,54 @@ fn limit_words(p: &ParameterStudy, v: &RequirementVerdict, l: &Limit) -> (String
         Limit::Found { meets, .. } => {
             let f = meets / cur;
             let sentence = if f >= 1.0 {
-                format!("{} may grow {:.3}x (to {}) before {req} fails", p.key, f, num(sig(*meets)))
+                format!("{} may grow {:.3}x (to {}) before {req} fails", p.key, f, num(sig4(*meets)))
             } else {
                 format!(
                     "{} must shrink to {:.3}x (to {}) for {req} to be met",
                     p.key,
                     f,
-                    num(sig(*meets))
+                    num(sig4(*meets))
                 )
             };
-            (num(sig(*meets)), format!("{:+}", sig(meets - cur)), format!("{f:.3}"), sentence)
+            (num(sig4(*meets)), signed(sig4(meets - cur)), format!("{f:.3}"), sentence)
         }
         Limit::MetEverywhere { up_to } => (
-            format!(">= {}", num(sig(*up_to))),
+            format!(">= {}", num(sig4(*up_to))),
             "-".into(),
             format!(">= {:.3}", up_to / cur),
-            format!("{req} is met for every value of {} tried, up to {} (the end of its range or of the search)", p.key, num(sig(*up_to))),
+            format!("{req} is met for every value of {} tried, up to {} (the end of its range or of the search)", p.key, num(sig4(*up_to))),
         ),
         Limit::FailsEverywhere { down_to } => (
-            format!("< {}", num(sig(*down_to))),
+            format!("< {}", num(sig4(*down_to))),
             "-".into(),
             format!("< {:.3}", down_to / cur),
-            format!("{req} fails for every value of {} tried, down to {} (the start of its range or of the search)", p.key, num(sig(*down_to))),
+            format!("{req} fails for every value of {} tried, down to {} (the start of its range or of the search)", p.key, num(sig4(*down_to))),
         ),
         Limit::Error(e) => ("-".into(), "-".into(), "-".into(), format!("{}: {req}: {e}", p.key)),
     }
 }
 
-/// Four significant digits (what the bisection's 1e-3 tolerance supports).
-fn sig(x: f64) -> f64 {
+/// A margin with its sign, as messages write numbers.
+fn signed(x: f64) -> String {
+    let n = adkit::scenario::format_number(x);
+    if x >= 0.0 {
+        format!("+{n}")
+    } else {
+        n
+    }
+}
+
+/// `x` rounded to `digits` significant digits.
+fn sig(x: f64, digits: usize) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }
-    format!("{x:.3e}").parse().unwrap_or(x)
+    format!("{x:.*e}", digits.saturating_sub(1)).parse().unwrap_or(x)
+}
+
+/// Four significant digits (what the bisection's 1e-3 tolerance supports).
+fn sig4(x: f64) -> f64 {
+    sig(x, 4)
 }
 
 fn requirement_name(v: &RequirementVerdict) -> String {
@@ -580,10 +604,10 @@ pub fn design_text(studies: &[ParameterStudy]) -> String {
                     "warning: {} is not monotone in {}: its margin rises from {} at {} to {} at {}; the limit found may not be the only one",
                     requirement_name(&r.verdict),
                     p.key,
-                    adkit::scenario::format_number(sig(e.margin0)),
-                    adkit::scenario::format_number(sig(e.x0)),
-                    adkit::scenario::format_number(sig(e.margin1)),
-                    adkit::scenario::format_number(sig(e.x1)),
+                    adkit::scenario::format_number(sig4(e.margin0)),
+                    adkit::scenario::format_number(sig4(e.x0)),
+                    adkit::scenario::format_number(sig4(e.margin1)),
+                    adkit::scenario::format_number(sig4(e.x1)),
                 ));
             }
         }

@@ -113,9 +113,11 @@ fn tick(values: &[f64], v: f64) -> String {
     if (v - i).abs() > 1e-6 || i < 0.0 {
         return String::new();
     }
-    values
-        .get(i as usize)
-        .map_or(String::new(), |x| adkit::scenario::format_number(*x))
+    // Four significant digits.
+    values.get(i as usize).map_or(String::new(), |x| {
+        let short: f64 = format!("{x:.3e}").parse().unwrap_or(*x);
+        adkit::scenario::format_number(short)
+    })
 }
 
 fn draw<DB>(root: &DrawingArea<DB, Shift>, h: &HeatMap, s: f64) -> Result<(), PlotError>

@@ -223,9 +223,11 @@ impl ScenarioSource {
             allowed: why.into(),
         };
         let segments: Vec<&str> = key.split('.').collect();
-        let v = number_in(doc.as_item(), &segments)
-            .ok_or_else(|| not_found("the scenario has no number at this key"))?;
-        Ok(v)
+        match number_in(doc.as_item(), &segments) {
+            None => Err(not_found("the scenario has no value at this key")),
+            Some(None) => Err(not_found("the value at this key is not a number")),
+            Some(Some(v)) => Ok(v),
+        }
     }
 
     fn checked(
@@ -246,12 +248,14 @@ impl ScenarioSource {
 }
 
 /// The number at `segments` under `item`: tables by key, arrays of tables
-/// by entry name or index (as `--set` addresses them).
-fn number_in(item: &Item, segments: &[&str]) -> Option<f64> {
+/// by entry name or index (as `--set` addresses them). `None`: no value
+/// there; `Some(None)`: a value that is not a number.
+fn number_in(item: &Item, segments: &[&str]) -> Option<Option<f64>> {
     let Some((seg, rest)) = segments.split_first() else {
-        return item
-            .as_float()
-            .or_else(|| item.as_integer().map(|i| i as f64));
+        return Some(
+            item.as_float()
+                .or_else(|| item.as_integer().map(|i| i as f64)),
+        );
     };
     match item {
         Item::ArrayOfTables(a) => {
@@ -267,14 +271,14 @@ fn number_in(item: &Item, segments: &[&str]) -> Option<f64> {
     }
 }
 
-fn number_in_table(t: &dyn toml_edit::TableLike, segments: &[&str]) -> Option<f64> {
+fn number_in_table(t: &dyn toml_edit::TableLike, segments: &[&str]) -> Option<Option<f64>> {
     let (seg, rest) = segments.split_first()?;
     number_in(t.get(seg)?, rest)
 }
 
-fn number_in_value(v: &Value, segments: &[&str]) -> Option<f64> {
+fn number_in_value(v: &Value, segments: &[&str]) -> Option<Option<f64>> {
     let Some((seg, rest)) = segments.split_first() else {
-        return v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+        return Some(v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
     };
     match v {
         Value::InlineTable(t) => number_in_value(t.get(seg)?, rest),

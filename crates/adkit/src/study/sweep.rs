@@ -301,8 +301,18 @@ mod tests {
         let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { log_from = 5.0, to = 40.0, count = 4 }\n");
         let v: Vec<f64> = s.keys[0].values.iter().map(|v| v.as_f64().unwrap()).collect();
         assert_eq!((v[0], v[3]), (5.0, 40.0));
-        // 5 · 2^k: equal ratios.
-        assert!((v[1] - 10.0).abs() < 1e-12 && (v[2] - 20.0).abs() < 1e-12, "{v:?}");
+        // 5 · 2^k: equal ratios (rounded to 12 digits, so exactly 10 and 20).
+        assert_eq!((v[1], v[2]), (10.0, 20.0), "{v:?}");
+        let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { log_from = 1e-6, to = 1e-3, count = 7 }\n");
+        for (k, v) in s.keys[0].values.iter().enumerate() {
+            let want = 10f64.powf(-6.0 + 0.5 * k as f64);
+            assert!((v.as_f64().unwrap() / want - 1.0).abs() < 1e-11, "{k}: {v:?}");
+        }
+        // A linear range: equal steps; one value is the start.
+        let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { from = 25, to = 35, count = 5 }\n\"c.d\" = { from = 3.0, to = 9.0, count = 1 }\n");
+        let v: Vec<f64> = s.keys[0].values.iter().map(|v| v.as_f64().unwrap()).collect();
+        assert_eq!(v, [25.0, 27.5, 30.0, 32.5, 35.0]);
+        assert_eq!(s.keys[1].values, [SweepValue::Float(3.0)]);
     }
 
     #[test]
@@ -349,13 +359,23 @@ mod tests {
                 assert_eq!(e, &direct.to_string());
             }
         }
-        // The Sun keep-out margin moves one for one with the keep-out angle,
-        // and only two keep-out studies were needed for six designs (same
-        // margins for every ARW).
-        let sun = |i: usize| a.rows[i].outcome.as_ref().unwrap().keepout.sun_rad;
+        // ST1's Sun margin moves one for one with its keep-out angle (the
+        // minimum angle is the same), and the ARW does not move it.
+        let sun = |i: usize| {
+            let m = a.rows[i].outcome.as_ref().unwrap();
+            let v = m
+                .verdicts
+                .iter()
+                .find(|v| v.subject == "ST1" && v.kind == crate::requirements::RequirementKind::SunKeepout)
+                .unwrap();
+            (v.margin, v.achieved, m.keepout.sun_rad)
+        };
         assert_eq!(sun(0), sun(2));
-        let d = sun(0) - sun(3);
+        let d = sun(0).0 - sun(3).0;
         assert!((d - 10f64.to_radians()).abs() < 1e-12, "{d}");
+        assert_eq!(sun(0).1, sun(3).1);
+        // The worst margin over trackers is never above ST1's.
+        assert!(sun(0).2 <= sun(0).0 && sun(3).2 <= sun(3).0);
     }
 
     #[test]

@@ -183,7 +183,9 @@ impl Check<'_> {
 }
 
 /// `n` values from `a` to `b`, evenly spaced (or evenly in the logarithm
-/// when `log`); both ends exact. One value is `a`.
+/// when `log`); both ends exact, the others rounded to 12 significant
+/// digits (so that 5 to 40 in four steps gives 10 and 20, not
+/// 10.000000000000002). One value is `a`.
 pub fn range_values(a: f64, b: f64, n: usize, log: bool) -> Vec<f64> {
     if n == 1 {
         return vec![a];
@@ -197,11 +199,12 @@ pub fn range_values(a: f64, b: f64, n: usize, log: bool) -> Vec<f64> {
                 b
             } else {
                 let f = i as f64 / last;
-                if log {
+                let v = if log {
                     (a.ln() + (b.ln() - a.ln()) * f).exp()
                 } else {
                     a + (b - a) * f
-                }
+                };
+                format!("{v:.11e}").parse().unwrap_or(v)
             }
         })
         .collect()
