@@ -83,7 +83,7 @@ pub fn sweep_command(
         write_out_dir(dir, &adkit_report::sweep::sweep_files(&r)?, force)?;
     }
     if json {
-        print_stdout(&(serde_json::to_string_pretty(&adkit_report::sweep::sweep_json(&r))? + "\n"))
+        print_stdout(&adkit_report::sweep::sweep_json_text(&r))
     } else {
         print_stdout(&adkit_report::sweep::sweep_text(&r))
     }

@@ -2068,12 +2068,7 @@ fn dated_out_folders_hold_csv_figures_and_json() {
 
 /// The cheap settings of the sweep tests (the numbers compared are those
 /// of the same settings run by the other commands).
-const QUICK: [&str; 4] = [
-    "--set",
-    "covariance.orbits=2",
-    "--set",
-    "keepout.step_s=20",
-];
+const QUICK: [&str; 4] = ["--set", "covariance.orbits=2", "--set", "keepout.step_s=20"];
 
 fn json_out(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
@@ -2129,14 +2124,19 @@ fn the_sweep_row_of_the_default_equals_covariance_and_keepout_json() {
     let mut a = vec!["keepout", "--json"];
     a.extend(QUICK);
     let ko = json_out(&adkit(&a));
-    for (body, field) in [("sun", "sun_margin_deg"), ("earth_limb", "earth_limb_margin_deg")] {
+    for (body, field) in [
+        ("sun", "sun_margin_deg"),
+        ("earth_limb", "earth_limb_margin_deg"),
+    ] {
         let min = ko["cases"]
             .as_array()
             .unwrap()
             .iter()
             .map(|c| c[field].as_f64().unwrap())
             .fold(f64::INFINITY, f64::min);
-        let got = row[format!("keepout.{body}.min_margin_deg")].as_f64().unwrap();
+        let got = row[format!("keepout.{body}.min_margin_deg")]
+            .as_f64()
+            .unwrap();
         assert!((got - min).abs() < 1e-12, "{body}: {got} vs {min}");
     }
     // Verdicts: ST1's Sun keep-out fails (README), knowledge passes at the
@@ -2148,7 +2148,9 @@ fn the_sweep_row_of_the_default_equals_covariance_and_keepout_json() {
         .iter()
         .map(|c| c["peak_attitude_3sigma_arcsec"][0].as_f64().unwrap())
         .fold(0.0, f64::max);
-    let m = row["req.attitude_knowledge.roll.margin_arcsec"].as_f64().unwrap();
+    let m = row["req.attitude_knowledge.roll.margin_arcsec"]
+        .as_f64()
+        .unwrap();
     assert!((m - (12.0 - peak)).abs() < 1e-9, "{m} {peak}");
     assert_eq!(row["req.attitude_knowledge.roll.pass"], true);
     assert_eq!(row["req.all_pass"], false);
@@ -2175,8 +2177,16 @@ fn grid_and_zip_rows_come_in_order_with_log_values() {
         .collect();
     assert_eq!(ko, [25.0, 35.0, 25.0, 35.0, 25.0, 35.0, 25.0, 35.0]);
     // The swept keys come first in each row, as written.
-    let keys: Vec<&String> = rows[0].as_object().unwrap().keys().take(2).collect();
-    assert_eq!(keys, ["fused_measurement.nea_arcsec_3sigma", "trackers.ST1.sun_keepout_deg"]);
+    let f = d.path().join("spec.toml");
+    let mut a = vec!["sweep", f.to_str().unwrap(), "--json", "--quiet"];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    let text = String::from_utf8(o.stdout).unwrap();
+    let first_row = &text[..text.find("},").unwrap()];
+    let at = |k: &str| first_row.find(&format!("\"{k}\": ")).unwrap();
+    assert!(at("fused_measurement.nea_arcsec_3sigma") < at("trackers.ST1.sun_keepout_deg"));
+    assert!(at("trackers.ST1.sun_keepout_deg") < at("no-gap.roll.attitude_3sigma_arcsec"));
+    assert!(at("no-gap.roll.attitude_3sigma_arcsec") < at("keepout.sun.min_margin_deg"));
     // More tracker noise, more attitude error; the keep-out angle moves ST1's margin by 10 deg.
     let att = |r: &serde_json::Value| r["no-gap.roll.attitude_3sigma_arcsec"].as_f64().unwrap();
     assert!(att(&rows[0]) < att(&rows[2]) && att(&rows[2]) < att(&rows[4]));
@@ -2192,8 +2202,14 @@ fn grid_and_zip_rows_come_in_order_with_log_values() {
     assert_eq!(z[1]["fused_measurement.nea_arcsec_3sigma"], 40.0);
     assert_eq!(z[1]["trackers.ST1.sun_keepout_deg"], 35.0);
     // The zipped designs are the grid's first and last.
-    assert_eq!(z[0]["no-gap.roll.attitude_3sigma_arcsec"], rows[0]["no-gap.roll.attitude_3sigma_arcsec"]);
-    assert_eq!(z[1]["no-gap.roll.attitude_3sigma_arcsec"], rows[7]["no-gap.roll.attitude_3sigma_arcsec"]);
+    assert_eq!(
+        z[0]["no-gap.roll.attitude_3sigma_arcsec"],
+        rows[0]["no-gap.roll.attitude_3sigma_arcsec"]
+    );
+    assert_eq!(
+        z[1]["no-gap.roll.attitude_3sigma_arcsec"],
+        rows[7]["no-gap.roll.attitude_3sigma_arcsec"]
+    );
 }
 
 #[test]
@@ -2210,10 +2226,17 @@ fn a_failing_design_is_a_row_with_the_set_message() {
     for (i, v) in [(1, "-1"), (2, "\"fast\"")] {
         let mut a = vec!["covariance".to_string()];
         a.extend(QUICK.map(String::from));
-        a.extend(["--set".into(), format!("gyro.arw_deg_per_sqrt_s_3sigma={v}")]);
+        a.extend([
+            "--set".into(),
+            format!("gyro.arw_deg_per_sqrt_s_3sigma={v}"),
+        ]);
         let o = run_s(&a);
         assert_eq!(o.status.code(), Some(2));
-        let want = stderr(&o).trim().strip_prefix("adkit: error: ").unwrap().to_string();
+        let want = stderr(&o)
+            .trim()
+            .strip_prefix("adkit: error: ")
+            .unwrap()
+            .to_string();
         assert_eq!(rows[i]["error"], want.as_str(), "row {i}");
         assert!(rows[i].get("no-gap.roll.attitude_3sigma_arcsec").is_none());
     }
@@ -2271,12 +2294,20 @@ fn bad_sweep_specs_are_refused_naming_the_key() {
     // The same checks in a scenario's own [sweep] (also for other commands).
     let sc = f(
         "sc.toml",
-        &format!("{DEFAULT}\n[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 0 }}\n"),
+        &format!(
+            "{DEFAULT}\n[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 0 }}\n"
+        ),
     );
-    expect_input_error(&["keepout", "--scenario", &sc], &["sweep.keys", "count", "at least 1"]);
+    expect_input_error(
+        &["keepout", "--scenario", &sc],
+        &["sweep.keys", "count", "at least 1"],
+    );
     // No spec and no [sweep].
     expect_input_error(&["sweep", "--quiet"], &["no sweep", "[sweep]"]);
-    expect_input_error(&["sweep", "/nonexistent/spec.toml"], &["cannot read sweep spec"]);
+    expect_input_error(
+        &["sweep", "/nonexistent/spec.toml"],
+        &["cannot read sweep spec"],
+    );
 }
 
 #[test]
@@ -2326,13 +2357,24 @@ fn hostile_sweep_values_are_escaped_in_csv_and_html() {
     let d = tempfile::tempdir().unwrap();
     let sc = hostile_sweep_scenario(d.path());
     let out = d.path().join("sw");
-    let mut a = vec!["sweep", "--quiet", "--scenario", sc.as_str(), "--out", out.to_str().unwrap()];
+    let mut a = vec![
+        "sweep",
+        "--quiet",
+        "--scenario",
+        sc.as_str(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     a.extend(QUICK);
     let o = adkit(&a);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert!(lines[0].starts_with("name,no-gap.roll.attitude_3sigma_arcsec,"), "{}", lines[0]);
+    assert!(
+        lines[0].starts_with("name,no-gap.roll.attitude_3sigma_arcsec,"),
+        "{}",
+        lines[0]
+    );
     assert_eq!(lines.len(), 4);
     assert!(lines[1].starts_with("'=cmd|' /C calc'!A0,"), "{}", lines[1]);
     assert!(lines[2].starts_with("\"a,b \"\"q\"\"\","), "{}", lines[2]);
@@ -2355,7 +2397,14 @@ fn hostile_sweep_values_are_escaped_in_csv_and_html() {
     // The report's sweep section escapes them in HTML and Markdown.
     let rep = d.path().join("rep");
     let mut a = vec![
-        "report", "--quiet", "--runs", "0", "--scenario", sc.as_str(), "--out", rep.to_str().unwrap(),
+        "report",
+        "--quiet",
+        "--runs",
+        "0",
+        "--scenario",
+        sc.as_str(),
+        "--out",
+        rep.to_str().unwrap(),
     ];
     a.extend(QUICK);
     let o = adkit(&a);
@@ -2378,24 +2427,47 @@ fn sweep_out_writes_the_table_and_figures() {
         "[sweep]\n[sweep.keys]\n\"fused_measurement.bias_arcsec_3sigma\" = { from = 6, to = 14, count = 3 }\n",
     );
     let out = d.path().join("one");
-    let mut a = vec!["sweep", one_d.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+    let mut a = vec![
+        "sweep",
+        one_d.as_str(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     a.extend(QUICK);
     let o = adkit(&a);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(text.contains("Sweep: 3 design(s)"), "{text}");
-    for f in ["sweep.csv", "sweep.csv.json", "sweep.json", "sweep_attitude.svg", "sweep_attitude.png", "sweep_drift.png", "sweep_keepout.png"] {
+    for f in [
+        "sweep.csv",
+        "sweep.csv.json",
+        "sweep.json",
+        "sweep_attitude.svg",
+        "sweep_attitude.png",
+        "sweep_drift.png",
+        "sweep_keepout.png",
+    ] {
         assert!(out.join(f).exists(), "{f}");
     }
     let svg = std::fs::read_to_string(out.join("sweep_attitude.svg")).unwrap();
-    assert!(svg.contains("requirement 12"), "the requirement line is labelled");
+    assert!(
+        svg.contains("requirement 12"),
+        "the requirement line is labelled"
+    );
     let two_d = write(
         d.path(),
         "two.toml",
         "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [2.9e-6, 5.9e-6]\n\"fused_measurement.bias_arcsec_3sigma\" = [6, 14]\n",
     );
     let out = d.path().join("two");
-    let mut a = vec!["sweep", two_d.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+    let mut a = vec![
+        "sweep",
+        two_d.as_str(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     a.extend(QUICK);
     let o = adkit(&a);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -2406,8 +2478,16 @@ fn sweep_out_writes_the_table_and_figures() {
         serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let row1: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "lunar-gap.yaw.peak_attitude_3sigma_arcsec").unwrap();
-    assert_eq!(row1[col].parse::<f64>().unwrap(), json[0]["lunar-gap.yaw.peak_attitude_3sigma_arcsec"].as_f64().unwrap());
+    let col = header
+        .iter()
+        .position(|h| *h == "lunar-gap.yaw.peak_attitude_3sigma_arcsec")
+        .unwrap();
+    assert_eq!(
+        row1[col].parse::<f64>().unwrap(),
+        json[0]["lunar-gap.yaw.peak_attitude_3sigma_arcsec"]
+            .as_f64()
+            .unwrap()
+    );
     // --out refuses a foreign folder before computing.
     std::fs::write(out.join("mine.txt"), "x").unwrap();
     let o = adkit(&a);
@@ -2416,7 +2496,13 @@ fn sweep_out_writes_the_table_and_figures() {
 
 #[test]
 fn the_inverse_design_limit_meets_the_requirement_and_just_above_fails() {
-    let mut a = vec!["design", "--param", "gyro.arw_deg_per_sqrt_s_3sigma", "--json", "--quiet"];
+    let mut a = vec![
+        "design",
+        "--param",
+        "gyro.arw_deg_per_sqrt_s_3sigma",
+        "--json",
+        "--quiet",
+    ];
     a.extend(QUICK);
     let j = json_out(&adkit(&a));
     let p = &j[0];
@@ -2431,13 +2517,19 @@ fn the_inverse_design_limit_meets_the_requirement_and_just_above_fails() {
     assert_eq!(roll["outcome"], "found", "{roll}");
     assert_eq!(roll["monotone"], true);
     let x = roll["largest_meeting"].as_f64().unwrap();
-    assert!(x > 5.8903e-6, "the default meets it, so the limit is above: {x}");
+    assert!(
+        x > 5.8903e-6,
+        "the default meets it, so the limit is above: {x}"
+    );
     // Independently: the worst peak roll attitude of `adkit covariance` at x
     // and just above it.
     let worst_peak = |arw: f64| {
         let mut a = vec!["covariance".to_string(), "--json".into()];
         a.extend(QUICK.map(String::from));
-        a.extend(["--set".into(), format!("gyro.arw_deg_per_sqrt_s_3sigma={arw:e}")]);
+        a.extend([
+            "--set".into(),
+            format!("gyro.arw_deg_per_sqrt_s_3sigma={arw:e}"),
+        ]);
         let cov = json_out(&run_s(&a));
         cov["cases"]
             .as_array()
@@ -2448,23 +2540,43 @@ fn the_inverse_design_limit_meets_the_requirement_and_just_above_fails() {
     };
     let at = worst_peak(x);
     assert!(at <= 12.0, "meets at the limit: {at}");
-    assert!((12.0 - at) / 12.0 < 1e-3, "within the tolerance of the limit: {at}");
+    assert!(
+        (12.0 - at) / 12.0 < 1e-3,
+        "within the tolerance of the limit: {at}"
+    );
     let above = worst_peak(x * (1.0 + 2e-3));
     assert!(above > 12.0, "fails just above the limit: {above}");
     // The text says it in words.
-    let mut a = vec!["design", "--param", "gyro.arw_deg_per_sqrt_s_3sigma", "--quiet"];
+    let mut a = vec![
+        "design",
+        "--param",
+        "gyro.arw_deg_per_sqrt_s_3sigma",
+        "--quiet",
+    ];
     a.extend(QUICK);
     let o = adkit(&a);
     let text = String::from_utf8(o.stdout).unwrap();
-    assert!(text.contains("gyro.arw_deg_per_sqrt_s_3sigma may grow"), "{text}");
-    assert!(text.contains("before roll attitude knowledge fails"), "{text}");
+    assert!(
+        text.contains("gyro.arw_deg_per_sqrt_s_3sigma may grow"),
+        "{text}"
+    );
+    assert!(
+        text.contains("before roll attitude knowledge fails"),
+        "{text}"
+    );
 }
 
 #[test]
 fn design_reports_requirements_met_or_failed_everywhere_and_bad_params() {
     // The initial bias uncertainty only sets the start-up transient: met
     // for every value up to the end of the search.
-    let mut a = vec!["design", "--param", "gyro.initial_bias_deg_per_hr_3sigma", "--json", "--quiet"];
+    let mut a = vec![
+        "design",
+        "--param",
+        "gyro.initial_bias_deg_per_hr_3sigma",
+        "--json",
+        "--quiet",
+    ];
     a.extend(QUICK);
     let j = json_out(&adkit(&a));
     for r in j[0]["requirements"].as_array().unwrap() {
@@ -2473,13 +2585,24 @@ fn design_reports_requirements_met_or_failed_everywhere_and_bad_params() {
     // With a 1 arcsec requirement the tracker bias fails down to its
     // smallest value... and 0 is allowed, so the search halves to its end.
     let mut a = vec![
-        "design", "--param", "fused_measurement.nea_arcsec_3sigma", "--json", "--quiet",
-        "--set", "requirements.attitude_knowledge_arcsec_3sigma=[0.5,0.5,0.5]",
+        "design",
+        "--param",
+        "fused_measurement.nea_arcsec_3sigma",
+        "--json",
+        "--quiet",
+        "--set",
+        "requirements.attitude_knowledge_arcsec_3sigma=[0.5,0.5,0.5]",
     ];
     a.extend(QUICK);
     let j = json_out(&adkit(&a));
     let roll = &j[0]["requirements"][0];
     assert_eq!(roll["outcome"], "fails_everywhere", "{roll}");
-    expect_input_error(&["design", "--param", "gyro.nonsense"], &["--param gyro.nonsense"]);
-    expect_input_error(&["design", "--param", "trackers.ST1.name"], &["--param trackers.ST1.name", "not a number"]);
+    expect_input_error(
+        &["design", "--param", "gyro.nonsense"],
+        &["--param gyro.nonsense"],
+    );
+    expect_input_error(
+        &["design", "--param", "trackers.ST1.name"],
+        &["--param trackers.ST1.name", "not a number"],
+    );
 }

@@ -92,7 +92,11 @@ pub fn metric_cells(m: &DesignMetrics) -> Vec<(String, Cell)> {
     let mut out = Vec::new();
     for c in &m.cases {
         let fields = [
-            ("attitude_3sigma_arcsec", "drift_3sigma_deg_per_hr", &c.final_true_sigma),
+            (
+                "attitude_3sigma_arcsec",
+                "drift_3sigma_deg_per_hr",
+                &c.final_true_sigma,
+            ),
             (
                 "peak_attitude_3sigma_arcsec",
                 "peak_drift_3sigma_deg_per_hr",
@@ -113,18 +117,27 @@ pub fn metric_cells(m: &DesignMetrics) -> Vec<(String, Cell)> {
             for (att_name, drift_name, sigma) in fields {
                 let (att, drift) = att_drift_3sigma(sigma);
                 out.push((format!("{}.{ax}.{att_name}", c.name), Cell::Number(att[i])));
-                out.push((format!("{}.{ax}.{drift_name}", c.name), Cell::Number(drift[i])));
+                out.push((
+                    format!("{}.{ax}.{drift_name}", c.name),
+                    Cell::Number(drift[i]),
+                ));
             }
         }
     }
     let k = &m.keepout;
-    out.push(("keepout.sun.min_margin_deg".into(), Cell::Number(rad_to_deg(k.sun_rad))));
+    out.push((
+        "keepout.sun.min_margin_deg".into(),
+        Cell::Number(rad_to_deg(k.sun_rad)),
+    ));
     out.push((
         "keepout.earth_limb.min_margin_deg".into(),
         Cell::Number(rad_to_deg(k.earth_limb_rad)),
     ));
     if let Some(moon) = k.moon_rad {
-        out.push(("keepout.moon.min_margin_deg".into(), Cell::Number(rad_to_deg(moon))));
+        out.push((
+            "keepout.moon.min_margin_deg".into(),
+            Cell::Number(rad_to_deg(moon)),
+        ));
     }
     for v in &m.verdicts {
         let base = format!("req.{}.{}", kind_name(v.kind), v.subject);
@@ -132,7 +145,10 @@ pub fn metric_cells(m: &DesignMetrics) -> Vec<(String, Cell)> {
         out.push((format!("{base}.pass"), Cell::Bool(v.passed)));
         out.push((format!("{base}.margin_{unit}"), Cell::Number(margin)));
     }
-    out.push(("req.all_pass".into(), Cell::Bool(m.verdicts.iter().all(|v| v.passed))));
+    out.push((
+        "req.all_pass".into(),
+        Cell::Bool(m.verdicts.iter().all(|v| v.passed)),
+    ));
     out
 }
 
@@ -180,32 +196,67 @@ pub fn sweep_table(r: &SweepResult) -> (Vec<String>, Vec<Vec<Cell>>) {
     (header, rows)
 }
 
-/// `adkit sweep --json`: a list of rows, each an object of the swept key
-/// paths (as written) with their values, then the metrics; an error row
-/// holds the swept values and `error`.
-pub fn sweep_json(r: &SweepResult) -> Value {
-    let rows = r
-        .rows
+/// The rows of `adkit sweep --json`, each as its `(key, value)` pairs in
+/// order: the swept key paths (as written) with their values, then the
+/// metrics; an error row holds the swept values and `error`.
+pub fn sweep_records(r: &SweepResult) -> Vec<Vec<(String, Value)>> {
+    r.rows
         .iter()
         .map(|row| {
-            let mut o = serde_json::Map::new();
-            for (k, v) in r.spec.keys.iter().zip(&row.values) {
-                o.insert(k.path.clone(), value_cell(v).json());
-            }
+            let mut o: Vec<(String, Value)> = r
+                .spec
+                .keys
+                .iter()
+                .zip(&row.values)
+                .map(|(k, v)| (k.path.clone(), value_cell(v).json()))
+                .collect();
             match &row.outcome {
-                Ok(m) => {
-                    for (n, c) in metric_cells(m) {
-                        o.insert(n, c.json());
-                    }
-                }
-                Err(e) => {
-                    o.insert("error".into(), json!(e));
-                }
+                Ok(m) => o.extend(metric_cells(m).into_iter().map(|(n, c)| (n, c.json()))),
+                Err(e) => o.push(("error".into(), json!(e))),
             }
-            Value::Object(o)
+            o
         })
-        .collect();
-    Value::Array(rows)
+        .collect()
+}
+
+/// [`sweep_records`] as a JSON value (object keys sorted, as every JSON
+/// value of adkit; `results.json` of the report holds it).
+pub fn sweep_json(r: &SweepResult) -> Value {
+    Value::Array(
+        sweep_records(r)
+            .into_iter()
+            .map(|o| Value::Object(o.into_iter().collect()))
+            .collect(),
+    )
+}
+
+/// [`sweep_records`] as pretty JSON text with each row's keys in order
+/// (the swept keys first): what `adkit sweep --json` prints and
+/// `sweep.json` holds.
+pub fn sweep_json_text(r: &SweepResult) -> String {
+    let rows = sweep_records(r);
+    if rows.is_empty() {
+        return "[]\n".into();
+    }
+    let mut s = String::from("[\n");
+    for (i, row) in rows.iter().enumerate() {
+        s.push_str("  {\n");
+        for (j, (k, v)) in row.iter().enumerate() {
+            s.push_str(&format!(
+                "    {}: {}{}\n",
+                Value::String(k.clone()),
+                v,
+                if j + 1 < row.len() { "," } else { "" }
+            ));
+        }
+        s.push_str(if i + 1 < rows.len() {
+            "  },\n"
+        } else {
+            "  }\n"
+        });
+    }
+    s.push_str("]\n");
+    s
 }
 
 /// `sweep.csv`: the header row first, one row per design.
@@ -316,12 +367,7 @@ pub fn sweep_text(r: &SweepResult) -> String {
 /// requirement as a horizontal line; for a two-key grid a heatmap of each
 /// with the requirement's contour. Non-numeric keys get no figures.
 pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
-    let numeric = |k: usize| {
-        r.spec.keys[k]
-            .values
-            .iter()
-            .all(|v| v.as_f64().is_some())
-    };
+    let numeric = |k: usize| r.spec.keys[k].values.iter().all(|v| v.as_f64().is_some());
     let metrics: Vec<Option<&DesignMetrics>> =
         r.rows.iter().map(|row| row.outcome.as_ref().ok()).collect();
     let kinds = [
@@ -331,8 +377,16 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
     let mut out = Vec::new();
     let two_d = r.spec.mode == SweepMode::Grid && r.spec.keys.len() == 2;
     if two_d && numeric(0) && numeric(1) {
-        let xs: Vec<f64> = r.spec.keys[1].values.iter().filter_map(SweepValue::as_f64).collect();
-        let ys: Vec<f64> = r.spec.keys[0].values.iter().filter_map(SweepValue::as_f64).collect();
+        let xs: Vec<f64> = r.spec.keys[1]
+            .values
+            .iter()
+            .filter_map(SweepValue::as_f64)
+            .collect();
+        let ys: Vec<f64> = r.spec.keys[0]
+            .values
+            .iter()
+            .filter_map(SweepValue::as_f64)
+            .collect();
         for (kind, what, unit) in kinds {
             // Worst axis: the largest achieved value, and the smallest
             // margin relative to the requirement (the pass/fail contour).
@@ -344,7 +398,10 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
                     (worst, ratio)
                 })
             };
-            let has_req = metrics.iter().flatten().any(|m| !knowledge(m, kind).is_empty());
+            let has_req = metrics
+                .iter()
+                .flatten()
+                .any(|m| !knowledge(m, kind).is_empty());
             if !has_req {
                 continue;
             }
@@ -357,7 +414,9 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
                 ratio[yi][xi] = q;
             }
             let map = HeatMap {
-                title: format!("Worst {what} knowledge 3-sigma over cases and axes [{unit}]; red: requirement"),
+                title: format!(
+                    "Worst {what} knowledge 3-sigma over cases and axes [{unit}]; red: requirement"
+                ),
                 x_label: r.spec.keys[1].path.clone(),
                 y_label: r.spec.keys[0].path.clone(),
                 xs: xs.clone(),
@@ -373,7 +432,11 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
         return out;
     }
     let key = &r.spec.keys[0].path;
-    let xs: Vec<f64> = r.rows.iter().map(|row| row.values[0].as_f64().unwrap_or(f64::NAN)).collect();
+    let xs: Vec<f64> = r
+        .rows
+        .iter()
+        .map(|row| row.values[0].as_f64().unwrap_or(f64::NAN))
+        .collect();
     for (kind, what, unit) in kinds {
         let mut plot = LinePlot::new(
             format!("Worst {what} knowledge 3-sigma over the cases, per axis"),
@@ -394,7 +457,10 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
                 .flatten()
                 .find_map(|m| knowledge(m, kind).get(a).map(|x| x.2))
             {
-                if !required.iter().any(|r| (r - req).abs() <= 1e-12 * req.abs()) {
+                if !required
+                    .iter()
+                    .any(|r| (r - req).abs() <= 1e-12 * req.abs())
+                {
                     required.push(req);
                 }
             }
@@ -419,14 +485,26 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
             .map(|m| m.and_then(f).map_or(f64::NAN, rad_to_deg))
             .collect()
     };
-    plot.push_series(Series::new("Sun", xs.clone(), body(&|m| Some(m.keepout.sun_rad))));
+    plot.push_series(Series::new(
+        "Sun",
+        xs.clone(),
+        body(&|m| Some(m.keepout.sun_rad)),
+    ));
     plot.push_series(Series::new(
         "Earth limb",
         xs.clone(),
         body(&|m| Some(m.keepout.earth_limb_rad)),
     ));
-    if metrics.iter().flatten().any(|m| m.keepout.moon_rad.is_some()) {
-        plot.push_series(Series::new("Moon", xs.clone(), body(&|m| m.keepout.moon_rad)));
+    if metrics
+        .iter()
+        .flatten()
+        .any(|m| m.keepout.moon_rad.is_some())
+    {
+        plot.push_series(Series::new(
+            "Moon",
+            xs.clone(),
+            body(&|m| m.keepout.moon_rad),
+        ));
     }
     plot.push_hline(HLine::new(0.0, "keep-out"));
     out.push(("sweep_keepout".into(), SweepFigure::Line(plot)));
@@ -477,10 +555,7 @@ pub fn sweep_table_files(r: &SweepResult) -> Vec<OutputFile> {
             rows.len(),
             "adkit sweep: one row per design; the swept key paths, then the metrics (units in the names), then the design's error (empty when it ran)",
         ),
-        OutputFile::text(
-            "sweep.json",
-            serde_json::to_string_pretty(&sweep_json(r)).expect("JSON") + "\n",
-        ),
+        OutputFile::text("sweep.json", sweep_json_text(r)),
     ]
 }
 
@@ -497,7 +572,11 @@ pub fn sweep_files(r: &SweepResult) -> Result<Vec<OutputFile>, PlotError> {
 
 /// The numbers of `adkit design`: one text line per requirement and
 /// parameter, plus the sentences.
-fn limit_words(p: &ParameterStudy, v: &RequirementVerdict, l: &Limit) -> (String, String, String, String) {
+fn limit_words(
+    p: &ParameterStudy,
+    v: &RequirementVerdict,
+    l: &Limit,
+) -> (String, String, String, String) {
     let req = requirement_name(v);
     let cur = p.current;
     let num = adkit::scenario::format_number;
@@ -547,7 +626,9 @@ fn sig(x: f64, digits: usize) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }
-    format!("{x:.*e}", digits.saturating_sub(1)).parse().unwrap_or(x)
+    format!("{x:.*e}", digits.saturating_sub(1))
+        .parse()
+        .unwrap_or(x)
 }
 
 /// Four significant digits (what the bisection's 1e-3 tolerance supports).
@@ -596,7 +677,11 @@ pub fn design_text(studies: &[ParameterStudy]) -> String {
                 value,
                 margin,
                 factor,
-                if r.search.monotone.is_ok() { "yes".into() } else { "NO".into() },
+                if r.search.monotone.is_ok() {
+                    "yes".into()
+                } else {
+                    "NO".into()
+                },
             ]);
             sentences.push(sentence);
             if let Err(e) = &r.search.monotone {
@@ -612,7 +697,8 @@ pub fn design_text(studies: &[ParameterStudy]) -> String {
             }
         }
         if p.requirements.is_empty() {
-            t.notes.push("the scenario has no knowledge requirements ([requirements])".into());
+            t.notes
+                .push("the scenario has no knowledge requirements ([requirements])".into());
         }
         s.push_str(&t.to_text());
         for line in sentences {

@@ -39,8 +39,6 @@ pub use model::{
     MissionOrbit, MonteCarloSettings, OutageSpec, Requirements, Scenario, Season, SweepKey,
     SweepMode, SweepSpec, SweepValue, SSO_WARNING_DEG,
 };
-pub use resources::MAX_SWEEP_DESIGNS;
 pub use resources::ResourceEstimate;
-pub use validate::{
-    is_safe_name, range_values, sweep_key_path, MAX_TITLE_CHARS, NAME_RULE,
-};
+pub use resources::MAX_SWEEP_DESIGNS;
+pub use validate::{is_safe_name, range_values, sweep_key_path, MAX_TITLE_CHARS, NAME_RULE};

@@ -45,7 +45,11 @@ fn colormap(t: f64) -> RGBColor {
         (94, 201, 98),
         (253, 231, 37),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let f = t * (STOPS.len() - 1) as f64;
     let i = (f.floor() as usize).min(STOPS.len() - 2);
     let w = f - i as f64;
@@ -97,7 +101,9 @@ fn z_range(z: &[Vec<f64>]) -> (f64, f64) {
         .iter()
         .flatten()
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -281,6 +287,8 @@ mod tests {
         };
         let svg = render_heatmap_svg(&h, 800, 500).unwrap();
         assert!(!svg.contains("<script>") && !svg.contains('\u{7}'));
-        assert!(render_heatmap_png(&h, 800, 500).unwrap().starts_with(b"\x89PNG"));
+        assert!(render_heatmap_png(&h, 800, 500)
+            .unwrap()
+            .starts_with(b"\x89PNG"));
     }
 }

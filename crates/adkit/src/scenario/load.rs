@@ -210,12 +210,14 @@ impl ScenarioSource {
     /// scenario with `overrides` (defaults filled in), in the key's own units.
     pub fn number_at(&self, overrides: &[String], key: &str) -> Result<f64, ScenarioError> {
         let loaded = self.load(overrides)?;
-        let doc: DocumentMut = loaded.document.parse().map_err(|e: toml_edit::TomlError| {
-            ScenarioError::Override {
-                spec: key.into(),
-                message: e.to_string(),
-            }
-        })?;
+        let doc: DocumentMut =
+            loaded
+                .document
+                .parse()
+                .map_err(|e: toml_edit::TomlError| ScenarioError::Override {
+                    spec: key.into(),
+                    message: e.to_string(),
+                })?;
         let not_found = |why: &str| ScenarioError::Invalid {
             origin: self.origin.clone(),
             key_path: key.into(),

@@ -289,7 +289,11 @@ impl SweepValue {
         match self {
             SweepValue::Float(v) if v.is_nan() => "nan".into(),
             SweepValue::Float(v) if v.is_infinite() => {
-                if *v > 0.0 { "inf".into() } else { "-inf".into() }
+                if *v > 0.0 {
+                    "inf".into()
+                } else {
+                    "-inf".into()
+                }
             }
             SweepValue::Float(v) => format_number(*v),
             SweepValue::Integer(i) => i.to_string(),

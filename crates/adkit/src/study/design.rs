@@ -228,9 +228,7 @@ fn search(
                     let edge = edge(x, next, valid);
                     match eval(edge) {
                         Err(e) => return Limit::Error(e),
-                        Ok(Some(m)) if m < 0.0 => {
-                            return Limit::FailsEverywhere { down_to: edge }
-                        }
+                        Ok(Some(m)) if m < 0.0 => return Limit::FailsEverywhere { down_to: edge },
                         Ok(Some(_)) => {
                             lo = edge;
                             break;
@@ -341,11 +339,18 @@ pub fn run(
         type Margins = Result<Option<Vec<f64>>, String>;
         let memo: Mutex<HashMap<u64, Margins>> = Mutex::new(HashMap::new());
         let at = |x: f64| -> Margins {
-            if let Some(m) = memo.lock().unwrap_or_else(|p| p.into_inner()).get(&x.to_bits()) {
+            if let Some(m) = memo
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .get(&x.to_bits())
+            {
                 return m.clone();
             }
             let mut sets = base.to_vec();
-            sets.push(format!("{key}={}", crate::scenario::SweepValue::Float(x).toml_text()));
+            sets.push(format!(
+                "{key}={}",
+                crate::scenario::SweepValue::Float(x).toml_text()
+            ));
             let m = match source.scenario(&sets) {
                 Err(_) => Ok(None),
                 Ok(sc) => super::sweep::evaluate(&sc).map(|d| {
@@ -370,16 +375,18 @@ pub fn run(
         // Validity alone needs no analysis.
         let valid = |x: f64| -> bool {
             let mut sets = base.to_vec();
-            sets.push(format!("{key}={}", crate::scenario::SweepValue::Float(x).toml_text()));
+            sets.push(format!(
+                "{key}={}",
+                crate::scenario::SweepValue::Float(x).toml_text()
+            ));
             source.scenario(&sets).is_ok()
         };
         let requirements = knowledge
             .par_iter()
             .enumerate()
             .map(|(j, v)| {
-                let margin = |x: f64| -> Result<f64, String> {
-                    Ok(at(x)?.map_or(f64::NAN, |m| m[j]))
-                };
+                let margin =
+                    |x: f64| -> Result<f64, String> { Ok(at(x)?.map_or(f64::NAN, |m| m[j])) };
                 let metric = Metric {
                     valid: &valid,
                     margin: &margin,
@@ -418,7 +425,10 @@ mod tests {
             let Limit::Found { meets, fails } = s.limit else {
                 panic!("{s:?}")
             };
-            assert!(meets <= 10.0 && fails > 10.0 && fails / meets <= 1.001, "{meets} {fails}");
+            assert!(
+                meets <= 10.0 && fails > 10.0 && fails / meets <= 1.001,
+                "{meets} {fails}"
+            );
             assert!(s.monotone.is_ok());
         }
     }
@@ -454,9 +464,13 @@ mod tests {
         let s = largest_meeting(1.0, 1e-3, &everywhere(&f));
         let e = s.monotone.unwrap_err();
         assert!(e.x0 < 2.0 && e.x1 >= 2.0 && e.margin1 > e.margin0, "{e:?}");
-        let Limit::Found { meets, .. } = s.limit else { panic!() };
+        let Limit::Found { meets, .. } = s.limit else {
+            panic!()
+        };
         assert!((meets - 3.0).abs() < 3e-3, "{meets}");
         // A monotone one is not.
-        assert!(largest_meeting(1.5, 1e-3, &everywhere(&|x| 3.0 - x)).monotone.is_ok());
+        assert!(largest_meeting(1.5, 1e-3, &everywhere(&|x| 3.0 - x))
+            .monotone
+            .is_ok());
     }
 }

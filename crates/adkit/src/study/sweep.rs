@@ -34,7 +34,9 @@ use rayon::prelude::*;
 
 use crate::covariance::{CovarianceError, StateSigma};
 use crate::requirements::{keepout_verdicts, knowledge_verdicts_from_peaks, RequirementVerdict};
-use crate::scenario::{sweep_key_path, Scenario, ScenarioError, ScenarioSource, SweepSpec, SweepValue};
+use crate::scenario::{
+    sweep_key_path, Scenario, ScenarioError, ScenarioSource, SweepSpec, SweepValue,
+};
 
 /// The headline numbers of one covariance case (1σ, SI): what
 /// `adkit covariance --json` reports per case, without the budget.
@@ -299,18 +301,30 @@ mod tests {
     #[test]
     fn log_range_is_geometric_with_exact_ends() {
         let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { log_from = 5.0, to = 40.0, count = 4 }\n");
-        let v: Vec<f64> = s.keys[0].values.iter().map(|v| v.as_f64().unwrap()).collect();
+        let v: Vec<f64> = s.keys[0]
+            .values
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         assert_eq!((v[0], v[3]), (5.0, 40.0));
         // 5 · 2^k: equal ratios (rounded to 12 digits, so exactly 10 and 20).
         assert_eq!((v[1], v[2]), (10.0, 20.0), "{v:?}");
-        let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { log_from = 1e-6, to = 1e-3, count = 7 }\n");
+        let s =
+            spec("[sweep]\n[sweep.keys]\n\"a.b\" = { log_from = 1e-6, to = 1e-3, count = 7 }\n");
         for (k, v) in s.keys[0].values.iter().enumerate() {
             let want = 10f64.powf(-6.0 + 0.5 * k as f64);
-            assert!((v.as_f64().unwrap() / want - 1.0).abs() < 1e-11, "{k}: {v:?}");
+            assert!(
+                (v.as_f64().unwrap() / want - 1.0).abs() < 1e-11,
+                "{k}: {v:?}"
+            );
         }
         // A linear range: equal steps; one value is the start.
         let s = spec("[sweep]\n[sweep.keys]\n\"a.b\" = { from = 25, to = 35, count = 5 }\n\"c.d\" = { from = 3.0, to = 9.0, count = 1 }\n");
-        let v: Vec<f64> = s.keys[0].values.iter().map(|v| v.as_f64().unwrap()).collect();
+        let v: Vec<f64> = s.keys[0]
+            .values
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         assert_eq!(v, [25.0, 27.5, 30.0, 32.5, 35.0]);
         assert_eq!(s.keys[1].values, [SweepValue::Float(3.0)]);
     }
@@ -320,7 +334,10 @@ mod tests {
         for x in [2.9e-6, 0.1, 1.0 / 3.0, 1e300, 123456.789, -7.25e-9] {
             let t = SweepValue::Float(x).toml_text();
             let back: toml_edit::Value = t.parse().unwrap();
-            let y = back.as_float().or(back.as_integer().map(|i| i as f64)).unwrap();
+            let y = back
+                .as_float()
+                .or(back.as_integer().map(|i| i as f64))
+                .unwrap();
             assert_eq!(x, y, "{t}");
         }
     }
@@ -329,9 +346,15 @@ mod tests {
     fn one_and_two_threads_give_the_same_rows() {
         let source = ScenarioSource::parse(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML).unwrap();
         let s = spec("[sweep]\n[sweep.keys]\n\"trackers.ST1.sun_keepout_deg\" = [25.0, 35.0]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [5.9e-6, -1.0, 1.2e-5]\n");
-        let base = ["covariance.orbits=1".to_string(), "keepout.step_s=30".to_string()];
+        let base = [
+            "covariance.orbits=1".to_string(),
+            "keepout.step_s=30".to_string(),
+        ];
         let on = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             let count = std::sync::atomic::AtomicUsize::new(0);
             let r = pool
                 .install(|| {
@@ -366,7 +389,9 @@ mod tests {
             let v = m
                 .verdicts
                 .iter()
-                .find(|v| v.subject == "ST1" && v.kind == crate::requirements::RequirementKind::SunKeepout)
+                .find(|v| {
+                    v.subject == "ST1" && v.kind == crate::requirements::RequirementKind::SunKeepout
+                })
                 .unwrap();
             (v.margin, v.achieved, m.keepout.sun_rad)
         };
@@ -383,7 +408,10 @@ mod tests {
         let source = ScenarioSource::parse(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML).unwrap();
         let s = spec("[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sgima\" = [1e-6]\n");
         let e = check_keys(&source, &[], &s).unwrap_err().to_string();
-        assert!(e.contains("sweep.keys.\"gyro.arw_deg_per_sqrt_s_3sgima\""), "{e}");
+        assert!(
+            e.contains("sweep.keys.\"gyro.arw_deg_per_sqrt_s_3sgima\""),
+            "{e}"
+        );
         assert!(e.contains("did you mean"), "{e}");
         let s = spec("[sweep]\n[sweep.keys]\n\"trackers.ST9.sun_keepout_deg\" = [1.0]\n");
         let e = check_keys(&source, &[], &s).unwrap_err().to_string();

@@ -8,4 +8,5 @@ mod montecarlo;
 mod orbit;
 mod resources;
 mod scenario;
+mod sweep;
 mod units;

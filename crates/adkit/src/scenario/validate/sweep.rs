@@ -35,7 +35,11 @@ impl Check<'_> {
                 ));
             }
             if trimmed == "sweep" || trimmed.starts_with("sweep.") {
-                return Err(self.invalid(&at, format!("{path:?}"), "a sweep cannot sweep its own keys"));
+                return Err(self.invalid(
+                    &at,
+                    format!("{path:?}"),
+                    "a sweep cannot sweep its own keys",
+                ));
             }
             keys.push(SweepKey {
                 path: trimmed.to_string(),
@@ -78,7 +82,11 @@ impl Check<'_> {
         Ok(spec)
     }
 
-    fn sweep_values(&self, at: &str, value: &toml::Value) -> Result<Vec<SweepValue>, ScenarioError> {
+    fn sweep_values(
+        &self,
+        at: &str,
+        value: &toml::Value,
+    ) -> Result<Vec<SweepValue>, ScenarioError> {
         match value {
             toml::Value::Array(items) => {
                 if items.is_empty() {
@@ -123,7 +131,8 @@ impl Check<'_> {
     }
 
     fn sweep_range(&self, at: &str, t: &toml::Table) -> Result<Vec<SweepValue>, ScenarioError> {
-        const ALLOWED: &str = "a range is { from, to, count } (linear) or { log_from, to, count } (logarithmic)";
+        const ALLOWED: &str =
+            "a range is { from, to, count } (linear) or { log_from, to, count } (logarithmic)";
         if let Some(k) = t
             .keys()
             .find(|k| !["from", "log_from", "to", "count"].contains(&k.as_str()))
@@ -134,7 +143,11 @@ impl Check<'_> {
             (true, false) => false,
             (false, true) => true,
             (true, true) => {
-                return Err(self.invalid(at, "{ from, log_from, ... }", format!("give from or log_from, not both: {ALLOWED}")))
+                return Err(self.invalid(
+                    at,
+                    "{ from, log_from, ... }",
+                    format!("give from or log_from, not both: {ALLOWED}"),
+                ))
             }
             (false, false) => return Err(self.missing(format!("{at}.from"), ALLOWED)),
         };
@@ -144,7 +157,9 @@ impl Check<'_> {
                 None => Err(self.missing(format!("{at}.{k}"), ALLOWED)),
                 Some(toml::Value::Float(x)) => self.finite(&format!("{at}.{k}"), *x),
                 Some(toml::Value::Integer(i)) => Ok(*i as f64),
-                Some(v) => Err(self.invalid(format!("{at}.{k}"), v.to_string(), "must be a number")),
+                Some(v) => {
+                    Err(self.invalid(format!("{at}.{k}"), v.to_string(), "must be a number"))
+                }
             }
         };
         let a = number(from_key)?;
@@ -153,7 +168,11 @@ impl Check<'_> {
             None => return Err(self.missing(format!("{at}.count"), ALLOWED)),
             Some(toml::Value::Integer(n)) => *n,
             Some(v) => {
-                return Err(self.invalid(format!("{at}.count"), v.to_string(), "must be a whole number, at least 1"))
+                return Err(self.invalid(
+                    format!("{at}.count"),
+                    v.to_string(),
+                    "must be a whole number, at least 1",
+                ))
             }
         };
         if count < 1 {
@@ -178,7 +197,10 @@ impl Check<'_> {
             }
         }
         let n = count as usize;
-        Ok(range_values(a, b, n, log).into_iter().map(SweepValue::Float).collect())
+        Ok(range_values(a, b, n, log)
+            .into_iter()
+            .map(SweepValue::Float)
+            .collect())
     }
 }
 
