@@ -2283,7 +2283,7 @@ fn bad_sweep_specs_are_refused_naming_the_key() {
         (format!("[sweep]\n[sweep.keys]\n{arw} = {{ from = 1e-6, to = 2e-6, count = 1000 }}\n\"fused_measurement.nea_arcsec_3sigma\" = {{ from = 1, to = 2, count = 1000 }}\n"), vec!["sweep.keys".into(), "1000000 designs".into(), "at most 100000".into()]),
         ("[sweep]\n[sweep.keys]\n".into(), vec!["sweep.keys".into(), "at least one key".into()]),
         (format!("[sweep]\n[sweep.keys]\n{arw} = [1e-6]\n[gyro]\nx = 1\n"), vec!["unknown key `gyro`".into()]),
-        (format!("[sweep]\nkeys = 3\n"), vec!["sweep.keys".into()]),
+        ("[sweep]\nkeys = 3\n".to_string(), vec!["sweep.keys".into()]),
         (format!("[sweep]\n[sweep.keys]\n{arw} = [[1.0]]\n"), vec![format!("sweep.keys.{arw}[0]"), "a number, string or boolean".into()]),
     ];
     for (i, (text, needles)) in cases.iter().enumerate() {
@@ -2605,4 +2605,16 @@ fn design_reports_requirements_met_or_failed_everywhere_and_bad_params() {
         &["design", "--param", "trackers.ST1.name"],
         &["--param trackers.ST1.name", "not a number"],
     );
+}
+
+#[test]
+fn the_sweep_example_runs() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let spec = root.join("examples/sweep/gyro_tracker.toml");
+    let mut a = vec!["sweep", spec.to_str().unwrap(), "--json", "--quiet"];
+    a.extend(QUICK);
+    let rows = json_out(&adkit(&a));
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 25);
+    assert!(rows.iter().all(|r| r.get("error").is_none()));
 }

@@ -685,13 +685,20 @@ pub fn design_text(studies: &[ParameterStudy]) -> String {
             ]);
             sentences.push(sentence);
             if let Err(e) = &r.search.monotone {
+                let (unit, _) = margin_shown(&r.verdict);
+                let conv = |x: f64| match r.verdict.kind {
+                    RequirementKind::AttitudeKnowledge => rad_to_arcsec(x),
+                    RequirementKind::DriftKnowledge => rad_per_s_to_deg_per_hr(x),
+                    _ => rad_to_deg(x),
+                };
+                let unit = unit.replace("_per_", "/").replace("hr", "h");
                 sentences.push(format!(
-                    "warning: {} is not monotone in {}: its margin rises from {} at {} to {} at {}; the limit found may not be the only one",
+                    "warning: {} is not monotone in {}: its margin rises from {} {unit} at {} to {} {unit} at {}; the limit found may not be the only one",
                     requirement_name(&r.verdict),
                     p.key,
-                    adkit::scenario::format_number(sig4(e.margin0)),
+                    adkit::scenario::format_number(sig(conv(e.margin0), 6)),
                     adkit::scenario::format_number(sig4(e.x0)),
-                    adkit::scenario::format_number(sig4(e.margin1)),
+                    adkit::scenario::format_number(sig(conv(e.margin1), 6)),
                     adkit::scenario::format_number(sig4(e.x1)),
                 ));
             }

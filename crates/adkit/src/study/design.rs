@@ -34,6 +34,9 @@ pub const TOLERANCE: f64 = 1e-3;
 /// Extra points, spread in the logarithm over the explored span, at which
 /// the metric's monotonicity is checked.
 pub const MONOTONICITY_SAMPLES: usize = 8;
+/// A rise of the margin smaller than this, relative to the margin, is
+/// numerical noise of a flat metric, not a failure of monotonicity.
+pub const MONOTONICITY_SLACK: f64 = 1e-6;
 /// At most this many doublings (or halvings) from the current value.
 pub const MAX_DOUBLINGS: u32 = 40;
 
@@ -130,7 +133,7 @@ pub fn largest_meeting(x0: f64, tolerance: f64, metric: &Metric) -> Search {
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
     let monotone = points
         .windows(2)
-        .find(|w| w[1].1 > w[0].1 + 1e-9 * w[0].1.abs().max(w[1].1.abs()))
+        .find(|w| w[1].1 > w[0].1 + MONOTONICITY_SLACK * w[0].1.abs().max(w[1].1.abs()))
         .map_or(Ok(()), |w| {
             Err(NotMonotone {
                 x0: w[0].0,
