@@ -204,39 +204,40 @@ pub fn run(
         s.extend(spec.overrides(i));
         s
     };
-    // 1. Load every design; note its geometry (the first design of each
-    //    distinct geometry represents it).
-    let keys: Mutex<HashMap<String, usize>> = Mutex::new(HashMap::new());
-    let loaded: Vec<Result<String, String>> = (0..n)
+    // 1. Load every design and note its geometry: an id per distinct
+    //    geometry, with the design that first showed it (the keys are held
+    //    once per geometry, not per design).
+    let seen: Mutex<(HashMap<String, usize>, Vec<usize>)> =
+        Mutex::new((HashMap::new(), Vec::new()));
+    let loaded: Vec<Result<usize, String>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let sc = source.scenario(&sets(i)).map_err(|e| e.to_string())?;
             let key = geometry_key(&sc);
-            let mut map = keys.lock().unwrap_or_else(|p| p.into_inner());
-            let first = map.entry(key.clone()).or_insert(i);
-            *first = (*first).min(i);
-            Ok(key)
+            let mut guard = seen.lock().unwrap_or_else(|p| p.into_inner());
+            let (ids, reps) = &mut *guard;
+            let id = *ids.entry(key).or_insert_with(|| {
+                reps.push(i);
+                reps.len() - 1
+            });
+            Ok(id)
         })
         .collect();
-    let keys = keys.into_inner().unwrap_or_else(|p| p.into_inner());
-    // 2. One keep-out study per distinct geometry.
-    let mut reps: Vec<(&String, usize)> = keys.iter().map(|(k, &i)| (k, i)).collect();
-    reps.sort_by_key(|&(_, i)| i);
-    let geometry: HashMap<&String, GeometryResult> = reps
+    let reps = seen.into_inner().unwrap_or_else(|p| p.into_inner()).1;
+    // 2. One keep-out study per distinct geometry (any design of it gives
+    //    the same study).
+    let geometry: Vec<Option<GeometryResult>> = reps
         .par_iter()
-        .filter_map(|&(k, i)| {
-            let sc = source.scenario(&sets(i)).ok()?;
-            Some((k, keepout_part(&sc)))
-        })
+        .map(|&i| source.scenario(&sets(i)).ok().map(|sc| keepout_part(&sc)))
         .collect();
     // 3. The covariance of every design.
     let rows = (0..n)
         .into_par_iter()
         .map(|i| {
-            let outcome = loaded[i].clone().and_then(|key| {
+            let outcome = loaded[i].clone().and_then(|id| {
                 let sc = source.scenario(&sets(i)).map_err(|e| e.to_string())?;
-                let g = geometry
-                    .get(&key)
+                let g = geometry[id]
+                    .as_ref()
                     .ok_or_else(|| "internal: keep-out study missing".to_string())?;
                 let (cases, knowledge) = covariance_part(&sc)?;
                 let mut verdicts = g.verdicts.clone();
