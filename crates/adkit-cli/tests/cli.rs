@@ -2618,3 +2618,61 @@ fn the_sweep_example_runs() {
     assert_eq!(rows.len(), 25);
     assert!(rows.iter().all(|r| r.get("error").is_none()));
 }
+
+#[test]
+fn design_reports_a_non_monotone_metric_and_the_update_interval_lattice() {
+    // The update interval is a whole multiple of the 0.5 s sample period;
+    // with "skip" windows the peak error over the last orbit depends on how
+    // the windows fall on the gaps, so it is not monotone.
+    let mut a = vec![
+        "design",
+        "--param",
+        "filter.update_interval_s",
+        "--json",
+        "--quiet",
+    ];
+    a.extend(QUICK);
+    let j = json_out(&adkit(&a));
+    let reqs = j[0]["requirements"].as_array().unwrap();
+    let flagged: Vec<&serde_json::Value> = reqs.iter().filter(|r| r["monotone"] == false).collect();
+    assert!(!flagged.is_empty(), "{reqs:?}");
+    // Independently: the worst peak (the verdict's value) at the two points
+    // reported, from `adkit covariance`: the margin does rise.
+    for r in flagged {
+        let field = if r["requirement"] == "attitude_knowledge" {
+            "peak_attitude_3sigma_arcsec"
+        } else {
+            "peak_drift_3sigma_deg_per_hr"
+        };
+        let ax = ["roll", "pitch", "yaw"]
+            .iter()
+            .position(|a| r["subject"] == *a)
+            .unwrap();
+        let at = &r["not_monotone_at"];
+        let worst_peak = |x: f64| {
+            let mut a = vec!["covariance".to_string(), "--json".into()];
+            a.extend(QUICK.map(String::from));
+            a.extend(["--set".into(), format!("filter.update_interval_s={x}")]);
+            let cov = json_out(&run_s(&a));
+            cov["cases"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c[field][ax].as_f64().unwrap())
+                .fold(0.0, f64::max)
+        };
+        let (x0, x1) = (at["x0"].as_f64().unwrap(), at["x1"].as_f64().unwrap());
+        assert!(x1 > x0);
+        // The margin rises where the worst peak falls.
+        assert!(worst_peak(x1) < worst_peak(x0), "{at}");
+        // The answers are valid update intervals (whole multiples of 0.5 s).
+        if let Some(x) = r["largest_meeting"].as_f64() {
+            assert_eq!((x * 2.0).fract(), 0.0, "{x}");
+        }
+    }
+    // A requirement met at every interval is met up to the end of the
+    // key's range: 1000 s (2000 tracker samples per window at most).
+    for r in reqs.iter().filter(|r| r["outcome"] == "met_everywhere") {
+        assert_eq!(r["up_to"], 1000.0, "{r}");
+    }
+}

@@ -6,7 +6,9 @@
 //! its verdict takes it) is assumed to grow with the key. The search
 //! brackets the limit from the current value by doubling or halving
 //! (stopping at the key's validated range), then bisects in the logarithm
-//! to a relative tolerance ([`TOLERANCE`]). Every point it evaluates, and
+//! to a relative tolerance ([`TOLERANCE`]); a key whose valid values are a
+//! lattice (the update interval, a whole multiple of the sample period; a
+//! count) is bisected on round values of the lattice. Every point it evaluates, and
 //! [`MONOTONICITY_SAMPLES`] more spread over the explored span, are checked
 //! for monotonicity, and a failure is reported with the points.
 //!
@@ -44,7 +46,8 @@ pub const MAX_DOUBLINGS: u32 = 40;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Limit {
     /// The requirement is met at `meets` and fails at `fails`
-    /// (`fails / meets ≤ 1 + tolerance`).
+    /// (`fails / meets ≤ 1 + tolerance`, or the next valid value when the
+    /// key's valid values are a lattice coarser than that).
     Found {
         /// Largest value found that meets it.
         meets: f64,
@@ -242,21 +245,20 @@ fn search(
             }
         }
     }
-    // Bisect in the logarithm.
+    // Bisect in the logarithm. A key whose valid values are a lattice (a
+    // whole multiple of a period, a whole number) gets the nearest valid
+    // round value instead of the midpoint; the bisection stops when there
+    // is none strictly inside the bracket (the lattice's resolution).
     while hi / lo > 1.0 + tol {
         let mid = (lo * hi).sqrt();
-        match eval(mid) {
+        let Some(x) = valid_near(mid, lo, hi, f64::INFINITY, valid) else {
+            break;
+        };
+        match eval(x) {
             Err(e) => return Limit::Error(e),
-            Ok(Some(m)) if m >= 0.0 => lo = mid,
-            Ok(Some(_)) => hi = mid,
-            Ok(None) => {
-                return Limit::Error(format!(
-                    "{} is not a valid value although {} and {} are: the key's valid values are not one interval (a whole multiple, or a whole number?)",
-                    format_number(mid),
-                    format_number(lo),
-                    format_number(hi)
-                ))
-            }
+            Ok(Some(m)) if m >= 0.0 => lo = x,
+            Ok(Some(_)) => hi = x,
+            Ok(None) => break,
         }
     }
     Limit::Found {
@@ -265,16 +267,46 @@ fn search(
     }
 }
 
+/// `mid` when it is valid, else the valid value nearest to it among its
+/// roundings (to 6 down to 1 significant digits, and to a whole number)
+/// strictly between `lo` and `hi` and within `window` (relative) of `mid`.
+fn valid_near(
+    mid: f64,
+    lo: f64,
+    hi: f64,
+    window: f64,
+    valid: &(dyn Fn(f64) -> bool + Sync),
+) -> Option<f64> {
+    if valid(mid) {
+        return Some(mid);
+    }
+    let mut candidates: Vec<f64> = (0..6usize)
+        .rev()
+        .filter_map(|d| format!("{mid:.d$e}").parse().ok())
+        .chain(std::iter::once(mid.round()))
+        .filter(|&c: &f64| {
+            c > lo.min(hi) && c < hi.max(lo) && c != mid && (c - mid).abs() <= window * mid.abs()
+        })
+        .collect();
+    candidates.sort_by(|a, b| (a - mid).abs().total_cmp(&(b - mid).abs()));
+    candidates.dedup();
+    candidates.into_iter().find(|&c| valid(c))
+}
+
 /// The valid end of the range between `valid_x` and `invalid_x` (either
-/// order), to 1e-9 relative: validity is only a load, no analysis.
+/// order), to 1e-9 relative: validity is only a load, no analysis. On a
+/// lattice of valid values a midpoint counts as inside the range when a
+/// round value within 1 % of it is valid (and that value is kept).
 fn edge(valid_x: f64, invalid_x: f64, valid: &(dyn Fn(f64) -> bool + Sync)) -> f64 {
     let (mut ok, mut bad) = (valid_x, invalid_x);
-    while (bad / ok - 1.0).abs() > 1e-9 {
+    for _ in 0..200 {
+        if (bad / ok - 1.0).abs() <= 1e-9 {
+            break;
+        }
         let mid = (ok * bad).sqrt();
-        if valid(mid) {
-            ok = mid;
-        } else {
-            bad = mid;
+        match valid_near(mid, ok, bad, 0.01, valid) {
+            Some(x) => ok = x,
+            None => bad = mid,
         }
     }
     ok
@@ -457,6 +489,33 @@ mod tests {
             panic!()
         };
         assert!((down_to - 0.5).abs() < 1e-6, "{down_to}");
+    }
+
+    #[test]
+    fn a_lattice_of_valid_values_is_bisected_on_the_lattice() {
+        // Valid: whole multiples of 0.5 up to 1000; met up to 100.
+        let m = Metric {
+            valid: &|x| (x * 2.0).fract() == 0.0 && x <= 1000.0,
+            margin: &|x| Ok(100.0 - x),
+        };
+        let s = largest_meeting(10.0, 1e-3, &m);
+        assert_eq!(
+            s.limit,
+            Limit::Found {
+                meets: 100.0,
+                fails: 100.5
+            },
+            "{s:?}"
+        );
+        // Met everywhere: the range's end is found on the lattice.
+        let m = Metric {
+            valid: &|x| (x * 2.0).fract() == 0.0 && x <= 1000.0,
+            margin: &|_| Ok(1.0),
+        };
+        let Limit::MetEverywhere { up_to } = largest_meeting(10.0, 1e-3, &m).limit else {
+            panic!()
+        };
+        assert_eq!(up_to, 1000.0);
     }
 
     #[test]
