@@ -13,7 +13,10 @@ mod obstructions;
 mod orbit;
 mod requirements;
 mod sensors;
+mod sweep;
 mod trackers;
+
+pub use sweep::{range_values, sweep_key_path};
 
 use nalgebra::{Unit, Vector3};
 
@@ -269,6 +272,14 @@ impl Check<'_> {
     }
 }
 
+/// Checks a `[sweep]` table of a separate spec file (from `origin`).
+pub(super) fn check_sweep(
+    origin: &str,
+    raw: &super::raw::RawSweep,
+) -> Result<super::SweepSpec, ScenarioError> {
+    Check { origin }.sweep(raw)
+}
+
 impl Scenario {
     /// The single validating step from the raw file to a checked scenario.
     ///
@@ -299,6 +310,7 @@ impl Scenario {
             .transpose()?;
         let requirements = c.requirements(&raw.requirements, trackers.len())?;
         let obstructions = c.obstructions(&raw.obstructions)?;
+        let sweep = raw.sweep.as_ref().map(|s| c.sweep(s)).transpose()?;
 
         let scenario = Scenario {
             name: raw.name.clone(),
@@ -314,6 +326,7 @@ impl Scenario {
             requirements,
             mission,
             obstructions,
+            sweep,
         };
         c.resources(&scenario)?;
         Ok(scenario)
