@@ -336,8 +336,9 @@ struct KeepoutArgs {
     #[arg(long)]
     json: bool,
     /// Write CSV time series of every angle and the sun-angle figure (SVG
-    /// and PNG) into this folder; with --start/--end, timeline.json and
-    /// outages.csv (every dated outage).
+    /// and PNG) into this folder; with --start/--end, timeline.json,
+    /// outages.csv (every dated outage), dated_series.csv (angles, margins,
+    /// beta angle and trackers available, sampled) and the dated figures.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// With --out: replace a folder holding files adkit did not write there.
@@ -414,13 +415,29 @@ pub fn run(cli: Cli) -> Result<()> {
                 a.force,
                 a.json,
                 || {
-                    staged("dated keep-out timeline", || {
+                    let tl = staged("dated keep-out timeline", || {
                         adkit::study::mission::timeline(sc, None)
-                    })
+                    })?;
+                    // The dated series and figures only for --out.
+                    let dated = match a.out {
+                        Some(_) => Some(staged("dated series", || {
+                            adkit::study::mission::dated_outputs(sc, &tl, None)
+                        })?),
+                        None => None,
+                    };
+                    Ok((tl, dated))
                 },
-                |tl| Ok(adkit_report::mission::timeline_files(sc, tl)),
-                |tl| adkit_report::mission::timeline_json(sc, tl),
-                |tl| adkit_report::mission::timeline_text(sc, tl),
+                |(tl, dated)| {
+                    let mut files = adkit_report::mission::timeline_files(sc, tl);
+                    if let Some(d) = dated {
+                        files.extend(staged("figures", || {
+                            adkit_report::mission::dated_files(sc, tl, d)
+                        })?);
+                    }
+                    Ok(files)
+                },
+                |(tl, _)| adkit_report::mission::timeline_json(sc, tl),
+                |(tl, _)| adkit_report::mission::timeline_text(sc, tl),
             )
         }
         Command::Montecarlo(a) => match a.merge {
@@ -517,6 +534,9 @@ pub fn run(cli: Cli) -> Result<()> {
                         json_text(j)?,
                     )];
                     files.extend(adkit_report::mission::outages_csv(sc, &st.timeline));
+                    files.extend(staged("figures", || {
+                        adkit_report::mission::dated_files(sc, &st.timeline, &st.dated)
+                    })?);
                     // The covariance through the worst real outage: its CSV
                     // and Figures 4-5 (its numbers are in mission.json).
                     files.extend(

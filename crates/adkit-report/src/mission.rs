@@ -120,6 +120,8 @@ pub fn mission_text(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
     let mut s = timeline_text(sc, &st.timeline);
     s.push('\n');
     s.push_str(&mission_summary(sc, st, assumed_case));
+    s.push('\n');
+    s.push_str(&candidates_table(sc, &st.timeline, &st.outage_selection).to_text());
     s
 }
 
@@ -159,6 +161,20 @@ pub fn mission_summary(
         ));
     } else {
         s.push_str("All trackers are never blind at once: the fused measurement is never lost.\n");
+    }
+    let sel = &st.outage_selection;
+    match sel.worst.map(|w| &sel.candidates[w]) {
+        Some(c) => s.push_str(&format!(
+            "Worst real outage by its effect on knowledge: {} lost for {:.1} min from {} (argument of latitude {:.1} deg), of {} candidates run from {} outages reaching the filter ({} groups).\n",
+            heads_text(&st.timeline, &c.pattern.heads),
+            c.pattern.interval.duration_s() / S_PER_MIN,
+            epoch_at(sc, c.pattern.interval.start_s),
+            rad_to_deg(c.pattern.phase_rad),
+            sel.candidates.len(),
+            sel.patterns,
+            sel.groups
+        )),
+        None => s.push_str("No outage reaches the filter: the covariance runs through the worst single-tracker Moon outage.\n"),
     }
     let (att, drift) = att_drift_3sigma(&st.covariance_real.result.peak_true_prior_sigma());
     s.push_str(&format!(
@@ -207,6 +223,8 @@ pub fn mission_json(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
         "covariance_window": {"start_s": st.covariance_window.start_s, "end_s": st.covariance_window.end_s},
         "real_outages": {"peak_attitude_3sigma_arcsec": att, "peak_drift_3sigma_deg_per_hr": drift},
         "assumed_gap_case": assumed,
+        "outage_selection": selection_json(sc, &st.timeline, &st.outage_selection),
+        "dated": dated_json(sc, &st.timeline, &st.dated),
     })
 }
 
@@ -266,6 +284,480 @@ pub fn timeline_files(sc: &Scenario, tl: &Timeline) -> Vec<OutputFile> {
     let mut files = vec![OutputFile::text("timeline.json", j + "\n")];
     files.extend(outages_csv(sc, tl));
     files
+}
+
+// ---------------------------------------------------------------------------
+// Dated outputs: the time-series CSV and the figures.
+
+use adkit::interval::Interval;
+use adkit::keepout::Body;
+use adkit::mission::{effect::OutageSelection, series::DatedSeries, DatedOutputs};
+use adkit::units::rad_to_deg;
+
+use crate::plot::{GanttPlot, HLine, LinePlot, LineStyle, PlotError, Series, Shade};
+
+/// The column names of `dated_series.csv` (units in the names).
+pub fn series_header(tl: &Timeline) -> Vec<String> {
+    let mut h = vec!["time_s".to_string(), "time_utc".to_string()];
+    for t in &tl.trackers {
+        for q in [
+            "sun_angle_deg",
+            "sun_margin_deg",
+            "moon_angle_deg",
+            "moon_margin_deg",
+            "earth_limb_angle_deg",
+            "earth_limb_margin_deg",
+        ] {
+            h.push(crate::escape::csv_field(&format!("{}_{q}", t.tracker)));
+        }
+    }
+    h.push("sun_beta_deg".into());
+    h.push("heads_available".into());
+    h
+}
+
+/// The dated time series as a CSV, `name`, with its `.csv.json` sidecar:
+/// one row per sample, angles and margins in deg (empty when not
+/// modelled), the Sun's beta angle and the heads available.
+pub fn series_csv(sc: &Scenario, tl: &Timeline, s: &DatedSeries, name: &str) -> [OutputFile; 2] {
+    use std::fmt::Write;
+    let header = series_header(tl);
+    let mut out = header.join(",") + "\n";
+    let deg = |out: &mut String, x: f64| {
+        if x.is_finite() {
+            let _ = write!(out, ",{:.4}", rad_to_deg(x));
+        } else {
+            out.push(',');
+        }
+    };
+    for (i, &t) in s.t_s.iter().enumerate() {
+        let _ = write!(out, "{t},{}", epoch_at(sc, t));
+        for h in &s.heads {
+            for v in [
+                &h.sun_rad,
+                &h.sun_margin_rad,
+                &h.moon_rad,
+                &h.moon_margin_rad,
+                &h.earth_limb_rad,
+                &h.earth_limb_margin_rad,
+            ] {
+                deg(&mut out, v[i]);
+            }
+        }
+        deg(&mut out, s.beta_rad[i]);
+        let _ = writeln!(out, ",{}", s.heads_available[i]);
+    }
+    [
+        OutputFile::text(name, out),
+        crate::table::csv_metadata(
+            name,
+            &header,
+            s.t_s.len(),
+            "Dated keep-out time series: per tracker the angle from its boresight to the Sun and Moon centres and to the Earth limb, and the signed margins against its keep-outs (Moon from its limb; negative: violated; empty: not modelled), the Sun's beta angle (elevation above the orbit plane) and the number of trackers with no outage; time in s from the mission start and as UTC",
+        ),
+    ]
+}
+
+/// The head names of an outage pattern, joined by `+`.
+fn heads_text(tl: &Timeline, heads: &[usize]) -> String {
+    heads
+        .iter()
+        .filter_map(|&h| tl.trackers.get(h).map(|t| t.tracker.as_str()))
+        .collect::<Vec<_>>()
+        .join("+")
+}
+
+/// Every outage row of the Gantt figures: each head's outages (any body),
+/// every head blind at once, and, when the scenario states
+/// `requirements.trackers_available_min`, fewer than k available. Times in
+/// s from the mission start.
+pub fn gantt_rows(sc: &Scenario, tl: &Timeline, d: &DatedOutputs) -> Vec<(String, Vec<Interval>)> {
+    let mut rows: Vec<(String, Vec<Interval>)> = tl
+        .trackers
+        .iter()
+        .map(|t| (t.tracker.clone(), t.blind.clone()))
+        .collect();
+    rows.push(("all blind".into(), tl.all_blind.clone()));
+    if sc.requirements.trackers_available_min_given {
+        rows.push((
+            format!("fewer than {} available", d.heads_required),
+            d.fewer_than_required.clone(),
+        ));
+    }
+    rows
+}
+
+/// The outage Gantt figure over the span (x in days), or around the worst
+/// outage (`zoom`: x in min from its start).
+pub fn gantt_figure(sc: &Scenario, tl: &Timeline, d: &DatedOutputs, zoom: bool) -> GanttPlot {
+    let rows = gantt_rows(sc, tl, d);
+    let (origin, scale, range, title, label) = match (zoom, d.worst_outage) {
+        (true, Some(w)) => {
+            let (a, b) = d
+                .zoom
+                .t_s
+                .first()
+                .zip(d.zoom.t_s.last())
+                .map_or((w.start_s, w.end_s), |(a, b)| (*a, *b));
+            (
+                w.start_s,
+                S_PER_MIN,
+                (a, b),
+                format!(
+                    "Outages around the worst outage ({})",
+                    epoch_at(sc, w.start_s)
+                ),
+                format!("time from {} [min]", epoch_at(sc, w.start_s)),
+            )
+        }
+        _ => (
+            0.0,
+            S_PER_DAY,
+            (0.0, tl.duration_s),
+            "Star-tracker outages over the mission".to_string(),
+            format!("time from {} [days]", epoch_at(sc, 0.0)),
+        ),
+    };
+    let x = |t: f64| (t - origin) / scale;
+    let mut p = GanttPlot::new(title, label);
+    p.x_range = Some((x(range.0), x(range.1)));
+    p.highlight = d.worst_outage.map(|w| (x(w.start_s), x(w.end_s)));
+    for (name, iv) in rows {
+        let spans = iv
+            .iter()
+            .filter(|i| i.end_s > range.0 && i.start_s < range.1)
+            .map(|i| (x(i.start_s), x(i.end_s)))
+            .collect();
+        p = p.with_row(name, spans);
+    }
+    p
+}
+
+/// Points a span figure draws of a sampled series (every k-th sample).
+const FIGURE_POINTS: usize = 2000;
+
+/// The Sun's beta angle over the span (at most [`FIGURE_POINTS`] of the
+/// series' samples).
+pub fn beta_figure(sc: &Scenario, d: &DatedOutputs) -> LinePlot {
+    let every = d.series.t_s.len().div_ceil(FIGURE_POINTS).max(1);
+    let (days, beta): (Vec<f64>, Vec<f64>) = d
+        .series
+        .t_s
+        .iter()
+        .zip(&d.series.beta_rad)
+        .step_by(every)
+        .map(|(t, b)| (t / S_PER_DAY, rad_to_deg(*b)))
+        .unzip();
+    LinePlot::new(
+        "Sun beta angle (Sun elevation above the orbit plane)",
+        format!("time from {} [days]", epoch_at(sc, 0.0)),
+        "beta angle [deg]",
+    )
+    .with_series(Series::new("", days, beta))
+}
+
+/// The number of heads available over the span (exact, from the
+/// timeline's intervals), with k as a line.
+pub fn heads_available_figure(sc: &Scenario, tl: &Timeline, d: &DatedOutputs) -> LinePlot {
+    let blind: Vec<&[Interval]> = tl.trackers.iter().map(|t| &t.blind[..]).collect();
+    let steps = adkit::mission::series::heads_available_steps(&blind);
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for (i, &(t, n)) in steps.iter().enumerate() {
+        if i > 0 {
+            xs.push(t / S_PER_DAY);
+            ys.push(steps[i - 1].1 as f64);
+        }
+        xs.push(t / S_PER_DAY);
+        ys.push(n as f64);
+    }
+    xs.push(tl.duration_s / S_PER_DAY);
+    ys.push(steps.last().map_or(0.0, |s| s.1 as f64));
+    LinePlot::new(
+        "Star trackers available",
+        format!("time from {} [days]", epoch_at(sc, 0.0)),
+        "trackers with no outage",
+    )
+    .with_series(Series::new("", xs, ys))
+    .with_hline(HLine::new(
+        d.heads_required as f64,
+        format!("required: {}", d.heads_required),
+    ))
+    .with_y_range(-0.2, sc.trackers.len() as f64 + 0.4)
+}
+
+/// The body that blinds head `h` longest during `w`, if any.
+pub fn offending_body(tl: &Timeline, h: usize, w: Interval) -> Option<Body> {
+    let overlap = |v: &[Interval]| -> f64 {
+        v.iter()
+            .map(|i| (i.end_s.min(w.end_s) - i.start_s.max(w.start_s)).max(0.0))
+            .sum()
+    };
+    tl.trackers[h]
+        .by_body
+        .iter()
+        .map(|(b, v)| (*b, overlap(v)))
+        .filter(|(_, o)| *o > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(b, _)| b)
+}
+
+/// Each head blind in the worst outage: its angle to the body that blinds
+/// it there, and that keep-out's boundary (angle − margin) dashed, around
+/// the outage (x in min from its start).
+pub fn worst_outage_angles_figure(sc: &Scenario, tl: &Timeline, d: &DatedOutputs) -> LinePlot {
+    let mut p = LinePlot::new(
+        "Boresight angles to the blinding body around the worst outage",
+        "",
+        "angle from boresight [deg]",
+    );
+    let Some(w) = d.worst_outage else {
+        return p;
+    };
+    p.x_label = format!("time from {} [min]", epoch_at(sc, w.start_s));
+    let mins: Vec<f64> = d
+        .zoom
+        .t_s
+        .iter()
+        .map(|t| (t - w.start_s) / S_PER_MIN)
+        .collect();
+    for (h, t) in tl.trackers.iter().enumerate() {
+        let Some(body) = offending_body(tl, h, w) else {
+            continue;
+        };
+        let Some(hs) = d.zoom.heads.get(h) else {
+            continue;
+        };
+        let (angle, margin) = hs.of(body);
+        let name = match body {
+            Body::Sun => "Sun",
+            Body::Moon => "Moon centre",
+            Body::EarthLimb => "Earth limb",
+        };
+        p.push_series(Series::new(
+            format!("{} to {name}", t.tracker),
+            mins.clone(),
+            angle.iter().map(|a| rad_to_deg(*a)).collect(),
+        ));
+        p.push_series(
+            Series::new(
+                format!("{} {} keep-out", t.tracker, body.as_str()),
+                mins.clone(),
+                angle
+                    .iter()
+                    .zip(margin)
+                    .map(|(a, m)| rad_to_deg(a - m))
+                    .collect(),
+            )
+            .with_style(LineStyle::Dashed),
+        );
+    }
+    p.push_shade(Shade::new(0.0, w.duration_s() / S_PER_MIN));
+    p
+}
+
+/// A figure rendered to SVG and PNG.
+#[derive(Debug, Clone)]
+pub struct RenderedFigure {
+    /// File stem.
+    pub stem: String,
+    /// Caption.
+    pub title: String,
+    /// SVG document.
+    pub svg: String,
+    /// PNG bytes.
+    pub png: Vec<u8>,
+}
+
+/// The dated figures: the outage Gantt over the span and around the worst
+/// outage, the beta angle, the heads available, and the angles around the
+/// worst outage (the zoom figures only when there is an outage).
+pub fn dated_figures(
+    sc: &Scenario,
+    tl: &Timeline,
+    d: &DatedOutputs,
+) -> Result<Vec<RenderedFigure>, PlotError> {
+    use crate::plot::{render_gantt_png, render_gantt_svg, render_png, render_svg};
+    let (w, h) = (1000, 560);
+    let gantt = |stem: &str, p: GanttPlot| -> Result<RenderedFigure, PlotError> {
+        let gh = (160 + 50 * p.rows.len() as u32).clamp(260, 1200);
+        Ok(RenderedFigure {
+            stem: stem.into(),
+            title: p.title.clone(),
+            svg: render_gantt_svg(&p, w, gh)?,
+            png: render_gantt_png(&p, w, gh)?,
+        })
+    };
+    let line = |stem: &str, p: LinePlot| -> Result<RenderedFigure, PlotError> {
+        Ok(RenderedFigure {
+            stem: stem.into(),
+            title: p.title.clone(),
+            svg: render_svg(&p, w, h)?,
+            png: render_png(&p, w, h)?,
+        })
+    };
+    let mut out = vec![
+        gantt("dated_outage_gantt", gantt_figure(sc, tl, d, false))?,
+        line("dated_beta_angle", beta_figure(sc, d))?,
+        line("dated_heads_available", heads_available_figure(sc, tl, d))?,
+    ];
+    if d.worst_outage.is_some() {
+        out.push(gantt(
+            "dated_outage_gantt_zoom",
+            gantt_figure(sc, tl, d, true),
+        )?);
+        out.push(line(
+            "dated_worst_outage_angles",
+            worst_outage_angles_figure(sc, tl, d),
+        )?);
+    }
+    Ok(out)
+}
+
+/// The dated files of a timeline: `dated_series.csv` (+ sidecar) and every
+/// dated figure as SVG and PNG.
+pub fn dated_files(
+    sc: &Scenario,
+    tl: &Timeline,
+    d: &DatedOutputs,
+) -> Result<Vec<OutputFile>, PlotError> {
+    let mut files: Vec<OutputFile> = series_csv(sc, tl, &d.series, "dated_series.csv").into();
+    for f in dated_figures(sc, tl, d)? {
+        files.push(OutputFile::binary(format!("{}.png", f.stem), f.png));
+        files.push(OutputFile::text(format!("{}.svg", f.stem), f.svg));
+    }
+    Ok(files)
+}
+
+/// The outage candidates of the worst-by-effect search: heads, start,
+/// duration, phase, group, and their peak true 3σ per axis; the last
+/// column names the axes each one drives.
+pub fn candidates_table(sc: &Scenario, tl: &Timeline, sel: &OutageSelection) -> Table {
+    let mut t = Table::new(
+        "Outages run through the covariance (worst by effect)",
+        &[
+            "#",
+            "trackers lost",
+            "start (UTC)",
+            "duration [min]",
+            "arg. of latitude [deg]",
+            "group",
+            "peak 3σ roll/pitch/yaw [arcsec]",
+            "peak 3σ drift x/y/z [deg/h]",
+            "worst for",
+        ],
+    );
+    const STATES: [&str; 6] = ["roll", "pitch", "yaw", "drift x", "drift y", "drift z"];
+    for (i, c) in sel.candidates.iter().enumerate() {
+        let (att, drift) = att_drift_3sigma(&c.peak_true_sigma);
+        let mut drives: Vec<&str> = sel
+            .drivers
+            .map(|d| (0..6).filter(|&k| d[k] == i).map(|k| STATES[k]).collect())
+            .unwrap_or_default();
+        if sel.worst == Some(i) {
+            drives.insert(0, "WORST");
+        }
+        t.row(vec![
+            (i + 1).to_string(),
+            heads_text(tl, &c.pattern.heads),
+            epoch_at(sc, c.pattern.interval.start_s),
+            format!("{:.2}", c.pattern.interval.duration_s() / S_PER_MIN),
+            format!("{:.1}", rad_to_deg(c.pattern.phase_rad)),
+            (c.group + 1).to_string(),
+            three(att, 2),
+            three(drift, 4),
+            if drives.is_empty() {
+                "-".into()
+            } else {
+                drives.join(", ")
+            },
+        ]);
+    }
+    let tol = adkit::mission::effect::PATTERN_TOLERANCES;
+    t.notes.push(format!(
+        "{} outages reach the filter, in {} groups of near-equal ones (same trackers lost, duration within {:.0} % or {:.0} s, argument of latitude within {:.0} deg); the longest {} of each group are run, at most {} in all (mission.outage_candidates_max). The worst is the largest peak attitude 3σ on any axis.",
+        sel.patterns,
+        sel.groups,
+        tol.duration_rel * 100.0,
+        tol.duration_abs_s,
+        rad_to_deg(tol.phase_rad),
+        adkit::mission::effect::CANDIDATES_PER_GROUP,
+        sc.mission.as_ref().map_or(0, |m| m.outage_candidates_max),
+    ));
+    if sel.candidates.is_empty() {
+        t.notes.push("No outage reaches the filter.".into());
+    }
+    t
+}
+
+/// JSON of the worst-by-effect search.
+pub fn selection_json(sc: &Scenario, tl: &Timeline, sel: &OutageSelection) -> Value {
+    let tol = adkit::mission::effect::PATTERN_TOLERANCES;
+    let by_axis = |offset: usize, names: [&str; 3]| -> Value {
+        let mut m = serde_json::Map::new();
+        for (k, n) in names.iter().enumerate() {
+            m.insert(
+                n.to_string(),
+                sel.drivers.map_or(Value::Null, |d| json!(d[k + offset])),
+            );
+        }
+        Value::Object(m)
+    };
+    json!({
+        "patterns": sel.patterns,
+        "groups": sel.groups,
+        "tolerances": {
+            "duration_rel": tol.duration_rel,
+            "duration_abs_s": tol.duration_abs_s,
+            "phase_deg": rad_to_deg(tol.phase_rad),
+        },
+        "candidates_per_group": adkit::mission::effect::CANDIDATES_PER_GROUP,
+        "candidates_max": sc.mission.as_ref().map(|m| m.outage_candidates_max),
+        "candidates": sel.candidates.iter().map(|c| {
+            let i = &c.pattern.interval;
+            let (att, drift) = att_drift_3sigma(&c.peak_true_sigma);
+            json!({
+                "trackers": c.pattern.heads.iter().filter_map(|&h| tl.trackers.get(h).map(|t| t.tracker.clone())).collect::<Vec<_>>(),
+                "start_s": i.start_s,
+                "end_s": i.end_s,
+                "duration_s": i.duration_s(),
+                "start_utc": epoch_at(sc, i.start_s),
+                "argument_of_latitude_deg": rad_to_deg(c.pattern.phase_rad),
+                "group": c.group,
+                "window": {"start_s": c.window.start_s, "end_s": c.window.end_s},
+                "peak_attitude_3sigma_arcsec": att,
+                "peak_drift_3sigma_deg_per_hr": drift,
+            })
+        }).collect::<Vec<_>>(),
+        // Indices into candidates.
+        "worst": sel.worst,
+        "worst_by_axis": {
+            "attitude": by_axis(0, ["roll", "pitch", "yaw"]),
+            "drift": by_axis(3, ["x", "y", "z"]),
+        },
+    })
+}
+
+/// JSON of the dated outputs' findings: the series step, fewer than k
+/// available, and each head's smallest Moon margin.
+pub fn dated_json(sc: &Scenario, tl: &Timeline, d: &DatedOutputs) -> Value {
+    let s = OutageStats::of(&d.fewer_than_required, tl.duration_s, sc.orbit.period_s());
+    json!({
+        "series_step_s": d.series_step_s,
+        "series_rows": d.series.t_s.len(),
+        "worst_outage": d.worst_outage.map(|w| json!({"start_s": w.start_s, "end_s": w.end_s, "duration_s": w.duration_s(), "start_utc": epoch_at(sc, w.start_s)})),
+        "trackers_available_min": d.heads_required,
+        "fewer_than_required": {
+            "count": s.count,
+            "longest_s": s.longest_s,
+            "availability": s.availability,
+        },
+        "moon_minimum": tl.trackers.iter().zip(&d.moon_minimum).map(|(t, m)| json!({
+            "tracker": t.tracker,
+            "t_s": m.map(|x| x.0),
+            "utc": m.map(|x| epoch_at(sc, x.0)),
+            "margin_deg": m.map(|x| rad_to_deg(x.1)),
+        })).collect::<Vec<_>>(),
+    })
 }
 
 #[cfg(test)]

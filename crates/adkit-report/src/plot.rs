@@ -10,14 +10,19 @@
 //! are broken at them), empty series are allowed, and degenerate ranges are
 //! padded.
 //!
+//! [`GanttPlot`] (rows of interval bars, `gantt.rs`) renders the same way
+//! with [`render_gantt_svg`] and [`render_gantt_png`].
+//!
 //! `model.rs` holds the plot data types, `layout.rs` the data ranges,
 //! clipping and legend placement, and `render.rs` the drawing with
 //! plotters and the embedded font.
 
+mod gantt;
 mod layout;
 mod model;
 mod render;
 
+pub use gantt::{render_gantt_png, render_gantt_svg, GanttPlot, GanttRow};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
 

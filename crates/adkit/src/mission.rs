@@ -4,6 +4,9 @@
 //! mission study (timeline, statistics, covariance through the worst real
 //! outage) is [`crate::study::mission`].
 
+pub mod effect;
+pub mod series;
+
 use crate::covariance::{CaseResult, CovarianceError};
 use crate::interval::Interval;
 use crate::keepout::timeline::{OutageStats, Timeline};
@@ -98,6 +101,62 @@ pub struct MissionStudy {
     /// The setup of that run (window-relative outages), for a Monte Carlo
     /// through the same window.
     pub window_setup: crate::covariance::CovarianceSetup,
+    /// The outage patterns run through the covariance and the worst by its
+    /// effect per axis; the worst overall is the one of `covariance_real`.
+    pub outage_selection: effect::OutageSelection,
+    /// The dated series, zoom and per-head Moon minima of the timeline.
+    pub dated: DatedOutputs,
+}
+
+/// What the dated outputs show of a timeline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatedOutputs {
+    /// The whole span at [`series::series_step_s`].
+    pub series: series::DatedSeries,
+    /// Its step, s.
+    pub series_step_s: f64,
+    /// The outage the zoom figures centre on, if any: in `mission` the
+    /// worst by its effect, otherwise the longest of all-blind, fewer than
+    /// k available, and any single head's outage, in that order.
+    pub worst_outage: Option<Interval>,
+    /// Around `worst_outage`: its duration (at least 10 min) either side,
+    /// [`series::ZOOM_SAMPLES`] samples.
+    pub zoom: series::DatedSeries,
+    /// The required number of heads available, k.
+    pub heads_required: usize,
+    /// When fewer than k heads are available.
+    pub fewer_than_required: Vec<Interval>,
+    /// Per head: its smallest Moon margin over the span, (when, margin),
+    /// rad; none when the Moon is not modelled for it.
+    pub moon_minimum: Vec<Option<(f64, f64)>>,
+}
+
+/// The window of a covariance run through `centre`: from `lead_s` before it
+/// to one orbit after, within `[0, duration_s]`.
+pub fn window_around(centre: Interval, period_s: f64, lead_s: f64, duration_s: f64) -> Interval {
+    Interval::new(
+        (centre.start_s - lead_s).max(0.0),
+        (centre.end_s + period_s).min(duration_s),
+    )
+}
+
+/// The outage the zoom figures of a timeline without a covariance centre
+/// on: the longest all-blind outage, else the longest with fewer than k
+/// heads available, else the longest outage of any head.
+pub fn longest_outage(tl: &Timeline, fewer_than_required: &[Interval]) -> Option<Interval> {
+    let longest = |v: &[Interval]| {
+        v.iter()
+            .copied()
+            .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()))
+    };
+    longest(&tl.all_blind)
+        .or_else(|| longest(fewer_than_required))
+        .or_else(|| {
+            tl.trackers
+                .iter()
+                .filter_map(|t| longest(&t.blind))
+                .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()))
+        })
 }
 
 /// One tracker's outage statistics over a timeline.
@@ -202,9 +261,7 @@ pub fn covariance_window(
     } else {
         worst_moon.map_or(Interval::new(d / 2.0, d / 2.0), |w| w.interval)
     };
-    let w0 = (centre.start_s - lead_s).max(0.0);
-    let w1 = (centre.end_s + period_s).min(d);
-    (centre, Interval::new(w0, w1))
+    (centre, window_around(centre, period_s, lead_s, d))
 }
 
 /// Each tracker's outages inside `window`, relative to its start.

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 /// Font family name used for every piece of text.
-const FONT: &str = "sans-serif";
+pub(super) const FONT: &str = "sans-serif";
 
 /// DejaVu Sans, embedded so PNG text renders without system fonts.
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -41,7 +41,7 @@ pub enum PlotError {
     Render(String),
 }
 
-fn err<E: std::fmt::Display>(e: E) -> PlotError {
+pub(super) fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Render(e.to_string())
 }
 
@@ -119,7 +119,7 @@ const MIN_SIDE: u32 = 120;
 /// Largest accepted image side, in pixels.
 const MAX_SIDE: u32 = 16_384;
 
-fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
+pub(super) fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
     if !(MIN_SIDE..=MAX_SIDE).contains(&width) || !(MIN_SIDE..=MAX_SIDE).contains(&height) {
         return Err(PlotError::Render(format!(
             "image size {width}x{height} outside {MIN_SIDE}..={MAX_SIDE} pixels per side"
@@ -129,7 +129,7 @@ fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
 }
 
 /// Registers the embedded font once; later calls return the cached outcome.
-fn ensure_font() -> Result<(), PlotError> {
+pub(super) fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
@@ -141,14 +141,14 @@ fn ensure_font() -> Result<(), PlotError> {
 }
 
 /// Size scale relative to the 1000x560 reference layout.
-fn scale_for(width: u32, height: u32) -> f64 {
+pub(super) fn scale_for(width: u32, height: u32) -> f64 {
     (f64::from(width) / 1000.0)
         .min(f64::from(height) / 560.0)
         .clamp(0.5, 4.0)
 }
 
 /// Pixel size `v` at reference scale, scaled.
-fn px(v: f64, s: f64) -> i32 {
+pub(super) fn px(v: f64, s: f64) -> i32 {
     ((v * s).round() as i32).max(1)
 }
 

@@ -112,6 +112,9 @@ pub struct Mission {
     pub orbit: MissionOrbit,
     /// Seconds from the orbit's own epoch to `start` (TLE epochs differ).
     pub orbit_offset_s: f64,
+    /// Most outage candidates the mission study runs the covariance through
+    /// when it looks for the worst outage by its effect.
+    pub outage_candidates_max: usize,
 }
 
 /// Checked Monte Carlo settings.

@@ -144,10 +144,18 @@ pub struct RawMission {
     #[serde(default, deserialize_with = "exact_array")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tle: Option<[String; 2]>,
+    /// Most outage candidates (distinct outage patterns) `mission` runs the
+    /// covariance through to find the worst by its effect, 1 to 64.
+    #[serde(default = "default_outage_candidates")]
+    pub outage_candidates_max: u32,
 }
 
 fn default_mission_step() -> f64 {
     10.0
+}
+
+fn default_outage_candidates() -> u32 {
+    8
 }
 
 /// `[montecarlo]`: runs of truth simulation plus filter.

@@ -19,10 +19,13 @@
 use crate::covariance;
 use crate::covariance::CaseResult;
 use crate::ephem::almanac::AlmanacSunMoon;
+use crate::interval::Interval;
 use crate::keepout::timeline::{timeline as dated_timeline, DatedScene, OutageStats, Timeline};
-use crate::mission::{self as engine, MissionError, MissionStudy};
+use crate::keepout::Body;
+use crate::mission::{self as engine, effect, series, DatedOutputs, MissionError, MissionStudy};
 use crate::orbit::{OrbitError, Trajectory};
 use crate::scenario::{MissionOrbit, Scenario};
+use rayon::prelude::*;
 
 /// A trajectory whose time axis is shifted: `t = 0` is `offset_s` into the inner one.
 struct Shifted<'a>(&'a dyn Trajectory, f64);
@@ -70,6 +73,15 @@ pub fn timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeline, Miss
 /// Calls `f` with the scenario mission's dated scene: its orbit (time 0 at
 /// the mission start), attitude and the almanac Sun and Moon.
 pub fn with_scene<R>(sc: &Scenario, f: impl FnOnce(&DatedScene) -> R) -> Result<R, MissionError> {
+    with_parts(sc, |_, scene| f(scene))
+}
+
+/// Calls `f` with the scenario mission's trajectory (time 0 at the mission
+/// start) and its dated scene.
+fn with_parts<R>(
+    sc: &Scenario,
+    f: impl FnOnce(&dyn Trajectory, &DatedScene) -> R,
+) -> Result<R, MissionError> {
     let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
     let inner: &dyn Trajectory = match &m.orbit {
         MissionOrbit::Circular(el) => el,
@@ -82,13 +94,13 @@ pub fn with_scene<R>(sc: &Scenario, f: impl FnOnce(&DatedScene) -> R) -> Result<
         sc.attitude_cases[m.attitude].offsets.dcm_lvlh_from_body(),
         &ephem,
     )?;
-    Ok(f(&scene))
+    Ok(f(&traj, &scene))
 }
 
-/// Runs the mission study of a scenario: the timeline, its statistics, and
-/// the covariance of case 0's filter from `covariance.orbits` before the
-/// worst all-blind outage to one orbit after, with every tracker's real
-/// outages.
+/// Runs the mission study of a scenario: the timeline, its statistics, the
+/// worst outage by its effect ([`worst_by_effect`]), and the covariance of
+/// case 0's filter from `covariance.orbits` before that outage to one orbit
+/// after, with every tracker's real outages.
 ///
 /// ```
 /// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
@@ -102,24 +114,34 @@ pub fn with_scene<R>(sc: &Scenario, f: impl FnOnce(&DatedScene) -> R) -> Result<
 /// assert!(att_arcsec > 0.1 && att_arcsec < 100.0, "{att_arcsec}");
 /// ```
 pub fn analyse(sc: &Scenario) -> Result<MissionStudy, MissionError> {
-    let tl = timeline(sc, None)?;
+    analyse_timeline(sc, timeline(sc, None)?)
+}
+
+/// [`analyse`] of a given timeline of the scenario's mission (time 0 =
+/// mission start).
+pub fn analyse_timeline(sc: &Scenario, tl: Timeline) -> Result<MissionStudy, MissionError> {
     let period = sc.orbit.period_s();
     let d = tl.duration_s;
     let tracker_stats = engine::tracker_stats(&tl, period);
     let moon_all = engine::all_blind_moon(&tl);
     let worst_tracker_moon = engine::worst_tracker_moon(&tl);
     let tracker_moon_recurrence = engine::tracker_moon_recurrence(&tl, worst_tracker_moon.as_ref());
-    let (centre, window) = engine::covariance_window(
-        &tl,
-        period,
-        sc.covariance.duration_s,
-        worst_tracker_moon.as_ref(),
-    );
-    let mut setup = super::covariance::setup(sc, 0);
-    setup.duration_s = window.end_s - window.start_s;
-    // Peaks are taken from the start of the worst outage to the end of the run.
-    setup.peak_window_s = window.end_s - centre.start_s;
-    setup.channels = super::covariance::channels(sc, engine::window_outages(&tl, window));
+    let outage_selection = worst_by_effect(sc, &tl)?;
+    let (centre, window) = match outage_selection.worst {
+        Some(w) => {
+            let c = &outage_selection.candidates[w];
+            (c.pattern.interval, c.window)
+        }
+        // No outage reaches the filter: the window of the worst
+        // single-tracker Moon outage, as before.
+        None => engine::covariance_window(
+            &tl,
+            period,
+            sc.covariance.duration_s,
+            worst_tracker_moon.as_ref(),
+        ),
+    };
+    let setup = window_setup(sc, &tl, centre, window);
     let outages = crate::interval::union(
         setup
             .channels
@@ -128,6 +150,7 @@ pub fn analyse(sc: &Scenario) -> Result<MissionStudy, MissionError> {
             .collect(),
     );
     let result = covariance::run(&setup)?;
+    let dated = dated_outputs(sc, &tl, outage_selection.worst.map(|_| centre))?;
     Ok(MissionStudy {
         all_blind_recurrence: engine::recurrence(&tl.all_blind),
         all_blind: OutageStats::of(&tl.all_blind, d, period),
@@ -144,5 +167,152 @@ pub fn analyse(sc: &Scenario) -> Result<MissionStudy, MissionError> {
         period_s: period,
         timeline: tl,
         window_setup: setup,
+        outage_selection,
+        dated,
     })
 }
+
+/// The covariance setup of case 0 through `window` with the timeline's
+/// real outages in it (window-relative), its peaks taken from the start of
+/// `centre` to the end of the run.
+pub fn window_setup(
+    sc: &Scenario,
+    tl: &Timeline,
+    centre: Interval,
+    window: Interval,
+) -> covariance::CovarianceSetup {
+    let mut setup = super::covariance::setup(sc, 0);
+    setup.duration_s = window.end_s - window.start_s;
+    setup.peak_window_s = window.end_s - centre.start_s;
+    setup.channels = super::covariance::channels(sc, engine::window_outages(tl, window));
+    setup
+}
+
+/// The worst outage by its effect: the outages that reach the filter (its
+/// channels' outages over the whole timeline) as patterns
+/// ([`effect::patterns`]: heads lost, duration, argument of latitude at
+/// the start), grouped within [`effect::PATTERN_TOLERANCES`], at most
+/// `mission.outage_candidates_max` candidates ([`effect::candidates`]),
+/// each run through its own window ([`window_setup`], without the error
+/// budget) in parallel, and the worst overall and per axis
+/// ([`effect::select`]).
+pub fn worst_by_effect(
+    sc: &Scenario,
+    tl: &Timeline,
+) -> Result<effect::OutageSelection, MissionError> {
+    let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
+    let blind: Vec<&[Interval]> = tl.trackers.iter().map(|t| &t.blind[..]).collect();
+    let channels =
+        super::covariance::channels(sc, tl.trackers.iter().map(|t| t.blind.clone()).collect());
+    let effective = crate::interval::union(
+        channels
+            .iter()
+            .flat_map(|c| c.outages.iter().copied())
+            .collect(),
+    );
+    let patterns = with_parts(sc, |traj, _| {
+        effect::patterns(&blind, &effective, |t| {
+            traj.state_eci(t)
+                .map_or(f64::NAN, |(r, v)| series::argument_of_latitude_rad(&r, &v))
+        })
+    })?;
+    let groups = effect::group(&patterns, &effect::PATTERN_TOLERANCES);
+    let chosen = effect::candidates(&patterns, &groups, m.outage_candidates_max);
+    let period = sc.orbit.period_s();
+    let effects = chosen
+        .par_iter()
+        .map(|&(p, g)| {
+            let pattern = patterns[p].clone();
+            let window = engine::window_around(
+                pattern.interval,
+                period,
+                sc.covariance.duration_s,
+                tl.duration_s,
+            );
+            let mut setup = window_setup(sc, tl, pattern.interval, window);
+            setup.compute_budget = false;
+            let r = covariance::run(&setup)?;
+            Ok(effect::CandidateEffect {
+                pattern,
+                group: g,
+                window,
+                peak_true_sigma: r.peak_true_prior_sigma(),
+            })
+        })
+        .collect::<Result<Vec<_>, covariance::CovarianceError>>()?;
+    Ok(effect::select(patterns.len(), groups.len(), effects))
+}
+
+/// The dated outputs of a timeline of the scenario's mission: the series
+/// over the span, the zoom around `worst` (or, when none is given,
+/// [`engine::longest_outage`]), the times fewer than
+/// `requirements.trackers_available_min` heads are available, and each
+/// head's smallest Moon margin.
+pub fn dated_outputs(
+    sc: &Scenario,
+    tl: &Timeline,
+    worst: Option<Interval>,
+) -> Result<DatedOutputs, MissionError> {
+    let blind: Vec<&[Interval]> = tl.trackers.iter().map(|t| &t.blind[..]).collect();
+    let k = sc.requirements.trackers_available_min;
+    let fewer = series::fewer_than_available(&blind, k);
+    let worst = worst.or_else(|| engine::longest_outage(tl, &fewer));
+    let atm = sc.keepout.atmosphere_height_km;
+    let step = series::series_step_s(tl.duration_s);
+    let (whole, zoom, moon_minimum) = with_parts(sc, |traj, scene| {
+        let whole = series::sample(
+            scene,
+            traj,
+            &sc.trackers,
+            &blind,
+            series::sample_times(0.0, tl.duration_s, step),
+            atm,
+        )?;
+        let zoom = match worst {
+            Some(w) => {
+                let half = w.duration_s().max(ZOOM_MIN_SIDE_S);
+                let (a, b) = (
+                    (w.start_s - half).max(0.0),
+                    (w.end_s + half).min(tl.duration_s),
+                );
+                let dt = (b - a) / (series::ZOOM_SAMPLES - 1) as f64;
+                let times = (0..series::ZOOM_SAMPLES)
+                    .map(|i| a + i as f64 * dt)
+                    .collect();
+                series::sample(scene, traj, &sc.trackers, &blind, times, atm)?
+            }
+            None => series::DatedSeries::default(),
+        };
+        let moon_minimum = sc
+            .trackers
+            .iter()
+            .zip(&whole.heads)
+            .map(|(tr, hs)| {
+                tr.moon_keepout_rad.and_then(|_| {
+                    series::refined_minimum(&whole.t_s, &hs.moon_margin_rad, step, |t| {
+                        scene
+                            .snapshot(t)
+                            .ok()
+                            .and_then(|s| {
+                                crate::keepout::Angles::at(tr, &s, atm).margin(tr, Body::Moon)
+                            })
+                            .unwrap_or(f64::NAN)
+                    })
+                })
+            })
+            .collect();
+        Ok::<_, OrbitError>((whole, zoom, moon_minimum))
+    })??;
+    Ok(DatedOutputs {
+        series: whole,
+        series_step_s: step,
+        worst_outage: worst,
+        zoom,
+        heads_required: k,
+        fewer_than_required: fewer,
+        moon_minimum,
+    })
+}
+
+/// The zoom figures show at least this much either side of the outage, s.
+const ZOOM_MIN_SIDE_S: f64 = 600.0;

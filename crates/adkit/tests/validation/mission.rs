@@ -127,3 +127,230 @@ fn val_moon_parallax_from_leo() {
     })
     .unwrap();
 }
+
+// ---------------------------------------------------------------------------
+// The worst outage by its effect, and the dated series.
+
+use adkit::covariance::StateSigma;
+use adkit::interval::Interval;
+use adkit::keepout::timeline::{Timeline, TrackerTimeline};
+
+/// Per-tracker filter, ST1 noisy and ST2 precise, a short mission.
+fn per_tracker_scenario() -> Scenario {
+    load_scenario(
+        "t",
+        DEFAULT_SCENARIO_TOML,
+        &[
+            "mission.duration_days=2".to_string(),
+            "mission.start=2026-04-10T00:00:00 UTC".into(),
+            "covariance.orbits=2".into(),
+            "filter.measurement=per-tracker".into(),
+            "trackers.ST1.nea_arcsec_3sigma=60".into(),
+            "trackers.ST1.nea_about_boresight_arcsec_3sigma=300".into(),
+            "trackers.ST2.nea_arcsec_3sigma=5".into(),
+            "trackers.ST2.nea_about_boresight_arcsec_3sigma=25".into(),
+            // No tracker bias: the peaks are the noise's and the gaps'.
+            "trackers.ST1.bias_arcsec_3sigma=0".into(),
+            "trackers.ST2.bias_arcsec_3sigma=0".into(),
+        ],
+    )
+    .unwrap()
+    .scenario
+}
+
+/// A timeline with the given Moon outages per tracker and nothing else.
+fn constructed_timeline(sc: &Scenario, blind: [Vec<Interval>; 2]) -> Timeline {
+    let d = sc.mission.as_ref().unwrap().duration_s;
+    let trackers: Vec<TrackerTimeline> = sc
+        .trackers
+        .iter()
+        .zip(blind)
+        .map(|(t, b)| TrackerTimeline {
+            tracker: t.name.clone(),
+            by_body: vec![
+                (Body::Sun, vec![]),
+                (Body::EarthLimb, vec![]),
+                (Body::Moon, b.clone()),
+            ],
+            blind: b,
+        })
+        .collect();
+    let all =
+        adkit::interval::intersect_all(&trackers.iter().map(|t| &t.blind[..]).collect::<Vec<_>>());
+    Timeline {
+        duration_s: d,
+        step_s: 10.0,
+        trackers,
+        all_blind: all.clone(),
+        all_blind_by_body: vec![
+            (Body::Sun, vec![]),
+            (Body::EarthLimb, vec![]),
+            (Body::Moon, all),
+        ],
+    }
+}
+
+/// An independent covariance run through `centre`: the window, channels and
+/// peak window written out here from the interval lists, with the error
+/// budget on (the study's candidates run without it).
+fn independent_peak(sc: &Scenario, blind: &[Vec<Interval>], centre: Interval) -> StateSigma {
+    let d = sc.mission.as_ref().unwrap().duration_s;
+    let period = sc.orbit.period_s();
+    let w0 = (centre.start_s - sc.covariance.duration_s).max(0.0);
+    let w1 = (centre.end_s + period).min(d);
+    let rel: Vec<Vec<Interval>> = blind
+        .iter()
+        .map(|v| {
+            v.iter()
+                .filter(|i| i.end_s > w0 && i.start_s < w1)
+                .map(|i| Interval::new(i.start_s.max(w0) - w0, i.end_s.min(w1) - w0))
+                .collect()
+        })
+        .collect();
+    let mut setup = adkit::study::covariance::setup(sc, 0);
+    setup.duration_s = w1 - w0;
+    setup.peak_window_s = w1 - centre.start_s;
+    setup.channels = adkit::study::covariance::channels(sc, rel);
+    setup.compute_budget = true;
+    adkit::covariance::run(&setup)
+        .unwrap()
+        .peak_true_prior_sigma()
+}
+
+/// The story: a 20-min outage of the noisy head and a shorter
+/// 15-min outage of the precise one. Losing the precise head is worse, so
+/// selecting by duration would report the smaller error; the study picks
+/// the shorter one, and each axis's driver is the candidate with the
+/// larger peak in independent runs of both.
+#[test]
+fn val_worst_outage_by_effect_not_by_duration() {
+    let sc = per_tracker_scenario();
+    let long_st1 = Interval::new(60_000.0, 61_200.0);
+    let short_st2 = Interval::new(120_000.0, 120_900.0);
+    let blind = [vec![long_st1], vec![short_st2]];
+    let tl = constructed_timeline(&sc, blind.clone());
+    let st = adkit::study::mission::analyse_timeline(&sc, tl).unwrap();
+    let sel = &st.outage_selection;
+    assert_eq!(sel.patterns, 2);
+    assert_eq!(sel.candidates.len(), 2);
+
+    let peak_long = independent_peak(&sc, &blind, long_st1);
+    let peak_short = independent_peak(&sc, &blind, short_st2);
+    let max_att = |s: &StateSigma| s.attitude_rad.iter().copied().fold(0.0, f64::max);
+    // The premise: the shorter outage is the worse one.
+    assert!(
+        max_att(&peak_short) > 1.05 * max_att(&peak_long),
+        "short {:?} long {:?}",
+        peak_short,
+        peak_long
+    );
+    let w = sel.worst.unwrap();
+    assert_eq!(sel.candidates[w].pattern.interval, short_st2);
+    assert_eq!(sel.candidates[w].pattern.heads, vec![1]);
+    assert_eq!(
+        st.covariance_window.start_s,
+        short_st2.start_s - sc.covariance.duration_s
+    );
+    // Each candidate's recorded peak is the independent run's, and each
+    // axis's driver is the larger of the two.
+    for c in &sel.candidates {
+        let ind = if c.pattern.interval == short_st2 {
+            &peak_short
+        } else {
+            &peak_long
+        };
+        for k in 0..6 {
+            let (a, b) = (c.peak_true_sigma[k], ind[k]);
+            assert!((a - b).abs() <= 1e-9 * b.abs(), "state {k}: {a} vs {b}");
+        }
+    }
+    let drivers = sel.drivers.unwrap();
+    for (k, &dk) in drivers.iter().enumerate() {
+        let expect = if peak_short[k] >= peak_long[k] {
+            short_st2
+        } else {
+            long_st1
+        };
+        assert_eq!(sel.candidates[dk].pattern.interval, expect, "state {k}");
+    }
+    // The full run through the worst outage reports the same peaks.
+    let full = st.covariance_real.result.peak_true_prior_sigma();
+    for k in 0..6 {
+        assert!((full[k] - peak_short[k]).abs() <= 1e-9 * peak_short[k]);
+    }
+}
+
+/// With the cap at one run, the longest pattern of the first head set is
+/// the only candidate; the cap is respected.
+#[test]
+fn val_outage_candidates_cap() {
+    let mut sc = per_tracker_scenario();
+    sc.mission.as_mut().unwrap().outage_candidates_max = 1;
+    let blind = [
+        vec![Interval::new(60_000.0, 61_200.0)],
+        vec![Interval::new(120_000.0, 120_900.0)],
+    ];
+    let st =
+        adkit::study::mission::analyse_timeline(&sc, constructed_timeline(&sc, blind)).unwrap();
+    assert_eq!(st.outage_selection.candidates.len(), 1);
+    assert_eq!(st.outage_selection.patterns, 2);
+}
+
+/// The Sun's beta angle of the series against the orbit elements: the
+/// normal from the node and inclination (Ω advancing at the J2 rate), not
+/// from r × v.
+#[test]
+fn val_beta_angle_against_orbit_elements() {
+    let sc = scenario(3.0);
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    let d = adkit::study::mission::dated_outputs(&sc, &tl, None).unwrap();
+    let m = sc.mission.as_ref().unwrap();
+    let el = match &m.orbit {
+        adkit::scenario::MissionOrbit::Circular(el) => el,
+        _ => unreachable!(),
+    };
+    let rates = el.j2_secular_rates();
+    let sun = AlmanacSunMoon { epoch: m.start };
+    let mut worst = 0.0f64;
+    for (t, beta) in d.series.t_s.iter().zip(&d.series.beta_rad) {
+        let raan = el.raan_rad + rates.raan_rad_per_s * t;
+        let (si, ci) = el.i_rad.sin_cos();
+        let n = nalgebra::Vector3::new(si * raan.sin(), -si * raan.cos(), ci);
+        let expect = n.dot(&sun.sun_eci(*t)).asin();
+        worst = worst.max((beta - expect).abs());
+    }
+    assert!(worst < 1e-9, "{worst} rad");
+    assert!(d.series.t_s.len() > 100);
+}
+
+/// The heads-available column against the interval lists, sample by
+/// sample, and the fewer-than-k intervals against it.
+#[test]
+fn val_heads_available_against_intervals() {
+    let sc = scenario(20.0);
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    let d = adkit::study::mission::dated_outputs(&sc, &tl, None).unwrap();
+    let mut lost_samples = 0;
+    for (t, n) in d.series.t_s.iter().zip(&d.series.heads_available) {
+        let blind = tl
+            .trackers
+            .iter()
+            .filter(|tr| tr.blind.iter().any(|i| i.start_s <= *t && *t < i.end_s))
+            .count();
+        assert_eq!(*n, tl.trackers.len() - blind, "t {t}");
+        lost_samples += usize::from(blind > 0);
+        let fewer = d.fewer_than_required.iter().any(|i| i.contains(*t));
+        assert_eq!(fewer, *n < d.heads_required, "t {t}");
+    }
+    assert!(lost_samples > 0, "20 days from 10 April see the Moon");
+    // Some Moon margin is refined below its sampled minimum.
+    for (h, m) in d.moon_minimum.iter().enumerate() {
+        let (t, margin) = m.unwrap();
+        let sampled = d.series.heads[h]
+            .moon_margin_rad
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        assert!(margin <= sampled + 1e-12 && t >= 0.0, "{margin} {sampled}");
+    }
+}

@@ -7,6 +7,10 @@ use crate::scenario::raw::RawMission;
 use crate::scenario::{AttitudeCase, Mission, MissionOrbit, ScenarioError};
 use crate::units::{DEG_PER_HOUR_ANGLE, S_PER_HOUR};
 
+/// Most outage candidates a mission study may run (each one covariance run
+/// of `covariance.orbits` plus one orbit).
+pub const MAX_OUTAGE_CANDIDATES: u32 = 64;
+
 impl Check<'_> {
     /// Checks `[mission]`.
     pub(super) fn mission(
@@ -89,7 +93,15 @@ impl Check<'_> {
                 (MissionOrbit::Circular(el), 0.0)
             }
         };
+        if !(1..=MAX_OUTAGE_CANDIDATES).contains(&m.outage_candidates_max) {
+            return Err(c.invalid(
+                "mission.outage_candidates_max",
+                m.outage_candidates_max,
+                format!("allowed 1 to {MAX_OUTAGE_CANDIDATES} (each is one covariance run through the mission window)"),
+            ));
+        }
         Ok(Mission {
+            outage_candidates_max: m.outage_candidates_max as usize,
             start,
             duration_s: days * S_PER_DAY,
             step_s,
