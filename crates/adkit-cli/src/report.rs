@@ -84,7 +84,8 @@ pub fn run(
         for w in warnings {
             eprintln!("adkit: warning: {w}");
         }
-        let v = adkit::requirements::verdicts(sc, &keepout, &covariance);
+        let v =
+            adkit::requirements::verdicts_with_mission(sc, &keepout, &covariance, mission.as_ref());
         let fails = v.iter().filter(|x| !x.passed).count();
         eprintln!("adkit: {} of {} requirements met", v.len() - fails, v.len());
         eprintln!(

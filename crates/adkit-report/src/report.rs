@@ -149,18 +149,28 @@ pub fn worst_case_text(w: &WorstCase) -> String {
         WorstCase::Scan { attitude, season } => format!("{attitude} / {season}"),
         WorstCase::EverySeason { attitude } => format!("{attitude} (every season)"),
         WorstCase::CovariancePeak { case } => format!("{case} (peak over the last orbit)"),
+        WorstCase::Dated { t_s } => format!(
+            "dated mission, {:.2} days from its start",
+            t_s / adkit::constants::S_PER_DAY
+        ),
     }
 }
 
-/// The requirement verdicts of a study ([`adkit::requirements::verdicts`]),
-/// formatted: Sun and limb keep-outs per tracker, and attitude and drift
-/// knowledge per axis (worst a-priori true error over the last orbit of
-/// every covariance case).
+/// The requirement verdicts of a study
+/// ([`adkit::requirements::verdicts_with_mission`]), formatted: Sun and
+/// limb keep-outs per tracker, the Moon keep-out of the dated mission when
+/// there is one, and attitude and drift knowledge per axis (worst a-priori
+/// true error over the last orbit of every covariance case).
 pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
-    adkit::requirements::verdicts(r.sc, r.keepout, r.covariance)
-        .iter()
-        .map(formatted)
-        .collect()
+    adkit::requirements::verdicts_with_mission(
+        r.sc,
+        r.keepout,
+        r.covariance,
+        r.mission.map(|m| m.0),
+    )
+    .iter()
+    .map(formatted)
+    .collect()
 }
 
 /// The verdict table.
@@ -339,6 +349,17 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             &case_figure(sc, c, false, 2.0),
         )?);
     }
+    let mut dated_figures = Vec::new();
+    if let Some((st, _)) = r.mission {
+        for f in crate::mission::dated_figures(sc, &st.timeline, &st.dated)? {
+            dated_figures.push(Figure {
+                stem: f.stem,
+                title: f.title,
+                svg: f.svg,
+                png: f.png,
+            });
+        }
+    }
     let mut mc_figures = Vec::new();
     if let Some(mc) = r.montecarlo {
         for (stem, p) in &mc.figures {
@@ -402,6 +423,14 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         md.push_str(&md_code_block(&crate::mission::mission_summary(
             sc, st, case,
         )));
+        md.push('\n');
+        md.push_str(
+            &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection).to_markdown(),
+        );
+        md.push('\n');
+        for f in &dated_figures {
+            md.push_str(&format!("![{}]({}.png)\n", md_inline(&f.title), f.stem));
+        }
     }
     if paper {
         md.push_str("\n## Comparison with the paper\n\n");
@@ -515,6 +544,14 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             "<pre>{}</pre>",
             esc(&crate::mission::mission_summary(sc, st, case))
         ));
+        h.push_str(&html_table(
+            &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection),
+            "data",
+            "mission-candidates",
+        ));
+        for f in &dated_figures {
+            h.push_str(&fig_html(f));
+        }
     }
     if paper {
         h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
@@ -545,7 +582,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     if let Some(mc) = r.montecarlo {
         files.extend(mc.csv.iter().cloned());
     }
-    for f in figures.into_iter().chain(mc_figures) {
+    for f in figures.into_iter().chain(mc_figures).chain(dated_figures) {
         files.push(OutputFile::binary(format!("{}.png", f.stem), f.png));
         files.push(OutputFile::text(format!("{}.svg", f.stem), f.svg));
     }

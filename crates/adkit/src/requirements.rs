@@ -74,7 +74,7 @@ pub enum Limit {
 }
 
 /// Where the worst case of a requirement is.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum WorstCase {
     /// A keep-out scan case.
     Scan {
@@ -93,6 +93,11 @@ pub enum WorstCase {
     CovariancePeak {
         /// Covariance case.
         case: String,
+    },
+    /// An instant of the dated mission.
+    Dated {
+        /// When, s from the mission start.
+        t_s: f64,
     },
 }
 
@@ -254,6 +259,73 @@ pub fn verdicts(
     covariance: &[CaseResult],
 ) -> Vec<RequirementVerdict> {
     let mut out = keepout_verdicts(&sc.trackers, keepout);
+    out.extend(knowledge_verdicts(&sc.requirements, covariance));
+    out
+}
+
+/// Moon keep-out verdicts of a dated mission
+/// ([`crate::mission::DatedOutputs::moon_minimum`]) for every tracker with a
+/// Moon keep-out: the smallest angle from its boresight to the Moon's limb
+/// over the mission against the keep-out. `cases_total` counts the
+/// mission's Moon outages of that tracker as failing cases.
+pub fn dated_moon_verdicts(
+    trackers: &[TrackerGeometry],
+    mission: &crate::mission::MissionStudy,
+) -> Vec<RequirementVerdict> {
+    trackers
+        .iter()
+        .zip(&mission.dated.moon_minimum)
+        .filter_map(|(tr, m)| {
+            let keepout = tr.moon_keepout_rad?;
+            let (t_s, margin) = (*m)?;
+            let outages = mission
+                .timeline
+                .trackers
+                .iter()
+                .find(|t| t.tracker == tr.name)
+                .and_then(|t| {
+                    t.by_body
+                        .iter()
+                        .find(|(b, _)| *b == crate::keepout::Body::Moon)
+                })
+                .map_or(0, |(_, v)| v.len());
+            Some(RequirementVerdict {
+                kind: RequirementKind::MoonKeepout,
+                subject: tr.name.clone(),
+                required: keepout,
+                achieved: keepout + margin,
+                margin,
+                passed: margin >= 0.0,
+                worst_case: WorstCase::Dated { t_s },
+                cases_failing: outages,
+                cases_total: outages.max(1),
+            })
+        })
+        .collect()
+}
+
+/// [`verdicts`], with the Moon keep-out verdicts of a dated mission for
+/// the trackers the seasonal study gave none (it has no Moon), after the
+/// keep-out verdicts.
+pub fn verdicts_with_mission(
+    sc: &Scenario,
+    keepout: &KeepoutStudy,
+    covariance: &[CaseResult],
+    mission: Option<&crate::mission::MissionStudy>,
+) -> Vec<RequirementVerdict> {
+    let mut out = keepout_verdicts(&sc.trackers, keepout);
+    if let Some(m) = mission {
+        let have: Vec<String> = out
+            .iter()
+            .filter(|v| v.kind == RequirementKind::MoonKeepout)
+            .map(|v| v.subject.clone())
+            .collect();
+        out.extend(
+            dated_moon_verdicts(&sc.trackers, m)
+                .into_iter()
+                .filter(|v| !have.contains(&v.subject)),
+        );
+    }
     out.extend(knowledge_verdicts(&sc.requirements, covariance));
     out
 }

@@ -248,13 +248,11 @@ fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64
     (t, f(t))
 }
 
-/// Sampled local minima refined, at most this many per series.
-const REFINED_MINIMA: usize = 32;
-
 /// The smallest value of `f`, from its samples `values` at `t_s` (step
-/// `step_s`): the lowest sampled local minima (at most 32), each refined
-/// by golden section within one step either side, to 1 ms. None when no
-/// sample is finite.
+/// `step_s`): every sampled local minimum refined by golden section within
+/// one step either side, to 1 ms (a margin to a fixed direction has one
+/// minimum per orbit, so the bracket of a few tenths of an orbit holds one).
+/// None when no sample is finite.
 pub fn refined_minimum(
     t_s: &[f64],
     values: &[f64],
@@ -263,16 +261,11 @@ pub fn refined_minimum(
 ) -> Option<(f64, f64)> {
     let n = values.len().min(t_s.len());
     let v = |i: usize| values[i];
-    let mut minima: Vec<usize> = (0..n)
+    let (t_end, t_start) = (t_s[n.checked_sub(1)?], t_s[0]);
+    (0..n)
         .filter(|&i| {
             v(i).is_finite() && (i == 0 || v(i - 1) >= v(i)) && (i + 1 == n || v(i + 1) >= v(i))
         })
-        .collect();
-    minima.sort_by(|&a, &b| v(a).total_cmp(&v(b)));
-    minima.truncate(REFINED_MINIMA);
-    let (t_end, t_start) = (t_s[n.checked_sub(1)?], t_s[0]);
-    minima
-        .into_iter()
         .map(|i| {
             let a = (t_s[i] - step_s).max(t_start);
             let b = (t_s[i] + step_s).min(t_end);
@@ -283,6 +276,16 @@ pub fn refined_minimum(
                 (t_s[i], v(i))
             }
         })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The smallest value of `f` inside the intervals `iv` (each where a
+/// margin is negative, so it holds one minimum), by golden section to
+/// 1 ms. None when `iv` is empty.
+pub fn interval_minimum(iv: &[Interval], f: impl Fn(f64) -> f64) -> Option<(f64, f64)> {
+    iv.iter()
+        .map(|i| golden_min(&f, i.start_s, i.end_s, 1e-3))
+        .filter(|(_, m)| m.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 

@@ -343,14 +343,34 @@ fn val_heads_available_against_intervals() {
         assert_eq!(fewer, *n < d.heads_required, "t {t}");
     }
     assert!(lost_samples > 0, "20 days from 10 April see the Moon");
-    // Some Moon margin is refined below its sampled minimum.
-    for (h, m) in d.moon_minimum.iter().enumerate() {
-        let (t, margin) = m.unwrap();
-        let sampled = d.series.heads[h]
-            .moon_margin_rad
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        assert!(margin <= sampled + 1e-12 && t >= 0.0, "{margin} {sampled}");
+    // Each head's smallest Moon margin against dense sampling (0.5 s) of
+    // every Moon outage of that head, with the geometry written out here.
+    let m = sc.mission.as_ref().unwrap();
+    let sun_moon = AlmanacSunMoon { epoch: m.start };
+    for (h, found) in d.moon_minimum.iter().enumerate() {
+        let (t_min, margin) = found.unwrap();
+        let tr = &sc.trackers[h];
+        let moon_iv = &tl.trackers[h].by_body[2];
+        assert_eq!(moon_iv.0, Body::Moon);
+        assert!(!moon_iv.1.is_empty());
+        let mut dense = f64::INFINITY;
+        adkit::study::mission::with_scene(&sc, |scene| {
+            for i in &moon_iv.1 {
+                let mut t = i.start_s;
+                while t < i.end_s {
+                    let snap = scene.snapshot(t).unwrap();
+                    let b = snap.dcm_eci_from_body * tr.boresight_body.into_inner();
+                    let moon = sun_moon.moon_position_eci_km(t).unwrap() - snap.r_eci_km;
+                    let centre = b.angle(&moon);
+                    let radius = (adkit::ephem::MOON_RADIUS_KM / moon.norm()).asin();
+                    dense = dense.min(centre - radius - tr.moon_keepout_rad.unwrap());
+                    t += 0.5;
+                }
+            }
+        })
+        .unwrap();
+        assert!(margin <= dense + 1e-9, "{h}: {margin} vs dense {dense}");
+        assert!(margin > dense - 1e-5, "{h}: {margin} vs dense {dense}");
+        assert!(t_min >= 0.0 && t_min <= tl.duration_s);
     }
 }
