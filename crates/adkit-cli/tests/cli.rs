@@ -1686,6 +1686,14 @@ fn errors_name_the_set_or_option_at_fault() {
         ],
         &["adkit: error: --step 1e308: `mission.step_s` = 1e308: allowed up to 600 s"],
     );
+    expect_input_error(
+        &["mission", "--set", "mission.outage_candidates_max=0"],
+        &["`mission.outage_candidates_max` = 0: allowed 1 to 64"],
+    );
+    expect_input_error(
+        &["mission", "--set", "mission.outage_candidates_max=65"],
+        &["`mission.outage_candidates_max` = 65: allowed 1 to 64"],
+    );
     // Missing keys say so.
     let p = write(
         d.path(),
@@ -2023,9 +2031,32 @@ fn montecarlo_merge_refuses_tampered_shards() {
 }
 
 /// `mission --out` and `keepout --start/--end --out` write what their help
-/// promises: CSV (every dated outage, header first), figures and JSON.
+/// promises: CSV (every dated outage and the dated series, header first),
+/// figures and JSON; the folders hold exactly these files.
 #[test]
 fn dated_out_folders_hold_csv_figures_and_json() {
+    let listing = |dir: &std::path::Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let dated = [
+        "dated_beta_angle.png",
+        "dated_beta_angle.svg",
+        "dated_heads_available.png",
+        "dated_heads_available.svg",
+        "dated_outage_gantt.png",
+        "dated_outage_gantt.svg",
+        "dated_outage_gantt_zoom.png",
+        "dated_outage_gantt_zoom.svg",
+        "dated_series.csv",
+        "dated_series.csv.json",
+        "dated_worst_outage_angles.png",
+        "dated_worst_outage_angles.svg",
+    ];
     let d = tempfile::tempdir().unwrap();
     let mo = d.path().join("mo");
     let o = adkit(&[
@@ -2036,17 +2067,26 @@ fn dated_out_folders_hold_csv_figures_and_json() {
         mo.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in [
+    let mut expect: Vec<String> = [
+        ".adkit-manifest.json",
         "mission.json",
         "outages.csv",
         "outages.csv.json",
         "covariance_real-outages.csv",
+        "covariance_real-outages.csv.json",
         "fig4_attitude_real-outages.svg",
         "fig4_attitude_real-outages.png",
         "fig5_drift_real-outages.svg",
-    ] {
-        assert!(mo.join(f).is_file(), "mission --out lacks {f}");
-    }
+        "fig5_drift_real-outages.png",
+    ]
+    .iter()
+    .chain(&dated)
+    .map(|s| s.to_string())
+    .collect();
+    expect.sort();
+    assert_eq!(listing(&mo), expect);
+    let series = std::fs::read_to_string(mo.join("dated_series.csv")).unwrap();
+    assert!(series.starts_with("time_s,time_utc,ST1_sun_angle_deg,ST1_sun_margin_deg,"));
     let ko = d.path().join("ko");
     let o = adkit(&[
         "keepout",
@@ -2061,5 +2101,19 @@ fn dated_out_folders_hold_csv_figures_and_json() {
     let csv = std::fs::read_to_string(ko.join("outages.csv")).unwrap();
     assert!(csv.starts_with("tracker,body,start_s,end_s,duration_s,start_utc\n"));
     assert!(csv.lines().count() > 1, "nine days see the Moon");
-    assert!(ko.join("timeline.json").is_file());
+    let mut expect: Vec<String> = [
+        ".adkit-manifest.json",
+        "timeline.json",
+        "outages.csv",
+        "outages.csv.json",
+    ]
+    .iter()
+    .chain(&dated)
+    .map(|s| s.to_string())
+    .collect();
+    expect.sort();
+    assert_eq!(listing(&ko), expect);
+    // Nine days at 60 s: 12961 samples, header first.
+    let series = std::fs::read_to_string(ko.join("dated_series.csv")).unwrap();
+    assert_eq!(series.lines().count(), 1 + 9 * 1440 + 1);
 }

@@ -807,4 +807,133 @@ mod tests {
         let m: serde_json::Value = serde_json::from_slice(&meta.bytes).unwrap();
         assert_eq!(m["rows"], expected);
     }
+
+    fn dated(days: f64, extra: &[&str]) -> (Scenario, Timeline, DatedOutputs) {
+        let mut sets = vec![
+            format!("mission.duration_days={days}"),
+            "mission.start=2026-04-10T00:00:00 UTC".to_string(),
+        ];
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+            .unwrap()
+            .scenario;
+        let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+        let d = adkit::study::mission::dated_outputs(&sc, &tl, None).unwrap();
+        (sc, tl, d)
+    }
+
+    /// Splits one CSV line (fields here hold no quotes).
+    fn fields(line: &str) -> Vec<&str> {
+        line.split(',').collect()
+    }
+
+    /// The series CSV: the header with units in every column name, one
+    /// row per sample at the documented step, margins equal to the angle
+    /// less the keep-out, heads available an integer, empty Moon cells only
+    /// where the Moon is not modelled, and the sidecar's row count.
+    #[test]
+    fn series_csv_columns_and_units() {
+        let (sc, tl, d) = dated(1.0, &[]);
+        let [csv, meta] = series_csv(&sc, &tl, &d.series, "dated_series.csv");
+        let text = String::from_utf8(csv.bytes).unwrap();
+        let mut lines = text.lines();
+        let header = fields(lines.next().unwrap());
+        let mut expect = vec!["time_s".to_string(), "time_utc".to_string()];
+        for t in ["ST1", "ST2"] {
+            for q in ["sun", "moon", "earth_limb"] {
+                expect.push(format!("{t}_{q}_angle_deg"));
+                expect.push(format!("{t}_{q}_margin_deg"));
+            }
+        }
+        expect.extend(["sun_beta_deg".to_string(), "heads_available".to_string()]);
+        assert_eq!(header, expect);
+        for h in &header {
+            assert!(
+                h.ends_with("_deg")
+                    || h.ends_with("_s")
+                    || *h == "time_utc"
+                    || *h == "heads_available",
+                "{h} has no unit"
+            );
+        }
+        let rows: Vec<Vec<&str>> = lines.map(fields).collect();
+        assert_eq!(rows.len(), 1441, "a day at 60 s");
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let keep = adkit::units::rad_to_deg(sc.trackers[0].sun_keepout_rad);
+        let limb = adkit::units::rad_to_deg(sc.trackers[1].earth_limb_keepout_rad);
+        for (k, r) in rows.iter().enumerate() {
+            assert_eq!(r.len(), header.len());
+            let num = |n: &str| r[col(n)].parse::<f64>().unwrap();
+            assert_eq!(num("time_s"), k as f64 * 60.0);
+            assert!(
+                r[col("time_utc")].starts_with("2026-04-1") && r[col("time_utc")].ends_with("UTC")
+            );
+            assert!((num("ST1_sun_angle_deg") - num("ST1_sun_margin_deg") - keep).abs() < 2e-4);
+            assert!(
+                (num("ST2_earth_limb_angle_deg") - num("ST2_earth_limb_margin_deg") - limb).abs()
+                    < 2e-4
+            );
+            assert!((0.0..=180.0).contains(&num("ST1_moon_angle_deg")));
+            assert!(num("sun_beta_deg").abs() <= 90.0);
+            let n: usize = r[col("heads_available")].parse().unwrap();
+            assert!(n <= 2);
+        }
+        let m: serde_json::Value = serde_json::from_slice(&meta.bytes).unwrap();
+        assert_eq!(m["rows"], 1441);
+        assert_eq!(m["columns"].as_array().unwrap().len(), header.len());
+    }
+
+    /// Every Gantt row is the outages.csv rows of that tracker (body any),
+    /// the all-blind row is tracker = all, and with k = 1 the fewer-than-k
+    /// row is the all-blind intervals too.
+    #[test]
+    fn gantt_data_matches_outages_csv() {
+        let (sc, tl, d) = dated(20.0, &["requirements.trackers_available_min=1"]);
+        let [csv, _] = outages_csv(&sc, &tl);
+        let text = String::from_utf8(csv.bytes).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().skip(1).map(fields).collect();
+        let of = |tracker: &str| -> Vec<(f64, f64)> {
+            rows.iter()
+                .filter(|r| r[0] == tracker && r[1] == "any")
+                .map(|r| (r[2].parse().unwrap(), r[3].parse().unwrap()))
+                .collect()
+        };
+        let g = gantt_figure(&sc, &tl, &d, false);
+        let names: Vec<&str> = g.rows.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["ST1", "ST2", "all blind", "fewer than 1 available"]);
+        let expect = [of("ST1"), of("ST2"), of("all"), of("all")];
+        assert!(!expect[0].is_empty() && !expect[1].is_empty());
+        for (row, want) in g.rows.iter().zip(expect) {
+            assert_eq!(row.spans.len(), want.len(), "{}", row.name);
+            for ((a, b), (s, e)) in row.spans.iter().zip(want) {
+                assert!((a * S_PER_DAY - s).abs() < 1e-6 && (b * S_PER_DAY - e).abs() < 1e-6);
+            }
+        }
+        // The zoom holds the worst outage, in minutes from its start.
+        let w = d.worst_outage.unwrap();
+        let z = gantt_figure(&sc, &tl, &d, true);
+        assert_eq!(z.highlight, Some((0.0, w.duration_s() / S_PER_MIN)));
+        assert!(z
+            .rows
+            .iter()
+            .any(|r| r.spans.iter().any(|s| s.0 <= 1e-9 && s.1 > 0.0)));
+    }
+
+    /// Hostile tracker names are escaped in the series header (CSV) and in
+    /// every figure (SVG), and the figures still render.
+    #[test]
+    fn hostile_names_are_escaped_in_dated_outputs() {
+        let (sc, mut tl, d) = dated(2.0, &[]);
+        let evil = "=cmd,\"x\" <script>alert(1)</script>\u{7}";
+        tl.trackers[0].tracker = evil.into();
+        let header = series_header(&tl);
+        assert!(header[2].starts_with("\"'=cmd,\"\"x\"\""), "{}", header[2]);
+        for f in dated_figures(&sc, &tl, &d).unwrap() {
+            assert!(!f.svg.contains("<script>"), "{}", f.stem);
+            assert!(!f.svg.contains('\u{7}'), "{}", f.stem);
+            assert_eq!(&f.png[1..4], b"PNG");
+        }
+        let g = dated_figures(&sc, &tl, &d).unwrap();
+        assert!(g[0].svg.contains("&lt;script&gt;"));
+    }
 }

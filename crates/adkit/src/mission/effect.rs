@@ -270,7 +270,7 @@ mod tests {
         let heads: Vec<Vec<usize>> = pats.iter().map(|p| p.heads.clone()).collect();
         assert_eq!(heads, vec![vec![0, 1], vec![0], vec![1]]);
         assert_eq!(pats[0].interval, Interval::new(0.0, 20.0));
-        assert!((pats[0].phase_rad - (std::f64::consts::TAU - 7.0)).abs() < 1e-12);
+        assert!((pats[0].phase_rad - (2.0 * std::f64::consts::TAU - 7.0)).abs() < 1e-12);
     }
 
     /// Phase and duration tolerances both bound a group; head sets never mix.

@@ -347,15 +347,20 @@ mod tests {
         }
     }
 
-    /// The refined minimum of a sampled cosine is its exact minimum.
+    /// The refined minimum of a sampled, tilted cosine is its exact
+    /// minimum (the first trough: the tilt raises the later ones).
     #[test]
     fn refined_minimum_of_a_cosine() {
-        let f = |t: f64| (t * 0.01 + 0.3).cos();
+        let f = |t: f64| (t * 0.01 + 0.3).cos() + 1e-4 * t;
         let t = sample_times(0.0, 2000.0, 60.0);
         let v: Vec<f64> = t.iter().map(|&x| f(x)).collect();
         let (tm, m) = refined_minimum(&t, &v, 60.0, f).unwrap();
-        let exact = (std::f64::consts::PI - 0.3) / 0.01;
-        assert!((tm - exact).abs() < 0.05, "{tm}");
-        assert!((m + 1.0).abs() < 1e-9);
+        let exact = (std::f64::consts::PI - 0.01f64.asin() - 0.3) / 0.01;
+        assert!((tm - exact).abs() < 0.05, "{tm} vs {exact}");
+        assert!((m - f(exact)).abs() < 1e-9);
+        // Inside an interval holding the trough.
+        let (ti, _) = interval_minimum(&[Interval::new(200.0, 400.0)], f).unwrap();
+        assert!((ti - exact).abs() < 0.05);
+        assert_eq!(interval_minimum(&[], f), None);
     }
 }
