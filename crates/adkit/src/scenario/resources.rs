@@ -323,7 +323,13 @@ impl Check<'_> {
             ));
         }
         // The dated timeline stores only events, and mission.step_s already
-        // bounds its sampling.
+        // bounds its sampling. Its dated series holds at most
+        // `mission::series::SERIES_MAX_ROWS` samples (50 000: 2 + 6 per
+        // tracker values each, a few MB of CSV for a year), whatever the
+        // span, and the worst-by-effect search runs at most
+        // `mission.outage_candidates_max` (≤ 64) covariance runs, each of
+        // `covariance.orbits` + 1 orbit (bounded by the covariance checks
+        // above).
         Ok(())
     }
 }
