@@ -120,8 +120,10 @@ pub fn mission_text(sc: &Scenario, st: &MissionStudy, assumed_case: Option<&Case
     let mut s = timeline_text(sc, &st.timeline);
     s.push('\n');
     s.push_str(&mission_summary(sc, st, assumed_case));
-    s.push('\n');
-    s.push_str(&candidates_table(sc, &st.timeline, &st.outage_selection).to_text());
+    if !st.outage_selection.candidates.is_empty() {
+        s.push('\n');
+        s.push_str(&candidates_table(sc, &st.timeline, &st.outage_selection).to_text());
+    }
     s
 }
 
@@ -683,9 +685,6 @@ pub fn candidates_table(sc: &Scenario, tl: &Timeline, sel: &OutageSelection) -> 
         adkit::mission::effect::CANDIDATES_PER_GROUP,
         sc.mission.as_ref().map_or(0, |m| m.outage_candidates_max),
     ));
-    if sel.candidates.is_empty() {
-        t.notes.push("No outage reaches the filter.".into());
-    }
     t
 }
 

@@ -423,10 +423,13 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         md.push_str(&md_code_block(&crate::mission::mission_summary(
             sc, st, case,
         )));
-        md.push('\n');
-        md.push_str(
-            &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection).to_markdown(),
-        );
+        if !st.outage_selection.candidates.is_empty() {
+            md.push('\n');
+            md.push_str(
+                &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection)
+                    .to_markdown(),
+            );
+        }
         md.push('\n');
         for f in &dated_figures {
             md.push_str(&format!("![{}]({}.png)\n", md_inline(&f.title), f.stem));
@@ -544,11 +547,13 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             "<pre>{}</pre>",
             esc(&crate::mission::mission_summary(sc, st, case))
         ));
-        h.push_str(&html_table(
-            &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection),
-            "data",
-            "mission-candidates",
-        ));
+        if !st.outage_selection.candidates.is_empty() {
+            h.push_str(&html_table(
+                &crate::mission::candidates_table(sc, &st.timeline, &st.outage_selection),
+                "data",
+                "mission-candidates",
+            ));
+        }
         for f in &dated_figures {
             h.push_str(&fig_html(f));
         }

@@ -203,15 +203,24 @@ pub struct OutageSelection {
     pub groups: usize,
     /// The candidates run, in run order.
     pub candidates: Vec<CandidateEffect>,
-    /// The worst overall: the largest peak attitude 1σ on any axis (none
-    /// when there are no candidates).
+    /// The worst overall: the largest peak attitude 1σ on any axis, ties
+    /// within [`TIE_REL`] to the earlier (none when there are no
+    /// candidates).
     pub worst: Option<usize>,
     /// Per state (roll, pitch, yaw attitude, then x, y, z bias): the
-    /// candidate with the largest peak (none when there are no candidates).
+    /// candidate with the largest peak, ties as for `worst` (none when there
+    /// are no candidates).
     pub drivers: Option<[usize; 6]>,
 }
 
-/// The first index of the largest `key` (NaN never wins).
+/// Peaks within this fraction of each other are ties, won by the earlier
+/// candidate (the longer outage, or the first in run order): differences
+/// that small are below the analysis's precision and would make the choice
+/// arbitrary.
+pub const TIE_REL: f64 = 1e-3;
+
+/// The first index of the largest `key`, ties within [`TIE_REL`] to the
+/// earlier (NaN never wins).
 fn argmax(n: usize, key: impl Fn(usize) -> f64) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
     for i in 0..n {
@@ -219,7 +228,7 @@ fn argmax(n: usize, key: impl Fn(usize) -> f64) -> Option<usize> {
         if v.is_nan() {
             continue;
         }
-        if best.is_none_or(|(_, b)| v > b) {
+        if best.is_none_or(|(_, b)| v > b + TIE_REL * b.abs()) {
             best = Some((i, v));
         }
     }
@@ -332,6 +341,14 @@ mod tests {
         );
         assert_eq!(s.worst, Some(0));
         assert_eq!(s.drivers, Some([1, 0, 1, 1, 0, 0]));
+        // Within 0.1 %: the earlier wins; beyond it, the larger.
+        let t = select(
+            1,
+            1,
+            vec![c([1.0; 3], [1.0; 3]), c([1.0009; 3], [1.0011; 3])],
+        );
+        assert_eq!(t.worst, Some(0));
+        assert_eq!(t.drivers, Some([0, 0, 0, 1, 1, 1]));
         assert_eq!(select(0, 0, vec![]).worst, None);
     }
 }

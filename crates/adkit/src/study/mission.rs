@@ -195,7 +195,9 @@ pub fn window_setup(
 /// `mission.outage_candidates_max` candidates ([`effect::candidates`]),
 /// each run through its own window ([`window_setup`], without the error
 /// budget) in parallel, and the worst overall and per axis
-/// ([`effect::select`]).
+/// ([`effect::select`]). A window runs from `covariance.orbits` before the
+/// outage, even when that is before the mission start (where no outage is
+/// assumed), to one orbit after it (within the mission).
 pub fn worst_by_effect(
     sc: &Scenario,
     tl: &Timeline,
@@ -223,11 +225,12 @@ pub fn worst_by_effect(
         .par_iter()
         .map(|&(p, g)| {
             let pattern = patterns[p].clone();
-            let window = engine::window_around(
-                pattern.interval,
-                period,
-                sc.covariance.duration_s,
-                tl.duration_s,
+            // The full lead even before the mission start (no outage is
+            // known there), so that an early outage is not judged with the
+            // filter's start-up transient.
+            let window = Interval::new(
+                pattern.interval.start_s - sc.covariance.duration_s,
+                (pattern.interval.end_s + period).min(tl.duration_s),
             );
             let mut setup = window_setup(sc, tl, pattern.interval, window);
             setup.compute_budget = false;

@@ -265,14 +265,17 @@ fn val_worst_outage_by_effect_not_by_duration() {
         }
     }
     let drivers = sel.drivers.unwrap();
+    // (Peaks within 0.1 % are ties: either may drive.)
     for (k, &dk) in drivers.iter().enumerate() {
-        let expect = if peak_short[k] >= peak_long[k] {
-            short_st2
-        } else {
-            long_st1
-        };
-        assert_eq!(sel.candidates[dk].pattern.interval, expect, "state {k}");
+        let (s, l) = (peak_short[k], peak_long[k]);
+        let got = sel.candidates[dk].pattern.interval;
+        if (s - l).abs() > 1e-3 * s.max(l) {
+            let expect = if s > l { short_st2 } else { long_st1 };
+            assert_eq!(got, expect, "state {k}: short {s} long {l}");
+        }
     }
+    // The attitude axes differ clearly here, so each has a strict driver.
+    assert!((0..3).all(|k| (peak_short[k] - peak_long[k]).abs() > 1e-3 * peak_short[k]));
     // The full run through the worst outage reports the same peaks.
     let full = st.covariance_real.result.peak_true_prior_sigma();
     for k in 0..6 {
