@@ -863,7 +863,10 @@ mod tests {
         for (k, r) in rows.iter().enumerate() {
             assert_eq!(r.len(), header.len());
             let num = |n: &str| r[col(n)].parse::<f64>().unwrap();
-            assert_eq!(num("time_s"), k as f64 * 60.0);
+            assert_eq!(
+                num("time_s"),
+                k as f64 * adkit::mission::series::SERIES_STEP_MIN_S
+            );
             assert!(
                 r[col("time_utc")].starts_with("2026-04-1") && r[col("time_utc")].ends_with("UTC")
             );

@@ -272,7 +272,7 @@ mod tests {
     /// The heads of a pattern are those blind during it; phases wrap.
     #[test]
     fn patterns_name_the_heads_blind_during_each_outage() {
-        let a = [Interval::new(0.0, 10.0), Interval::new(50.0, 60.0)];
+        let a = [Interval::new(0.0, 10.0), Interval::new(50.0, 61.0)];
         let b = [Interval::new(5.0, 20.0), Interval::new(100.0, 110.0)];
         let eff = crate::interval::union(a.iter().chain(&b).copied().collect());
         let pats = patterns(&[&a, &b], &eff, |t| t - 7.0);

@@ -15,8 +15,8 @@ use crate::keepout::timeline::DatedScene;
 use crate::keepout::{Angles, Body, TrackerGeometry};
 use crate::orbit::{OrbitError, Trajectory};
 
-/// Smallest step of a whole-mission series, s.
-pub const SERIES_STEP_MIN_S: f64 = 60.0;
+/// Smallest step of a whole-mission series, s (one minute).
+pub const SERIES_STEP_MIN_S: f64 = crate::units::S_PER_MIN;
 /// Most samples in a whole-mission series.
 pub const SERIES_MAX_ROWS: usize = 50_000;
 /// Samples of a zoom series around one outage.
@@ -304,7 +304,7 @@ mod tests {
             assert!(rows <= SERIES_MAX_ROWS, "{days} d: {rows}");
         }
         assert_eq!(series_step_s(3600.0), SERIES_STEP_MIN_S);
-        assert_eq!(sample_times(0.0, 120.0, 60.0), vec![0.0, 60.0, 120.0]);
+        assert_eq!(sample_times(0.0, 100.0, 50.0), vec![0.0, 50.0, 100.0]);
     }
 
     /// Counting against a brute-force check on a fine grid.
@@ -312,7 +312,7 @@ mod tests {
     fn fewer_than_k_matches_counting() {
         let a = [Interval::new(0.0, 10.0), Interval::new(30.0, 50.0)];
         let b = [Interval::new(5.0, 35.0)];
-        let c = [Interval::new(8.0, 9.0), Interval::new(40.0, 60.0)];
+        let c = [Interval::new(8.0, 9.0), Interval::new(40.0, 62.0)];
         let blind: [&[Interval]; 3] = [&a, &b, &c];
         for k in 1..=3 {
             let iv = fewer_than_available(&blind, k);
@@ -324,7 +324,7 @@ mod tests {
         }
         assert_eq!(
             fewer_than_available(&blind, 3),
-            vec![Interval::new(0.0, 60.0)]
+            vec![Interval::new(0.0, 62.0)]
         );
         assert_eq!(
             fewer_than_available(&blind, 1),
@@ -352,9 +352,9 @@ mod tests {
     #[test]
     fn refined_minimum_of_a_cosine() {
         let f = |t: f64| (t * 0.01 + 0.3).cos() + 1e-4 * t;
-        let t = sample_times(0.0, 2000.0, 60.0);
+        let t = sample_times(0.0, 2000.0, 50.0);
         let v: Vec<f64> = t.iter().map(|&x| f(x)).collect();
-        let (tm, m) = refined_minimum(&t, &v, 60.0, f).unwrap();
+        let (tm, m) = refined_minimum(&t, &v, 50.0, f).unwrap();
         let exact = (std::f64::consts::PI - 0.01f64.asin() - 0.3) / 0.01;
         assert!((tm - exact).abs() < 0.05, "{tm} vs {exact}");
         assert!((m - f(exact)).abs() < 1e-9);
