@@ -303,7 +303,7 @@ mod tests {
             let rows = sample_times(0.0, d, step).len();
             assert!(rows <= SERIES_MAX_ROWS, "{days} d: {rows}");
         }
-        assert_eq!(series_step_s(3600.0), SERIES_STEP_MIN_S);
+        assert_eq!(series_step_s(crate::units::S_PER_HOUR), SERIES_STEP_MIN_S);
         assert_eq!(sample_times(0.0, 100.0, 50.0), vec![0.0, 50.0, 100.0]);
     }
 
