@@ -12,16 +12,20 @@
 //!
 //! A [`HeatMap`] (a value on a grid of two swept keys, with a contour) is
 //! rendered by [`render_heatmap_svg`] and [`render_heatmap_png`].
+//! [`GanttPlot`] (rows of interval bars, `gantt.rs`) renders the same way
+//! with [`render_gantt_svg`] and [`render_gantt_png`].
 //!
 //! `model.rs` holds the plot data types, `layout.rs` the data ranges,
 //! clipping and legend placement, and `render.rs` the drawing with
 //! plotters and the embedded font.
 
+mod gantt;
 mod heatmap;
 mod layout;
 mod model;
 mod render;
 
+pub use gantt::{render_gantt_png, render_gantt_svg, GanttPlot, GanttRow};
 pub use heatmap::{contour_segments, render_heatmap_png, render_heatmap_svg, HeatMap};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
