@@ -50,11 +50,20 @@ pub fn sun_tables(sc: &Scenario, study: &KeepoutStudy) -> Vec<Table> {
 pub fn limb_table(sc: &Scenario, study: &KeepoutStudy) -> Table {
     let mut headers = vec!["attitude".to_string()];
     headers.extend(sc.trackers.iter().map(|t| {
-        format!(
-            "{} (keep-out {:.0})",
-            t.name,
-            rad_to_deg(t.earth_limb_keepout_rad)
-        )
+        if t.has_dark_limb_keepout() {
+            format!(
+                "{} (keep-out {:.0}, dark limb {:.0})",
+                t.name,
+                rad_to_deg(t.earth_limb_keepout_rad),
+                rad_to_deg(t.dark_limb_keepout_rad)
+            )
+        } else {
+            format!(
+                "{} (keep-out {:.0})",
+                t.name,
+                rad_to_deg(t.earth_limb_keepout_rad)
+            )
+        }
     }));
     let hs: Vec<&str> = headers.iter().map(String::as_str).collect();
     let mut t = Table::new("Minimum Earth-limb angle (deg), worst season", &hs);
@@ -76,7 +85,14 @@ pub fn limb_table(sc: &Scenario, study: &KeepoutStudy) -> Table {
             } else {
                 " FAIL"
             };
-            row.push(format!("{}{mark}", deg1(worst.min_earth_limb.angle_rad)));
+            let side = match worst.earth_limb_worst_side {
+                Some(adkit::keepout::visibility::LimbSide::Dark) => " (dark limb)",
+                _ => "",
+            };
+            row.push(format!(
+                "{}{side}{mark}",
+                deg1(worst.min_earth_limb.angle_rad)
+            ));
         }
         t.row(row);
     }
@@ -89,6 +105,32 @@ pub fn verdicts(sc: &Scenario, study: &KeepoutStudy) -> Vec<String> {
     use adkit::requirements::{RequirementKind, WorstCase};
     let pass = |p: bool| if p { "PASS" } else { "FAIL" };
     let mut out = Vec::new();
+    if let Some(v) = adkit::requirements::availability_verdict(study) {
+        let sep = sc
+            .requirements
+            .available_separation_min_rad
+            .map_or(String::new(), |s| {
+                format!(", pairwise at least {:.1} deg apart", rad_to_deg(s))
+            });
+        let worst = study
+            .scenes
+            .iter()
+            .min_by(|a, b| a.k_of_n.fraction.total_cmp(&b.k_of_n.fraction));
+        if let (Some(w), WorstCase::Scan { attitude, season }) = (worst, &v.worst_case) {
+            out.push(format!(
+                "Trackers available: at least {}{sep}: {} (fewest usable {}; worst {} / {}: {:.2}% of the scan with fewer, longest {:.1} s; {} of {} cases fail)",
+                v.subject,
+                pass(v.passed),
+                v.achieved,
+                attitude,
+                season,
+                100.0 * (1.0 - w.k_of_n.fraction),
+                w.k_of_n.longest().map_or(0.0, |i| i.duration_s()),
+                v.cases_failing,
+                v.cases_total
+            ));
+        }
+    }
     for v in adkit::requirements::keepout_verdicts(&sc.trackers, study) {
         match (v.kind, &v.worst_case) {
             (RequirementKind::SunKeepout, WorstCase::Scan { attitude, season }) => {
@@ -149,7 +191,7 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
         .cases
         .iter()
         .map(|c| {
-            json!({
+            let mut o = json!({
                 "tracker": c.tracker,
                 "attitude": c.attitude,
                 "season": c.season,
@@ -159,6 +201,8 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
                 "sun_keepout_deg": rad_to_deg(c.keepouts.sun_rad),
                 "sun_margin_deg": rad_to_deg(c.sun_margin_rad),
                 "sun_keepout_ok": c.sun_keepout_ok(),
+                "min_sun_visible_angle_deg": c.min_sun_visible.map(|m| rad_to_deg(m.angle_rad)),
+                "sun_visible_margin_deg": c.sun_visible_margin_rad.map(rad_to_deg),
                 "min_earth_limb_angle_deg": rad_to_deg(c.min_earth_limb.angle_rad),
                 "earth_limb_keepout_deg": rad_to_deg(c.keepouts.earth_limb_rad),
                 "earth_limb_margin_deg": rad_to_deg(c.earth_limb_margin_rad),
@@ -167,12 +211,35 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
                 "moon_margin_deg": c.moon_margin_rad.map(rad_to_deg),
                 "moon_keepout_ok": c.moon_keepout_ok(),
                 "availability": c.availability,
-                "violations": c.violations.iter().map(|v| json!({
-                    "start_s": v.interval.start_s,
-                    "end_s": v.interval.end_s,
-                    "duration_s": v.interval.duration_s(),
-                    "body": v.body.as_str(),
-                })).collect::<Vec<_>>(),
+                "violations": c.violations.iter().map(|v| {
+                    let mut o = json!({
+                        "start_s": v.interval.start_s,
+                        "end_s": v.interval.end_s,
+                        "duration_s": v.interval.duration_s(),
+                        "body": v.body.as_str(),
+                    });
+                    if let Some(side) = v.limb_side {
+                        o["limb"] = json!(side.as_str());
+                    }
+                    o
+                }).collect::<Vec<_>>(),
+            });
+            // Only a tracker with a distinct dark-limb keep-out shows it.
+            if let Some(side) = c.earth_limb_worst_side {
+                o["dark_limb_keepout_deg"] = json!(rad_to_deg(c.keepouts.dark_limb_rad));
+                o["earth_limb_worst_side"] = json!(side.as_str());
+            }
+            o
+        })
+        .collect();
+    let scenes: Vec<Value> = study
+        .scenes
+        .iter()
+        .map(|s| {
+            json!({
+                "attitude": s.attitude,
+                "season": s.season,
+                "k_of_n": k_of_n_json(&s.k_of_n),
             })
         })
         .collect();
@@ -186,6 +253,23 @@ pub fn keepout_json(sc: &Scenario, study: &KeepoutStudy) -> Value {
         "scan_duration_s": sc.keepout.duration_s,
         "step_s": sc.keepout.step_s,
         "cases": cases,
+        "availability": scenes,
+    })
+}
+
+/// JSON of a k-of-n availability: the rule, the fraction, the fewest usable
+/// heads and every interval with fewer than k.
+pub fn k_of_n_json(a: &adkit::keepout::availability::KOfN) -> Value {
+    json!({
+        "trackers_available_min": a.rule.k,
+        "trackers": a.n,
+        "available_separation_min_deg": a.rule.separation_min_rad.map(rad_to_deg),
+        "fraction_available": a.fraction,
+        "fewest_usable": a.min_usable,
+        "pass": a.passed(),
+        "time_with_fewer_s": a.short_s(),
+        "worst": a.longest().map(|i| json!({"start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s()})),
+        "fewer_than_k": a.short.iter().map(|i| json!({"start_s": i.start_s, "end_s": i.end_s, "duration_s": i.duration_s()})).collect::<Vec<_>>(),
     })
 }
 

@@ -62,6 +62,13 @@ pub fn timeline_table(sc: &Scenario, tl: &Timeline) -> Table {
         row("all at once", b.as_str(), iv);
     }
     row("all at once", "any", &tl.all_blind);
+    // The k-of-n requirement: outages are the intervals with fewer than k.
+    let a = &tl.availability;
+    row(
+        &format!("fewer than {} of {}", a.rule.k, a.n),
+        "any",
+        &a.short,
+    );
     t
 }
 
@@ -94,7 +101,14 @@ pub fn timeline_json(sc: &Scenario, tl: &Timeline) -> Value {
         let s = OutageStats::of(v, tl.duration_s, period);
         json!({"count": s.count, "per_orbit": s.per_orbit, "longest_s": s.longest_s, "availability": s.availability})
     };
-    json!({
+    let dark: Vec<Value> = tl
+        .trackers
+        .iter()
+        .zip(&sc.trackers)
+        .filter(|(_, g)| g.has_dark_limb_keepout())
+        .map(|(t, _)| json!({"tracker": t.tracker, "intervals": iv(&t.limb_dark)}))
+        .collect();
+    let mut out = json!({
         "start": sc.mission.as_ref().map(|m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
         "duration_s": tl.duration_s,
         "step_s": tl.step_s,
@@ -105,7 +119,13 @@ pub fn timeline_json(sc: &Scenario, tl: &Timeline) -> Value {
         })).collect::<Vec<_>>(),
         "all_blind": {"stats": stats(&tl.all_blind), "intervals": iv(&tl.all_blind)},
         "all_blind_by_body": tl.all_blind_by_body.iter().map(|(b, v)| json!({"body": b.as_str(), "stats": stats(v), "intervals": iv(v)})).collect::<Vec<_>>(),
-    })
+        "availability": crate::keepout::k_of_n_json(&tl.availability),
+    });
+    // Only trackers with a distinct dark-limb keep-out: their dark-limb outages.
+    if !dark.is_empty() {
+        out["dark_limb"] = json!(dark);
+    }
+    out
 }
 
 fn three(v: [f64; 3], d: usize) -> String {

@@ -111,6 +111,8 @@ pub fn formatted(v: &RequirementVerdict) -> Verdict {
         }
         Quantity::Angle => ("deg", "deg", 1, rad_to_deg),
         Quantity::AngularRate => ("deg_per_hr_3sigma", "deg/h", 4, rad_per_s_to_deg_per_hr),
+        Quantity::Count => ("heads", "heads", 0, |x| x),
+        Quantity::Duration => ("s", "s", 1, |x| x),
     };
     let limit = match v.kind.limit() {
         Limit::AtLeast => "≥",
@@ -123,6 +125,13 @@ pub fn formatted(v: &RequirementVerdict) -> Verdict {
         RequirementKind::MoonKeepout => format!("{} Moon keep-out", v.subject),
         RequirementKind::AttitudeKnowledge => format!("Attitude knowledge, {} (3σ)", v.subject),
         RequirementKind::DriftKnowledge => format!("Drift knowledge, {} (3σ)", v.subject),
+        RequirementKind::TrackersAvailable => match v.worst_case {
+            WorstCase::Dated { .. } | WorstCase::None => {
+                format!("Trackers available, {} (dated mission)", v.subject)
+            }
+            _ => format!("Trackers available, {}", v.subject),
+        },
+        RequirementKind::MoonOutage => format!("{} Moon keep-out (dated mission)", v.subject),
     };
     Verdict {
         requirement,
@@ -149,18 +158,31 @@ pub fn worst_case_text(w: &WorstCase) -> String {
         WorstCase::Scan { attitude, season } => format!("{attitude} / {season}"),
         WorstCase::EverySeason { attitude } => format!("{attitude} (every season)"),
         WorstCase::CovariancePeak { case } => format!("{case} (peak over the last orbit)"),
+        WorstCase::Dated { interval } => format!(
+            "{:.1} s to {:.1} s after the mission start ({:.1} s)",
+            interval.start_s,
+            interval.end_s,
+            interval.duration_s()
+        ),
+        WorstCase::None => "none".into(),
     }
 }
 
 /// The requirement verdicts of a study ([`adkit::requirements::verdicts`]),
-/// formatted: Sun and limb keep-outs per tracker, and attitude and drift
+/// formatted: the k-of-n tracker availability (the headline keep-out
+/// verdict), Sun and limb keep-outs per tracker, attitude and drift
 /// knowledge per axis (worst a-priori true error over the last orbit of
-/// every covariance case).
+/// every covariance case), and, with a dated mission, its k-of-n and Moon
+/// verdicts ([`adkit::requirements::dated_verdicts`]).
 pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
-    adkit::requirements::verdicts(r.sc, r.keepout, r.covariance)
-        .iter()
-        .map(formatted)
-        .collect()
+    let mut v = adkit::requirements::verdicts(r.sc, r.keepout, r.covariance);
+    if let Some((m, _)) = r.mission {
+        v.extend(adkit::requirements::dated_verdicts(
+            &r.sc.trackers,
+            &m.timeline,
+        ));
+    }
+    v.iter().map(formatted).collect()
 }
 
 /// The verdict table.

@@ -1,21 +1,36 @@
-//! Dated keep-out timeline: 2 trackers × 3 bodies (Sun, Earth limb, Moon
-//! from the spacecraft) with event finding, 10 s search step.
+//! Dated keep-out timeline: a year, 3 trackers × 3 bodies (Sun, Earth limb,
+//! Moon from the spacecraft) with the bounded-step event finder, Earth
+//! shadow, and edges to 1 ms.
 
+use adkit::keepout::TrackerGeometry;
 use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML};
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Unit, Vector3};
 
 fn bench(c: &mut Criterion) {
-    let sc = load_scenario(
+    let mut sc = load_scenario(
         "bench",
         DEFAULT_SCENARIO_TOML,
-        &["mission.duration_days=30".into()],
+        &[
+            "mission.duration_days=365".into(),
+            "mission.step_s=600".into(),
+        ],
     )
     .unwrap()
     .scenario;
+    // A third head, mirrored from ST2 across the body x-z plane.
+    let b = Unit::new_normalize(Vector3::new(-0.5, 0.5, -0.5));
+    let st2 = &sc.trackers[1];
+    sc.trackers.push(TrackerGeometry::new(
+        "ST3".into(),
+        TrackerGeometry::mounting_from_boresight(&b),
+        st2.sun_keepout_rad,
+        st2.earth_limb_keepout_rad,
+        st2.moon_keepout_rad,
+    ));
     let mut g = c.benchmark_group("timeline");
     g.sample_size(10);
-    g.throughput(Throughput::Elements((30.0 * 86_400.0 / 10.0) as u64));
-    g.bench_function("30_days_2_trackers_3_bodies_10s_step", |b| {
+    g.bench_function("year_3_trackers_3_bodies_bounded_steps", |b| {
         b.iter(|| adkit::study::mission::timeline(&sc, None).unwrap())
     });
     g.finish();

@@ -20,3 +20,13 @@ pub const DAYS_PER_JULIAN_YEAR: f64 = 365.25;
 /// sun-synchronous orbit must have.
 pub const SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S: f64 =
     2.0 * std::f64::consts::PI / (TROPICAL_YEAR_DAYS * S_PER_DAY);
+/// The Sun's nominal radius, km (IAU 2015 Resolution B3).
+pub const SUN_RADIUS_KM: f64 = 695_700.0;
+/// A bound on the Sun's apparent geocentric motion, rad/s: its mean motion
+/// (2π per year, 1.99e-7) raised for the orbit's eccentricity (at most
+/// 1 + 2e = 1.034 at perihelion) and rounded up.
+pub const SUN_APPARENT_RATE_MAX_RAD_PER_S: f64 = 2.2e-7;
+/// A bound on the Moon's apparent geocentric motion, rad/s: its mean motion
+/// (2π per sidereal month, 2.66e-6) at perigee, where the angular rate is at
+/// most about 1.25 times the mean, rounded up.
+pub const MOON_APPARENT_RATE_MAX_RAD_PER_S: f64 = 3.5e-6;

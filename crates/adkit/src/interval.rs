@@ -126,6 +126,32 @@ pub fn intersection(a: Vec<Interval>, b: Vec<Interval>) -> Vec<Interval> {
     out
 }
 
+/// The times in `a` and not in `b` (each is merged first); no empty piece
+/// is kept.
+pub fn difference(a: Vec<Interval>, b: Vec<Interval>) -> Vec<Interval> {
+    let (a, b) = (union(a), union(b));
+    let mut out = Vec::new();
+    let mut j = 0;
+    for iv in a {
+        let mut s = iv.start_s;
+        while j < b.len() && b[j].end_s <= s {
+            j += 1;
+        }
+        let mut k = j;
+        while k < b.len() && b[k].start_s < iv.end_s {
+            if b[k].start_s > s {
+                out.push(Interval::new(s, b[k].start_s));
+            }
+            s = s.max(b[k].end_s);
+            k += 1;
+        }
+        if s < iv.end_s {
+            out.push(Interval::new(s, iv.end_s));
+        }
+    }
+    out
+}
+
 /// The times in every one of `sets` (e.g. all trackers blind at once),
 /// sorted and merged. Two or more sets give no empty piece; one set is
 /// returned as its [`union`]. No sets give no interval: with no trackers,
@@ -258,6 +284,23 @@ mod tests {
                 let in_all = sets.iter().all(|s| s.iter().any(|i| i.contains(t)));
                 let in_result = all.iter().any(|i| i.contains(t));
                 prop_assert_eq!(in_all, in_result, "t = {} sets {:?} -> {:?}", t, sets, all);
+            }
+        }
+
+        #[test]
+        fn difference_is_pointwise_and_not(a in set(), b in set()) {
+            let d = difference(a.clone(), b.clone());
+            for w in d.windows(2) {
+                prop_assert!(w[0].end_s <= w[1].start_s, "{d:?}");
+            }
+            for i in &d {
+                prop_assert!(i.start_s < i.end_s, "{d:?}");
+            }
+            for k in -2..=90 {
+                let t = f64::from(k) * 0.25;
+                let want = a.iter().any(|i| i.contains(t)) && !b.iter().any(|i| i.contains(t));
+                let got = d.iter().any(|i| i.contains(t));
+                prop_assert_eq!(want, got, "t = {} a {:?} b {:?} -> {:?}", t, a, b, d);
             }
         }
     }

@@ -36,6 +36,13 @@ pub enum RequirementKind {
     AttitudeKnowledge,
     /// Drift (bias) knowledge on one axis, 3σ (rad/s).
     DriftKnowledge,
+    /// At least k of the n trackers available (optionally k pairwise at
+    /// least the minimum separation apart), every time: required k,
+    /// achieved the fewest usable heads at any time (a count).
+    TrackersAvailable,
+    /// A tracker's Moon keep-out over a dated mission: required no outage,
+    /// achieved the longest Moon outage (s).
+    MoonOutage,
 }
 
 impl RequirementKind {
@@ -43,13 +50,17 @@ impl RequirementKind {
     pub fn quantity(self) -> Quantity {
         match self {
             RequirementKind::DriftKnowledge => Quantity::AngularRate,
+            RequirementKind::TrackersAvailable => Quantity::Count,
+            RequirementKind::MoonOutage => Quantity::Duration,
             _ => Quantity::Angle,
         }
     }
     /// Whether the achieved value must be at least or at most the required one.
     pub fn limit(self) -> Limit {
         match self {
-            RequirementKind::AttitudeKnowledge | RequirementKind::DriftKnowledge => Limit::AtMost,
+            RequirementKind::AttitudeKnowledge
+            | RequirementKind::DriftKnowledge
+            | RequirementKind::MoonOutage => Limit::AtMost,
             _ => Limit::AtLeast,
         }
     }
@@ -62,6 +73,10 @@ pub enum Quantity {
     Angle,
     /// rad/s.
     AngularRate,
+    /// A number of trackers.
+    Count,
+    /// s.
+    Duration,
 }
 
 /// The direction of a requirement.
@@ -74,7 +89,7 @@ pub enum Limit {
 }
 
 /// Where the worst case of a requirement is.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum WorstCase {
     /// A keep-out scan case.
     Scan {
@@ -94,6 +109,13 @@ pub enum WorstCase {
         /// Covariance case.
         case: String,
     },
+    /// An interval of a dated mission, s from its start.
+    Dated {
+        /// The interval.
+        interval: crate::interval::Interval,
+    },
+    /// Nothing fails (a dated requirement with no failing interval).
+    None,
 }
 
 /// One requirement's verdict, SI (rad or rad/s, per [`RequirementKind::quantity`]).
@@ -113,9 +135,11 @@ pub struct RequirementVerdict {
     pub passed: bool,
     /// Where the worst case is.
     pub worst_case: WorstCase,
-    /// Cases that fail the requirement (keep-outs: of the scan cases).
+    /// Cases that fail the requirement (keep-outs: of the scan cases; the
+    /// availability: of the (attitude, season) scenes; dated requirements:
+    /// the failing intervals).
     pub cases_failing: usize,
-    /// Cases checked.
+    /// Cases checked (dated requirements: 1, the mission).
     pub cases_total: usize,
 }
 
@@ -136,17 +160,21 @@ pub fn keepout_verdicts(
             .filter(|c| c.tracker == tr.name)
             .collect();
         let n = cases.len();
-        if let Some(w) = cases
+        // The Sun counts only when not hidden by the Earth.
+        if let Some((w, m)) = cases
             .iter()
-            .min_by(|a, b| a.sun_margin_rad.total_cmp(&b.sun_margin_rad))
+            .filter_map(|c| c.sun_visible_margin_rad.map(|m| (c, m)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
         {
             out.push(RequirementVerdict {
                 kind: RequirementKind::SunKeepout,
                 subject: tr.name.clone(),
                 required: tr.sun_keepout_rad,
-                achieved: w.min_sun.angle_rad,
-                margin: w.sun_margin_rad,
-                passed: w.sun_margin_rad >= 0.0,
+                achieved: w
+                    .min_sun_visible
+                    .map_or(w.min_sun.angle_rad, |x| x.angle_rad),
+                margin: m,
+                passed: m >= 0.0,
                 worst_case: WorstCase::Scan {
                     attitude: w.attitude.clone(),
                     season: w.season.clone(),
@@ -177,7 +205,7 @@ pub fn keepout_verdicts(
         if let Some(keepout) = tr.moon_keepout_rad {
             if let Some((w, m)) = cases
                 .iter()
-                .filter_map(|c| c.moon_margin_rad.map(|m| (c, m)))
+                .filter_map(|c| c.moon_visible_margin_rad.map(|m| (c, m)))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
             {
                 out.push(RequirementVerdict {
@@ -196,6 +224,92 @@ pub fn keepout_verdicts(
                 });
             }
         }
+    }
+    out
+}
+
+/// The k-of-n availability verdict of a keep-out study: the scene with the
+/// smallest availability fraction is the worst case; it passes when no
+/// scene has an interval with fewer than k usable heads.
+pub fn availability_verdict(study: &KeepoutStudy) -> Option<RequirementVerdict> {
+    let w = study
+        .scenes
+        .iter()
+        .min_by(|a, b| a.k_of_n.fraction.total_cmp(&b.k_of_n.fraction))?;
+    let fewest = study
+        .scenes
+        .iter()
+        .map(|s| s.k_of_n.min_usable)
+        .min()
+        .unwrap_or(0);
+    let k = w.k_of_n.rule.k;
+    let failing = study.scenes.iter().filter(|s| !s.k_of_n.passed()).count();
+    Some(RequirementVerdict {
+        kind: RequirementKind::TrackersAvailable,
+        subject: format!("{k} of {}", w.k_of_n.n),
+        required: k as f64,
+        achieved: fewest as f64,
+        margin: fewest as f64 - k as f64,
+        passed: failing == 0,
+        worst_case: WorstCase::Scan {
+            attitude: w.attitude.clone(),
+            season: w.season.clone(),
+        },
+        cases_failing: failing,
+        cases_total: study.scenes.len(),
+    })
+}
+
+/// The verdicts of a dated mission's timeline: the k-of-n availability
+/// (worst case: the longest interval with fewer than k) and, per tracker
+/// with a Moon keep-out, its Moon outages (worst case: the longest).
+pub fn dated_verdicts(
+    trackers: &[TrackerGeometry],
+    tl: &crate::keepout::timeline::Timeline,
+) -> Vec<RequirementVerdict> {
+    let a = &tl.availability;
+    let k = a.rule.k;
+    let mut out = vec![RequirementVerdict {
+        kind: RequirementKind::TrackersAvailable,
+        subject: format!("{k} of {}", a.n),
+        required: k as f64,
+        achieved: a.min_usable as f64,
+        margin: a.min_usable as f64 - k as f64,
+        passed: a.passed(),
+        worst_case: a
+            .longest()
+            .map_or(WorstCase::None, |interval| WorstCase::Dated { interval }),
+        cases_failing: a.short.len(),
+        cases_total: 1,
+    }];
+    for (tr, t) in trackers.iter().zip(&tl.trackers) {
+        if tr.moon_keepout_rad.is_none() {
+            continue;
+        }
+        let moon: &[crate::interval::Interval] = t
+            .by_body
+            .iter()
+            .find(|(b, _)| *b == crate::keepout::Body::Moon)
+            .map_or(&[], |(_, v)| v.as_slice());
+        let longest = moon.iter().copied().reduce(|x, y| {
+            if y.duration_s() > x.duration_s() {
+                y
+            } else {
+                x
+            }
+        });
+        let d = longest.map_or(0.0, |i| i.duration_s());
+        out.push(RequirementVerdict {
+            kind: RequirementKind::MoonOutage,
+            subject: tr.name.clone(),
+            required: 0.0,
+            achieved: d,
+            margin: -d,
+            passed: moon.is_empty(),
+            worst_case: longest.map_or(WorstCase::None, |interval| WorstCase::Dated { interval }),
+            cases_failing: moon.len(),
+            cases_total: 1,
+        });
     }
     out
 }
@@ -247,13 +361,15 @@ pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<Requi
     out
 }
 
-/// Every verdict of a study: keep-outs per tracker, then knowledge per axis.
+/// Every verdict of a study: the k-of-n availability (the headline
+/// keep-out verdict), keep-outs per tracker, then knowledge per axis.
 pub fn verdicts(
     sc: &Scenario,
     keepout: &KeepoutStudy,
     covariance: &[CaseResult],
 ) -> Vec<RequirementVerdict> {
-    let mut out = keepout_verdicts(&sc.trackers, keepout);
+    let mut out: Vec<RequirementVerdict> = availability_verdict(keepout).into_iter().collect();
+    out.extend(keepout_verdicts(&sc.trackers, keepout));
     out.extend(knowledge_verdicts(&sc.requirements, covariance));
     out
 }

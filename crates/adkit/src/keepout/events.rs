@@ -1,12 +1,23 @@
-//! Event finding, shared by the keep-out scan and the dated timeline: the
-//! intervals where a sampled margin is negative, each edge refined by
-//! bisection of the exact margin between the two samples that bracket the
-//! sign change.
+//! Event finding, shared by the keep-out scan and the dated timeline.
 //!
-//! Samples arrive one at a time ([`NegativeIntervals::push`]), so a
-//! year-long timeline needs no stored margins. A sample is negative when
-//! `m < 0`, not negative when `m >= 0`; a NaN sample is neither, and the
-//! next sample starts afresh from it.
+//! The finder is [`negative_intervals`]: bounded steps over smooth
+//! functions. Each function gives its value `m(t)` and a bound `R` on
+//! `|dm/dt|` valid over the next step; the step `|m| / R` (within a floor
+//! and a cap, [`StepLimits`]) cannot reach a zero of `m`, so far from a
+//! boundary the step is long and near it short. A sign change between two
+//! steps is refined by bisection to the tolerance (1 ms). No interval (or
+//! gap between intervals) of at least the floor (0.5 s) can be stepped
+//! over: a step longer than the floor is never long enough to reach a
+//! zero, and a floor step is shorter than the interval. Several functions
+//! march together, sharing each evaluation of the scene: the step is the
+//! smallest of theirs.
+//!
+//! [`sign_intervals`] is the older sampled finder (negative intervals of
+//! sampled margins, edges bisected): it is kept as the reference a test
+//! sets beside the bounded-step finder, and it misses short dips.
+//!
+//! A value is negative when `m < 0`, not negative when `m >= 0`; a NaN value
+//! is neither, and the next sample starts afresh from it.
 
 use crate::interval::Interval;
 
@@ -105,6 +116,157 @@ pub fn sign_intervals(
     finder.finish(times[margins.len() - 1])
 }
 
+/// The step limits of the bounded-step finder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepLimits {
+    /// Smallest step, s: no interval or gap at least this long is missed.
+    pub floor_s: f64,
+    /// Largest step, s.
+    pub cap_s: f64,
+    /// Edge refinement tolerance, s.
+    pub tolerance_s: f64,
+}
+
+impl StepLimits {
+    /// The smallest step of the keep-out finders, s (half the 1 s that must
+    /// never be missed).
+    pub const FLOOR_S: f64 = 0.5;
+
+    /// Limits with the standard floor, a cap and edges to `tolerance_s`.
+    pub fn new(cap_s: f64, tolerance_s: f64) -> Self {
+        Self {
+            floor_s: Self::FLOOR_S.min(cap_s),
+            cap_s,
+            tolerance_s,
+        }
+    }
+
+    /// The step from a value `m` whose rate is at most `rate_bound`:
+    /// `|m| / rate_bound` within the floor and the cap (a NaN value takes
+    /// the floor).
+    pub fn step(&self, m: f64, rate_bound: f64) -> f64 {
+        let s = m.abs() / rate_bound;
+        if s.is_nan() {
+            self.floor_s
+        } else {
+            s.clamp(self.floor_s, self.cap_s)
+        }
+    }
+}
+
+/// One function's value and a bound on its rate of change over the next
+/// step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounded {
+    /// The value.
+    pub value: f64,
+    /// A bound on `|d value / dt|`, per second.
+    pub rate_bound: f64,
+}
+
+fn bisect_try<E>(
+    f: &mut impl FnMut(f64) -> Result<f64, E>,
+    mut a: f64,
+    mut b: f64,
+    a_negative: bool,
+    tol: f64,
+) -> Result<f64, E> {
+    while b - a > tol {
+        let m = 0.5 * (a + b);
+        if (f(m)? < 0.0) == a_negative {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    Ok(0.5 * (a + b))
+}
+
+/// The negative intervals over `span` of `n` smooth functions marched
+/// together with bounded steps. `eval(t, out)` writes every function's
+/// value and rate bound at `t` (`None`: the function does not exist then,
+/// taken as not negative); `value(i, t)` is function `i` alone, for the
+/// bisection of its edges. Intervals open at either end of the span are
+/// clipped to it.
+pub fn negative_intervals<E>(
+    n: usize,
+    span: Interval,
+    limits: &StepLimits,
+    mut eval: impl FnMut(f64, &mut [Option<Bounded>]) -> Result<(), E>,
+    mut value: impl FnMut(usize, f64) -> Result<f64, E>,
+) -> Result<Vec<Vec<Interval>>, E> {
+    let (t0, t1) = (span.start_s, span.end_s);
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); n];
+    if n == 0 || t1 <= t0 {
+        return Ok(out);
+    }
+    let negative = |b: &Option<Bounded>| b.is_some_and(|b| b.value < 0.0);
+    let mut cur: Vec<Option<Bounded>> = vec![None; n];
+    let mut next: Vec<Option<Bounded>> = vec![None; n];
+    eval(t0, &mut cur)?;
+    let mut open: Vec<Option<f64>> = cur.iter().map(|b| negative(b).then_some(t0)).collect();
+    let mut t = t0;
+    while t < t1 {
+        let step = cur
+            .iter()
+            .flatten()
+            .map(|b| limits.step(b.value, b.rate_bound))
+            .fold(limits.cap_s, f64::min);
+        let tn = (t + step).min(t1);
+        eval(tn, &mut next)?;
+        for i in 0..n {
+            let (was, is) = (negative(&cur[i]), negative(&next[i]));
+            if was == is {
+                continue;
+            }
+            // Bisect a real sign change; a function that appears or
+            // disappears changes at the step's end.
+            let edge = if cur[i].is_some() && next[i].is_some() {
+                bisect_try(&mut |x| value(i, x), t, tn, was, limits.tolerance_s)?
+            } else {
+                tn
+            };
+            if is {
+                open[i] = Some(edge);
+            } else if let Some(s) = open[i].take() {
+                if edge > s {
+                    out[i].push(Interval::new(s, edge));
+                }
+            }
+        }
+        std::mem::swap(&mut cur, &mut next);
+        t = tn;
+    }
+    for (i, o) in open.into_iter().enumerate() {
+        if let Some(s) = o {
+            if t1 > s {
+                out[i].push(Interval::new(s, t1));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// [`negative_intervals`] of one function `f(t) = (value, rate bound)`.
+pub fn negative_intervals_of<E>(
+    span: Interval,
+    limits: &StepLimits,
+    mut f: impl FnMut(f64) -> Result<Bounded, E>,
+) -> Result<Vec<Interval>, E> {
+    let cell = std::cell::RefCell::new(&mut f);
+    let mut v = negative_intervals(
+        1,
+        span,
+        limits,
+        |t, out| {
+            out[0] = Some((cell.borrow_mut())(t)?);
+            Ok(())
+        },
+        |_, t| Ok((cell.borrow_mut())(t)?.value),
+    )?;
+    Ok(v.pop().unwrap_or_default())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,5 +301,121 @@ mod tests {
         }
         assert_eq!(finder.finish(2.75), vec![Interval::new(1.5, 2.75)]);
         assert!(sign_intervals(&[], &[], f, 1e-6).is_empty());
+    }
+
+    /// A margin like a Sun margin over many orbits, whose minima graze
+    /// below zero for exactly 2 s, 5 s after a multiple of 10 s: `m(t) = c +
+    /// A (1 − cos ω(t − t_k))`, negative for `|t − t_k| < acos(1 + c/A)/ω`.
+    struct Grazes {
+        a: f64,
+        omega: f64,
+        c: f64,
+        period: f64,
+    }
+
+    impl Grazes {
+        fn new() -> Self {
+            let period = 5700.0;
+            let omega = 2.0 * std::f64::consts::PI / period;
+            let a = 1.0;
+            // Half-width 1 s: c = A (cos(ω · 1 s) − 1).
+            let c = a * ((omega * 1.0).cos() - 1.0);
+            Self { a, omega, c, period }
+        }
+        fn m(&self, t: f64) -> f64 {
+            // Minima at t_k = (k + 1/2) period + 5 s... shifted so that
+            // each lies 5 s past a multiple of 10 s.
+            self.c + self.a * (1.0 - (self.omega * (t - 0.5 * self.period - 5.0)).cos())
+        }
+        fn rate_bound(&self) -> f64 {
+            self.a * self.omega
+        }
+        /// The exact intervals, from the closed form.
+        fn exact(&self, orbits: usize) -> Vec<Interval> {
+            let half = (1.0 + self.c / self.a).acos() / self.omega;
+            (0..orbits)
+                .map(|k| {
+                    let tk = (k as f64 + 0.5) * self.period + 5.0;
+                    Interval::new(tk - half, tk + half)
+                })
+                .collect()
+        }
+    }
+
+    #[test]
+    fn bounded_steps_find_every_planted_graze_that_a_10s_sampler_misses() {
+        let g = Grazes::new();
+        let orbits = 50;
+        let span = Interval::new(0.0, orbits as f64 * g.period);
+        let exact = g.exact(orbits);
+        assert!((exact[0].duration_s() - 2.0).abs() < 1e-9);
+        // The bounded-step finder: every graze, edges within 1 ms.
+        let limits = StepLimits::new(300.0, 1e-3);
+        let evals = std::cell::Cell::new(0usize);
+        let found = negative_intervals_of(span, &limits, |t| {
+            evals.set(evals.get() + 1);
+            Ok::<_, ()>(Bounded {
+                value: g.m(t),
+                rate_bound: g.rate_bound(),
+            })
+        })
+        .unwrap();
+        assert_eq!(found.len(), exact.len(), "{found:?}");
+        for (f, e) in found.iter().zip(&exact) {
+            assert!((f.start_s - e.start_s).abs() < 1e-3, "{f:?} vs {e:?}");
+            assert!((f.end_s - e.end_s).abs() < 1e-3, "{f:?} vs {e:?}");
+        }
+        // Fewer evaluations than a 10 s sampler's, though every orbit
+        // grazes (near each minimum the steps shrink to the floor).
+        let samples_10s = (span.duration_s() / 10.0) as usize;
+        assert!(evals.get() < samples_10s, "{} vs {samples_10s}", evals.get());
+        // A plain 10 s sampler sees none of them: every sample is positive.
+        let times: Vec<f64> = (0..=samples_10s).map(|k| k as f64 * 10.0).collect();
+        let margins: Vec<f64> = times.iter().map(|&t| g.m(t)).collect();
+        assert!(sign_intervals(&margins, &times, |t| g.m(t), 1e-3).is_empty());
+    }
+
+    #[test]
+    fn bounded_steps_agree_with_dense_sampling_on_a_sum_of_sines() {
+        // m(t) = Σ a_i sin(ω_i t + φ_i) + c, |m'| ≤ Σ |a_i ω_i|. Intervals and
+        // gaps of at least 1 s are all found; edges within 1 ms of a 1 ms
+        // dense scan.
+        let terms = [(0.5, 1.1e-3, 0.3), (0.2, 7.0e-3, 1.7), (0.05, 0.05, 0.2)];
+        let c = 0.42;
+        let f = |t: f64| c + terms.iter().map(|(a, w, p)| a * (w * t + p).sin()).sum::<f64>();
+        let bound: f64 = terms.iter().map(|(a, w, _)| a * w).sum();
+        let span = Interval::new(0.0, 20_000.0);
+        let found = negative_intervals_of(span, &StepLimits::new(300.0, 1e-4), |t| {
+            Ok::<_, ()>(Bounded {
+                value: f(t),
+                rate_bound: bound,
+            })
+        })
+        .unwrap();
+        let mut dense = Vec::new();
+        let mut open: Option<f64> = None;
+        for k in 0..=20_000_000u32 {
+            let t = f64::from(k) * 1e-3;
+            match (open, f(t) < 0.0) {
+                (None, true) => open = Some(t),
+                (Some(s), false) => {
+                    dense.push(Interval::new(s, t));
+                    open = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = open {
+            dense.push(Interval::new(s, span.end_s));
+        }
+        let long: Vec<&Interval> = dense.iter().filter(|i| i.duration_s() >= 1.0).collect();
+        assert!(long.len() >= 8, "{}", long.len());
+        for d in long {
+            let m = found
+                .iter()
+                .find(|i| (i.start_s - d.start_s).abs() < 2e-3)
+                .unwrap_or_else(|| panic!("missed {d:?}"));
+            assert!((m.end_s - d.end_s).abs() < 2e-3, "{m:?} vs {d:?}");
+        }
     }
 }

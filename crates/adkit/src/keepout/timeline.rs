@@ -3,16 +3,22 @@
 //! angular radius) or the Earth limb; the intervals in which all trackers
 //! are blind at once; availability, longest outage and outages per orbit.
 //!
-//! Intervals come from event finding: sampling at the scan step, then
-//! bisection of the signed margin on the exact geometry to a tolerance
-//! (1 ms), so they agree with dense sampling far below 0.1 s. The finder
-//! is [`super::events`], the same one the keep-out scan uses.
+//! Intervals come from the bounded-step event finder
+//! ([`super::events::negative_intervals`]): steps that cannot cross a
+//! keep-out boundary, at most `step_s` long, and bisection of the signed
+//! margin on the exact geometry to a tolerance (1 ms). The Sun and the Moon
+//! count only when not hidden by the Earth, and the limb keep-out follows
+//! the sunlit or dark side ([`super::visibility`]), the same rules as the
+//! keep-out scan.
 
 use nalgebra::{Rotation3, Unit};
 
-use super::events::NegativeIntervals;
-use super::{Angles, Body, TrackerGeometry};
+use super::availability::{k_of_n, AvailabilityRule, KOfN};
+use super::events::StepLimits;
+use super::visibility::{self, Rates};
+use super::{Body, TrackerGeometry};
 use crate::attitude::dcm_eci_from_lvlh;
+use crate::constants::MU_EARTH_KM3_PER_S2;
 use crate::ephem::{BodyDirection, SunMoonSource, MOON_RADIUS_KM};
 use crate::interval::{self, Interval};
 use crate::keepout::Snapshot;
@@ -50,6 +56,15 @@ impl<'a> DatedScene<'a> {
     /// The geometry at `t_s`.
     pub fn snapshot(&self, t_s: f64) -> Result<Snapshot, OrbitError> {
         let (r, v) = self.trajectory.state_eci(t_s)?;
+        Ok(self.snapshot_at(t_s, r, v))
+    }
+
+    fn snapshot_at(
+        &self,
+        t_s: f64,
+        r: nalgebra::Vector3<f64>,
+        v: nalgebra::Vector3<f64>,
+    ) -> Snapshot {
         let moon = match self.ephem.moon_position_eci_km(t_s) {
             Some(m) => {
                 let rel = m - r;
@@ -61,11 +76,42 @@ impl<'a> DatedScene<'a> {
             }
             None => self.ephem.moon(t_s),
         };
-        Ok(Snapshot {
+        Snapshot {
             r_eci_km: r,
             dcm_eci_from_body: dcm_eci_from_lvlh(&r, &v) * self.dcm_lvlh_from_body,
             sun_eci: self.ephem.sun_eci(t_s),
             moon,
+        }
+    }
+
+    /// The geometry at `t_s` and bounds on its rates over the next
+    /// `horizon_s` ([`Rates::lvlh_hold`]).
+    pub fn state(
+        &self,
+        t_s: f64,
+        atmosphere_km: f64,
+        horizon_s: f64,
+    ) -> Result<(Snapshot, Rates), OrbitError> {
+        let (r, v) = self.trajectory.state_eci(t_s)?;
+        let snap = self.snapshot_at(t_s, r, v);
+        let rates = Rates::lvlh_hold(
+            &r,
+            &v,
+            atmosphere_km,
+            snap.moon.map(|m| m.angular_radius_rad),
+            horizon_s,
+        );
+        Ok((snap, rates))
+    }
+
+    /// The osculating period at `t_s`, s (from the vis-viva energy).
+    pub fn period_s(&self, t_s: f64) -> Result<f64, OrbitError> {
+        let (r, v) = self.trajectory.state_eci(t_s)?;
+        let inv_a = 2.0 / r.norm() - v.norm_squared() / MU_EARTH_KM3_PER_S2;
+        Ok(if inv_a > 0.0 {
+            2.0 * std::f64::consts::PI * (inv_a.powi(-3) / MU_EARTH_KM3_PER_S2).sqrt()
+        } else {
+            f64::INFINITY
         })
     }
 }
@@ -75,8 +121,11 @@ impl<'a> DatedScene<'a> {
 pub struct TrackerTimeline {
     /// Tracker name.
     pub tracker: String,
-    /// Per body, the violation intervals.
+    /// Per body, the violation intervals (the limb: both sides).
     pub by_body: Vec<(Body, Vec<Interval>)>,
+    /// With a distinct dark-limb keep-out, the limb violations at a dark
+    /// limb (a subset of the limb's); else empty.
+    pub limb_dark: Vec<Interval>,
     /// Union over bodies: when the tracker is blind.
     pub blind: Vec<Interval>,
 }
@@ -126,7 +175,7 @@ impl OutageStats {
 pub struct Timeline {
     /// Span, s from the trajectory's reference.
     pub duration_s: f64,
-    /// Sampling step, s.
+    /// The event finder's longest step, s.
     pub step_s: f64,
     /// Per tracker.
     pub trackers: Vec<TrackerTimeline>,
@@ -134,9 +183,33 @@ pub struct Timeline {
     pub all_blind: Vec<Interval>,
     /// All trackers blind at once by the same body, per body.
     pub all_blind_by_body: Vec<(Body, Vec<Interval>)>,
+    /// The k-of-n availability (every head, unless set by
+    /// [`Timeline::with_availability`]).
+    pub availability: KOfN,
 }
 
-/// Scans a dated scene over `[0, duration_s]` at `step_s` for every tracker.
+impl Timeline {
+    /// The timeline with its availability under `rule` for heads with
+    /// boresights `boresights_body`.
+    pub fn with_availability(
+        mut self,
+        boresights_body: &[nalgebra::Unit<nalgebra::Vector3<f64>>],
+        rule: AvailabilityRule,
+    ) -> Self {
+        let blind: Vec<Vec<Interval>> = self.trackers.iter().map(|t| t.blind.clone()).collect();
+        self.availability = k_of_n(
+            &blind,
+            boresights_body,
+            rule,
+            Interval::new(0.0, self.duration_s),
+        );
+        self
+    }
+}
+
+/// Finds every tracker's keep-out violations in a dated scene over
+/// `[0, duration_s]`, with steps of at most `step_s` (and at most 1/20 of
+/// the orbit), edges to `tolerance_s`.
 pub fn timeline(
     scene: &DatedScene,
     trackers: &[TrackerGeometry],
@@ -145,49 +218,21 @@ pub fn timeline(
     atmosphere_km: f64,
     tolerance_s: f64,
 ) -> Result<Timeline, OrbitError> {
-    let n = (duration_s / step_s).ceil() as usize + 1;
+    let horizon = Rates::horizon_s(scene.period_s(0.0)?);
+    let limits = StepLimits::new(step_s.min(horizon), tolerance_s);
+    let span = Interval::new(0.0, duration_s);
+    let found = visibility::violations(trackers, span, atmosphere_km, &limits, &|t| {
+        scene.state(t, atmosphere_km, horizon)
+    })?;
     let bodies = [Body::Sun, Body::EarthLimb, Body::Moon];
-    // Per tracker, per body: the event finder.
-    let mut finders: Vec<[NegativeIntervals; 3]> = (0..trackers.len())
-        .map(|_| std::array::from_fn(|_| NegativeIntervals::new(tolerance_s)))
-        .collect();
-    let margin_at = |tr: &TrackerGeometry, body: Body, t: f64| -> f64 {
-        scene
-            .snapshot(t)
-            .ok()
-            .and_then(|s| Angles::at(tr, &s, atmosphere_km).margin(tr, body))
-            .unwrap_or(f64::NAN)
-    };
-    for k in 0..n {
-        let t = (k as f64 * step_s).min(duration_s);
-        let snap = scene.snapshot(t)?;
-        for (ti, tr) in trackers.iter().enumerate() {
-            let a = Angles::at(tr, &snap, atmosphere_km);
-            for (bi, body) in bodies.iter().enumerate() {
-                let Some(m) = a.margin(tr, *body) else {
-                    continue;
-                };
-                finders[ti][bi].push(t, m, &|x| margin_at(tr, *body, x));
-            }
-        }
-    }
     let mut out = Vec::new();
-    for (tr, finders) in trackers.iter().zip(finders) {
-        let by_body: Vec<(Body, Vec<Interval>)> = bodies
-            .iter()
-            .zip(finders)
-            .map(|(body, f)| (*body, f.finish(duration_s)))
-            .collect();
-        let blind = interval::union(
-            by_body
-                .iter()
-                .flat_map(|(_, v)| v.iter().copied())
-                .collect(),
-        );
+    for (tr, v) in trackers.iter().zip(found) {
+        let by_body: Vec<(Body, Vec<Interval>)> = bodies.iter().map(|b| (*b, v.of(*b))).collect();
         out.push(TrackerTimeline {
             tracker: tr.name.clone(),
             by_body,
-            blind,
+            blind: v.blind(),
+            limb_dark: v.limb_dark,
         });
     }
     let all_blind = interval::intersect_all(&out.iter().map(|t| &t.blind[..]).collect::<Vec<_>>());
@@ -199,11 +244,14 @@ pub fn timeline(
             (*b, interval::intersect_all(&sets))
         })
         .collect();
+    let boresights: Vec<_> = trackers.iter().map(|t| t.boresight_body).collect();
     Ok(Timeline {
         duration_s,
         step_s,
         trackers: out,
         all_blind,
         all_blind_by_body,
-    })
+        availability: k_of_n(&[], &[], AvailabilityRule::all(0), span),
+    }
+    .with_availability(&boresights, AvailabilityRule::all(trackers.len())))
 }

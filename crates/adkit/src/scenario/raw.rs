@@ -465,8 +465,13 @@ pub struct RawTracker {
     pub q_body_from_tracker: Option<[f64; 4]>,
     /// Sun exclusion half-angle, deg.
     pub sun_keepout_deg: f64,
-    /// Minimum angle from the Earth limb, deg.
+    /// Minimum angle from the Earth limb, deg (from the sunlit limb when
+    /// `dark_limb_keepout_deg` is given).
     pub earth_limb_keepout_deg: f64,
+    /// Minimum angle from the Earth limb when the limb point nearest the
+    /// boresight is in darkness, deg (absent: `earth_limb_keepout_deg`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dark_limb_keepout_deg: Option<f64>,
     /// Moon exclusion half-angle from the Moon's limb, deg (absent: no Moon rule).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub moon_keepout_deg: Option<f64>,

@@ -10,6 +10,7 @@
 //! assert!(!c.sun_keepout_ok());
 //! ```
 
+use crate::keepout::availability::AvailabilityRule;
 use crate::keepout::{run_study, KeepoutStudy, ScanSettings, StudySetup};
 use crate::scenario::Scenario;
 
@@ -39,6 +40,16 @@ pub fn setup(sc: &Scenario) -> StudySetup {
             atmosphere_height_km: sc.keepout.atmosphere_height_km,
             tolerance_s: 1e-3,
         },
+        availability: availability_rule(sc),
+    }
+}
+
+/// The scenario's k-of-n availability requirement
+/// (`requirements.trackers_available_min`, `available_separation_min_deg`).
+pub fn availability_rule(sc: &Scenario) -> AvailabilityRule {
+    AvailabilityRule {
+        k: sc.requirements.trackers_available_min,
+        separation_min_rad: sc.requirements.available_separation_min_rad,
     }
 }
 

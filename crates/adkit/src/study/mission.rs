@@ -64,6 +64,10 @@ pub fn timeline(sc: &Scenario, duration_s: Option<f64>) -> Result<Timeline, Miss
             1e-3,
         )
     })?
+    .map(|tl| {
+        let boresights: Vec<_> = sc.trackers.iter().map(|t| t.boresight_body).collect();
+        tl.with_availability(&boresights, super::keepout::availability_rule(sc))
+    })
     .map_err(MissionError::from)
 }
 

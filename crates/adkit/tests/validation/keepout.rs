@@ -366,3 +366,266 @@ fn val_placement_search() {
     }
     assert!(refined - best[0].score() < 10f64.to_radians());
 }
+
+// ---------------------------------------------------------------------------
+// Earth shadow and the sunlit/dark limb, against independent constructions.
+
+/// A small deterministic generator (xorshift) for random geometry.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn unit(&mut self) -> Vector3<f64> {
+        loop {
+            let v = Vector3::new(
+                2.0 * self.next() - 1.0,
+                2.0 * self.next() - 1.0,
+                2.0 * self.next() - 1.0,
+            );
+            if v.norm() > 0.1 && v.norm() < 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+/// Does the ray from `p` along `d` meet the sphere of radius `radius` at the
+/// origin ahead of `p`? (The quadratic |p + λd|² = R² with a root λ > 0.)
+fn ray_hits_sphere(p: &Vector3<f64>, d: &Vector3<f64>, radius: f64) -> bool {
+    let b = p.dot(d);
+    let c = p.norm_squared() - radius * radius;
+    let disc = b * b - c;
+    disc >= 0.0 && (-b + disc.sqrt()) > 0.0
+}
+
+/// Hidden by the independent construction: every ray to the rim of the
+/// body's disk (256 points) and to its centre meets the Earth.
+fn hidden_by_rays(p: &Vector3<f64>, dir: &Vector3<f64>, body_radius_rad: f64, radius: f64) -> bool {
+    let e1 = dir.cross(&Vector3::new(0.3, -0.5, 0.8)).normalize();
+    let e2 = dir.cross(&e1);
+    ray_hits_sphere(p, dir, radius)
+        && (0..256).all(|k| {
+            let phi = f64::from(k) * std::f64::consts::TAU / 256.0;
+            let d = dir * body_radius_rad.cos()
+                + (e1 * phi.cos() + e2 * phi.sin()) * body_radius_rad.sin();
+            ray_hits_sphere(p, &d, radius)
+        })
+}
+
+fn snapshot(r: Vector3<f64>, sun: Vector3<f64>) -> adkit::keepout::Snapshot {
+    adkit::keepout::Snapshot {
+        r_eci_km: r,
+        dcm_eci_from_body: nalgebra::Rotation3::identity(),
+        sun_eci: nalgebra::Unit::new_normalize(sun),
+        moon: Some(adkit::ephem::BodyDirection {
+            dir_eci: nalgebra::Unit::new_normalize(sun),
+            angular_radius_rad: 0.0045,
+        }),
+    }
+}
+
+#[test]
+fn val_earth_shadow_against_ray_sphere_intersection() {
+    use adkit::keepout::visibility::{moon_visibility_rad, sun_angular_radius_rad, sun_visibility_rad};
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let (mut hidden, mut visible) = (0, 0);
+    for i in 0..4000 {
+        let atm = if i % 2 == 0 { 0.0 } else { 100.0 };
+        let radius = adkit::constants::EARTH_RADIUS_KM + atm;
+        let r = rng.unit() * (6800.0 + 30_000.0 * rng.next() * rng.next());
+        // Sun directions near the Earth's disk edge, where it matters.
+        let nadir = -r.normalize();
+        let rho = (radius / r.norm()).asin();
+        let off = rho * (0.8 + 0.4 * rng.next());
+        let side = nadir.cross(&rng.unit()).normalize();
+        let s = nadir * off.cos() + side * off.sin();
+        let snap = snapshot(r, s);
+        let v = sun_visibility_rad(&snap, atm);
+        let vm = moon_visibility_rad(&snap, atm).unwrap();
+        // The rim is sampled at 256 points: skip a band of 1e-5 rad.
+        if v.abs() > 1e-5 {
+            let by_rays = hidden_by_rays(&r, &s, sun_angular_radius_rad(), radius);
+            assert_eq!(v < 0.0, by_rays, "sun: v {v} r {r:?}");
+            if by_rays {
+                hidden += 1;
+            } else {
+                visible += 1;
+            }
+        }
+        if vm.abs() > 1e-5 {
+            assert_eq!(vm < 0.0, hidden_by_rays(&r, &s, 0.0045, radius), "moon: v {vm}");
+        }
+    }
+    assert!(hidden > 500 && visible > 500, "{hidden} {visible}");
+}
+
+#[test]
+fn val_nearest_limb_point_and_its_side_by_brute_force() {
+    use adkit::keepout::visibility::{nearest_limb_point_km, LimbSide};
+    use adkit::keepout::TrackerGeometry;
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    let (mut dark, mut sunlit) = (0, 0);
+    for _ in 0..300 {
+        let atm = 50.0 * rng.next();
+        let radius = adkit::constants::EARTH_RADIUS_KM + atm;
+        let r = rng.unit() * (6700.0 + 2000.0 * rng.next());
+        let b = rng.unit();
+        let sun = rng.unit();
+        let tr = TrackerGeometry::new(
+            "T".into(),
+            TrackerGeometry::mounting_from_boresight(&nalgebra::Unit::new_normalize(b)),
+            0.5,
+            0.3,
+            None,
+        );
+        let snap = snapshot(r, sun);
+        // Independent: the limb is the circle of tangent points P·r = R² on
+        // the sphere; scan it for the point whose direction from the
+        // spacecraft is nearest the boresight.
+        let rn = r.norm();
+        let c = r * (radius * radius / (rn * rn));
+        let rad = (radius * radius - radius.powi(4) / (rn * rn)).sqrt();
+        let e1 = r.cross(&Vector3::new(0.2, 0.7, -0.4)).normalize();
+        let e2 = r.normalize().cross(&e1);
+        let point = |phi: f64| c + (e1 * phi.cos() + e2 * phi.sin()) * rad;
+        let cos_to_b = |phi: f64| (point(phi) - r).normalize().dot(&b);
+        let mut best = (0.0, f64::NEG_INFINITY);
+        for k in 0..36_000 {
+            let phi = f64::from(k) * std::f64::consts::TAU / 36_000.0;
+            let v = cos_to_b(phi);
+            if v > best.1 {
+                best = (phi, v);
+            }
+        }
+        let brute = point(best.0);
+        let ours = nearest_limb_point_km(&tr, &snap, atm);
+        // The scan's resolution is 2π/36000 of a circle of radius ≤ R.
+        assert!((brute - ours).norm() < 2.0, "{brute:?} vs {ours:?}");
+        let tau = brute.normalize().dot(&sun);
+        if tau.abs() > 1e-3 {
+            let side = LimbSide::at(&tr, &snap, atm);
+            assert_eq!(side == LimbSide::Sunlit, tau > 0.0);
+            if tau > 0.0 {
+                sunlit += 1;
+            } else {
+                dark += 1;
+            }
+        }
+    }
+    assert!(dark > 50 && sunlit > 50);
+}
+
+/// A scan's violations hold exactly where the rules say, pointwise: the Sun
+/// where its margin is negative and it is visible, the limb where the
+/// margin under the side's keep-out is negative.
+#[test]
+fn val_scan_violations_follow_shadow_and_limb_side_pointwise() {
+    use adkit::keepout::visibility::{limb_margin_rad, sun_visibility_rad};
+    use adkit::keepout::{Angles, Scene, TrackerGeometry};
+    let sc = Scenario::paper_default();
+    // Summer (the orbit passes through eclipse) and a tracker near the
+    // anti-Sun side of the orbit plane, tilted toward the limb.
+    let hold = LvlhHold::new(sc.orbit, EulerOffsets::from_deg(0.0, 0.0, 0.0));
+    let season = sc.season_index("summer").unwrap();
+    let scene = LvlhScene::seasonal(hold, &sc.seasons[season].sun);
+    // In LVLH hold the limb angle is constant: ~15° from the limb, between
+    // a 20° sunlit keep-out (violated) and a 10° dark one (not).
+    let rho = adkit::keepout::earth_angular_radius_rad(sc.orbit.radius_km(), 0.0);
+    let off_nadir = rho + 15f64.to_radians();
+    let b = nalgebra::Unit::new_normalize(Vector3::new(off_nadir.sin(), 0.0, off_nadir.cos()));
+    let tr = TrackerGeometry::new(
+        "T".into(),
+        TrackerGeometry::mounting_from_boresight(&b),
+        100f64.to_radians(),
+        20f64.to_radians(),
+        None,
+    )
+    .with_dark_limb_keepout(10f64.to_radians());
+    let settings = ScanSettings {
+        duration_s: sc.orbit.period_s(),
+        step_s: 5.0,
+        atmosphere_height_km: 0.0,
+        tolerance_s: 1e-3,
+    };
+    let out = scan(&scene, std::slice::from_ref(&tr), &settings);
+    let v = &out.trackers[0].violations;
+    let inside = |body: Body, t: f64| {
+        v.iter()
+            .any(|x| x.body == body && x.interval.contains(t))
+    };
+    let (mut sun_hidden_violated, mut sun_seen, mut limb_seen, mut limb_clear) = (0, 0, 0, 0);
+    for k in 0..20_000 {
+        let t = (f64::from(k) + 0.37) * settings.duration_s / 20_000.0;
+        let snap = scene.snapshot(t);
+        let a = Angles::at(&tr, &snap, 0.0);
+        let vis = sun_visibility_rad(&snap, 0.0);
+        let m = a.sun_rad - tr.sun_keepout_rad;
+        if m.abs() > 1e-6 && vis.abs() > 1e-6 {
+            assert_eq!(inside(Body::Sun, t), m < 0.0 && vis >= 0.0, "sun at {t}");
+            sun_hidden_violated += usize::from(m < 0.0 && vis < 0.0);
+            sun_seen += usize::from(m < 0.0 && vis >= 0.0);
+        }
+        let (lm, _) = limb_margin_rad(&tr, &snap, 0.0);
+        if lm.abs() > 1e-6 {
+            assert_eq!(inside(Body::EarthLimb, t), lm < 0.0, "limb at {t}");
+            limb_seen += usize::from(lm < 0.0);
+            limb_clear += usize::from(lm >= 0.0);
+        }
+    }
+    // Every case occurs: the Sun inside its keep-out both hidden and seen,
+    // the limb keep-out violated (sunlit) and clear (dark).
+    assert!(sun_hidden_violated > 100 && sun_seen > 100, "{sun_hidden_violated} {sun_seen}");
+    assert!(limb_seen > 100 && limb_clear > 100, "{limb_seen} {limb_clear}");
+    // The limb violations are labelled sunlit; the worst margin is on the
+    // sunlit side, 15° − 20°.
+    assert!(v
+        .iter()
+        .filter(|x| x.body == Body::EarthLimb)
+        .all(|x| x.limb_side == Some(adkit::keepout::visibility::LimbSide::Sunlit)));
+    let w = out.trackers[0].earth_limb_margin_rad.to_degrees();
+    assert!((w + 5.0).abs() < 1e-6, "{w}");
+}
+
+#[test]
+fn val_paper_roll30_sun_violations_are_in_sunlight() {
+    // The paper's placement violates its 30° Sun keep-out at roll+30: check
+    // with the ray construction that the Sun is visible over every
+    // violation, so the shadow rule leaves the verdicts as they were.
+    let sc = Scenario::paper_default();
+    let study = analyse_scenario(&sc);
+    let mut failing = 0;
+    for c in &study.cases {
+        if c.sun_margin_rad < 0.0 {
+            failing += 1;
+            assert_eq!(c.attitude, "roll+30", "{} {}", c.tracker, c.season);
+            assert!(!c.sun_keepout_ok());
+            // Geometric and visible minima agree.
+            assert_eq!(c.sun_visible_margin_rad, Some(c.sun_margin_rad));
+            let ai = sc.attitude_index(&c.attitude).unwrap();
+            let si = sc.season_index(&c.season).unwrap();
+            let scene = LvlhScene::seasonal(
+                LvlhHold::new(sc.orbit, sc.attitude_cases[ai].offsets),
+                &sc.seasons[si].sun,
+            );
+            let sun: Vec<_> = c.violations.iter().filter(|v| v.body == Body::Sun).collect();
+            assert!(!sun.is_empty());
+            for v in sun {
+                for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
+                    let t = v.interval.start_s + f * v.interval.duration_s();
+                    let snap = adkit::keepout::Scene::snapshot(&scene, t);
+                    assert!(!hidden_by_rays(
+                        &snap.r_eci_km,
+                        &snap.sun_eci,
+                        adkit::keepout::visibility::sun_angular_radius_rad(),
+                        adkit::constants::EARTH_RADIUS_KM
+                    ));
+                }
+            }
+        }
+    }
+    assert_eq!(failing, 4, "ST1 and ST2 at roll+30 in two seasons");
+}

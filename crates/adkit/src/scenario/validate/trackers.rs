@@ -65,17 +65,25 @@ impl Check<'_> {
                 180.0,
                 "deg",
             )?;
+            let dark = t
+                .dark_limb_keepout_deg
+                .map(|d| c.range(&k("dark_limb_keepout_deg"), d, 0.0, 180.0, "deg"))
+                .transpose()?;
             let moon = t
                 .moon_keepout_deg
                 .map(|m| c.range(&k("moon_keepout_deg"), m, 0.0, 180.0, "deg"))
                 .transpose()?;
-            trackers.push(TrackerGeometry::new(
+            let tracker = TrackerGeometry::new(
                 t.name.clone(),
                 q_body_from_tracker,
                 sun.to_radians(),
                 limb.to_radians(),
                 moon.map(f64::to_radians),
-            ));
+            );
+            trackers.push(match dark {
+                Some(d) => tracker.with_dark_limb_keepout(d.to_radians()),
+                None => tracker,
+            });
         }
         Ok(trackers)
     }
