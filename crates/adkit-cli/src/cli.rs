@@ -350,7 +350,7 @@ struct KeepoutArgs {
     /// End of the dated scan (with --start).
     #[arg(long, value_name = "EPOCH", requires = "start")]
     end: Option<String>,
-    /// Event-search step of the dated scan, s (sets mission.step_s).
+    /// Longest event-search step of the dated scan, s (sets mission.step_s; steps are bounded by the angles' rates).
     #[arg(long, value_name = "S")]
     step: Option<f64>,
 }

@@ -2063,3 +2063,119 @@ fn dated_out_folders_hold_csv_figures_and_json() {
     assert!(csv.lines().count() > 1, "nine days see the Moon");
     assert!(ko.join("timeline.json").is_file());
 }
+
+#[test]
+fn dark_limb_keepout_is_checked() {
+    for (bad, why) in [("200", "0 to 180"), ("-1", "0 to 180"), ("nan", "finite")] {
+        expect_input_error(
+            &[
+                "keepout",
+                "--set",
+                &format!("trackers.ST1.dark_limb_keepout_deg={bad}"),
+            ],
+            &["trackers.ST1.dark_limb_keepout_deg", why],
+        );
+    }
+    expect_input_error(
+        &[
+            "keepout",
+            "--set",
+            "trackers.ST1.dark_limb_keepout_deg=\"wide\"",
+        ],
+        &["trackers.ST1.dark_limb_keepout_deg"],
+    );
+}
+
+/// Intervals `[start_s, end_s)` of a JSON array.
+fn json_intervals(v: &serde_json::Value) -> Vec<(f64, f64)> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|i| (i["start_s"].as_f64().unwrap(), i["end_s"].as_f64().unwrap()))
+        .collect()
+}
+
+#[test]
+fn keepout_k_of_n_and_the_dark_limb_in_json() {
+    // One of two heads: short only when both are blind at once. Checked
+    // against the two heads' violations pointwise.
+    let o = adkit(&[
+        "keepout",
+        "--json",
+        "--set",
+        "requirements.trackers_available_min=1",
+        "--set",
+        "trackers.ST1.dark_limb_keepout_deg=10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let scenes = v["availability"].as_array().unwrap();
+    assert_eq!(scenes.len(), 5 * 3);
+    let cases = v["cases"].as_array().unwrap();
+    for s in scenes {
+        let k = &s["k_of_n"];
+        assert_eq!(k["trackers_available_min"], 1);
+        assert_eq!(k["trackers"], 2);
+        let short = json_intervals(&k["fewer_than_k"]);
+        let heads: Vec<Vec<(f64, f64)>> = cases
+            .iter()
+            .filter(|c| c["attitude"] == s["attitude"] && c["season"] == s["season"])
+            .map(|c| json_intervals(&c["violations"]))
+            .collect();
+        assert_eq!(heads.len(), 2);
+        let within = |set: &[(f64, f64)], t: f64| set.iter().any(|&(a, b)| a <= t && t < b);
+        for step in 0..2000 {
+            let t = (f64::from(step) + 0.5) * 3.0;
+            assert_eq!(
+                within(&short, t),
+                heads.iter().all(|h| within(h, t)),
+                "t {t} in {s}"
+            );
+        }
+        assert_eq!(k["pass"].as_bool().unwrap(), short.is_empty());
+    }
+    // Only ST1 shows its dark-limb keep-out.
+    for c in cases {
+        assert_eq!(
+            c.get("dark_limb_keepout_deg").is_some(),
+            c["tracker"] == "ST1",
+            "{c}"
+        );
+    }
+}
+
+#[test]
+fn dated_timeline_reports_k_of_n() {
+    let o = adkit(&[
+        "keepout",
+        "--start",
+        "2026-04-10T00:00:00",
+        "--end",
+        "2026-04-12T00:00:00",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let a = &v["availability"];
+    // Default k = n = 2: fewer than 2 whenever either head is blind.
+    assert_eq!(a["trackers_available_min"], 2);
+    let short = json_intervals(&a["fewer_than_k"]);
+    let blind: Vec<Vec<(f64, f64)>> = v["trackers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| json_intervals(&t["blind"]["intervals"]))
+        .collect();
+    let within = |set: &[(f64, f64)], t: f64| set.iter().any(|&(a, b)| a <= t && t < b);
+    for step in 0..17_280 {
+        let t = (f64::from(step) + 0.5) * 10.0;
+        assert_eq!(
+            within(&short, t),
+            blind.iter().any(|h| within(h, t)),
+            "t {t}"
+        );
+    }
+    let total: f64 = short.iter().map(|(a, b)| b - a).sum();
+    let frac = a["fraction_available"].as_f64().unwrap();
+    assert!((frac - (1.0 - total / 172_800.0)).abs() < 1e-12);
+}

@@ -82,7 +82,7 @@ pub fn timeline_text(sc: &Scenario, tl: &Timeline) -> String {
         _ => crate::orbit_line(sc),
     };
     format!(
-        "Keep-out timeline: {} + {:.2} days, event search every {} s (edges to 1 ms), attitude {}\n{orbit}\n\n{}",
+        "Keep-out timeline: {} + {:.2} days, event search in rate-bounded steps of at most {} s (edges to 1 ms), attitude {}\n{orbit}\n\n{}",
         m.map_or(String::new(), |m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
         tl.duration_s / S_PER_DAY,
         tl.step_s,

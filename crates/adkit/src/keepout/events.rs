@@ -320,7 +320,12 @@ mod tests {
             let a = 1.0;
             // Half-width 1 s: c = A (cos(ω · 1 s) − 1).
             let c = a * ((omega * 1.0).cos() - 1.0);
-            Self { a, omega, c, period }
+            Self {
+                a,
+                omega,
+                c,
+                period,
+            }
         }
         fn m(&self, t: f64) -> f64 {
             // Minima at t_k = (k + 1/2) period + 5 s... shifted so that
@@ -368,7 +373,11 @@ mod tests {
         // Fewer evaluations than a 10 s sampler's, though every orbit
         // grazes (near each minimum the steps shrink to the floor).
         let samples_10s = (span.duration_s() / 10.0) as usize;
-        assert!(evals.get() < samples_10s, "{} vs {samples_10s}", evals.get());
+        assert!(
+            evals.get() < samples_10s,
+            "{} vs {samples_10s}",
+            evals.get()
+        );
         // A plain 10 s sampler sees none of them: every sample is positive.
         let times: Vec<f64> = (0..=samples_10s).map(|k| k as f64 * 10.0).collect();
         let margins: Vec<f64> = times.iter().map(|&t| g.m(t)).collect();
@@ -382,7 +391,12 @@ mod tests {
         // dense scan.
         let terms = [(0.5, 1.1e-3, 0.3), (0.2, 7.0e-3, 1.7), (0.05, 0.05, 0.2)];
         let c = 0.42;
-        let f = |t: f64| c + terms.iter().map(|(a, w, p)| a * (w * t + p).sin()).sum::<f64>();
+        let f = |t: f64| {
+            c + terms
+                .iter()
+                .map(|(a, w, p)| a * (w * t + p).sin())
+                .sum::<f64>()
+        };
         let bound: f64 = terms.iter().map(|(a, w, _)| a * w).sum();
         let span = Interval::new(0.0, 20_000.0);
         let found = negative_intervals_of(span, &StepLimits::new(300.0, 1e-4), |t| {

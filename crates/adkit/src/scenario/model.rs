@@ -104,7 +104,8 @@ pub struct Mission {
     pub start: hifitime::Epoch,
     /// Length, s.
     pub duration_s: f64,
-    /// Event-search step, s.
+    /// The event search's longest step, s (an upper bound: the finder's
+    /// steps are bounded by the angles' rates).
     pub step_s: f64,
     /// Attitude case index.
     pub attitude: usize,

@@ -134,7 +134,8 @@ pub struct RawMission {
     pub start: String,
     /// Length, days.
     pub duration_days: f64,
-    /// Sampling step of the event search, s.
+    /// The event search's longest step, s (its steps are bounded by the
+    /// angles' rates so that none crosses a keep-out boundary).
     #[serde(default = "default_mission_step")]
     pub step_s: f64,
     /// Attitude case flown (absent: `nominal` if there is one, else the first).
@@ -147,7 +148,7 @@ pub struct RawMission {
 }
 
 fn default_mission_step() -> f64 {
-    10.0
+    600.0
 }
 
 /// `[montecarlo]`: runs of truth simulation plus filter.

@@ -430,7 +430,9 @@ fn snapshot(r: Vector3<f64>, sun: Vector3<f64>) -> adkit::keepout::Snapshot {
 
 #[test]
 fn val_earth_shadow_against_ray_sphere_intersection() {
-    use adkit::keepout::visibility::{moon_visibility_rad, sun_angular_radius_rad, sun_visibility_rad};
+    use adkit::keepout::visibility::{
+        moon_visibility_rad, sun_angular_radius_rad, sun_visibility_rad,
+    };
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let (mut hidden, mut visible) = (0, 0);
     for i in 0..4000 {
@@ -457,7 +459,11 @@ fn val_earth_shadow_against_ray_sphere_intersection() {
             }
         }
         if vm.abs() > 1e-5 {
-            assert_eq!(vm < 0.0, hidden_by_rays(&r, &s, 0.0045, radius), "moon: v {vm}");
+            assert_eq!(
+                vm < 0.0,
+                hidden_by_rays(&r, &s, 0.0045, radius),
+                "moon: v {vm}"
+            );
         }
     }
     assert!(hidden > 500 && visible > 500, "{hidden} {visible}");
@@ -553,10 +559,7 @@ fn val_scan_violations_follow_shadow_and_limb_side_pointwise() {
     };
     let out = scan(&scene, std::slice::from_ref(&tr), &settings);
     let v = &out.trackers[0].violations;
-    let inside = |body: Body, t: f64| {
-        v.iter()
-            .any(|x| x.body == body && x.interval.contains(t))
-    };
+    let inside = |body: Body, t: f64| v.iter().any(|x| x.body == body && x.interval.contains(t));
     let (mut sun_hidden_violated, mut sun_seen, mut limb_seen, mut limb_clear) = (0, 0, 0, 0);
     for k in 0..20_000 {
         let t = (f64::from(k) + 0.37) * settings.duration_s / 20_000.0;
@@ -578,8 +581,14 @@ fn val_scan_violations_follow_shadow_and_limb_side_pointwise() {
     }
     // Every case occurs: the Sun inside its keep-out both hidden and seen,
     // the limb keep-out violated (sunlit) and clear (dark).
-    assert!(sun_hidden_violated > 100 && sun_seen > 100, "{sun_hidden_violated} {sun_seen}");
-    assert!(limb_seen > 100 && limb_clear > 100, "{limb_seen} {limb_clear}");
+    assert!(
+        sun_hidden_violated > 100 && sun_seen > 100,
+        "{sun_hidden_violated} {sun_seen}"
+    );
+    assert!(
+        limb_seen > 100 && limb_clear > 100,
+        "{limb_seen} {limb_clear}"
+    );
     // The limb violations are labelled sunlit; the worst margin is on the
     // sunlit side, 15° − 20°.
     assert!(v
@@ -611,7 +620,11 @@ fn val_paper_roll30_sun_violations_are_in_sunlight() {
                 LvlhHold::new(sc.orbit, sc.attitude_cases[ai].offsets),
                 &sc.seasons[si].sun,
             );
-            let sun: Vec<_> = c.violations.iter().filter(|v| v.body == Body::Sun).collect();
+            let sun: Vec<_> = c
+                .violations
+                .iter()
+                .filter(|v| v.body == Body::Sun)
+                .collect();
             assert!(!sun.is_empty());
             for v in sun {
                 for f in [0.0, 0.25, 0.5, 0.75, 1.0] {
@@ -628,4 +641,53 @@ fn val_paper_roll30_sun_violations_are_in_sunlight() {
         }
     }
     assert_eq!(failing, 4, "ST1 and ST2 at roll+30 in two seasons");
+}
+
+#[test]
+fn val_k_of_n_verdict_follows_the_heads() {
+    use adkit::interval::{intersect_all, union, Interval};
+    use adkit::requirements::{availability_verdict, keepout_verdicts, RequirementKind};
+    use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML};
+    for k in [1usize, 2] {
+        let sc = load_scenario(
+            "t",
+            DEFAULT_SCENARIO_TOML,
+            &[format!("requirements.trackers_available_min={k}")],
+        )
+        .unwrap()
+        .scenario;
+        let study = analyse_scenario(&sc);
+        let v = availability_verdict(&study).unwrap();
+        assert_eq!(v.kind, RequirementKind::TrackersAvailable);
+        assert_eq!(v.cases_total, sc.attitude_cases.len() * sc.seasons.len());
+        // Independently: per scene, the times with fewer than k of the two
+        // heads are the union (k = 2) or the intersection (k = 1) of their
+        // violation sets.
+        let mut failing = 0;
+        for s in &study.scenes {
+            let sets: Vec<Vec<Interval>> = sc
+                .trackers
+                .iter()
+                .map(|t| {
+                    let c = study.case(&t.name, &s.attitude, &s.season).unwrap();
+                    union(c.violations.iter().map(|v| v.interval).collect())
+                })
+                .collect();
+            let expect = if k == 2 {
+                union(sets.concat())
+            } else {
+                intersect_all(&sets)
+            };
+            assert_eq!(s.k_of_n.short, expect, "{} {}", s.attitude, s.season);
+            failing += usize::from(!expect.is_empty());
+        }
+        assert_eq!(v.cases_failing, failing);
+        if k == 2 {
+            // Every head must be available: the headline fails exactly when
+            // some per-head verdict fails.
+            let heads = keepout_verdicts(&sc.trackers, &study);
+            assert_eq!(v.passed, heads.iter().all(|h| h.passed));
+            assert!(!v.passed);
+        }
+    }
 }

@@ -127,3 +127,80 @@ fn val_moon_parallax_from_leo() {
     })
     .unwrap();
 }
+
+#[test]
+fn val_dated_verdicts_match_the_timeline() {
+    use adkit::requirements::{dated_verdicts, RequirementKind};
+    let sc = scenario(4.0);
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    let v = dated_verdicts(&sc.trackers, &tl);
+    let avail = v
+        .iter()
+        .find(|v| v.kind == RequirementKind::TrackersAvailable)
+        .unwrap();
+    // k = n: fewer than k whenever any head is blind.
+    let any = adkit::interval::union(tl.trackers.iter().flat_map(|t| t.blind.clone()).collect());
+    assert_eq!(tl.availability.short, any);
+    assert_eq!(avail.passed, any.is_empty());
+    for (tr, t) in sc.trackers.iter().zip(&tl.trackers) {
+        let moon = &t.by_body.iter().find(|(b, _)| *b == Body::Moon).unwrap().1;
+        let m = v
+            .iter()
+            .find(|v| v.kind == RequirementKind::MoonOutage && v.subject == tr.name)
+            .unwrap();
+        let longest = moon.iter().map(|i| i.duration_s()).fold(0.0, f64::max);
+        assert_eq!(m.achieved, longest);
+        assert_eq!(m.passed, moon.is_empty());
+        assert_eq!(m.cases_failing, moon.len());
+    }
+}
+
+#[test]
+fn val_dated_sun_and_moon_outages_are_never_hidden() {
+    // Over two days with wide keep-outs, every Sun and Moon violation of
+    // the dated timeline has the body visible (its disk not wholly behind
+    // the Earth) at sampled times inside it, and every hidden-but-inside
+    // time is left out.
+    use adkit::keepout::visibility::{moon_visibility_rad, sun_visibility_rad};
+    let mut sc = scenario(2.0);
+    for t in &mut sc.trackers {
+        t.sun_keepout_rad = 100f64.to_radians();
+        t.moon_keepout_rad = Some(80f64.to_radians());
+    }
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    adkit::study::mission::with_scene(&sc, |scene| {
+        let (mut hidden_inside, mut counted) = (0, 0);
+        for (tr, t) in sc.trackers.iter().zip(&tl.trackers) {
+            for body in [Body::Sun, Body::Moon] {
+                let set = &t.by_body.iter().find(|(b, _)| *b == body).unwrap().1;
+                for k in 0..17_280 {
+                    let time = (f64::from(k) + 0.5) * 10.0;
+                    let snap = scene.snapshot(time).unwrap();
+                    let m = Angles::at(tr, &snap, 0.0).margin(tr, body).unwrap();
+                    let vis = if body == Body::Sun {
+                        sun_visibility_rad(&snap, 0.0)
+                    } else {
+                        moon_visibility_rad(&snap, 0.0).unwrap()
+                    };
+                    if m.abs() < 1e-6 || vis.abs() < 1e-6 {
+                        continue;
+                    }
+                    let inside = set.iter().any(|i| i.contains(time));
+                    assert_eq!(
+                        inside,
+                        m < 0.0 && vis >= 0.0,
+                        "{} {body:?} at {time}",
+                        tr.name
+                    );
+                    hidden_inside += usize::from(m < 0.0 && vis < 0.0);
+                    counted += usize::from(inside);
+                }
+            }
+        }
+        assert!(
+            hidden_inside > 100 && counted > 100,
+            "{hidden_inside} {counted}"
+        );
+    })
+    .unwrap();
+}
