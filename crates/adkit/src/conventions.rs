@@ -60,6 +60,26 @@
 //!     the Earth disk.
 //! 12. **Time** in the library is seconds since the scenario's reference
 //!     (the ascending node in seasonal mode).
+//! 13. **Earth shadow and the limb's side** ([`crate::keepout::visibility`]).
+//!     A Sun or Moon keep-out is violated only when the body is not hidden
+//!     by the Earth (radius + `keepout.atmosphere_height_km`) seen from the
+//!     spacecraft. Hidden means the *whole disk* is behind the Earth:
+//!     `∠(body, nadir) < ρ − ρ_body` (ρ the Earth's angular radius, ρ_body
+//!     the body's: 0.267° for the Sun at 1 AU, the Moon's from its distance),
+//!     because a partly visible Sun still blinds a tracker. The Earth-limb
+//!     keep-out is `earth_limb_keepout_deg` when the limb point nearest the
+//!     boresight is sunlit and `dark_limb_keepout_deg` (default: the same)
+//!     when it is dark. That point is `P = r + √(r² − R²) u`, `u` the unit
+//!     vector at ρ from nadir toward the boresight; it is sunlit when
+//!     `P̂ · ŝ ≥ 0` (Sun at infinity, no refraction, a plane terminator).
+//! 14. **Availability and events.** A tracker is available when none of its
+//!     keep-outs is violated; the set meets `requirements.trackers_available_min
+//!     = k` (default: every tracker) when at least k are available, and with
+//!     `available_separation_min_deg` when k of them are pairwise at least
+//!     that far apart. Violation intervals are half-open `[start, end)`
+//!     (point of [`crate::interval`]), found by the bounded-step finder
+//!     ([`crate::keepout::events`]): no interval or gap of 0.5 s or more is
+//!     missed, and edges are refined to 1 ms.
 
 #[cfg(test)]
 mod tests {

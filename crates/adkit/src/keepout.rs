@@ -434,8 +434,10 @@ pub fn scan(scene: &dyn Scene, trackers: &[TrackerGeometry], s: &ScanSettings) -
     let span = Interval::new(0.0, times_s.last().copied().unwrap_or(0.0));
     let horizon = Rates::horizon_s(scene.period_s());
     let limits = events::StepLimits::new(horizon, s.tolerance_s);
-    let eval =
-        |t: f64| Ok::<_, std::convert::Infallible>(scene.state(t, s.atmosphere_height_km, horizon));
+    // The seasonal Moon is cheap: always in the snapshot.
+    let eval = |t: f64, _moon: bool| {
+        Ok::<_, std::convert::Infallible>(scene.state(t, s.atmosphere_height_km, horizon))
+    };
     let Ok(found) = visibility::violations(trackers, span, s.atmosphere_height_km, &limits, &eval);
     let Ok(hidden) = hidden_intervals(span, s.atmosphere_height_km, &limits, &eval, has_moon);
     let trackers = trackers
@@ -454,15 +456,16 @@ fn hidden_intervals<E>(
     span: Interval,
     atmosphere_km: f64,
     limits: &events::StepLimits,
-    eval: &impl Fn(f64) -> Result<(Snapshot, Rates), E>,
+    eval: &impl Fn(f64, bool) -> Result<(Snapshot, Rates), E>,
     has_moon: bool,
 ) -> Result<[Vec<Interval>; 2], E> {
     let mut v = events::negative_intervals(
         if has_moon { 2 } else { 1 },
         span,
         limits,
-        |t, out| {
-            let (snap, r) = eval(t)?;
+        &[],
+        |t, out, _| {
+            let (snap, r) = eval(t, has_moon)?;
             let rate = r.lvlh_rad_per_s + r.earth_radius_rad_per_s;
             out[0] = Some(events::Bounded {
                 value: visibility::sun_visibility_rad(&snap, atmosphere_km),
@@ -479,7 +482,7 @@ fn hidden_intervals<E>(
             Ok(())
         },
         |i, t| {
-            let (snap, _) = eval(t)?;
+            let (snap, _) = eval(t, i == 1)?;
             Ok(if i == 0 {
                 visibility::sun_visibility_rad(&snap, atmosphere_km)
             } else {

@@ -1,4 +1,4 @@
-//! k-of-n tracker availability (conventions point 13).
+//! k-of-n tracker availability (conventions point 14).
 //!
 //! A head is available when none of its keep-outs is violated. The set is
 //! available when at least `k` heads are, and, with a minimum separation,

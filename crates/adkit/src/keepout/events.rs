@@ -164,35 +164,84 @@ pub struct Bounded {
     pub rate_bound: f64,
 }
 
-fn bisect_try<E>(
+/// The sign change of `f` in `[a, b]` (`f(a) = fa`, `f(b) = fb` of
+/// opposite signs, `a` negative when `a_negative`), to a bracket no wider
+/// than `tol`; returns its midpoint. Each round takes the secant point of
+/// the bracket (Illinois-weighted, kept a quarter tolerance inside it), then
+/// probes half a tolerance beyond it toward the other end, so a secant
+/// point within half a tolerance of the root closes the bracket at once.
+fn refine_edge<E>(
     f: &mut impl FnMut(f64) -> Result<f64, E>,
-    mut a: f64,
-    mut b: f64,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
     a_negative: bool,
     tol: f64,
 ) -> Result<f64, E> {
+    let mut last_moved = 0i8;
+    let take =
+        |x: f64, fx: f64, a: &mut f64, fa: &mut f64, b: &mut f64, fb: &mut f64, last: &mut i8| {
+            if (fx < 0.0) == a_negative {
+                *a = x;
+                *fa = fx;
+                if *last == -1 {
+                    *fb *= 0.5;
+                }
+                *last = -1;
+            } else {
+                *b = x;
+                *fb = fx;
+                if *last == 1 {
+                    *fa *= 0.5;
+                }
+                *last = 1;
+            }
+        };
     while b - a > tol {
-        let m = 0.5 * (a + b);
-        if (f(m)? < 0.0) == a_negative {
-            a = m;
+        let secant = if fa.is_finite() && fb.is_finite() && fb != fa {
+            b - fb * (b - a) / (fb - fa)
         } else {
-            b = m;
+            f64::NAN
+        };
+        let c = if secant.is_finite() {
+            secant.clamp(a + 0.25 * tol, b - 0.25 * tol)
+        } else {
+            0.5 * (a + b)
+        };
+        let fc = f(c)?;
+        take(c, fc, &mut a, &mut fa, &mut b, &mut fb, &mut last_moved);
+        if b - a <= tol {
+            break;
+        }
+        // Probe half a tolerance past c, toward the end that did not move.
+        let d = if c == a { c + 0.5 * tol } else { c - 0.5 * tol };
+        if d > a && d < b {
+            let fd = f(d)?;
+            take(d, fd, &mut a, &mut fa, &mut b, &mut fb, &mut last_moved);
         }
     }
     Ok(0.5 * (a + b))
 }
 
 /// The negative intervals over `span` of `n` smooth functions marched
-/// together with bounded steps. `eval(t, out)` writes every function's
-/// value and rate bound at `t` (`None`: the function does not exist then,
-/// taken as not negative); `value(i, t)` is function `i` alone, for the
-/// bisection of its edges. Intervals open at either end of the span are
-/// clipped to it.
+/// together with bounded steps.
+///
+/// Each function is evaluated at its own times: after an evaluation giving
+/// `m` and a rate bound `R`, its sign cannot change for `|m| / R` (within
+/// the limits), so it is next due then. The march goes from one due time to
+/// the next; at each it asks `eval(t, out, need)` for every function with
+/// `need[i]`: every function not `lazy` (a cheap one, whose earlier
+/// evaluation only shortens its next step), and all the lazy ones when one
+/// of them is due. `eval` writes at least
+/// the needed entries (`None`: the function does not exist then, taken as
+/// not negative). `value(i, t)` is function `i` alone, for the refinement
+/// of its edges between its last two evaluations. Intervals open at either
+/// end of the span are clipped to it.
 pub fn negative_intervals<E>(
     n: usize,
     span: Interval,
     limits: &StepLimits,
-    mut eval: impl FnMut(f64, &mut [Option<Bounded>]) -> Result<(), E>,
+    lazy: &[bool],
+    mut eval: impl FnMut(f64, &mut [Option<Bounded>], &[bool]) -> Result<(), E>,
     mut value: impl FnMut(usize, f64) -> Result<f64, E>,
 ) -> Result<Vec<Vec<Interval>>, E> {
     let (t0, t1) = (span.start_s, span.end_s);
@@ -200,41 +249,67 @@ pub fn negative_intervals<E>(
     if n == 0 || t1 <= t0 {
         return Ok(out);
     }
+    let is_lazy = |i: usize| lazy.get(i).copied().unwrap_or(false);
     let negative = |b: &Option<Bounded>| b.is_some_and(|b| b.value < 0.0);
-    let mut cur: Vec<Option<Bounded>> = vec![None; n];
-    let mut next: Vec<Option<Bounded>> = vec![None; n];
-    eval(t0, &mut cur)?;
-    let mut open: Vec<Option<f64>> = cur.iter().map(|b| negative(b).then_some(t0)).collect();
+    let due_after = |t: f64, b: &Option<Bounded>| match b {
+        Some(b) => t + limits.step(b.value, b.rate_bound),
+        None => t + limits.cap_s,
+    };
+    // Per function: the last evaluation (time, value) and when it is due.
+    let mut last: Vec<(f64, Option<Bounded>)> = vec![(t0, None); n];
+    let mut due: Vec<f64> = vec![t0; n];
+    let mut buf: Vec<Option<Bounded>> = vec![None; n];
+    let mut need: Vec<bool> = vec![true; n];
+    eval(t0, &mut buf, &need)?;
+    let mut open: Vec<Option<f64>> = vec![None; n];
+    for i in 0..n {
+        last[i] = (t0, buf[i]);
+        due[i] = due_after(t0, &buf[i]);
+        if negative(&buf[i]) {
+            open[i] = Some(t0);
+        }
+    }
     let mut t = t0;
     while t < t1 {
-        let step = cur
-            .iter()
-            .flatten()
-            .map(|b| limits.step(b.value, b.rate_bound))
-            .fold(limits.cap_s, f64::min);
-        let tn = (t + step).min(t1);
-        eval(tn, &mut next)?;
+        let tn = due.iter().copied().fold(t + limits.cap_s, f64::min).min(t1);
+        // The lazy functions go together: when one is due, all are
+        // evaluated (they share the costly part of the scene).
+        let lazy_due = (0..n).any(|i| is_lazy(i) && due[i] <= tn) || tn >= t1;
         for i in 0..n {
-            let (was, is) = (negative(&cur[i]), negative(&next[i]));
-            if was == is {
+            need[i] = !is_lazy(i) || lazy_due;
+        }
+        eval(tn, &mut buf, &need)?;
+        for i in 0..n {
+            if !need[i] {
                 continue;
             }
-            // Bisect a real sign change; a function that appears or
-            // disappears changes at the step's end.
-            let edge = if cur[i].is_some() && next[i].is_some() {
-                bisect_try(&mut |x| value(i, x), t, tn, was, limits.tolerance_s)?
-            } else {
-                tn
-            };
-            if is {
-                open[i] = Some(edge);
-            } else if let Some(s) = open[i].take() {
-                if edge > s {
-                    out[i].push(Interval::new(s, edge));
+            let (ti, prev) = last[i];
+            let next = buf[i];
+            let (was, is) = (negative(&prev), negative(&next));
+            if was != is {
+                // Refine a real sign change; a function that appears or
+                // disappears changes at this time.
+                let edge = match (prev, next) {
+                    (Some(p), Some(q)) => refine_edge(
+                        &mut |x| value(i, x),
+                        (ti, p.value),
+                        (tn, q.value),
+                        was,
+                        limits.tolerance_s,
+                    )?,
+                    _ => tn,
+                };
+                if is {
+                    open[i] = Some(edge);
+                } else if let Some(s) = open[i].take() {
+                    if edge > s {
+                        out[i].push(Interval::new(s, edge));
+                    }
                 }
             }
+            last[i] = (tn, next);
+            due[i] = due_after(tn, &next);
         }
-        std::mem::swap(&mut cur, &mut next);
         t = tn;
     }
     for (i, o) in open.into_iter().enumerate() {
@@ -258,7 +333,8 @@ pub fn negative_intervals_of<E>(
         1,
         span,
         limits,
-        |t, out| {
+        &[],
+        |t, out, _| {
             out[0] = Some((cell.borrow_mut())(t)?);
             Ok(())
         },

@@ -56,7 +56,7 @@ impl<'a> DatedScene<'a> {
     /// The geometry at `t_s`.
     pub fn snapshot(&self, t_s: f64) -> Result<Snapshot, OrbitError> {
         let (r, v) = self.trajectory.state_eci(t_s)?;
-        Ok(self.snapshot_at(t_s, r, v))
+        Ok(self.snapshot_at(t_s, r, v, true))
     }
 
     fn snapshot_at(
@@ -64,7 +64,16 @@ impl<'a> DatedScene<'a> {
         t_s: f64,
         r: nalgebra::Vector3<f64>,
         v: nalgebra::Vector3<f64>,
+        with_moon: bool,
     ) -> Snapshot {
+        if !with_moon {
+            return Snapshot {
+                r_eci_km: r,
+                dcm_eci_from_body: dcm_eci_from_lvlh(&r, &v) * self.dcm_lvlh_from_body,
+                sun_eci: self.ephem.sun_eci(t_s),
+                moon: None,
+            };
+        }
         let moon = match self.ephem.moon_position_eci_km(t_s) {
             Some(m) => {
                 let rel = m - r;
@@ -84,16 +93,17 @@ impl<'a> DatedScene<'a> {
         }
     }
 
-    /// The geometry at `t_s` and bounds on its rates over the next
-    /// `horizon_s` ([`Rates::lvlh_hold`]).
+    /// The geometry at `t_s` (without the Moon unless `with_moon`) and
+    /// bounds on its rates over the next `horizon_s` ([`Rates::lvlh_hold`]).
     pub fn state(
         &self,
         t_s: f64,
         atmosphere_km: f64,
         horizon_s: f64,
+        with_moon: bool,
     ) -> Result<(Snapshot, Rates), OrbitError> {
         let (r, v) = self.trajectory.state_eci(t_s)?;
-        let snap = self.snapshot_at(t_s, r, v);
+        let snap = self.snapshot_at(t_s, r, v, with_moon);
         let rates = Rates::lvlh_hold(
             &r,
             &v,
@@ -208,7 +218,7 @@ impl Timeline {
 }
 
 /// Finds every tracker's keep-out violations in a dated scene over
-/// `[0, duration_s]`, with steps of at most `step_s` (and at most 1/20 of
+/// `[0, duration_s]`, with steps of at most `step_s` (and at most 1/10 of
 /// the orbit), edges to `tolerance_s`.
 pub fn timeline(
     scene: &DatedScene,
@@ -221,8 +231,8 @@ pub fn timeline(
     let horizon = Rates::horizon_s(scene.period_s(0.0)?);
     let limits = StepLimits::new(step_s.min(horizon), tolerance_s);
     let span = Interval::new(0.0, duration_s);
-    let found = visibility::violations(trackers, span, atmosphere_km, &limits, &|t| {
-        scene.state(t, atmosphere_km, horizon)
+    let found = visibility::violations(trackers, span, atmosphere_km, &limits, &|t, moon| {
+        scene.state(t, atmosphere_km, horizon, moon)
     })?;
     let bodies = [Body::Sun, Body::EarthLimb, Body::Moon];
     let mut out = Vec::new();

@@ -1,5 +1,5 @@
 //! Earth shadow, the sunlit and dark limb, and the composition of a
-//! tracker's violations from sign intervals (conventions point 12).
+//! tracker's violations from sign intervals (conventions point 13).
 //!
 //! - **Shadow.** The Sun or the Moon is hidden when its whole disk is
 //!   behind the Earth (radius + `keepout.atmosphere_height_km`) seen from
@@ -106,10 +106,10 @@ impl Rates {
         }
     }
 
-    /// The longest step these bounds may cover: 1/20 of the orbit at the
-    /// LVLH rate (the rates are evaluated at the step's start).
+    /// The longest step these bounds may cover: 1/10 of the orbit (the
+    /// rates are evaluated at the step's start).
     pub fn horizon_s(period_s: f64) -> f64 {
-        period_s / 20.0
+        period_s / 10.0
     }
 
     fn boresight(&self) -> f64 {
@@ -252,19 +252,22 @@ fn difference(a: &[Interval], b: &[Interval]) -> Vec<Interval> {
 }
 
 /// Every tracker's violations over `span`, with Earth shadow and the
-/// sunlit or dark limb. `eval(t)` is the scene and its rate bounds at `t`.
+/// sunlit or dark limb. `eval(t, moon)` is the scene and its rate bounds at
+/// `t`; the Moon may be left out of the snapshot when `moon` is false (the
+/// Moon's functions are evaluated only when due, as the almanac Moon is the
+/// costliest part of a snapshot).
 pub fn violations<E>(
     trackers: &[TrackerGeometry],
     span: Interval,
     atmosphere_km: f64,
     limits: &StepLimits,
-    eval: &impl Fn(f64) -> Result<(Snapshot, Rates), E>,
+    eval: &impl Fn(f64, bool) -> Result<(Snapshot, Rates), E>,
 ) -> Result<Vec<TrackerViolations>, E> {
     // Pass 1: every tracker's Sun, limb (the larger keep-out) and Moon
     // margins together, sharing each evaluation of the scene.
     let n = trackers.len();
     let limb_max = |tr: &TrackerGeometry| tr.earth_limb_keepout_rad.max(tr.dark_limb_keepout_rad);
-    let fill = |snap: &Snapshot, rates: &Rates, out: &mut [Option<Bounded>]| {
+    let fill = |snap: &Snapshot, rates: &Rates, out: &mut [Option<Bounded>], need: &[bool]| {
         for (i, tr) in trackers.iter().enumerate() {
             let a = Angles::at(tr, snap, atmosphere_km);
             out[3 * i] = Some(Bounded {
@@ -275,23 +278,29 @@ pub fn violations<E>(
                 value: a.earth_limb_rad - limb_max(tr),
                 rate_bound: rates.body_from_lvlh_rad_per_s + rates.earth_radius_rad_per_s,
             });
-            out[3 * i + 2] = a.margin(tr, Body::Moon).map(|m| Bounded {
-                value: m,
-                rate_bound: rates.boresight() + rates.moon_rad_per_s,
-            });
+            if need[3 * i + 2] {
+                out[3 * i + 2] = a.margin(tr, Body::Moon).map(|m| Bounded {
+                    value: m,
+                    rate_bound: rates.boresight() + rates.moon_rad_per_s,
+                });
+            }
         }
     };
+    // The Moon's functions are lazy: evaluated only when due.
+    let lazy: Vec<bool> = (0..3 * n).map(|i| i % 3 == 2).collect();
     let raw = negative_intervals(
         3 * n,
         span,
         limits,
-        |t, out| {
-            let (snap, rates) = eval(t)?;
-            fill(&snap, &rates, out);
+        &lazy,
+        |t, out, need| {
+            let moon = (0..n).any(|i| need[3 * i + 2]);
+            let (snap, rates) = eval(t, moon)?;
+            fill(&snap, &rates, out, need);
             Ok(())
         },
         |i, t| {
-            let (snap, _) = eval(t)?;
+            let (snap, _) = eval(t, i % 3 == 2)?;
             let tr = &trackers[i / 3];
             let a = Angles::at(tr, &snap, atmosphere_km);
             Ok(match i % 3 {
@@ -313,14 +322,14 @@ pub fn violations<E>(
     let mut out = Vec::with_capacity(n);
     for (i, tr) in trackers.iter().enumerate() {
         let sun_hidden = within(&raw[3 * i], &|t| {
-            let (s, r) = eval(t)?;
+            let (s, r) = eval(t, false)?;
             Ok(Bounded {
                 value: sun_visibility_rad(&s, atmosphere_km),
                 rate_bound: r.lvlh_rad_per_s + r.earth_radius_rad_per_s + r.sun_rad_per_s,
             })
         })?;
         let moon_hidden = within(&raw[3 * i + 2], &|t| {
-            let (s, r) = eval(t)?;
+            let (s, r) = eval(t, true)?;
             Ok(Bounded {
                 value: moon_visibility_rad(&s, atmosphere_km).unwrap_or(f64::NAN),
                 rate_bound: r.lvlh_rad_per_s + r.earth_radius_rad_per_s + r.moon_rad_per_s,
@@ -329,7 +338,7 @@ pub fn violations<E>(
         let (limb, limb_dark) = if tr.has_dark_limb_keepout() {
             let angle_less = |k: f64| {
                 move |t: f64| -> Result<Bounded, E> {
-                    let (s, r) = eval(t)?;
+                    let (s, r) = eval(t, false)?;
                     Ok(Bounded {
                         value: Angles::at(tr, &s, atmosphere_km).earth_limb_rad - k,
                         rate_bound: r.body_from_lvlh_rad_per_s + r.earth_radius_rad_per_s,
@@ -339,7 +348,7 @@ pub fn violations<E>(
             let sunlit = within(&raw[3 * i + 1], &angle_less(tr.earth_limb_keepout_rad))?;
             let dark_k = within(&raw[3 * i + 1], &angle_less(tr.dark_limb_keepout_rad))?;
             let dark_side = within(&raw[3 * i + 1], &|t| {
-                let (s, r) = eval(t)?;
+                let (s, r) = eval(t, false)?;
                 let a = Angles::at(tr, &s, atmosphere_km);
                 let off_nadir = (a.earth_limb_rad
                     + earth_angular_radius_rad(s.r_eci_km.norm(), atmosphere_km))

@@ -392,8 +392,9 @@ pub struct RawOrbit {
 pub struct RawKeepoutSettings {
     /// Number of orbits to scan, starting at the ascending node.
     pub orbits: f64,
-    /// Sampling step of the scan, s. Minima and interval edges are refined
-    /// by root finding below this step.
+    /// Sampling step of the scan's time series, s. Minima are refined below
+    /// it; violation intervals come from the bounded-step event finder,
+    /// whatever the step.
     pub step_s: f64,
     /// Height of the atmosphere added to the Earth radius for the limb, km.
     pub atmosphere_height_km: f64,

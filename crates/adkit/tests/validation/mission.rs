@@ -22,13 +22,14 @@ fn scenario(days: f64) -> Scenario {
 
 #[test]
 fn val_timeline_edges_agree_with_dense_sampling() {
-    // Four days around the worst Moon episode of 2026 for ST2. Event finding
-    // at 10 s steps must find the same intervals as sampling every 0.5 s,
-    // with edges within 0.1 s of a 1 ms brute-force scan around each edge.
+    // Four days around the worst Moon episode of 2026 for ST2. The event
+    // finder with steps of up to 600 s (bounded by the rates) must find the
+    // same intervals as with steps of at most 0.5 s, with edges within 0.1 s
+    // of a 1 ms brute-force scan around each edge.
     let sc = scenario(4.0);
     let m = sc.mission.as_ref().unwrap();
     adkit::study::mission::with_scene(&sc, |scene| {
-        let coarse = timeline(scene, &sc.trackers, m.duration_s, 10.0, 0.0, 1e-3).unwrap();
+        let coarse = timeline(scene, &sc.trackers, m.duration_s, 600.0, 0.0, 1e-3).unwrap();
         let fine = timeline(scene, &sc.trackers, m.duration_s, 0.5, 0.0, 1e-3).unwrap();
         let moon = |tl: &adkit::keepout::timeline::Timeline, k: usize| {
             tl.trackers[k]
