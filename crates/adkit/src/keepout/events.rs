@@ -275,8 +275,8 @@ pub fn negative_intervals<E>(
         // The lazy functions go together: when one is due, all are
         // evaluated (they share the costly part of the scene).
         let lazy_due = (0..n).any(|i| is_lazy(i) && due[i] <= tn) || tn >= t1;
-        for i in 0..n {
-            need[i] = !is_lazy(i) || lazy_due;
+        for (i, need_i) in need.iter_mut().enumerate() {
+            *need_i = !is_lazy(i) || lazy_due;
         }
         eval(tn, &mut buf, &need)?;
         for i in 0..n {
