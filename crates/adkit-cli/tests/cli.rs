@@ -1429,10 +1429,19 @@ fn a_user_scenario_without_the_papers_names_runs_everything() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rep.join("results.json")).unwrap()).unwrap();
     assert!(v["reference_comparison"].is_null());
+    // The headline k-of-n verdict first, then the per-tracker ones.
     assert!(
-        v["verdicts"][0]["margin_deg"].is_number(),
+        v["verdicts"][0]["requirement"]
+            .as_str()
+            .unwrap()
+            .starts_with("Trackers available"),
         "{}",
         v["verdicts"][0]
+    );
+    assert!(
+        v["verdicts"][1]["margin_deg"].is_number(),
+        "{}",
+        v["verdicts"][1]
     );
     assert!(v["mission"]["assumed_gap_case"]["name"] == "c2");
     for f in std::fs::read_dir(&rep).unwrap() {
@@ -1466,7 +1475,9 @@ fn the_default_report_compares_with_the_paper() {
         serde_json::from_str(&std::fs::read_to_string(rep.join("results.json")).unwrap()).unwrap();
     assert!(v["reference_comparison"].as_str().unwrap().contains("Rhee"));
     assert_eq!(v["mission"]["assumed_gap_case"]["name"], "lunar-gap");
-    let st1 = &v["verdicts"][0];
+    assert_eq!(v["verdicts"][0]["requirement"], "Trackers available, 2 of 2");
+    assert_eq!(v["verdicts"][0]["pass"], false);
+    let st1 = &v["verdicts"][1];
     assert_eq!(st1["requirement"], "ST1 Sun keep-out");
     assert_eq!(st1["limit"], "at_least");
     assert!((st1["required_deg"].as_f64().unwrap() - 30.0).abs() < 1e-9);
