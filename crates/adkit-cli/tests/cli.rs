@@ -1475,7 +1475,10 @@ fn the_default_report_compares_with_the_paper() {
         serde_json::from_str(&std::fs::read_to_string(rep.join("results.json")).unwrap()).unwrap();
     assert!(v["reference_comparison"].as_str().unwrap().contains("Rhee"));
     assert_eq!(v["mission"]["assumed_gap_case"]["name"], "lunar-gap");
-    assert_eq!(v["verdicts"][0]["requirement"], "Trackers available, 2 of 2");
+    assert_eq!(
+        v["verdicts"][0]["requirement"],
+        "Trackers available, 2 of 2"
+    );
     assert_eq!(v["verdicts"][0]["pass"], false);
     let st1 = &v["verdicts"][1];
     assert_eq!(st1["requirement"], "ST1 Sun keep-out");

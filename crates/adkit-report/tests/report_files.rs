@@ -302,7 +302,7 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
     assert!(verdicts.len() >= 10);
     for x in verdicts {
         let o = x.as_object().unwrap();
-        let unit = ["deg", "arcsec_3sigma", "deg_per_hr_3sigma"]
+        let unit = ["deg", "arcsec_3sigma", "deg_per_hr_3sigma", "heads", "s"]
             .into_iter()
             .find(|u| o.contains_key(&format!("required_{u}")))
             .unwrap_or_else(|| panic!("no required_<unit>: {x}"));
@@ -326,8 +326,11 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
             }
         }
     }
+    // The headline: the k-of-n availability (here every head) fails.
+    assert_eq!(verdicts[0]["requirement"], "Trackers available, 2 of 2");
+    assert_eq!(verdicts[0]["pass"], false);
     // The Sun keep-out of ST1 fails by 5.4 deg in roll+30 / winter.
-    let st1 = &verdicts[0];
+    let st1 = &verdicts[1];
     assert_eq!(st1["requirement"], "ST1 Sun keep-out");
     assert!(
         (st1["margin_deg"].as_f64().unwrap() + 5.366).abs() < 0.01,
