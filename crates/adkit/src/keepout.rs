@@ -1,11 +1,14 @@
-//! Star-tracker keep-out geometry (conventions points 10-11).
+//! Star-tracker keep-out geometry (conventions points 10-11, 13-14).
 //!
 //! For each tracker the engine computes, over time, the angle from the
 //! boresight to the Sun (the paper's eq. 4, with unit vectors), to the Earth
 //! limb (with an optional atmosphere) and to the Moon; each angle's minimum,
-//! refined by golden-section search; its signed margin against the tracker's
-//! keep-out; the intervals where a margin is negative, with edges refined by
-//! bisection; and the availability fraction.
+//! refined by golden-section search (and the Sun's and Moon's while not
+//! hidden by the Earth); its signed margin against the tracker's keep-out;
+//! the violation intervals, from the bounded-step event finder with Earth
+//! shadow and the sunlit or dark limb ([`visibility`]); the availability
+//! fraction; and, per scene, the k-of-n availability of the set
+//! ([`availability`]).
 //!
 //! The scenario study (every tracker, attitude case and season) is
 //! [`crate::study::keepout::analyse`]:

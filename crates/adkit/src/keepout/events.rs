@@ -5,12 +5,14 @@
 //! `|dm/dt|` valid over the next step; the step `|m| / R` (within a floor
 //! and a cap, [`StepLimits`]) cannot reach a zero of `m`, so far from a
 //! boundary the step is long and near it short. A sign change between two
-//! steps is refined by bisection to the tolerance (1 ms). No interval (or
+//! steps is refined to a bracket of the tolerance (1 ms) by a secant search
+//! that keeps the bracket ([`negative_intervals`]). No interval (or
 //! gap between intervals) of at least the floor (0.5 s) can be stepped
 //! over: a step longer than the floor is never long enough to reach a
 //! zero, and a floor step is shorter than the interval. Several functions
-//! march together, sharing each evaluation of the scene: the step is the
-//! smallest of theirs.
+//! march together, sharing each evaluation of the scene; costly ("lazy")
+//! functions, such as the Moon's, are evaluated only when one of them is
+//! due.
 //!
 //! [`sign_intervals`] is the older sampled finder (negative intervals of
 //! sampled margins, edges bisected): it is kept as the reference a test

@@ -5,7 +5,7 @@
 //!
 //! Intervals come from the bounded-step event finder
 //! ([`super::events::negative_intervals`]): steps that cannot cross a
-//! keep-out boundary, at most `step_s` long, and bisection of the signed
+//! keep-out boundary, at most `step_s` long, and refinement of the signed
 //! margin on the exact geometry to a tolerance (1 ms). The Sun and the Moon
 //! count only when not hidden by the Earth, and the limb keep-out follows
 //! the sunlit or dark side ([`super::visibility`]), the same rules as the
