@@ -113,6 +113,8 @@ pub fn formatted(v: &RequirementVerdict) -> Verdict {
         }
         Quantity::Angle => ("deg", "deg", 1, rad_to_deg),
         Quantity::AngularRate => ("deg_per_hr_3sigma", "deg/h", 4, rad_per_s_to_deg_per_hr),
+        Quantity::Count => ("heads", "heads", 0, |x| x),
+        Quantity::Duration => ("s", "s", 1, |x| x),
     };
     let limit = match v.kind.limit() {
         Limit::AtLeast => "≥",
@@ -125,6 +127,13 @@ pub fn formatted(v: &RequirementVerdict) -> Verdict {
         RequirementKind::MoonKeepout => format!("{} Moon keep-out", v.subject),
         RequirementKind::AttitudeKnowledge => format!("Attitude knowledge, {} (3σ)", v.subject),
         RequirementKind::DriftKnowledge => format!("Drift knowledge, {} (3σ)", v.subject),
+        RequirementKind::TrackersAvailable => match v.worst_case {
+            WorstCase::Dated { .. } | WorstCase::None => {
+                format!("Trackers available, {} (dated mission)", v.subject)
+            }
+            _ => format!("Trackers available, {}", v.subject),
+        },
+        RequirementKind::MoonOutage => format!("{} Moon keep-out (dated mission)", v.subject),
     };
     Verdict {
         requirement,
@@ -151,18 +160,27 @@ pub fn worst_case_text(w: &WorstCase) -> String {
         WorstCase::Scan { attitude, season } => format!("{attitude} / {season}"),
         WorstCase::EverySeason { attitude } => format!("{attitude} (every season)"),
         WorstCase::CovariancePeak { case } => format!("{case} (peak over the last orbit)"),
-        WorstCase::Dated { t_s } => format!(
+        WorstCase::DatedInstant { t_s } => format!(
             "dated mission, {:.2} days from its start",
             t_s / adkit::constants::S_PER_DAY
         ),
+        WorstCase::Dated { interval } => format!(
+            "{:.1} s to {:.1} s after the mission start ({:.1} s)",
+            interval.start_s,
+            interval.end_s,
+            interval.duration_s()
+        ),
+        WorstCase::None => "none".into(),
     }
 }
 
 /// The requirement verdicts of a study
-/// ([`adkit::requirements::verdicts_with_mission`]), formatted: Sun and
-/// limb keep-outs per tracker, the Moon keep-out of the dated mission when
-/// there is one, and attitude and drift knowledge per axis (worst a-priori
-/// true error over the last orbit of every covariance case).
+/// ([`adkit::requirements::verdicts_with_mission`]), formatted: the k-of-n
+/// tracker availability (the headline keep-out verdict; with a dated
+/// mission also its own), Sun and limb keep-outs per tracker, the Moon
+/// keep-out of the dated mission when there is one, and attitude and drift
+/// knowledge per axis (worst a-priori true error over the last orbit of
+/// every covariance case).
 pub fn verdicts(r: &ReportInputs) -> Vec<Verdict> {
     adkit::requirements::verdicts_with_mission(
         r.sc,

@@ -75,6 +75,8 @@ fn kind_name(k: RequirementKind) -> &'static str {
         RequirementKind::MoonKeepout => "moon_keepout",
         RequirementKind::AttitudeKnowledge => "attitude_knowledge",
         RequirementKind::DriftKnowledge => "drift_knowledge",
+        RequirementKind::TrackersAvailable => "trackers_available",
+        RequirementKind::MoonOutage => "moon_outage",
     }
 }
 
@@ -83,6 +85,8 @@ fn margin_shown(v: &RequirementVerdict) -> (&'static str, f64) {
     match v.kind {
         RequirementKind::AttitudeKnowledge => ("arcsec", rad_to_arcsec(v.margin)),
         RequirementKind::DriftKnowledge => ("deg_per_hr", rad_per_s_to_deg_per_hr(v.margin)),
+        RequirementKind::TrackersAvailable => ("trackers", v.margin),
+        RequirementKind::MoonOutage => ("s", v.margin),
         _ => ("deg", rad_to_deg(v.margin)),
     }
 }

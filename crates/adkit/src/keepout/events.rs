@@ -1,12 +1,25 @@
-//! Event finding, shared by the keep-out scan and the dated timeline: the
-//! intervals where a sampled margin is negative, each edge refined by
-//! bisection of the exact margin between the two samples that bracket the
-//! sign change.
+//! Event finding, shared by the keep-out scan and the dated timeline.
 //!
-//! Samples arrive one at a time ([`NegativeIntervals::push`]), so a
-//! year-long timeline needs no stored margins. A sample is negative when
-//! `m < 0`, not negative when `m >= 0`; a NaN sample is neither, and the
-//! next sample starts afresh from it.
+//! The finder is [`negative_intervals`]: bounded steps over smooth
+//! functions. Each function gives its value `m(t)` and a bound `R` on
+//! `|dm/dt|` valid over the next step; the step `|m| / R` (within a floor
+//! and a cap, [`StepLimits`]) cannot reach a zero of `m`, so far from a
+//! boundary the step is long and near it short. A sign change between two
+//! steps is refined to a bracket of the tolerance (1 ms) by a secant search
+//! that keeps the bracket ([`negative_intervals`]). No interval (or
+//! gap between intervals) of at least the floor (0.5 s) can be stepped
+//! over: a step longer than the floor is never long enough to reach a
+//! zero, and a floor step is shorter than the interval. Several functions
+//! march together, sharing each evaluation of the scene; costly ("lazy")
+//! functions, such as the Moon's, are evaluated only when one of them is
+//! due.
+//!
+//! [`sign_intervals`] is the older sampled finder (negative intervals of
+//! sampled margins, edges bisected): it is kept as the reference a test
+//! sets beside the bounded-step finder, and it misses short dips.
+//!
+//! A value is negative when `m < 0`, not negative when `m >= 0`; a NaN value
+//! is neither, and the next sample starts afresh from it.
 
 use crate::interval::Interval;
 
@@ -105,6 +118,233 @@ pub fn sign_intervals(
     finder.finish(times[margins.len() - 1])
 }
 
+/// The step limits of the bounded-step finder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepLimits {
+    /// Smallest step, s: no interval or gap at least this long is missed.
+    pub floor_s: f64,
+    /// Largest step, s.
+    pub cap_s: f64,
+    /// Edge refinement tolerance, s.
+    pub tolerance_s: f64,
+}
+
+impl StepLimits {
+    /// The smallest step of the keep-out finders, s (half the 1 s that must
+    /// never be missed).
+    pub const FLOOR_S: f64 = 0.5;
+
+    /// Limits with the standard floor, a cap and edges to `tolerance_s`.
+    pub fn new(cap_s: f64, tolerance_s: f64) -> Self {
+        Self {
+            floor_s: Self::FLOOR_S.min(cap_s),
+            cap_s,
+            tolerance_s,
+        }
+    }
+
+    /// The step from a value `m` whose rate is at most `rate_bound`:
+    /// `|m| / rate_bound` within the floor and the cap (a NaN value takes
+    /// the floor).
+    pub fn step(&self, m: f64, rate_bound: f64) -> f64 {
+        let s = m.abs() / rate_bound;
+        if s.is_nan() {
+            self.floor_s
+        } else {
+            s.clamp(self.floor_s, self.cap_s)
+        }
+    }
+}
+
+/// One function's value and a bound on its rate of change over the next
+/// step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounded {
+    /// The value.
+    pub value: f64,
+    /// A bound on `|d value / dt|`, per second.
+    pub rate_bound: f64,
+}
+
+/// The sign change of `f` in `[a, b]` (`f(a) = fa`, `f(b) = fb` of
+/// opposite signs, `a` negative when `a_negative`), to a bracket no wider
+/// than `tol`; returns its midpoint. Each round takes the secant point of
+/// the bracket (Illinois-weighted, kept a quarter tolerance inside it), then
+/// probes half a tolerance beyond it toward the other end, so a secant
+/// point within half a tolerance of the root closes the bracket at once.
+fn refine_edge<E>(
+    f: &mut impl FnMut(f64) -> Result<f64, E>,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    a_negative: bool,
+    tol: f64,
+) -> Result<f64, E> {
+    let mut last_moved = 0i8;
+    let take =
+        |x: f64, fx: f64, a: &mut f64, fa: &mut f64, b: &mut f64, fb: &mut f64, last: &mut i8| {
+            if (fx < 0.0) == a_negative {
+                *a = x;
+                *fa = fx;
+                if *last == -1 {
+                    *fb *= 0.5;
+                }
+                *last = -1;
+            } else {
+                *b = x;
+                *fb = fx;
+                if *last == 1 {
+                    *fa *= 0.5;
+                }
+                *last = 1;
+            }
+        };
+    while b - a > tol {
+        let secant = if fa.is_finite() && fb.is_finite() && fb != fa {
+            b - fb * (b - a) / (fb - fa)
+        } else {
+            f64::NAN
+        };
+        let c = if secant.is_finite() {
+            secant.clamp(a + 0.25 * tol, b - 0.25 * tol)
+        } else {
+            0.5 * (a + b)
+        };
+        let fc = f(c)?;
+        take(c, fc, &mut a, &mut fa, &mut b, &mut fb, &mut last_moved);
+        if b - a <= tol {
+            break;
+        }
+        // Probe half a tolerance past c, toward the end that did not move.
+        let d = if c == a { c + 0.5 * tol } else { c - 0.5 * tol };
+        if d > a && d < b {
+            let fd = f(d)?;
+            take(d, fd, &mut a, &mut fa, &mut b, &mut fb, &mut last_moved);
+        }
+    }
+    Ok(0.5 * (a + b))
+}
+
+/// The negative intervals over `span` of `n` smooth functions marched
+/// together with bounded steps.
+///
+/// Each function is evaluated at its own times: after an evaluation giving
+/// `m` and a rate bound `R`, its sign cannot change for `|m| / R` (within
+/// the limits), so it is next due then. The march goes from one due time to
+/// the next; at each it asks `eval(t, out, need)` for every function with
+/// `need[i]`: every function not `lazy` (a cheap one, whose earlier
+/// evaluation only shortens its next step), and all the lazy ones when one
+/// of them is due. `eval` writes at least
+/// the needed entries (`None`: the function does not exist then, taken as
+/// not negative). `value(i, t)` is function `i` alone, for the refinement
+/// of its edges between its last two evaluations. Intervals open at either
+/// end of the span are clipped to it.
+pub fn negative_intervals<E>(
+    n: usize,
+    span: Interval,
+    limits: &StepLimits,
+    lazy: &[bool],
+    mut eval: impl FnMut(f64, &mut [Option<Bounded>], &[bool]) -> Result<(), E>,
+    mut value: impl FnMut(usize, f64) -> Result<f64, E>,
+) -> Result<Vec<Vec<Interval>>, E> {
+    let (t0, t1) = (span.start_s, span.end_s);
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); n];
+    if n == 0 || t1 <= t0 {
+        return Ok(out);
+    }
+    let is_lazy = |i: usize| lazy.get(i).copied().unwrap_or(false);
+    let negative = |b: &Option<Bounded>| b.is_some_and(|b| b.value < 0.0);
+    let due_after = |t: f64, b: &Option<Bounded>| match b {
+        Some(b) => t + limits.step(b.value, b.rate_bound),
+        None => t + limits.cap_s,
+    };
+    // Per function: the last evaluation (time, value) and when it is due.
+    let mut last: Vec<(f64, Option<Bounded>)> = vec![(t0, None); n];
+    let mut due: Vec<f64> = vec![t0; n];
+    let mut buf: Vec<Option<Bounded>> = vec![None; n];
+    let mut need: Vec<bool> = vec![true; n];
+    eval(t0, &mut buf, &need)?;
+    let mut open: Vec<Option<f64>> = vec![None; n];
+    for i in 0..n {
+        last[i] = (t0, buf[i]);
+        due[i] = due_after(t0, &buf[i]);
+        if negative(&buf[i]) {
+            open[i] = Some(t0);
+        }
+    }
+    let mut t = t0;
+    while t < t1 {
+        let tn = due.iter().copied().fold(t + limits.cap_s, f64::min).min(t1);
+        // The lazy functions go together: when one is due, all are
+        // evaluated (they share the costly part of the scene).
+        let lazy_due = (0..n).any(|i| is_lazy(i) && due[i] <= tn) || tn >= t1;
+        for (i, need_i) in need.iter_mut().enumerate() {
+            *need_i = !is_lazy(i) || lazy_due;
+        }
+        eval(tn, &mut buf, &need)?;
+        for i in 0..n {
+            if !need[i] {
+                continue;
+            }
+            let (ti, prev) = last[i];
+            let next = buf[i];
+            let (was, is) = (negative(&prev), negative(&next));
+            if was != is {
+                // Refine a real sign change; a function that appears or
+                // disappears changes at this time.
+                let edge = match (prev, next) {
+                    (Some(p), Some(q)) => refine_edge(
+                        &mut |x| value(i, x),
+                        (ti, p.value),
+                        (tn, q.value),
+                        was,
+                        limits.tolerance_s,
+                    )?,
+                    _ => tn,
+                };
+                if is {
+                    open[i] = Some(edge);
+                } else if let Some(s) = open[i].take() {
+                    if edge > s {
+                        out[i].push(Interval::new(s, edge));
+                    }
+                }
+            }
+            last[i] = (tn, next);
+            due[i] = due_after(tn, &next);
+        }
+        t = tn;
+    }
+    for (i, o) in open.into_iter().enumerate() {
+        if let Some(s) = o {
+            if t1 > s {
+                out[i].push(Interval::new(s, t1));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// [`negative_intervals`] of one function `f(t) = (value, rate bound)`.
+pub fn negative_intervals_of<E>(
+    span: Interval,
+    limits: &StepLimits,
+    mut f: impl FnMut(f64) -> Result<Bounded, E>,
+) -> Result<Vec<Interval>, E> {
+    let cell = std::cell::RefCell::new(&mut f);
+    let mut v = negative_intervals(
+        1,
+        span,
+        limits,
+        &[],
+        |t, out, _| {
+            out[0] = Some((cell.borrow_mut())(t)?);
+            Ok(())
+        },
+        |_, t| Ok((cell.borrow_mut())(t)?.value),
+    )?;
+    Ok(v.pop().unwrap_or_default())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,5 +379,135 @@ mod tests {
         }
         assert_eq!(finder.finish(2.75), vec![Interval::new(1.5, 2.75)]);
         assert!(sign_intervals(&[], &[], f, 1e-6).is_empty());
+    }
+
+    /// A margin like a Sun margin over many orbits, whose minima graze
+    /// below zero for exactly 2 s, 5 s after a multiple of 10 s: `m(t) = c +
+    /// A (1 − cos ω(t − t_k))`, negative for `|t − t_k| < acos(1 + c/A)/ω`.
+    struct Grazes {
+        a: f64,
+        omega: f64,
+        c: f64,
+        period: f64,
+    }
+
+    impl Grazes {
+        fn new() -> Self {
+            let period = 5700.0;
+            let omega = 2.0 * std::f64::consts::PI / period;
+            let a = 1.0;
+            // Half-width 1 s: c = A (cos(ω · 1 s) − 1).
+            let c = a * ((omega * 1.0).cos() - 1.0);
+            Self {
+                a,
+                omega,
+                c,
+                period,
+            }
+        }
+        fn m(&self, t: f64) -> f64 {
+            // Minima at t_k = (k + 1/2) period + 5 s... shifted so that
+            // each lies 5 s past a multiple of 10 s.
+            self.c + self.a * (1.0 - (self.omega * (t - 0.5 * self.period - 5.0)).cos())
+        }
+        fn rate_bound(&self) -> f64 {
+            self.a * self.omega
+        }
+        /// The exact intervals, from the closed form.
+        fn exact(&self, orbits: usize) -> Vec<Interval> {
+            let half = (1.0 + self.c / self.a).acos() / self.omega;
+            (0..orbits)
+                .map(|k| {
+                    let tk = (k as f64 + 0.5) * self.period + 5.0;
+                    Interval::new(tk - half, tk + half)
+                })
+                .collect()
+        }
+    }
+
+    #[test]
+    fn bounded_steps_find_every_planted_graze_that_a_10s_sampler_misses() {
+        let g = Grazes::new();
+        let orbits = 50;
+        let span = Interval::new(0.0, orbits as f64 * g.period);
+        let exact = g.exact(orbits);
+        assert!((exact[0].duration_s() - 2.0).abs() < 1e-9);
+        // The bounded-step finder: every graze, edges within 1 ms.
+        let limits = StepLimits::new(300.0, 1e-3);
+        let evals = std::cell::Cell::new(0usize);
+        let found = negative_intervals_of(span, &limits, |t| {
+            evals.set(evals.get() + 1);
+            Ok::<_, ()>(Bounded {
+                value: g.m(t),
+                rate_bound: g.rate_bound(),
+            })
+        })
+        .unwrap();
+        assert_eq!(found.len(), exact.len(), "{found:?}");
+        for (f, e) in found.iter().zip(&exact) {
+            assert!((f.start_s - e.start_s).abs() < 1e-3, "{f:?} vs {e:?}");
+            assert!((f.end_s - e.end_s).abs() < 1e-3, "{f:?} vs {e:?}");
+        }
+        // Fewer evaluations than a 10 s sampler's, though every orbit
+        // grazes (near each minimum the steps shrink to the floor).
+        let samples_10s = (span.duration_s() / 10.0) as usize;
+        assert!(
+            evals.get() < samples_10s,
+            "{} vs {samples_10s}",
+            evals.get()
+        );
+        // A plain 10 s sampler sees none of them: every sample is positive.
+        let times: Vec<f64> = (0..=samples_10s).map(|k| k as f64 * 10.0).collect();
+        let margins: Vec<f64> = times.iter().map(|&t| g.m(t)).collect();
+        assert!(sign_intervals(&margins, &times, |t| g.m(t), 1e-3).is_empty());
+    }
+
+    #[test]
+    fn bounded_steps_agree_with_dense_sampling_on_a_sum_of_sines() {
+        // m(t) = Σ a_i sin(ω_i t + φ_i) + c, |m'| ≤ Σ |a_i ω_i|. Intervals and
+        // gaps of at least 1 s are all found; edges within 1 ms of a 1 ms
+        // dense scan.
+        let terms = [(0.5, 1.1e-3, 0.3), (0.2, 7.0e-3, 1.7), (0.05, 0.05, 0.2)];
+        let c = 0.42;
+        let f = |t: f64| {
+            c + terms
+                .iter()
+                .map(|(a, w, p)| a * (w * t + p).sin())
+                .sum::<f64>()
+        };
+        let bound: f64 = terms.iter().map(|(a, w, _)| a * w).sum();
+        let span = Interval::new(0.0, 20_000.0);
+        let found = negative_intervals_of(span, &StepLimits::new(300.0, 1e-4), |t| {
+            Ok::<_, ()>(Bounded {
+                value: f(t),
+                rate_bound: bound,
+            })
+        })
+        .unwrap();
+        let mut dense = Vec::new();
+        let mut open: Option<f64> = None;
+        for k in 0..=20_000_000u32 {
+            let t = f64::from(k) * 1e-3;
+            match (open, f(t) < 0.0) {
+                (None, true) => open = Some(t),
+                (Some(s), false) => {
+                    dense.push(Interval::new(s, t));
+                    open = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = open {
+            dense.push(Interval::new(s, span.end_s));
+        }
+        let long: Vec<&Interval> = dense.iter().filter(|i| i.duration_s() >= 1.0).collect();
+        assert!(long.len() >= 8, "{}", long.len());
+        for d in long {
+            let m = found
+                .iter()
+                .find(|i| (i.start_s - d.start_s).abs() < 2e-3)
+                .unwrap_or_else(|| panic!("missed {d:?}"));
+            assert!((m.end_s - d.end_s).abs() < 2e-3, "{m:?} vs {d:?}");
+        }
     }
 }

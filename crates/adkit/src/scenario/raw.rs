@@ -210,7 +210,8 @@ pub struct RawMission {
     pub start: String,
     /// Length, days.
     pub duration_days: f64,
-    /// Sampling step of the event search, s.
+    /// The event search's longest step, s (its steps are bounded by the
+    /// angles' rates so that none crosses a keep-out boundary).
     #[serde(default = "default_mission_step")]
     pub step_s: f64,
     /// Attitude case flown (absent: `nominal` if there is one, else the first).
@@ -227,7 +228,7 @@ pub struct RawMission {
 }
 
 fn default_mission_step() -> f64 {
-    10.0
+    600.0
 }
 
 fn default_outage_candidates() -> u32 {
@@ -475,8 +476,9 @@ pub struct RawOrbit {
 pub struct RawKeepoutSettings {
     /// Number of orbits to scan, starting at the ascending node.
     pub orbits: f64,
-    /// Sampling step of the scan, s. Minima and interval edges are refined
-    /// by root finding below this step.
+    /// Sampling step of the scan's time series, s. Minima are refined below
+    /// it; violation intervals come from the bounded-step event finder,
+    /// whatever the step.
     pub step_s: f64,
     /// Height of the atmosphere added to the Earth radius for the limb, km.
     pub atmosphere_height_km: f64,
@@ -549,8 +551,13 @@ pub struct RawTracker {
     pub q_body_from_tracker: Option<[f64; 4]>,
     /// Sun exclusion half-angle, deg.
     pub sun_keepout_deg: f64,
-    /// Minimum angle from the Earth limb, deg.
+    /// Minimum angle from the Earth limb, deg (from the sunlit limb when
+    /// `dark_limb_keepout_deg` is given).
     pub earth_limb_keepout_deg: f64,
+    /// Minimum angle from the Earth limb when the limb point nearest the
+    /// boresight is in darkness, deg (absent: `earth_limb_keepout_deg`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dark_limb_keepout_deg: Option<f64>,
     /// Moon exclusion half-angle from the Moon's limb, deg (absent: no Moon rule).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub moon_keepout_deg: Option<f64>,

@@ -33,7 +33,9 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use crate::covariance::{CovarianceError, StateSigma};
-use crate::requirements::{keepout_verdicts, knowledge_verdicts_from_peaks, RequirementVerdict};
+use crate::requirements::{
+    availability_verdict, keepout_verdicts, knowledge_verdicts_from_peaks, RequirementVerdict,
+};
 use crate::scenario::{
     sweep_key_path, Scenario, ScenarioError, ScenarioSource, SweepSpec, SweepValue,
 };
@@ -168,7 +170,10 @@ fn keepout_part(sc: &Scenario) -> GeometryResult {
             earth_limb_rad: min(&|c| c.earth_limb_margin_rad),
             moon_rad: moon,
         },
-        verdicts: keepout_verdicts(&sc.trackers, &study),
+        verdicts: availability_verdict(&study)
+            .into_iter()
+            .chain(keepout_verdicts(&sc.trackers, &study))
+            .collect(),
     }
 }
 
