@@ -428,11 +428,11 @@ pub fn dated_moon_verdicts(
         .collect()
 }
 
-/// [`verdicts`], with a dated mission's verdicts when there is one: its
-/// k-of-n availability (from [`dated_verdicts`]) after the seasonal one,
-/// and the Moon keep-out verdicts ([`dated_moon_verdicts`]) for the
-/// trackers the seasonal study gave none (it has no Moon), after the
-/// keep-out verdicts.
+/// [`verdicts`], with a dated mission's verdicts when there is one, after
+/// the keep-out verdicts: its k-of-n availability (from
+/// [`dated_verdicts`]) and the Moon keep-out verdicts
+/// ([`dated_moon_verdicts`]) for the trackers the seasonal study gave none
+/// (it has no Moon).
 pub fn verdicts_with_mission(
     sc: &Scenario,
     keepout: &KeepoutStudy,
@@ -440,13 +440,6 @@ pub fn verdicts_with_mission(
     mission: Option<&crate::mission::MissionStudy>,
 ) -> Vec<RequirementVerdict> {
     let mut out: Vec<RequirementVerdict> = availability_verdict(keepout).into_iter().collect();
-    if let Some(m) = mission {
-        out.extend(
-            dated_verdicts(&sc.trackers, &m.timeline)
-                .into_iter()
-                .filter(|v| v.kind == RequirementKind::TrackersAvailable),
-        );
-    }
     let keep = keepout_verdicts(&sc.trackers, keepout);
     let have: Vec<String> = keep
         .iter()
@@ -455,6 +448,11 @@ pub fn verdicts_with_mission(
         .collect();
     out.extend(keep);
     if let Some(m) = mission {
+        out.extend(
+            dated_verdicts(&sc.trackers, &m.timeline)
+                .into_iter()
+                .filter(|v| v.kind == RequirementKind::TrackersAvailable),
+        );
         out.extend(
             dated_moon_verdicts(&sc.trackers, m)
                 .into_iter()
