@@ -1,9 +1,11 @@
-//! Covariance analysis: the whole default study, and one update window
-//! (filter + true-error propagation), on the paper's scenario.
+//! Covariance analysis: the whole default study, one update window
+//! (filter + true-error propagation), and one design's headline numbers by
+//! the fast solvers (`summarise_case`), on the paper's scenario.
 
 use adkit::covariance::run;
+use adkit::covariance::SummaryMethod;
 use adkit::scenario::Scenario;
-use adkit::study::covariance::analyse as analyse_scenario;
+use adkit::study::covariance::{analyse as analyse_scenario, summarise_case};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn bench(c: &mut Criterion) {
@@ -20,6 +22,22 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(windows));
     g.bench_function("lunar_gap_30_orbits_no_budget_per_window", |b| {
         b.iter(|| run(&setup).unwrap())
+    });
+    g.finish();
+
+    // One design: both paper cases with the error budget, as a sweep asks.
+    let mut g = c.benchmark_group("covariance_summary");
+    g.bench_function("one_design_2_cases_with_budget_auto", |b| {
+        b.iter(|| (0..2).map(|i| summarise_case(&sc, i).unwrap()).count())
+    });
+    for (i, name) in [(0, "no_gap_steady"), (1, "lunar_gap_periodic")] {
+        g.bench_function(name, |b| b.iter(|| summarise_case(&sc, i).unwrap()));
+    }
+    let mut tr = sc.clone();
+    tr.covariance.method = SummaryMethod::Transient;
+    g.sample_size(10);
+    g.bench_function("one_design_2_cases_with_budget_transient", |b| {
+        b.iter(|| (0..2).map(|i| summarise_case(&tr, i).unwrap()).count())
     });
     g.finish();
 }

@@ -41,6 +41,10 @@
 //! alone; the terms sum to the total.
 
 pub mod discrete;
+pub mod steady;
+mod summary;
+
+pub use summary::{summary, CovarianceSummary, SummaryMethod};
 
 use std::collections::HashMap;
 

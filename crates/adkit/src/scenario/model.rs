@@ -2,7 +2,7 @@
 //! SI units. [`Scenario::from_raw`] is the only way the file becomes one.
 
 use crate::attitude::EulerOffsets;
-use crate::covariance::PartialWindowPolicy;
+use crate::covariance::{PartialWindowPolicy, SummaryMethod};
 use crate::ephem::SeasonalSun;
 use crate::interval::Interval;
 use crate::keepout::TrackerGeometry;
@@ -202,6 +202,9 @@ pub struct CovarianceSettings {
     pub attitude: usize,
     /// The cases.
     pub cases: Vec<CovarianceCase>,
+    /// How a case's headline numbers are computed
+    /// ([`crate::study::covariance::summarise_case`]).
+    pub method: SummaryMethod,
 }
 
 impl Scenario {

@@ -55,6 +55,20 @@ pub enum PartialWindows {
     UseValidSamples,
 }
 
+/// `covariance.method`: how the headline numbers of a case are computed
+/// when only they are wanted (sweeps, inverse design).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CovarianceMethod {
+    /// The steady-state and periodic solvers where they apply, else the transient.
+    #[default]
+    Auto,
+    /// The steady-state and periodic solvers only.
+    Steady,
+    /// Step the whole run.
+    Transient,
+}
+
 /// An outage's `kind`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -285,6 +299,11 @@ pub struct RawCovariance {
     pub attitude: Option<String>,
     /// Cases (`[[covariance.cases]]`).
     pub cases: Vec<RawCovarianceCase>,
+    /// `"auto"`, `"steady"` or `"transient"`: how a case's headline numbers
+    /// are computed when only they are wanted (the `covariance` command
+    /// and the report always step the whole run for their series).
+    #[serde(deserialize_with = "choice")]
+    pub method: CovarianceMethod,
 }
 
 impl Default for RawCovariance {
@@ -296,6 +315,7 @@ impl Default for RawCovariance {
                 name: "no-gap".into(),
                 outages: vec![],
             }],
+            method: CovarianceMethod::Auto,
         }
     }
 }

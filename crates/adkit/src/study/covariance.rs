@@ -18,7 +18,8 @@ use rayon::prelude::*;
 
 use crate::attitude::{AttitudeProfile, LvlhHold};
 use crate::covariance::{
-    run, CaseResult, Channel, CovarianceError, CovarianceSetup, MAX_STORED_EPOCHS,
+    run, summary, CaseResult, Channel, CovarianceError, CovarianceSetup, CovarianceSummary,
+    MAX_STORED_EPOCHS,
 };
 use crate::interval::{intersect_all, union};
 use crate::keepout::Interval;
@@ -197,6 +198,23 @@ pub fn analyse_case(sc: &Scenario, case: usize) -> Result<CaseResult, Covariance
         result: run(&setup)?,
         outages,
     })
+}
+
+/// The headline numbers of covariance case `case` (what `adkit covariance
+/// --json` prints for it, with the error budget), computed as
+/// `covariance.method` says: by default with the steady-state and periodic
+/// solvers ([`crate::covariance::summary`]), which give the transient's
+/// end values and last-orbit peaks without stepping the whole run.
+///
+/// ```
+/// let sc = adkit::scenario::Scenario::paper_default();
+/// let fast = adkit::study::covariance::summarise_case(&sc, 0).unwrap();
+/// let slow = adkit::study::covariance::analyse_case(&sc, 0).unwrap().result.summary();
+/// let roll = |s: &adkit::covariance::CovarianceSummary| s.final_true_sigma[0];
+/// assert!((roll(&fast) / roll(&slow) - 1.0).abs() < 1e-6);
+/// ```
+pub fn summarise_case(sc: &Scenario, case: usize) -> Result<CovarianceSummary, CovarianceError> {
+    summary(&setup(sc, case), sc.covariance.method)
 }
 
 /// Runs every covariance case of the scenario, in parallel.

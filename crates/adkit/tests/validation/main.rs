@@ -1,5 +1,6 @@
 //! Validation tests against independent results. Modules mirror `src/`.
 mod covariance;
+mod covariance_fast;
 mod ephem;
 mod filter;
 mod keepout;

@@ -750,6 +750,38 @@ fn far_from_sun_synchronous_inclinations_warn() {
 }
 
 #[test]
+fn covariance_method_is_a_choice_defaulting_to_auto() {
+    use adkit::covariance::SummaryMethod;
+    let d = DEFAULT_SCENARIO_TOML;
+    assert_eq!(
+        err(d, &["covariance.method=fast"]),
+        "--set covariance.method=fast: `covariance.method` = \"fast\": allowed: \"auto\", \"steady\", \"transient\""
+    );
+    assert_eq!(
+        err(d, &["covariance.method=1"]),
+        "--set covariance.method=1: `covariance.method`: invalid type: integer `1`, expected a string"
+    );
+    let l = load(d, &[]).unwrap();
+    assert_eq!(l.scenario.covariance.method, SummaryMethod::Auto);
+    // The resolved document shows the default, and loads back to it.
+    assert!(
+        l.document.contains("method = \"auto\" # default"),
+        "{}",
+        l.document
+    );
+    assert_eq!(load(&l.document, &[]).unwrap().scenario, l.scenario);
+    for (v, m) in [
+        ("auto", SummaryMethod::Auto),
+        ("steady", SummaryMethod::Steady),
+        ("transient", SummaryMethod::Transient),
+    ] {
+        let l = load(d, &[format!("covariance.method={v}").as_str()]).unwrap();
+        assert_eq!(l.scenario.covariance.method, m);
+        assert!(l.document.contains(&format!("method = \"{v}\"")));
+    }
+}
+
+#[test]
 fn string_choices_are_enums_with_the_allowed_values_in_the_message() {
     let d = DEFAULT_SCENARIO_TOML;
     for (set, expect) in [

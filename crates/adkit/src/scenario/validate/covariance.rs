@@ -2,11 +2,13 @@
 //! settings, with the gyro and tracker noise from the sensor checks.
 
 use super::Check;
-use crate::covariance::PartialWindowPolicy;
+use crate::covariance::{PartialWindowPolicy, SummaryMethod};
 use crate::interval::Interval;
 use crate::keepout::TrackerGeometry;
 use crate::orbit::CircularOrbit;
-use crate::scenario::raw::{Measurement, OutageKind, PartialWindows, RawScenario};
+use crate::scenario::raw::{
+    CovarianceMethod, Measurement, OutageKind, PartialWindows, RawScenario,
+};
 use crate::scenario::{
     format_number, AttitudeCase, CovarianceCase, CovarianceSettings, MeasurementMode, OutageSpec,
     ScenarioError,
@@ -292,6 +294,11 @@ impl Check<'_> {
                 ));
             }
         }
+        let method = match cv.method {
+            CovarianceMethod::Auto => SummaryMethod::Auto,
+            CovarianceMethod::Steady => SummaryMethod::Steady,
+            CovarianceMethod::Transient => SummaryMethod::Transient,
+        };
         Ok(CovarianceSettings {
             gyro,
             measurement,
@@ -304,6 +311,7 @@ impl Check<'_> {
             duration_s,
             attitude,
             cases,
+            method,
         })
     }
 }

@@ -1,0 +1,593 @@
+//! The headline numbers of one covariance case ([`CovarianceSummary`]) and
+//! the fast way to get them without stepping the whole run.
+//!
+//! # The fast solvers
+//!
+//! The window map is time-invariant for a constant body rate, so with no
+//! outage the filter and true-error covariances reach a steady state:
+//!
+//! - the filter covariance `P` solves the windowed Riccati equation
+//!   ([`steady::dare_windowed`], doubling) on the transient's own full-window
+//!   map, with its correlated process and measurement noise;
+//! - the true error splits exactly as `e = e₀ + G c`: `e₀` is the error the
+//!   filter's own model predicts (covariance `P`, since the truth's noises
+//!   and initial errors are the filter's) and `G` the sensitivity to the
+//!   truth-only constant states `c` (tracker biases, gyro scale factor and
+//!   misalignment), `G⁺ = M G + M_c` with the closed loop `M = A − K H`.
+//!   At steady state `G = (I − M)⁻¹ M_c` (a linear solve) and the true
+//!   covariance is `P + G Z_cc Gᵀ`;
+//! - each noise source's share of `P` solves a Stein equation
+//!   `P_k = M P_k Mᵀ + T Q_k Tᵀ` ([`steady::stein`]), the initial errors'
+//!   shares are zero, and each constant source's share is `G Z_cc,k Gᵀ`.
+//!
+//! With outages (periodic or not) the run ends in a state that depends
+//! only on the last stretch of the schedule, because the closed loop
+//! forgets: after `n` updating windows a wrong start shrinks like
+//! `‖Mⁿ‖`. The run is therefore started from the steady state enough
+//! updating windows before the last orbit for that to fall below 1e-10
+//! ([`steady::Stein::memory_windows`]), and the remaining windows are
+//! stepped exactly as the transient schedule has them (the same sample
+//! patterns and window maps), in the split form above. When that stretch
+//! reaches back to the start of the run, the stepping starts from the true
+//! initial covariances and is the transient itself.
+
+use nalgebra::{DMatrix, Matrix6};
+
+use super::steady::{dare_windowed, stein};
+use super::*;
+
+/// Tolerance on the closed loop's memory (max entry of `Mⁿ`) before the
+/// stepped stretch.
+const MEMORY_TOL: f64 = 1e-10;
+
+/// How to compute a [`CovarianceSummary`] (`covariance.method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SummaryMethod {
+    /// The fast solvers where they apply, else the transient run.
+    #[default]
+    Auto,
+    /// The fast solvers only; an error where they do not apply.
+    Steady,
+    /// Step the whole run, window by window ([`run`]).
+    Transient,
+}
+
+/// The headline numbers of one covariance case, as `adkit covariance
+/// --json` prints them (SI, 1σ or variances).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CovarianceSummary {
+    /// True-error 1σ at the end of the run (a posteriori).
+    pub final_true_sigma: StateSigma,
+    /// Filter 1σ at the end of the run (a posteriori).
+    pub final_filter_sigma: StateSigma,
+    /// Largest a-priori true-error 1σ over the peak window (the last orbit).
+    pub peak_true_prior_sigma: StateSigma,
+    /// Largest a-priori filter 1σ over the peak window.
+    pub peak_filter_prior_sigma: StateSigma,
+    /// End-of-run a-posteriori true-error variance per present source, in
+    /// [`Source::ALL`] order (empty for a run without the budget).
+    pub budget: Vec<(Source, StateVariance)>,
+    /// End-of-run a-posteriori true-error variance, all sources (the
+    /// budget table's total row).
+    pub budget_total: StateVariance,
+}
+
+impl CovarianceResult {
+    /// The headline numbers of this run.
+    pub fn summary(&self) -> CovarianceSummary {
+        CovarianceSummary {
+            final_true_sigma: self.final_true_sigma(),
+            final_filter_sigma: self.final_filter_sigma(),
+            peak_true_prior_sigma: self.peak_true_prior_sigma(),
+            peak_filter_prior_sigma: self.peak_filter_prior_sigma(),
+            budget: self.budget.clone(),
+            budget_total: self
+                .epochs
+                .last()
+                .map_or_else(Default::default, |e| e.true_post),
+        }
+    }
+}
+
+/// The headline numbers of one case, with the error budget, by `method`.
+///
+/// `Transient` runs [`run`] with the budget; `Steady` uses the fast solvers
+/// (module docs) and fails with [`CovarianceError::Setup`] where they do
+/// not apply (no stabilising steady state, e.g. a gyro without noise);
+/// `Auto` falls back to the transient there.
+pub fn summary(
+    setup: &CovarianceSetup,
+    method: SummaryMethod,
+) -> Result<CovarianceSummary, CovarianceError> {
+    let transient = || {
+        let mut s = setup.clone();
+        s.compute_budget = true;
+        // Only the last orbit is needed for the peaks.
+        s.max_stored_epochs = 1;
+        run(&s).map(|r| r.summary())
+    };
+    match method {
+        SummaryMethod::Transient => transient(),
+        SummaryMethod::Steady => fast(setup)?.map(|f| f.0).ok_or_else(|| {
+            CovarianceError::Setup(
+                "the steady-state solvers do not apply (no stabilising steady state: \
+                 the filter does not forget its start); use the transient method"
+                    .into(),
+            )
+        }),
+        SummaryMethod::Auto => match fast(setup)? {
+            Some((s, _)) => Ok(s),
+            None => transient(),
+        },
+    }
+}
+
+/// One window's map in the split form: the filter's blocks and the
+/// truth-only columns, with each noise source's blocks.
+struct SplitMap {
+    /// Residual rows (3 per active channel).
+    m: usize,
+    a: Matrix6<f64>,
+    /// `a` as a dynamic matrix, for products with the residual blocks.
+    a_d: DMatrix<f64>,
+    q: Matrix6<f64>,
+    h: DMatrix<f64>,
+    s: DMatrix<f64>,
+    r: DMatrix<f64>,
+    /// Noise blocks per source (ARW, RRW, tracker noise).
+    qk: [Matrix6<f64>; 3],
+    sk: [DMatrix<f64>; 3],
+    rk: [DMatrix<f64>; 3],
+    /// Truth-only columns of the state rows (6×nc) and residual rows (m×nc).
+    a_c: DMatrix<f64>,
+    h_c: DMatrix<f64>,
+}
+
+/// The filter's window map from the truth's (`nx_t` truth states): the
+/// rows and columns of the six filter states and the residual sums.
+fn filter_part(tm: &WindowMap, nx_t: usize) -> WindowMap {
+    let n_t = tm.b.nrows();
+    let m = n_t - nx_t;
+    let keep: Vec<usize> = (0..6).chain(nx_t..n_t).collect();
+    let n = keep.len();
+    let sub = |q: &DMatrix<f64>| DMatrix::from_fn(n, n, |i, j| q[(keep[i], keep[j])]);
+    let b = DMatrix::from_fn(6 + m, 6, |i, j| tm.b[(keep[i], j)]);
+    WindowMap {
+        active: tm.active.clone(),
+        bt: b.transpose(),
+        b,
+        q: [sub(&tm.q[0]), sub(&tm.q[1]), sub(&tm.q[2])],
+        q_total: sub(&tm.q_total),
+    }
+}
+
+fn block6(m: &DMatrix<f64>) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| m[(i, j)])
+}
+
+impl SplitMap {
+    fn new(fm: &WindowMap, tm: &WindowMap, nx_t: usize) -> Self {
+        let n = fm.b.nrows();
+        let m = n - 6;
+        let nc = nx_t - 6;
+        let split = |q: &DMatrix<f64>| {
+            (
+                block6(q),
+                q.view((0, 6), (6, m)).into_owned(),
+                q.view((6, 6), (m, m)).into_owned(),
+            )
+        };
+        let (q, s, r) = split(&fm.q_total);
+        let parts = [split(&fm.q[0]), split(&fm.q[1]), split(&fm.q[2])];
+        let [p0, p1, p2] = parts;
+        Self {
+            m,
+            a: block6(&fm.b),
+            a_d: fm.b.rows(0, 6).into_owned(),
+            q,
+            h: fm.b.rows(6, m).into_owned(),
+            s,
+            r,
+            qk: [p0.0, p1.0, p2.0],
+            sk: [p0.1, p1.1, p2.1],
+            rk: [p0.2, p1.2, p2.2],
+            a_c: tm.b.view((0, 6), (6, nc)).into_owned(),
+            h_c: tm.b.view((nx_t, 6), (m, nc)).into_owned(),
+        }
+    }
+
+    /// The gain `K = Y_xs Y_ss⁻¹` for posterior `p`, and `Y_xs` (None
+    /// without an update).
+    fn gain(
+        &self,
+        p: &Matrix6<f64>,
+        t_end: f64,
+    ) -> Result<Option<(DMatrix<f64>, DMatrix<f64>)>, CovarianceError> {
+        if self.m == 0 {
+            return Ok(None);
+        }
+        let pd = DMatrix::from_fn(6, 6, |i, j| p[(i, j)]);
+        let ph = &pd * self.h.transpose();
+        let yxs = &self.a_d * &ph + &self.s;
+        let yss = &self.h * &ph + &self.r;
+        let chol = yss.cholesky().ok_or(CovarianceError::NotPositiveDefinite {
+            which: "filter",
+            t_s: t_end,
+        })?;
+        let k = chol.solve(&yxs.transpose()).transpose();
+        Ok(Some((k, yxs)))
+    }
+
+    /// Closed loop `M = A − K H` (A without an update).
+    fn closed_loop(&self, k: Option<&DMatrix<f64>>) -> Matrix6<f64> {
+        match k {
+            Some(k) => self.a - block6(&(k * &self.h)),
+            None => self.a,
+        }
+    }
+
+    /// Noise source `i`'s input `T Q_i Tᵀ` (6×6) with `T = [I, −K]`.
+    fn noise(&self, i: usize, k: Option<&DMatrix<f64>>) -> Matrix6<f64> {
+        match k {
+            Some(k) => {
+                let ks = k * self.sk[i].transpose();
+                let krk = k * &self.rk[i] * k.transpose();
+                self.qk[i] - block6(&ks) - block6(&ks.transpose()) + block6(&krk)
+            }
+            None => self.qk[i],
+        }
+    }
+}
+
+/// The state of the split recursion: the filter posterior, each noise
+/// source's and initial error's share of it, and the sensitivity to the
+/// truth-only constants.
+struct SplitState {
+    p: Matrix6<f64>,
+    /// Shares of ARW, RRW, tracker noise.
+    p_noise: [Matrix6<f64>; 3],
+    /// Shares of the initial attitude and bias errors.
+    p_init: [Matrix6<f64>; 2],
+    /// `G` (6×nc).
+    g: DMatrix<f64>,
+}
+
+/// Which budget share each source is.
+enum Share {
+    Noise(usize),
+    Init(usize),
+    Constant(DMatrix<f64>),
+}
+
+/// The fast summary and the number of windows stepped, or `None` where the
+/// solvers do not apply.
+fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, CovarianceError> {
+    let t_up = setup.update_interval_s;
+    if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up {
+        return Err(CovarianceError::Setup(format!(
+            "run of {} s is shorter than one update interval ({} s)",
+            setup.duration_s, t_up
+        )));
+    }
+    let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
+    let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
+    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
+    let (filter, truth) = models(setup);
+    let nx_t = truth.nx;
+    let nc = nx_t - 6;
+
+    // The full window (every sample valid), built as the transient builds
+    // its first window.
+    let full_samples: Vec<Vec<f64>> = setup
+        .channels
+        .iter()
+        .map(|c| {
+            let n_s = (t_up / c.noise.sample_period_s).round() as usize;
+            (1..=n_s)
+                .map(|i| i as f64 * c.noise.sample_period_s)
+                .collect()
+        })
+        .collect();
+    let full = if nc == 0 {
+        let fm = build_window(&filter, &setup.channels, &full_samples, 0.0, t_up);
+        SplitMap::new(&fm, &fm, nx_t)
+    } else {
+        // The filter's map is the truth's without the truth-only states.
+        let tm = build_window(&truth, &setup.channels, &full_samples, 0.0, t_up);
+        SplitMap::new(&filter_part(&tm, nx_t), &tm, nx_t)
+    };
+    if full.m == 0 {
+        return Ok(None);
+    }
+    let Some(p_ss) = dare_windowed(&full.a, &full.q, &full.h, &full.s, &full.r) else {
+        return Ok(None);
+    };
+    let k_ss = full.gain(&p_ss, 0.0)?.map(|g| g.0);
+    let k = k_ss.as_ref();
+    let m_ss = full.closed_loop(k);
+    let mut p_noise = [Matrix6::zeros(); 3];
+    let mut memory = 0;
+    for (i, pn) in p_noise.iter_mut().enumerate() {
+        let Some(st) = stein(&m_ss, &full.noise(i, k), MEMORY_TOL) else {
+            return Ok(None);
+        };
+        *pn = st.x;
+        memory = st.memory_windows;
+    }
+    // G = (I − M)⁻¹ M_c, M_c = A_c − K H_c.
+    let g_ss = if nc > 0 {
+        let m_c = &full.a_c - k.map_or_else(|| DMatrix::zeros(6, nc), |k| k * &full.h_c);
+        let i_m = DMatrix::from_fn(6, 6, |i, j| f64::from(u8::from(i == j)) - m_ss[(i, j)]);
+        match i_m.lu().solve(&m_c) {
+            Some(g) => g,
+            None => return Ok(None),
+        }
+    } else {
+        DMatrix::zeros(6, 0)
+    };
+
+    // Budget shares and the constants' covariance (the c block).
+    let c_block = |src: Source| {
+        let z = initial_block(setup, &truth, src);
+        z.view((6, 6), (nc, nc)).into_owned()
+    };
+    let z_cc_total =
+        c_block(Source::TrackerBias) + c_block(Source::ScaleFactor) + c_block(Source::Misalignment);
+    let shares: Vec<(Source, Share)> = Source::ALL
+        .into_iter()
+        .filter(|s| source_present(setup, *s))
+        .map(|src| {
+            let share = match src {
+                Source::AngleRandomWalk => Share::Noise(0),
+                Source::RateRandomWalk => Share::Noise(1),
+                Source::TrackerNoise => Share::Noise(2),
+                Source::InitialAttitude => Share::Init(0),
+                Source::InitialBias => Share::Init(1),
+                _ => Share::Constant(c_block(src)),
+            };
+            (src, share)
+        })
+        .collect();
+
+    // The schedule: the first window of the stepped stretch. The stretch
+    // holds the peak window and `memory` updating windows before it.
+    let mut sched = Schedule::new(setup);
+    let peak_first = n_windows.saturating_sub(n_peak);
+    let mut w0 = peak_first.saturating_sub(memory);
+    // No outage touches the stretch (with its memory): every window there is
+    // full, and the answer is the steady state.
+    let (t_from, t_to) = (w0 as f64 * t_up, n_windows as f64 * t_up);
+    let all_full = w0 > 0
+        && sched
+            .outage_index
+            .iter()
+            .all(|o| o.0.iter().all(|iv| iv.end_s <= t_from || iv.start_s > t_to));
+    if !all_full {
+        w0 = peak_first;
+        let mut updating = 0;
+        while w0 > 0 && updating < memory {
+            w0 -= 1;
+            sched.sample_pattern(setup, w0 as f64 * t_up);
+            if sched.key.iter().any(|k| !k.is_empty()) {
+                updating += 1;
+            }
+        }
+    }
+
+    let (var_att, var_bias) = initial_variances(setup);
+    let sigma =
+        |v: &Matrix6<f64>| StateSigma::from_array(std::array::from_fn(|i| v[(i, i)].sqrt()));
+    let budget_of = |st: &SplitState| -> (Vec<(Source, StateVariance)>, StateVariance) {
+        let diag = |m: &Matrix6<f64>| StateVariance::from_array(std::array::from_fn(|i| m[(i, i)]));
+        let gzg = |z: &DMatrix<f64>| block6(&(&st.g * z * st.g.transpose()));
+        let budget = shares
+            .iter()
+            .map(|(src, sh)| {
+                let v = match sh {
+                    Share::Noise(i) => diag(&st.p_noise[*i]),
+                    Share::Init(i) => diag(&st.p_init[*i]),
+                    Share::Constant(z) => diag(&gzg(z)),
+                };
+                (*src, v)
+            })
+            .collect();
+        let total = diag(
+            &(st.p
+                + if nc > 0 {
+                    gzg(&z_cc_total)
+                } else {
+                    Matrix6::zeros()
+                }),
+        );
+        (budget, total)
+    };
+
+    if all_full {
+        // No outage in the stretch: the steady state itself.
+        let st = SplitState {
+            p: p_ss,
+            p_noise,
+            p_init: [Matrix6::zeros(); 2],
+            g: g_ss,
+        };
+        let prior_f = full.a * p_ss * full.a.transpose() + full.q;
+        let g_prior = &full.a_c + DMatrix::from_fn(6, 6, |i, j| full.a[(i, j)]) * &st.g;
+        let prior_t = prior_f + block6(&(&g_prior * &z_cc_total * g_prior.transpose()));
+        let post_t = st.p + block6(&(&st.g * &z_cc_total * st.g.transpose()));
+        let (budget, budget_total) = budget_of(&st);
+        return Ok(Some((
+            CovarianceSummary {
+                final_true_sigma: sigma(&post_t),
+                final_filter_sigma: sigma(&st.p),
+                peak_true_prior_sigma: sigma(&prior_t),
+                peak_filter_prior_sigma: sigma(&prior_f),
+                budget,
+                budget_total,
+            },
+            0,
+        )));
+    }
+
+    // Step the stretch exactly, from the steady state (or, when it reaches
+    // the start, from the true initial covariances).
+    let mut st = if w0 > 0 {
+        SplitState {
+            p: p_ss,
+            p_noise,
+            p_init: [Matrix6::zeros(); 2],
+            g: g_ss,
+        }
+    } else {
+        let mut p_init = [Matrix6::zeros(); 2];
+        for i in 0..3 {
+            p_init[0][(i, i)] = var_att;
+            p_init[1][(i + 3, i + 3)] = var_bias;
+        }
+        SplitState {
+            p: p_init[0] + p_init[1],
+            p_noise: [Matrix6::zeros(); 3],
+            p_init,
+            g: DMatrix::zeros(6, nc),
+        }
+    };
+    let mut split_maps: Vec<SplitMap> = Vec::new();
+    let mut peak_f = [0.0f64; 6];
+    let mut peak_t = [0.0f64; 6];
+    for w in w0..n_windows {
+        let t0 = w as f64 * t_up;
+        let t_end = t0 + t_up;
+        let idx = sched.window(&filter, &truth, setup, t0);
+        while split_maps.len() <= idx {
+            let j = split_maps.len();
+            split_maps.push(SplitMap::new(&sched.maps[j], &sched.truth_maps[j], nx_t));
+        }
+        let map = &split_maps[idx];
+        let prior_f = map.a * st.p * map.a.transpose() + map.q;
+        let mut g_prior = &map.a_d * &st.g + &map.a_c;
+        if t_end > peak_window_start_s {
+            let extra = &g_prior * &z_cc_total * g_prior.transpose();
+            for i in 0..6 {
+                peak_f[i] = peak_f[i].max(prior_f[(i, i)].sqrt());
+                peak_t[i] = peak_t[i].max((prior_f[(i, i)] + extra[(i, i)]).sqrt());
+            }
+        }
+        let gain = map.gain(&st.p, t_end)?;
+        let k = gain.as_ref().map(|g| &g.0);
+        let m = map.closed_loop(k);
+        st.p = match &gain {
+            Some((k, yxs)) => prior_f - block6(&(k * yxs.transpose())),
+            None => prior_f,
+        };
+        st.p = 0.5 * (st.p + st.p.transpose());
+        for (i, pn) in st.p_noise.iter_mut().enumerate() {
+            *pn = m * *pn * m.transpose() + map.noise(i, k);
+        }
+        for pi in &mut st.p_init {
+            *pi = m * *pi * m.transpose();
+        }
+        if let Some(k) = k {
+            g_prior -= k * (&map.h * &st.g + &map.h_c);
+        }
+        st.g = g_prior;
+        if st.p.iter().any(|v| !v.is_finite()) || (0..6).any(|i| st.p[(i, i)] <= 0.0) {
+            return Err(CovarianceError::NotPositiveDefinite {
+                which: "filter",
+                t_s: t_end,
+            });
+        }
+    }
+    let post_t = st.p + block6(&(&st.g * &z_cc_total * st.g.transpose()));
+    let (budget, budget_total) = budget_of(&st);
+    Ok(Some((
+        CovarianceSummary {
+            final_true_sigma: sigma(&post_t),
+            final_filter_sigma: sigma(&st.p),
+            peak_true_prior_sigma: StateSigma::from_array(peak_t),
+            peak_filter_prior_sigma: StateSigma::from_array(peak_f),
+            budget,
+            budget_total,
+        },
+        n_windows - w0,
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensors::{GyroModel, TrackerNoise};
+
+    fn paper(outages: Vec<Interval>) -> CovarianceSetup {
+        let period = 98.0 * 60.0 + 3.3;
+        CovarianceSetup {
+            gyro: GyroModel {
+                arw_rad_per_sqrt_s: 3.4e-8,
+                rrw_rad_per_sqrt_s3: 1.5e-10,
+                initial_bias_sigma_rad_per_s: 1.6e-7,
+                sample_period_s: 0.25,
+                scale_factor_sigma: 0.0,
+                misalignment_sigma_rad: 0.0,
+            },
+            channels: vec![Channel {
+                name: "fused".into(),
+                dcm_body_from_sensor: Matrix3::identity(),
+                noise: TrackerNoise {
+                    sample_period_s: 0.5,
+                    nea_cross_rad: 2.4e-5,
+                    nea_about_boresight_rad: 2.4e-5,
+                    bias_rad: 1.6e-5,
+                },
+                outages,
+            }],
+            update_interval_s: 10.0,
+            partial_windows: PartialWindowPolicy::Skip,
+            initial_attitude_sigma_rad: 4.8e-5,
+            duration_s: 30.0 * period,
+            body_rate_body: Vector3::new(0.0, -2.0 * std::f64::consts::PI / period, 0.0),
+            peak_window_s: period,
+            truth_has_tracker_bias: true,
+            compute_budget: true,
+            max_stored_epochs: MAX_STORED_EPOCHS,
+        }
+    }
+
+    #[test]
+    fn fast_path_steps_only_the_end_of_the_run() {
+        // No outage: the steady state, nothing stepped.
+        let (_, stepped) = fast(&paper(vec![])).unwrap().unwrap();
+        assert_eq!(stepped, 0);
+        // Two gaps per orbit: the memory and the last orbit only.
+        let period = 98.0 * 60.0 + 3.3;
+        let gaps = (0..31)
+            .flat_map(|k| {
+                [0.0, 0.5].map(|f| {
+                    let t0 = (k as f64 + f) * period;
+                    Interval::new(t0, t0 + 750.0)
+                })
+            })
+            .collect();
+        let s = paper(gaps);
+        let (_, stepped) = fast(&s).unwrap().unwrap();
+        let n_windows = (s.duration_s / s.update_interval_s).floor() as usize;
+        assert!(
+            stepped > 590 && stepped < n_windows / 4,
+            "{stepped} of {n_windows}"
+        );
+    }
+
+    #[test]
+    fn no_process_noise_has_no_steady_state() {
+        let mut s = paper(vec![]);
+        s.gyro.arw_rad_per_sqrt_s = 0.0;
+        s.gyro.rrw_rad_per_sqrt_s3 = 0.0;
+        assert!(matches!(
+            summary(&s, SummaryMethod::Steady),
+            Err(CovarianceError::Setup(_))
+        ));
+        // Auto falls back to the transient run.
+        s.duration_s = 2000.0;
+        assert_eq!(
+            summary(&s, SummaryMethod::Auto).unwrap(),
+            summary(&s, SummaryMethod::Transient).unwrap()
+        );
+    }
+}
