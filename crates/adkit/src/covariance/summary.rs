@@ -24,21 +24,21 @@
 //! only on the last stretch of the schedule, because the closed loop
 //! forgets: after `n` updating windows a wrong start shrinks like
 //! `‖Mⁿ‖`. The run is therefore started from the steady state enough
-//! updating windows before the last orbit for that to fall below 1e-10
+//! updating windows before the last orbit for that to fall below 1e-8
 //! ([`steady::Stein::memory_windows`]), and the remaining windows are
 //! stepped exactly as the transient schedule has them (the same sample
 //! patterns and window maps), in the split form above. When that stretch
 //! reaches back to the start of the run, the stepping starts from the true
 //! initial covariances and is the transient itself.
 
-use nalgebra::{DMatrix, Matrix6};
+use nalgebra::{DMatrix, Matrix6, Matrix6x3, SMatrix};
 
 use super::steady::{dare_windowed, stein};
 use super::*;
 
 /// Tolerance on the closed loop's memory (max entry of `Mⁿ`) before the
 /// stepped stretch.
-const MEMORY_TOL: f64 = 1e-10;
+const MEMORY_TOL: f64 = 1e-8;
 
 /// How to compute a [`CovarianceSummary`] (`covariance.method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -122,6 +122,9 @@ pub fn summary(
     }
 }
 
+/// A window's gain `K` and `Y_xs`.
+type GainAndCross = (DMatrix<f64>, DMatrix<f64>);
+
 /// One window's map in the split form: the filter's blocks and the
 /// truth-only columns, with each noise source's blocks.
 struct SplitMap {
@@ -198,11 +201,7 @@ impl SplitMap {
 
     /// The gain `K = Y_xs Y_ss⁻¹` for posterior `p`, and `Y_xs` (None
     /// without an update).
-    fn gain(
-        &self,
-        p: &Matrix6<f64>,
-        t_end: f64,
-    ) -> Result<Option<(DMatrix<f64>, DMatrix<f64>)>, CovarianceError> {
+    fn gain(&self, p: &Matrix6<f64>, t_end: f64) -> Result<Option<GainAndCross>, CovarianceError> {
         if self.m == 0 {
             return Ok(None);
         }
@@ -250,6 +249,187 @@ struct SplitState {
     p_init: [Matrix6<f64>; 2],
     /// `G` (6×nc).
     g: DMatrix<f64>,
+}
+
+/// One window's map on fixed-size matrices, `M` residual rows.
+struct FixedMap<const M: usize> {
+    a: Matrix6<f64>,
+    q: Matrix6<f64>,
+    h: SMatrix<f64, M, 6>,
+    s: SMatrix<f64, 6, M>,
+    r: SMatrix<f64, M, M>,
+    qk: [Matrix6<f64>; 3],
+    sk: [SMatrix<f64, 6, M>; 3],
+    rk: [SMatrix<f64, M, M>; 3],
+    /// Truth-only columns in blocks of three.
+    a_c: Vec<Matrix6x3<f64>>,
+    h_c: Vec<SMatrix<f64, M, 3>>,
+}
+
+impl<const M: usize> FixedMap<M> {
+    fn new(sm: &SplitMap) -> Self {
+        let fix = |d: &DMatrix<f64>| SMatrix::<f64, 6, M>::from_fn(|i, j| d[(i, j)]);
+        let fix_r = |d: &DMatrix<f64>| SMatrix::<f64, M, M>::from_fn(|i, j| d[(i, j)]);
+        let nb = sm.a_c.ncols() / 3;
+        Self {
+            a: sm.a,
+            q: sm.q,
+            h: SMatrix::from_fn(|i, j| sm.h[(i, j)]),
+            s: fix(&sm.s),
+            r: fix_r(&sm.r),
+            qk: sm.qk,
+            sk: [fix(&sm.sk[0]), fix(&sm.sk[1]), fix(&sm.sk[2])],
+            rk: [fix_r(&sm.rk[0]), fix_r(&sm.rk[1]), fix_r(&sm.rk[2])],
+            a_c: (0..nb)
+                .map(|b| Matrix6x3::from_fn(|i, j| sm.a_c[(i, 3 * b + j)]))
+                .collect(),
+            h_c: (0..nb)
+                .map(|b| SMatrix::from_fn(|i, j| sm.h_c[(i, 3 * b + j)]))
+                .collect(),
+        }
+    }
+}
+
+/// A window map by its number of residual rows (0 to 4 channels).
+enum StepMap {
+    M0(Box<FixedMap<0>>),
+    M3(Box<FixedMap<3>>),
+    M6(Box<FixedMap<6>>),
+    M9(Box<FixedMap<9>>),
+    M12(Box<FixedMap<12>>),
+}
+
+impl StepMap {
+    fn new(sm: &SplitMap) -> Option<Self> {
+        Some(match sm.m {
+            0 => Self::M0(Box::new(FixedMap::new(sm))),
+            3 => Self::M3(Box::new(FixedMap::new(sm))),
+            6 => Self::M6(Box::new(FixedMap::new(sm))),
+            9 => Self::M9(Box::new(FixedMap::new(sm))),
+            12 => Self::M12(Box::new(FixedMap::new(sm))),
+            _ => return None,
+        })
+    }
+}
+
+/// [`SplitState`] on fixed-size blocks, for stepping.
+struct FixedState {
+    p: Matrix6<f64>,
+    /// Shares of ARW and RRW, stepped; the tracker noise's is set at the end.
+    p_noise: [Matrix6<f64>; 3],
+    p_init: [Matrix6<f64>; 2],
+    g: Vec<Matrix6x3<f64>>,
+    /// Whether the initial errors' shares are nonzero (stepped from the start).
+    step_init: bool,
+}
+
+/// The running peaks (filter, true) and the constants' variances.
+type Peaks<'a> = Option<(&'a mut ([f64; 6], [f64; 6]), &'a [f64])>;
+
+impl FixedState {
+    /// One window: the split form of the transient's filter and truth steps.
+    fn step<const M: usize>(
+        &mut self,
+        map: &FixedMap<M>,
+        peaks: Peaks,
+        t_end: f64,
+    ) -> Result<(), CovarianceError> {
+        let a = &map.a;
+        let prior_f = a * self.p * a.transpose() + map.q;
+        let mut g_prior: Vec<Matrix6x3<f64>> = Vec::new();
+        g_prior.extend(self.g.iter().zip(&map.a_c).map(|(g, ac)| a * g + ac));
+        if let Some(((pf, pt), z)) = peaks {
+            for i in 0..6 {
+                let extra: f64 = g_prior
+                    .iter()
+                    .enumerate()
+                    .map(|(b, g)| {
+                        (0..3)
+                            .map(|j| g[(i, j)].powi(2) * z[3 * b + j])
+                            .sum::<f64>()
+                    })
+                    .sum();
+                pf[i] = pf[i].max(prior_f[(i, i)].sqrt());
+                pt[i] = pt[i].max((prior_f[(i, i)] + extra).sqrt());
+            }
+        }
+        if M == 0 {
+            self.p = prior_f;
+            // The tracker-noise share (the last) is the rest of P, at the end.
+            for (pn, qk) in self.p_noise.iter_mut().zip(&map.qk).take(2) {
+                *pn = a * *pn * a.transpose() + qk;
+            }
+            if self.step_init {
+                for pi in &mut self.p_init {
+                    *pi = a * *pi * a.transpose();
+                }
+            }
+            self.g = g_prior;
+        } else {
+            let ph = self.p * map.h.transpose();
+            let yxs = a * ph + map.s;
+            let yss = map.h * ph + map.r;
+            let chol = yss.cholesky().ok_or(CovarianceError::NotPositiveDefinite {
+                which: "filter",
+                t_s: t_end,
+            })?;
+            let k: SMatrix<f64, 6, M> = chol.solve(&yxs.transpose()).transpose();
+            let p = prior_f - k * yxs.transpose();
+            self.p = 0.5 * (p + p.transpose());
+            let m = a - k * map.h;
+            for i in 0..2 {
+                let ks = k * map.sk[i].transpose();
+                let w = map.qk[i] - ks - ks.transpose() + k * map.rk[i] * k.transpose();
+                self.p_noise[i] = m * self.p_noise[i] * m.transpose() + w;
+            }
+            if self.step_init {
+                for pi in &mut self.p_init {
+                    *pi = m * *pi * m.transpose();
+                }
+            }
+            for ((g, gp), hc) in self.g.iter_mut().zip(&g_prior).zip(&map.h_c) {
+                *g = gp - k * (map.h * *g + hc);
+            }
+        }
+        if self.p.iter().any(|v| !v.is_finite()) || (0..6).any(|i| self.p[(i, i)] <= 0.0) {
+            return Err(CovarianceError::NotPositiveDefinite {
+                which: "filter",
+                t_s: t_end,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The window starting at `t0` as the schedule has it, with a shortcut:
+/// a window that no outage of any channel touches is the full window
+/// (`full`, its map index once met); only the others are looked up sample
+/// by sample.
+fn window_index(
+    sched: &mut Schedule,
+    full: &mut Option<usize>,
+    filter: &LinearModel,
+    truth: &LinearModel,
+    setup: &CovarianceSetup,
+    t0: f64,
+) -> usize {
+    let t_up = setup.update_interval_s;
+    // Samples lie in (t0, t0 + t_up]; a margin keeps rounding on the safe side.
+    let t1 = t0 + t_up * (1.0 + 1e-6);
+    let untouched = sched.outage_index.iter().all(|o| {
+        let k = o.0.partition_point(|iv| iv.end_s <= t0);
+        k == o.0.len() || o.0[k].start_s > t1
+    });
+    match (untouched, *full) {
+        (true, Some(i)) => i,
+        _ => {
+            let i = sched.window(filter, truth, setup, t0);
+            if untouched {
+                *full = Some(i);
+            }
+            i
+        }
+    }
 }
 
 /// Which budget share each source is.
@@ -362,17 +542,34 @@ fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, C
             .outage_index
             .iter()
             .all(|o| o.0.iter().all(|iv| iv.end_s <= t_from || iv.start_s > t_to));
+    // The map index of each window of the stretch before the peak window,
+    // met while counting its updating windows (backwards).
+    let mut scanned = Vec::new();
+    let mut full_index = None;
     if !all_full {
         w0 = peak_first;
         let mut updating = 0;
         while w0 > 0 && updating < memory {
             w0 -= 1;
-            sched.sample_pattern(setup, w0 as f64 * t_up);
-            if sched.key.iter().any(|k| !k.is_empty()) {
+            let idx = window_index(
+                &mut sched,
+                &mut full_index,
+                &filter,
+                &truth,
+                setup,
+                w0 as f64 * t_up,
+            );
+            scanned.push(idx);
+            if !sched.maps[idx].active.is_empty() {
                 updating += 1;
             }
         }
     }
+    let indices = scanned
+        .into_iter()
+        .rev()
+        .map(Some)
+        .chain(std::iter::repeat(None));
 
     let (var_att, var_bias) = initial_variances(setup);
     let sigma =
@@ -430,7 +627,7 @@ fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, C
 
     // Step the stretch exactly, from the steady state (or, when it reaches
     // the start, from the true initial covariances).
-    let mut st = if w0 > 0 {
+    let st = if w0 > 0 {
         SplitState {
             p: p_ss,
             p_noise,
@@ -450,52 +647,57 @@ fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, C
             g: DMatrix::zeros(6, nc),
         }
     };
-    let mut split_maps: Vec<SplitMap> = Vec::new();
-    let mut peak_f = [0.0f64; 6];
-    let mut peak_t = [0.0f64; 6];
-    for w in w0..n_windows {
-        let t0 = w as f64 * t_up;
-        let t_end = t0 + t_up;
-        let idx = sched.window(&filter, &truth, setup, t0);
-        while split_maps.len() <= idx {
-            let j = split_maps.len();
-            split_maps.push(SplitMap::new(&sched.maps[j], &sched.truth_maps[j], nx_t));
+    let z_diag: Vec<f64> = (0..nc).map(|i| z_cc_total[(i, i)]).collect();
+    let mut fs = FixedState {
+        p: st.p,
+        p_noise: st.p_noise,
+        p_init: st.p_init,
+        g: (0..nc / 3)
+            .map(|b| Matrix6x3::from_fn(|i, j| st.g[(i, 3 * b + j)]))
+            .collect(),
+        step_init: w0 == 0,
+    };
+    let mut step_maps: Vec<StepMap> = Vec::new();
+    let mut peak = ([0.0f64; 6], [0.0f64; 6]);
+    for (w, idx) in (w0..n_windows).zip(indices) {
+        let t_end = w as f64 * t_up + t_up;
+        let idx = idx.unwrap_or_else(|| {
+            window_index(
+                &mut sched,
+                &mut full_index,
+                &filter,
+                &truth,
+                setup,
+                w as f64 * t_up,
+            )
+        });
+        while step_maps.len() <= idx {
+            let j = step_maps.len();
+            let split = SplitMap::new(&sched.maps[j], &sched.truth_maps[j], nx_t);
+            let Some(map) = StepMap::new(&split) else {
+                // More residual rows than the fixed-size steppers have.
+                return Ok(None);
+            };
+            step_maps.push(map);
         }
-        let map = &split_maps[idx];
-        let prior_f = map.a * st.p * map.a.transpose() + map.q;
-        let mut g_prior = &map.a_d * &st.g + &map.a_c;
-        if t_end > peak_window_start_s {
-            let extra = &g_prior * &z_cc_total * g_prior.transpose();
-            for i in 0..6 {
-                peak_f[i] = peak_f[i].max(prior_f[(i, i)].sqrt());
-                peak_t[i] = peak_t[i].max((prior_f[(i, i)] + extra[(i, i)]).sqrt());
-            }
-        }
-        let gain = map.gain(&st.p, t_end)?;
-        let k = gain.as_ref().map(|g| &g.0);
-        let m = map.closed_loop(k);
-        st.p = match &gain {
-            Some((k, yxs)) => prior_f - block6(&(k * yxs.transpose())),
-            None => prior_f,
-        };
-        st.p = 0.5 * (st.p + st.p.transpose());
-        for (i, pn) in st.p_noise.iter_mut().enumerate() {
-            *pn = m * *pn * m.transpose() + map.noise(i, k);
-        }
-        for pi in &mut st.p_init {
-            *pi = m * *pi * m.transpose();
-        }
-        if let Some(k) = k {
-            g_prior -= k * (&map.h * &st.g + &map.h_c);
-        }
-        st.g = g_prior;
-        if st.p.iter().any(|v| !v.is_finite()) || (0..6).any(|i| st.p[(i, i)] <= 0.0) {
-            return Err(CovarianceError::NotPositiveDefinite {
-                which: "filter",
-                t_s: t_end,
-            });
+        let pk = (t_end > peak_window_start_s).then_some((&mut peak, z_diag.as_slice()));
+        match &step_maps[idx] {
+            StepMap::M0(m) => fs.step(m, pk, t_end)?,
+            StepMap::M3(m) => fs.step(m, pk, t_end)?,
+            StepMap::M6(m) => fs.step(m, pk, t_end)?,
+            StepMap::M9(m) => fs.step(m, pk, t_end)?,
+            StepMap::M12(m) => fs.step(m, pk, t_end)?,
         }
     }
+    let (peak_f, peak_t) = peak;
+    // Every share of P but the tracker noise's was stepped; it is the rest.
+    fs.p_noise[2] = fs.p - fs.p_noise[0] - fs.p_noise[1] - fs.p_init[0] - fs.p_init[1];
+    let st = SplitState {
+        p: fs.p,
+        p_noise: fs.p_noise,
+        p_init: fs.p_init,
+        g: DMatrix::from_fn(6, nc, |i, j| fs.g[j / 3][(i, j % 3)]),
+    };
     let post_t = st.p + block6(&(&st.g * &z_cc_total * st.g.transpose()));
     let (budget, budget_total) = budget_of(&st);
     Ok(Some((

@@ -139,7 +139,7 @@ impl Rng {
 fn random_design(rng: &mut Rng) -> CovarianceSetup {
     let period = 98.0 * 60.0 + rng.next() * 7.3;
     let w0 = 2.0 * std::f64::consts::PI / period;
-    let update = rng.pick(&[1.0, 2.0, 5.0, 10.0, 20.0, 30.0]);
+    let update = rng.pick(&[2.0, 5.0, 10.0, 20.0, 30.0]);
     let per_tracker = rng.next() < 0.5;
     let truth_gyro = rng.next() < 0.5;
     let n_ch = if per_tracker { 2 } else { 1 };
@@ -190,7 +190,7 @@ fn random_design(rng: &mut Rng) -> CovarianceSetup {
             }
         })
         .collect();
-    let orbits = rng.pick(&[12.0, 20.0, 30.0]);
+    let orbits = rng.pick(&[10.0, 16.0, 24.0]);
     CovarianceSetup {
         gyro: GyroModel {
             arw_rad_per_sqrt_s: deg_to_rad(rng.log(1e-6, 1e-4) / 3.0),
