@@ -28,7 +28,11 @@ fn bench(c: &mut Criterion) {
     // One design: both paper cases with the error budget, as a sweep asks.
     let mut g = c.benchmark_group("covariance_summary");
     g.bench_function("one_design_2_cases_with_budget_auto", |b| {
-        b.iter(|| (0..2).map(|i| summarise_case(&sc, i).unwrap()).count())
+        b.iter(|| {
+            (0..2)
+                .map(|i| summarise_case(&sc, i).unwrap())
+                .collect::<Vec<_>>()
+        })
     });
     for (i, name) in [(0, "no_gap_steady"), (1, "lunar_gap_periodic")] {
         g.bench_function(name, |b| b.iter(|| summarise_case(&sc, i).unwrap()));
@@ -37,7 +41,11 @@ fn bench(c: &mut Criterion) {
     tr.covariance.method = SummaryMethod::Transient;
     g.sample_size(10);
     g.bench_function("one_design_2_cases_with_budget_transient", |b| {
-        b.iter(|| (0..2).map(|i| summarise_case(&tr, i).unwrap()).count())
+        b.iter(|| {
+            (0..2)
+                .map(|i| summarise_case(&tr, i).unwrap())
+                .collect::<Vec<_>>()
+        })
     });
     g.finish();
 }

@@ -160,15 +160,18 @@ mod tests {
     use crate::covariance::discrete::{process_noise, transition};
     use nalgebra::Vector3;
 
+    /// `(A, Qxx, H, S, R)` of one window.
+    type System = (
+        Matrix6<f64>,
+        Matrix6<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+    );
+
     /// A windowed system like the paper's: 10 s windows of 20 averaged
     /// attitude samples (built by hand, independently of the engine's map).
-    fn system() -> (
-        Matrix6<f64>,
-        Matrix6<f64>,
-        DMatrix<f64>,
-        DMatrix<f64>,
-        DMatrix<f64>,
-    ) {
+    fn system() -> System {
         let omega = Vector3::new(0.0, -1.07e-3, 0.0);
         let (n_s, dt) = (20usize, 0.5);
         let (arw, rrw, nea) = (1.0e-8, 1.5e-10, 3.6e-5);
