@@ -66,12 +66,38 @@ fn assert_close(fast: &CovarianceSummary, slow: &CovarianceSummary, tol: f64, wh
     }
 }
 
+/// The largest relative difference, as [`assert_close`] measures it.
+fn max_rel(a: &CovarianceSummary, b: &CovarianceSummary) -> f64 {
+    let mut m = 0.0f64;
+    for (x, y) in [
+        (a.final_true_sigma, b.final_true_sigma),
+        (a.final_filter_sigma, b.final_filter_sigma),
+        (a.peak_true_prior_sigma, b.peak_true_prior_sigma),
+        (a.peak_filter_prior_sigma, b.peak_filter_prior_sigma),
+    ] {
+        for i in 0..6 {
+            m = m.max((x[i] / y[i] - 1.0).abs());
+        }
+    }
+    for ((_, x), (_, y)) in a.budget.iter().zip(&b.budget) {
+        for i in 0..6 {
+            m = m.max((x[i] - y[i]).abs() / b.budget_total[i]);
+        }
+    }
+    m
+}
+
 fn check(setup: &CovarianceSetup, what: &str) {
     let mut s = setup.clone();
     s.compute_budget = true;
     let slow = run(&s).unwrap().summary();
     let fast = summary(&s, SummaryMethod::Steady).unwrap();
     assert_close(&fast, &slow, 1e-6, what);
+    // Shown with --nocapture: the agreement actually reached.
+    eprintln!(
+        "{what}: largest relative difference {:.1e}",
+        max_rel(&fast, &slow)
+    );
     // The summary's transient method is the run itself.
     assert_eq!(summary(&s, SummaryMethod::Transient).unwrap(), slow);
 }
