@@ -110,8 +110,9 @@ pub fn summary(
         SummaryMethod::Transient => transient(),
         SummaryMethod::Steady => fast(setup)?.map(|f| f.0).ok_or_else(|| {
             CovarianceError::Setup(
-                "the steady-state solvers do not apply (no stabilising steady state: \
-                 the filter does not forget its start); use the transient method"
+                "the steady-state solvers do not apply to this case (no stabilising \
+                 steady state, or more than four measurement channels); use \
+                 covariance.method = \"transient\" or \"auto\""
                     .into(),
             )
         }),
@@ -719,7 +720,7 @@ mod tests {
     use crate::sensors::{GyroModel, TrackerNoise};
 
     fn paper(outages: Vec<Interval>) -> CovarianceSetup {
-        let period = 98.0 * 60.0 + 3.3;
+        let period = 98.0 * crate::units::S_PER_MIN + 3.3;
         CovarianceSetup {
             gyro: GyroModel {
                 arw_rad_per_sqrt_s: 3.4e-8,
@@ -758,7 +759,7 @@ mod tests {
         let (_, stepped) = fast(&paper(vec![])).unwrap().unwrap();
         assert_eq!(stepped, 0);
         // Two gaps per orbit: the memory and the last orbit only.
-        let period = 98.0 * 60.0 + 3.3;
+        let period = 98.0 * crate::units::S_PER_MIN + 3.3;
         let gaps = (0..31)
             .flat_map(|k| {
                 [0.0, 0.5].map(|f| {

@@ -763,13 +763,17 @@ fn covariance_method_is_a_choice_defaulting_to_auto() {
     );
     let l = load(d, &[]).unwrap();
     assert_eq!(l.scenario.covariance.method, SummaryMethod::Auto);
-    // The resolved document shows the default, and loads back to it.
+    // The default file spells it out; a file without it resolves to it.
+    assert!(l.document.contains("\nmethod = \"auto\"\n"));
+    let sparse = d.replacen("\nmethod = \"auto\"\n", "\n", 1);
+    assert_ne!(sparse, d);
+    let s = load(&sparse, &[]).unwrap();
     assert!(
-        l.document.contains("method = \"auto\" # default"),
+        s.document.contains("method = \"auto\" # default"),
         "{}",
-        l.document
+        s.document
     );
-    assert_eq!(load(&l.document, &[]).unwrap().scenario, l.scenario);
+    assert_eq!(load(&s.document, &[]).unwrap().scenario, l.scenario);
     for (v, m) in [
         ("auto", SummaryMethod::Auto),
         ("steady", SummaryMethod::Steady),
