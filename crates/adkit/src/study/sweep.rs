@@ -59,19 +59,18 @@ pub struct CaseHeadline {
 /// The headline numbers of covariance case `case`: the one place the
 /// sweep and the inverse design get them from.
 ///
-/// Today the transient run of [`crate::study::covariance`] (without the
-/// error budget, which the sweep does not report and which does not change
-/// the other numbers).
+/// Computed by [`crate::study::covariance::summarise_case`], which honours
+/// `covariance.method`: by default (`auto`) the steady-state and periodic
+/// solvers, equal to the transient run's end values and last-orbit peaks
+/// to about 1e-13 relative (validated in `validation/covariance.rs`).
 pub fn covariance_headline(sc: &Scenario, case: usize) -> Result<CaseHeadline, CovarianceError> {
-    let mut setup = super::covariance::setup(sc, case);
-    setup.compute_budget = false;
-    let r = crate::covariance::run(&setup)?;
+    let r = super::covariance::summarise_case(sc, case)?;
     Ok(CaseHeadline {
         name: sc.covariance.cases[case].name.clone(),
-        final_true_sigma: r.final_true_sigma(),
-        final_filter_sigma: r.final_filter_sigma(),
-        peak_true_prior_sigma: r.peak_true_prior_sigma(),
-        peak_filter_prior_sigma: r.peak_filter_prior_sigma(),
+        final_true_sigma: r.final_true_sigma,
+        final_filter_sigma: r.final_filter_sigma,
+        peak_true_prior_sigma: r.peak_true_prior_sigma,
+        peak_filter_prior_sigma: r.peak_filter_prior_sigma,
     })
 }
 
