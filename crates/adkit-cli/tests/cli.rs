@@ -2164,6 +2164,13 @@ fn the_sweep_row_of_the_default_equals_covariance_and_keepout_json() {
     assert_eq!(rows.len(), 1);
     let row = &rows[0];
     assert_eq!(row["gyro.arw_deg_per_sqrt_s_3sigma"], 5.8903e-6);
+    // The same sweep through the transient run (what `covariance` prints).
+    let rows_transient = sweep_json(
+        d.path(),
+        "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" = [5.8903e-6]\n",
+        &["--set", "covariance.method=transient"],
+    );
+    let row_transient = &rows_transient.as_array().unwrap()[0];
     let mut a = vec!["covariance", "--json"];
     a.extend(QUICK);
     let cov = json_out(&adkit(&a));
@@ -2182,7 +2189,14 @@ fn the_sweep_row_of_the_default_equals_covariance_and_keepout_json() {
         ] {
             for (i, ax) in ["roll", "pitch", "yaw"].iter().enumerate() {
                 let key = format!("{name}.{ax}.{field}");
-                assert_eq!(row[&key], case[field][i], "{key}");
+                // Transient: the very numbers `covariance --json` prints.
+                assert_eq!(row_transient[&key], case[field][i], "{key}");
+                // The default (fast solvers): the same to 1e-9 relative.
+                let (x, y) = (
+                    row[&key].as_f64().unwrap(),
+                    case[field][i].as_f64().unwrap(),
+                );
+                assert!((x - y).abs() <= 1e-9 * y.abs(), "{key}: {x} vs {y}");
                 n += 1;
             }
         }

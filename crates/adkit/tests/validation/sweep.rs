@@ -34,21 +34,44 @@ fn every_row_equals_the_design_run_alone() {
         let ko = keepout::analyse(&sc);
         let cases = covariance::analyse(&sc).unwrap();
         let m = row.outcome.as_ref().unwrap();
-        assert_eq!(
-            m.verdicts,
-            verdicts(&sc, &ko, &cases),
-            "design {}",
-            row.index
-        );
+        // The sweep's covariance numbers come from the fast solvers
+        // (`covariance.method = "auto"`), the single design's from the
+        // transient run: equal to 1e-9 relative (they agree to ~1e-13).
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+        let single = verdicts(&sc, &ko, &cases);
+        assert_eq!(m.verdicts.len(), single.len(), "design {}", row.index);
+        for (a, b) in m.verdicts.iter().zip(&single) {
+            assert_eq!(
+                (a.kind, &a.subject, a.passed),
+                (b.kind, &b.subject, b.passed)
+            );
+            assert!(
+                close(a.achieved, b.achieved) && close(a.margin, b.margin),
+                "{a:?} vs {b:?}"
+            );
+            assert_eq!(a.required, b.required);
+        }
         for (h, c) in m.cases.iter().zip(&cases) {
             assert_eq!(h.name, c.name);
-            assert_eq!(h.final_true_sigma, c.result.final_true_sigma());
-            assert_eq!(h.final_filter_sigma, c.result.final_filter_sigma());
-            assert_eq!(h.peak_true_prior_sigma, c.result.peak_true_prior_sigma());
-            assert_eq!(
-                h.peak_filter_prior_sigma,
-                c.result.peak_filter_prior_sigma()
-            );
+            for (x, y) in [
+                (h.final_true_sigma, c.result.final_true_sigma()),
+                (h.final_filter_sigma, c.result.final_filter_sigma()),
+                (h.peak_true_prior_sigma, c.result.peak_true_prior_sigma()),
+                (
+                    h.peak_filter_prior_sigma,
+                    c.result.peak_filter_prior_sigma(),
+                ),
+            ] {
+                for k in 0..6 {
+                    assert!(
+                        close(x[k], y[k]),
+                        "{} state {k}: {} vs {}",
+                        h.name,
+                        x[k],
+                        y[k]
+                    );
+                }
+            }
         }
         let min_limb = ko
             .cases
