@@ -20,3 +20,8 @@ pub const DAYS_PER_JULIAN_YEAR: f64 = 365.25;
 /// sun-synchronous orbit must have.
 pub const SUN_SYNCHRONOUS_NODE_RATE_RAD_PER_S: f64 =
     2.0 * std::f64::consts::PI / (TROPICAL_YEAR_DAYS * S_PER_DAY);
+/// Mean obliquity of the ecliptic at J2000, deg (IAU-76, the almanac's
+/// constant term).
+pub const OBLIQUITY_J2000_DEG: f64 = 23.439_291;
+/// Mean inclination of the Moon's orbit to the ecliptic, deg.
+pub const MOON_ORBIT_INCLINATION_DEG: f64 = 5.145;

@@ -3,6 +3,15 @@
 //! the scenario, and ranked by its worst keep-out margin (the smaller of
 //! the Sun and Earth-limb margins, maximised). The scenario's search is
 //! [`crate::study::placement::search`].
+//!
+//! The whole-set placement (every head together, k-of-n, the Moon band,
+//! separation and obstructions) is [`objective`] (the precomputed
+//! objective, its details and the sky map) and [`optimise`] (the coarse
+//! search and Nelder-Mead refinement, and this grid search turned into a
+//! set for comparison); the scenario's is [`crate::study::placement::place`].
+
+pub mod objective;
+pub mod optimise;
 
 use nalgebra::{Unit, Vector3};
 use rayon::prelude::*;

@@ -6,6 +6,7 @@ mod keepout;
 mod mission;
 mod montecarlo;
 mod orbit;
+mod placement;
 mod resources;
 mod scenario;
 mod units;
