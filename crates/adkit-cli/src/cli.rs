@@ -50,10 +50,14 @@ enum Command {
     /// assumed outage case (`lunar-gap` if there is one, else the last case
     /// with an outage).
     Mission(MissionArgs),
-    /// Search for star-tracker placements: every boresight on a grid of
-    /// body-frame directions, scanned over every attitude case and season,
-    /// ranked by its worst keep-out margin (Sun and Earth limb; the
-    /// keep-out angles of the first tracker).
+    /// Star-tracker placement: all boresights together, for the worst
+    /// k-of-n keep-out margin (requirements.trackers_available_min) over
+    /// every attitude case and season, each head with its own keep-outs and
+    /// the Moon band, with the minimum separation and the [[obstructions]]
+    /// cones respected: a coarse search, then Nelder-Mead refinement.
+    /// `--method grid`: the single-boresight grid search (the keep-out
+    /// angles of the first tracker). `--out DIR`: placement.json, the
+    /// candidates CSV and a sky map per head (SVG, PNG).
     Placement(PlacementArgs),
     /// Monte Carlo: truth simulation plus the flight-style filter, many runs
     /// in parallel, bit-reproducible from the seed; sample statistics and
@@ -203,15 +207,34 @@ enum MonteCarloCommand {
 struct PlacementArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Grid spacing of azimuth and elevation, deg.
+    /// Spacing of the coarse search (optimise) or of the azimuth/elevation
+    /// grid (grid), deg.
     #[arg(long, default_value_t = 5.0)]
     grid_deg: f64,
-    /// How many of the best placements to list.
+    /// How many of the best placements (grid) or candidate sets (optimise) to list.
     #[arg(long, default_value_t = 10)]
     top: usize,
+    /// Search method.
+    #[arg(long, value_enum, default_value_t = PlacementMethod::Optimise)]
+    method: PlacementMethod,
     /// JSON to stdout.
     #[arg(long)]
     json: bool,
+    /// Write placement.json, placement_candidates.csv and the sky maps here.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// With --out: replace a folder holding files adkit did not write there.
+    #[arg(long, requires = "out")]
+    force: bool,
+}
+
+/// `adkit placement --method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlacementMethod {
+    /// All heads together: coarse Fibonacci search, then Nelder-Mead.
+    Optimise,
+    /// The single-boresight grid search, ranked by its worst margin.
+    Grid,
 }
 
 #[derive(Debug, Args)]
@@ -454,21 +477,52 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.top == 0 {
                 return Err(InputError("--top 0: must be at least 1".into()).into());
             }
+            if a.top > 100_000 {
+                return Err(InputError(format!("--top {}: at most 100000", a.top)).into());
+            }
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
-            let pb = stage(false, "placement search");
-            let best = adkit::study::placement::search(sc, a.grid_deg, a.top);
-            pb.finish_and_clear();
-            if a.json {
-                print_stdout(
-                    &(serde_json::to_string_pretty(&adkit_report::keepout::placement_json(&best))?
-                        + "\n"),
-                )
-            } else {
-                print_stdout(
-                    &adkit_report::keepout::placement_table(sc, &best, a.grid_deg).to_text(),
-                )
+            if a.method == PlacementMethod::Grid {
+                check_out(a.out.as_deref(), a.force)?;
+                let pb = stage(false, "placement search");
+                let best = adkit::study::placement::search(sc, a.grid_deg, a.top);
+                pb.finish_and_clear();
+                let j = adkit_report::keepout::placement_json(&best);
+                if let Some(dir) = &a.out {
+                    let f = adkit_report::OutputFile::text("placement.json", json_text(&j)?);
+                    write_out_dir(dir, &[f], a.force)?;
+                }
+                return if a.json {
+                    print_stdout(&json_text(&j)?)
+                } else {
+                    print_stdout(
+                        &adkit_report::keepout::placement_table(sc, &best, a.grid_deg).to_text(),
+                    )
+                };
             }
+            let with_maps = a.out.is_some();
+            study_command(
+                a.out.as_deref(),
+                a.force,
+                a.json,
+                || {
+                    staged("whole-set placement", || {
+                        Ok::<_, anyhow::Error>(adkit::study::placement::place(
+                            sc,
+                            adkit::study::placement::Method::Optimise,
+                            a.grid_deg,
+                            with_maps,
+                        ))
+                    })
+                },
+                |p| {
+                    staged("sky maps", || {
+                        adkit_report::placement::placement_files(sc, p, a.top)
+                    })
+                },
+                |p| adkit_report::placement::set_placement_json(sc, p, a.top),
+                |p| adkit_report::placement::set_placement_text(sc, p, a.top),
+            )
         }
         Command::Mission(a) => {
             let a_runs = a.runs;

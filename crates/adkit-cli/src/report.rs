@@ -42,6 +42,9 @@ pub fn run(
     let pb = stage(quiet, "covariance analysis");
     let covariance = adkit::study::covariance::analyse(sc)?;
     pb.finish_and_clear();
+    let pb = stage(quiet, "whole-set placement");
+    let placement = adkit::study::placement::report_placement(sc);
+    pb.finish_and_clear();
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
     let mission = match sc.mission {
         Some(_) => {
@@ -68,6 +71,7 @@ pub fn run(
         document: &loaded.document,
         keepout: &keepout,
         covariance: &covariance,
+        placement: Some(&placement),
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
         mission: mission.as_ref().map(|st| {
             (

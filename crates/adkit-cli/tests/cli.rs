@@ -2063,3 +2063,131 @@ fn dated_out_folders_hold_csv_figures_and_json() {
     assert!(csv.lines().count() > 1, "nine days see the Moon");
     assert!(ko.join("timeline.json").is_file());
 }
+
+const THREE_HEAD: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../adkit/tests/data/three_head.toml"
+);
+
+#[test]
+fn placement_optimises_the_whole_set_and_writes_its_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let o = adkit(&[
+        "placement",
+        "--scenario",
+        THREE_HEAD,
+        "--grid-deg",
+        "20",
+        "--top",
+        "3",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["method"], "optimise");
+    assert_eq!(v["trackers_available_min"], 2);
+    let heads = v["heads"].as_array().unwrap();
+    assert_eq!(heads.len(), 3);
+    for h in heads {
+        // The unit vector and its azimuth/elevation agree.
+        let b: Vec<f64> = h["boresight_body"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let norm = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        assert!((norm - 1.0).abs() < 1e-9);
+        let el = h["elevation_deg"].as_f64().unwrap();
+        assert!((b[2].asin().to_degrees() - el).abs() < 1e-6);
+        for c in h["obstruction_clearances_deg"]
+            .as_object()
+            .unwrap()
+            .values()
+        {
+            assert!(c.as_f64().unwrap() >= 0.0, "{h}");
+        }
+        assert!(h["worst_sun"]["attitude"].is_string());
+    }
+    for s in v["separations"].as_array().unwrap() {
+        assert!(s["separation_deg"].as_f64().unwrap() >= 40.0, "{s}");
+    }
+    assert_eq!(v["candidates"].as_array().unwrap().len(), 3);
+    // The folder: the same JSON, the CSV with its header, a sky map per head.
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("placement.json")).unwrap())
+            .unwrap();
+    assert_eq!(j, v);
+    let csv = std::fs::read_to_string(out.join("placement_candidates.csv")).unwrap();
+    assert!(csv.starts_with("rank,stage,set_margin_deg,"));
+    assert!(csv.lines().count() > 3);
+    for h in ["ST1", "ST2", "ST3"] {
+        let svg = std::fs::read_to_string(out.join(format!("skymap_{h}.svg"))).unwrap();
+        assert!(svg.contains("body azimuth"));
+        let png = std::fs::read(out.join(format!("skymap_{h}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+    // Text: the chosen set, its margins, separations and clearances.
+    let o = adkit(&["placement", "--scenario", THREE_HEAD, "--grid-deg", "30"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8(o.stdout).unwrap();
+    for want in [
+        "Set worst 2-of-3 margin",
+        "Pairwise separations",
+        "Obstruction clearances",
+        "solar-array clearance [deg]",
+        "Best candidate sets",
+    ] {
+        assert!(s.contains(want), "{want}:\n{s}");
+    }
+}
+
+#[test]
+fn placement_grid_method_is_the_single_boresight_search() {
+    let o = adkit(&[
+        "placement",
+        "--method",
+        "grid",
+        "--grid-deg",
+        "30",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = v["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 10);
+    let s: Vec<f64> = c
+        .iter()
+        .map(|x| {
+            x["worst_sun_margin_deg"]
+                .as_f64()
+                .unwrap()
+                .min(x["worst_limb_margin_deg"].as_f64().unwrap())
+        })
+        .collect();
+    assert!(s.windows(2).all(|w| w[0] >= w[1]), "ranked");
+}
+
+#[test]
+fn placement_bad_options_exit_2_naming_the_option() {
+    for (args, want) in [
+        (&["placement", "--grid-deg", "0.1"][..], "--grid-deg 0.1"),
+        (&["placement", "--grid-deg", "nan"][..], "--grid-deg"),
+        (&["placement", "--top", "0"][..], "--top 0"),
+        (&["placement", "--top", "1000000"][..], "--top 1000000"),
+        (&["placement", "--top=-3"][..], "--top"),
+        (&["placement", "--method", "anneal"][..], "--method"),
+        (
+            &["placement", "--method", "grid", "--grid-deg", "95"][..],
+            "--grid-deg 95",
+        ),
+    ] {
+        let o = adkit(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+        assert!(o.stdout.is_empty());
+    }
+}

@@ -500,11 +500,13 @@ fn report_files(
         .and_then(consistency_warning)
         .into_iter()
         .collect();
+    let placement = study::placement::report_placement(sc);
     let inputs = adkit_report::report::ReportInputs {
         sc,
         document: &l.document,
         keepout: &keepout,
         covariance: &covariance,
+        placement: Some(&placement),
         montecarlo: montecarlo.as_ref().map(|m| &m.0),
         mission: mission.as_ref().map(|st| {
             (

@@ -13,6 +13,7 @@ pub mod keepout;
 pub mod mission;
 pub mod montecarlo;
 pub mod output;
+pub mod placement;
 pub mod plot;
 pub mod report;
 pub mod table;

@@ -12,12 +12,17 @@
 //!
 //! `model.rs` holds the plot data types, `layout.rs` the data ranges,
 //! clipping and legend placement, and `render.rs` the drawing with
-//! plotters and the embedded font.
+//! plotters and the embedded font. `heatmap.rs` is the raster kind
+//! ([`HeatMap`]: a value per grid cell as a diverging colour with a colour
+//! bar, the zero contour, markers and outlines), used for the placement
+//! sky map.
 
+mod heatmap;
 mod layout;
 mod model;
 mod render;
 
+pub use heatmap::{render_heatmap_png, render_heatmap_svg, HeatMap, Marker, Outline};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
 

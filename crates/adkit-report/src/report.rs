@@ -18,6 +18,9 @@ use crate::plot::{render_png, render_svg, LinePlot, PlotError};
 use crate::table::Table;
 use crate::OutputFile;
 
+/// Candidate sets listed in the report's placement JSON.
+const PLACEMENT_TOP: usize = 10;
+
 /// The Monte Carlo part of a report, prepared by the caller.
 #[derive(Debug, Clone, Default)]
 pub struct McSection {
@@ -44,6 +47,8 @@ pub struct ReportInputs<'a> {
     pub keepout: &'a KeepoutStudy,
     /// Covariance cases.
     pub covariance: &'a [CaseResult],
+    /// Whole-set placement, when run.
+    pub placement: Option<&'a adkit::study::placement::SetPlacement>,
     /// Monte Carlo check, when run.
     pub montecarlo: Option<&'a McSection>,
     /// Dated mission study, when the scenario has a `[mission]`.
@@ -346,6 +351,17 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         }
     }
 
+    // The placement's sky maps: files, and the SVG text for the HTML.
+    let sky_files = match r.placement {
+        Some(p) => crate::placement::sky_map_files(sc, p)?,
+        None => Vec::new(),
+    };
+    let sky_svgs: Vec<String> = sky_files
+        .iter()
+        .filter(|f| f.name.ends_with(".svg"))
+        .map(|f| String::from_utf8_lossy(&f.bytes).into_owned())
+        .collect();
+
     let results = json!({
         "scenario": sc.name,
         "adkit_version": env!("CARGO_PKG_VERSION"),
@@ -356,6 +372,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         "covariance": covariance_json(sc, r.covariance),
         "montecarlo": r.montecarlo.map(|m| m.json.clone()),
         "mission": r.mission.map(|(st, case)| crate::mission::mission_json(sc, st, case)),
+        "placement": r.placement.map(|p| crate::placement::set_placement_json(sc, p, PLACEMENT_TOP)),
     });
 
     // Markdown.
@@ -402,6 +419,17 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         md.push_str(&md_code_block(&crate::mission::mission_summary(
             sc, st, case,
         )));
+    }
+    if let Some(p) = r.placement {
+        md.push_str("\n## Star-tracker placement\n\n");
+        for t in crate::placement::placement_tables(p) {
+            md.push_str(&t.to_markdown());
+            md.push('\n');
+        }
+        for m in &p.sky_maps {
+            let stem = crate::placement::sky_map_stem(&m.head);
+            md.push_str(&format!("![{}]({stem}.png)\n", md_inline(&stem)));
+        }
     }
     if paper {
         md.push_str("\n## Comparison with the paper\n\n");
@@ -516,6 +544,20 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
             esc(&crate::mission::mission_summary(sc, st, case))
         ));
     }
+    if let Some(p) = r.placement {
+        h.push_str("<h2 id=\"placement\">Star-tracker placement</h2>");
+        for (i, t) in crate::placement::placement_tables(p).iter().enumerate() {
+            h.push_str(&html_table(t, "data", &format!("placement-{i}")));
+        }
+        for (m, svg) in p.sky_maps.iter().zip(&sky_svgs) {
+            h.push_str(&format!(
+                "<figure class=\"plot\" id=\"{}\">{}<figcaption>{}</figcaption></figure>",
+                html_id(&crate::placement::sky_map_stem(&m.head)),
+                svg,
+                esc(&format!("Sky map of {}: worst Sun/Earth-limb margin over the body-frame sphere, the chosen boresights (crosses), the obstruction cones (dashed) and the keep-out boundary (margin 0, black).", m.head))
+            ));
+        }
+    }
     if paper {
         h.push_str("<h2 id=\"paper\">Comparison with the paper</h2><p>Rhee &amp; Kim (KARI), <em>Precision Attitude Determination Design Using Star Tracker</em>. Where the paper is wrong adkit keeps the physically right value; docs/paper-reproduction.md explains every difference.</p>");
         for (i, t) in paper_tables(r).iter().enumerate() {
@@ -544,6 +586,10 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     files.extend(r.covariance.iter().flat_map(crate::covariance::case_csv));
     if let Some(mc) = r.montecarlo {
         files.extend(mc.csv.iter().cloned());
+    }
+    if let Some(p) = r.placement {
+        files.push(crate::placement::candidates_csv(sc, p));
+        files.extend(sky_files);
     }
     for f in figures.into_iter().chain(mc_figures) {
         files.push(OutputFile::binary(format!("{}.png", f.stem), f.png));

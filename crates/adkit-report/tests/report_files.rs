@@ -136,11 +136,15 @@ fn hostile_names_are_inert_in_every_output() {
     let mission = adkit::study::mission::analyse(&sc).unwrap();
     let mc = mc_section();
     let document = format!("name = \"{IMG}\"\n# {SCRIPT}\n");
+    // The placement with its sky maps (a coarse search keeps it quick).
+    let placement =
+        adkit::study::placement::place(&sc, adkit::study::placement::Method::Optimise, 30.0, true);
     let inputs = ReportInputs {
         sc: &sc,
         document: &document,
         keepout: &keepout,
         covariance: &covariance,
+        placement: Some(&placement),
         montecarlo: Some(&mc),
         mission: Some((
             &mission,
@@ -285,6 +289,7 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
         document: adkit::scenario::DEFAULT_SCENARIO_TOML,
         keepout: &keepout,
         covariance: &covariance,
+        placement: None,
         montecarlo: None,
         mission: None,
     };

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 /// Font family name used for every piece of text.
-const FONT: &str = "sans-serif";
+pub(super) const FONT: &str = "sans-serif";
 
 /// DejaVu Sans, embedded so PNG text renders without system fonts.
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -41,7 +41,7 @@ pub enum PlotError {
     Render(String),
 }
 
-fn err<E: std::fmt::Display>(e: E) -> PlotError {
+pub(super) fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Render(e.to_string())
 }
 
@@ -126,6 +126,12 @@ fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
         )));
     }
     Ok(())
+}
+
+/// The size check and the font registration every renderer starts with.
+pub(super) fn ensure_font_for(width: u32, height: u32) -> Result<(), PlotError> {
+    check_size(width, height)?;
+    ensure_font()
 }
 
 /// Registers the embedded font once; later calls return the cached outcome.

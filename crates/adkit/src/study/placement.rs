@@ -121,7 +121,8 @@ pub fn moon_band(sc: &Scenario) -> (Option<MoonBand>, MoonSource) {
         (0..=n)
             .map(|i| {
                 let t = (i as f64 * MOON_BAND_SAMPLE_S).min(m.duration_s);
-                src.moon(t).map_or(0.0, |d| d.dir_eci.z.clamp(-1.0, 1.0).asin().abs())
+                src.moon(t)
+                    .map_or(0.0, |d| d.dir_eci.z.clamp(-1.0, 1.0).asin().abs())
             })
             .reduce(f64::max)
     });
@@ -292,4 +293,13 @@ pub fn place(sc: &Scenario, method: Method, spacing_deg: f64, sky_maps: bool) ->
         obstructions: sc.obstructions.clone(),
         sky_maps: maps,
     }
+}
+
+/// The coarse spacing of the report's placement, deg (the command's default).
+pub const REPORT_SPACING_DEG: f64 = 5.0;
+
+/// The placement the report shows: the optimiser at
+/// [`REPORT_SPACING_DEG`], with the sky maps.
+pub fn report_placement(sc: &Scenario) -> SetPlacement {
+    place(sc, Method::Optimise, REPORT_SPACING_DEG, true)
 }

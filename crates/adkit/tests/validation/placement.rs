@@ -4,9 +4,7 @@
 
 use adkit::attitude::LvlhHold;
 use adkit::keepout::placement::objective::{Cone, SetObjective};
-use adkit::keepout::placement::optimise::{
-    fibonacci_sphere, grid_set, optimise, OptimiseSettings,
-};
+use adkit::keepout::placement::optimise::{fibonacci_sphere, grid_set, optimise, OptimiseSettings};
 use adkit::keepout::{LvlhScene, Scene};
 use adkit::scenario::{load_scenario, Scenario, DEFAULT_SCENARIO_TOML};
 use adkit::study::placement::{objective, problem};
@@ -71,7 +69,11 @@ fn kofn_from_study(sc: &Scenario, k: usize) -> f64 {
 fn some_sets(n: usize) -> Vec<Vec<Vector3<f64>>> {
     let pts = fibonacci_sphere(37);
     (0..4)
-        .map(|s| (0..n).map(|i| pts[(7 * s + 11 * i + 3) % pts.len()]).collect())
+        .map(|s| {
+            (0..n)
+                .map(|i| pts[(7 * s + 11 * i + 3) % pts.len()])
+                .collect()
+        })
         .collect()
 }
 
@@ -192,7 +194,9 @@ fn val_placement_block_skipping_is_exact() {
         let n = sc.trackers.len();
         let pts = fibonacci_sphere(101);
         for s in 0..40 {
-            let b: Vec<Vector3<f64>> = (0..n).map(|i| pts[(13 * s + 29 * i + 5) % pts.len()]).collect();
+            let b: Vec<Vector3<f64>> = (0..n)
+                .map(|i| pts[(13 * s + 29 * i + 5) % pts.len()])
+                .collect();
             for k in 1..=n {
                 let o = obj.with_k(k);
                 assert_eq!(o.score(&b), o.score_every_sample(&b), "set {s}, k = {k}");
@@ -225,13 +229,24 @@ fn val_placement_margin_is_monotone_in_k() {
 #[test]
 fn val_placement_answer_meets_separation_and_obstructions() {
     let sc = load(THREE_HEAD, &[]);
-    let p = adkit::study::placement::place(&sc, adkit::study::placement::Method::Optimise, 15.0, false);
-    let b: Vec<Vector3<f64>> = p.chosen.heads.iter().map(|h| h.boresight_body.into_inner()).collect();
+    let p =
+        adkit::study::placement::place(&sc, adkit::study::placement::Method::Optimise, 15.0, false);
+    let b: Vec<Vector3<f64>> = p
+        .chosen
+        .heads
+        .iter()
+        .map(|h| h.boresight_body.into_inner())
+        .collect();
     let sep_min = sc.requirements.available_separation_min_rad.unwrap();
     for i in 0..b.len() {
         for o in &sc.obstructions {
             let ang = b[i].dot(&o.direction_body).clamp(-1.0, 1.0).acos();
-            assert!(ang >= o.half_angle_rad, "{} in {}", sc.trackers[i].name, o.name);
+            assert!(
+                ang >= o.half_angle_rad,
+                "{} in {}",
+                sc.trackers[i].name,
+                o.name
+            );
         }
         for j in i + 1..b.len() {
             let ang = b[i].dot(&b[j]).clamp(-1.0, 1.0).acos();
@@ -255,20 +270,39 @@ fn val_placement_optimiser_at_least_as_good_as_the_grid() {
         let obj = objective(&sc, STEP_S);
         let grid_deg = 10.0;
         let t0 = std::time::Instant::now();
-        let (grid, _) = grid_set(&obj, &adkit::study::keepout::setup(&sc), &sc.trackers[0], grid_deg);
+        let (grid, _) = grid_set(
+            &obj,
+            &adkit::study::keepout::setup(&sc),
+            &sc.trackers[0],
+            grid_deg,
+        );
         let t_grid = t0.elapsed();
         let t0 = std::time::Instant::now();
         let opt = optimise(&obj, &OptimiseSettings::with_spacing(grid_deg.to_radians()));
         let t_opt = t0.elapsed();
         let (g, o) = (grid.best().score, opt.best().score);
-        let b: Vec<Vector3<f64>> = opt.best().boresights_body.iter().map(|u| u.into_inner()).collect();
+        let b: Vec<Vector3<f64>> = opt
+            .best()
+            .boresights_body
+            .iter()
+            .map(|u| u.into_inner())
+            .collect();
         let t0 = std::time::Instant::now();
-        for _ in 0..200 { std::hint::black_box(obj.score(std::hint::black_box(&b))); }
+        for _ in 0..200 {
+            std::hint::black_box(obj.score(std::hint::black_box(&b)));
+        }
         let t_s = t0.elapsed() / 200;
         let t0 = std::time::Instant::now();
-        for _ in 0..200 { std::hint::black_box(obj.score_every_sample(std::hint::black_box(&b))); }
+        for _ in 0..200 {
+            std::hint::black_box(obj.score_every_sample(std::hint::black_box(&b)));
+        }
         let t_a = t0.elapsed() / 200;
-        eprintln!("TIMING evals {} head {} score {t_s:?} every {t_a:?} samples {}", opt.set_evaluations, opt.head_evaluations, obj.sample_count());
+        eprintln!(
+            "TIMING evals {} head {} score {t_s:?} every {t_a:?} samples {}",
+            opt.set_evaluations,
+            opt.head_evaluations,
+            obj.sample_count()
+        );
         eprintln!(
             "{}: grid {:?} in {t_grid:?}, optimiser {:?} in {t_opt:?}",
             sc.name, g, o
@@ -303,7 +337,11 @@ fn val_placement_mirror_symmetry() {
     let (a, b) = (build(axis), build(mirror(&axis)));
     let s = OptimiseSettings::with_spacing(15f64.to_radians());
     let best_a = optimise(&a, &s).best().clone();
-    let set_a: Vec<Vector3<f64>> = best_a.boresights_body.iter().map(|u| u.into_inner()).collect();
+    let set_a: Vec<Vector3<f64>> = best_a
+        .boresights_body
+        .iter()
+        .map(|u| u.into_inner())
+        .collect();
     let set_b: Vec<Vector3<f64>> = set_a.iter().map(mirror).collect();
     let in_b = b.score(&set_b);
     assert!(in_b.feasible());

@@ -205,7 +205,10 @@ impl SetObjective {
             !problem.heads.is_empty() && problem.heads.len() <= MAX_HEADS,
             "1 to {MAX_HEADS} heads"
         );
-        assert!((1..=problem.heads.len()).contains(&problem.k), "1 <= k <= n");
+        assert!(
+            (1..=problem.heads.len()).contains(&problem.k),
+            "1 <= k <= n"
+        );
         let period = setup.orbit.period_s();
         let n = (period / step_s).ceil() as usize + 1;
         let times_s: Vec<f64> = (0..n).map(|k| (k as f64 * step_s).min(period)).collect();
@@ -269,7 +272,9 @@ impl SetObjective {
             None => f64::INFINITY,
         };
         Self {
-            sin_band: problem.moon.map_or(0.0, |m| m.declination_max_rad.min(PI_2).sin()),
+            sin_band: problem
+                .moon
+                .map_or(0.0, |m| m.declination_max_rad.min(PI_2).sin()),
             problem,
             scenes,
             times_s,
@@ -325,7 +330,9 @@ impl SetObjective {
         };
         HeadMargins {
             sun: clamped_acos(b.dot(&s.sun_body)) - h.sun_keepout_rad,
-            limb: clamped_acos(b.dot(&s.nadir_body)) - s.earth_radius_rad - h.earth_limb_keepout_rad,
+            limb: clamped_acos(b.dot(&s.nadir_body))
+                - s.earth_radius_rad
+                - h.earth_limb_keepout_rad,
             moon,
         }
     }
@@ -356,9 +363,8 @@ impl SetObjective {
                 if let Some(ko) = self.problem.heads[i].moon_keepout_rad {
                     for j in 0..b.len() {
                         if i != j {
-                            q[j][i] = 0.5 * separation_rad(&b[i], &b[j])
-                                - band.angular_radius_rad
-                                - ko;
+                            q[j][i] =
+                                0.5 * separation_rad(&b[i], &b[j]) - band.angular_radius_rad - ko;
                         }
                     }
                 }

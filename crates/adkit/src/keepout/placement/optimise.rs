@@ -125,7 +125,10 @@ const MAX_COMBINATIONS: usize = 512;
 
 fn per_head_count(n_heads: usize, n_points: usize) -> usize {
     let mut m = 1usize;
-    while (m + 1).checked_pow(n_heads as u32).is_some_and(|c| c <= MAX_COMBINATIONS) {
+    while (m + 1)
+        .checked_pow(n_heads as u32)
+        .is_some_and(|c| c <= MAX_COMBINATIONS)
+    {
         m += 1;
     }
     m.clamp(1, n_points)
