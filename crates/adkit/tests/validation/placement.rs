@@ -199,7 +199,19 @@ fn val_placement_block_skipping_is_exact() {
                 .collect();
             for k in 1..=n {
                 let o = obj.with_k(k);
-                assert_eq!(o.score(&b), o.score_every_sample(&b), "set {s}, k = {k}");
+                let full = o.score(&b);
+                assert_eq!(full, o.score_every_sample(&b), "set {s}, k = {k}");
+                // Against another set as the cutoff: exact unless worse.
+                let other: Vec<Vector3<f64>> = (0..n)
+                    .map(|i| pts[(17 * s + 31 * i + 2) % pts.len()])
+                    .collect();
+                let c = o.score(&other);
+                let cut = o.score_unless_worse(&b, Some(&c));
+                if c.better_than(&full) {
+                    assert!(c.better_than(&cut), "set {s}: {cut:?} vs {c:?}");
+                } else {
+                    assert_eq!(cut, full, "set {s}");
+                }
             }
         }
     }

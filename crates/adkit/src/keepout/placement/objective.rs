@@ -395,12 +395,12 @@ impl SetObjective {
             return (without, without);
         }
         let mut with = f64::INFINITY;
-        for j in 0..n {
+        for (j, qj) in q.iter().enumerate().take(n) {
             for i in 0..n {
                 buf[i] = if i == j {
                     a[i].min(moon[i])
                 } else {
-                    a[i].min(moon[i].max(q[j][i]))
+                    a[i].min(moon[i].max(qj[i]))
                 };
             }
             with = with.min(kth_largest(&mut buf[..n], k));
@@ -420,10 +420,41 @@ impl SetObjective {
     /// them; with the Moon, a sample's value is also never below the
     /// smaller of its value without the Moon and the deepest band margin.)
     pub fn score(&self, b: &[Vector3<f64>]) -> SetScore {
+        self.score_unless_worse(b, None)
+    }
+
+    /// [`SetObjective::score`], stopping early once the set is certainly
+    /// worse than `cutoff`: the score returned then compares worse than
+    /// `cutoff` (its margins are the minima so far, upper bounds of the
+    /// true ones), and is exact otherwise.
+    pub fn score_unless_worse(&self, b: &[Vector3<f64>], cutoff: Option<&SetScore>) -> SetScore {
         assert_eq!(b.len(), self.problem.heads.len(), "one boresight per head");
+        let violation_rad = self.violation_rad(b);
+        // Worse for certain: more violation, or (as much) a smaller margin.
+        let cut = cutoff.filter(|c| violation_rad <= c.violation_rad);
+        if let Some(c) = cutoff {
+            if violation_rad > c.violation_rad {
+                return SetScore {
+                    violation_rad,
+                    margin_rad: f64::NEG_INFINITY,
+                    margin_without_moon_rad: f64::NEG_INFINITY,
+                };
+            }
+        }
+        let cut = cut.filter(|c| violation_rad == c.violation_rad);
+        let worse = |with: f64, without: f64| {
+            cut.is_some_and(|c| {
+                with < c.margin_rad || (with <= c.margin_rad && without < c.margin_without_moon_rad)
+            })
+        };
         let q = self.pair_bounds(b);
         let nt = self.times_s.len();
         let (mut with, mut without) = (f64::INFINITY, f64::INFINITY);
+        let done = |with: f64, without: f64| SetScore {
+            violation_rad,
+            margin_rad: with,
+            margin_without_moon_rad: without,
+        };
         // Pass 1: one sample per block.
         for sc in 0..self.scenes.len() {
             let base = sc * nt;
@@ -435,6 +466,9 @@ impl SetObjective {
                 with = with.min(w);
                 without = without.min(wo);
                 start = end;
+            }
+            if worse(with, without) {
+                return done(with, without);
             }
         }
         // Pass 2: the blocks that may hold a smaller value.
@@ -461,12 +495,11 @@ impl SetObjective {
                 }
                 start = end;
             }
+            if worse(with, without) {
+                return done(with, without);
+            }
         }
-        SetScore {
-            violation_rad: self.violation_rad(b),
-            margin_rad: with,
-            margin_without_moon_rad: without,
-        }
+        done(with, without)
     }
 
     /// The score with every sample evaluated (no block skipping): the

@@ -229,10 +229,12 @@ fn nelder_mead(
     let chart = Chart::new(start);
     let mut buf = [Vector3::zeros(); MAX_HEADS];
     let mut evals = 0usize;
-    let mut eval = |x: &[f64], evals: &mut usize| -> SetScore {
+    // A trial point is scored exactly unless it is certainly worse than
+    // `cut`; Nelder-Mead only needs to know that much of it.
+    let mut eval_cut = |x: &[f64], evals: &mut usize, cut: Option<&SetScore>| -> SetScore {
         *evals += 1;
         chart.point(x, &mut buf[..n]);
-        obj.score(&buf[..n])
+        obj.score_unless_worse(&buf[..n], cut)
     };
     // Simplex vertices (d + 1) of dimension d, on the stack.
     let mut xs = [[0.0f64; DIM_MAX]; DIM_MAX + 1];
@@ -245,7 +247,7 @@ fn nelder_mead(
         x[j - 1] = size_rad;
     }
     for j in 0..=d {
-        fs[j] = eval(&xs[j][..d], &mut evals);
+        fs[j] = eval_cut(&xs[j][..d], &mut evals, None);
     }
     let mut order = [0usize; DIM_MAX + 1];
     loop {
@@ -281,10 +283,10 @@ fn nelder_mead(
             p
         };
         let xr = along(-1.0);
-        let fr = eval(&xr[..d], &mut evals);
+        let fr = eval_cut(&xr[..d], &mut evals, Some(&fs[worst]));
         if fr.better_than(&fs[best]) {
             let xe = along(-2.0);
-            let fe = eval(&xe[..d], &mut evals);
+            let fe = eval_cut(&xe[..d], &mut evals, Some(&fr));
             if fe.better_than(&fr) {
                 (xs[worst], fs[worst]) = (xe, fe);
             } else {
@@ -295,7 +297,11 @@ fn nelder_mead(
         } else {
             let outside = fr.better_than(&fs[worst]);
             let xc = along(if outside { -0.5 } else { 0.5 });
-            let fc = eval(&xc[..d], &mut evals);
+            let fc = eval_cut(
+                &xc[..d],
+                &mut evals,
+                Some(if outside { &fr } else { &fs[worst] }),
+            );
             let accept = if outside {
                 !fr.better_than(&fc)
             } else {
@@ -305,12 +311,13 @@ fn nelder_mead(
                 (xs[worst], fs[worst]) = (xc, fc);
             } else {
                 // Shrink toward the best.
+                let xb = xs[best];
                 for j in 0..=d {
                     if j != best {
-                        for c in 0..d {
-                            xs[j][c] = xs[best][c] + 0.5 * (xs[j][c] - xs[best][c]);
+                        for (x, b) in xs[j].iter_mut().zip(&xb).take(d) {
+                            *x = b + 0.5 * (*x - b);
                         }
-                        fs[j] = eval(&xs[j][..d], &mut evals);
+                        fs[j] = eval_cut(&xs[j][..d], &mut evals, None);
                     }
                 }
             }
