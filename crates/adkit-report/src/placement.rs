@@ -74,11 +74,13 @@ pub fn set_placement_text(sc: &Scenario, p: &SetPlacement, top: usize) -> String
         method_line(p),
         moon_line(p),
     );
-    if let Some(m) = sc.requirements.available_separation_min_rad {
-        s.push_str(&format!(
+    match sc.requirements.available_separation_min_rad {
+        Some(m) => s.push_str(&format!(
             "Separation: every pair of heads at least {:.1} deg apart\n",
             rad_to_deg(m)
-        ));
+        )),
+        None if n > 1 => s.push_str("Separation: none required (requirements.available_separation_min_deg absent), so heads with the same keep-outs may coincide; nearly parallel heads give poor knowledge about their common boresight\n"),
+        None => {}
     }
     s.push_str(&format!(
         "\nSet worst {k}-of-{n} margin: {:+.2} deg at {}{}\n  without the Moon: {:+.2} deg at {}\n  constraints: {}\n\n",
