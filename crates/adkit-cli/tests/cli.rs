@@ -414,10 +414,23 @@ fn report_is_atomic_and_refuses_foreign_folders() {
         "fig3_sun_angle.png",
         "fig4_attitude_lunar-gap.png",
         "covariance_no-gap.csv",
+        "placement_candidates.csv",
+        "skymap_ST1.png",
+        "skymap_ST2.svg",
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    // The placement section, its tables and the sky maps inline.
+    assert!(html.contains("<h2 id=\"placement\">Star-tracker placement</h2>"));
+    assert!(html.contains("id=\"skymap_ST1\""));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Star-tracker placement") && md.contains("![skymap_ST2](skymap_ST2.png)")
+    );
+    let rj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(rj["placement"]["method"], "optimise");
     assert!(html.contains("id=\"verdicts\""));
     for fetch in [
         "src=\"http",
