@@ -1452,7 +1452,13 @@ fn a_user_scenario_without_the_papers_names_runs_everything() {
         let name = f.unwrap().file_name().to_string_lossy().into_owned();
         if name.ends_with(".csv") {
             let text = std::fs::read_to_string(rep.join(&name)).unwrap();
-            assert!(text.starts_with("time_s,"), "{name}");
+            // Time series, except the placement's list of candidate sets.
+            let first = if name == "placement_candidates.csv" {
+                "rank,"
+            } else {
+                "time_s,"
+            };
+            assert!(text.starts_with(first), "{name}");
             assert!(rep.join(format!("{name}.json")).is_file(), "{name}");
         }
     }

@@ -285,9 +285,12 @@ pub fn set_placement_json(sc: &Scenario, p: &SetPlacement, top: usize) -> Value 
     })
 }
 
-/// `placement_candidates.csv`: every candidate set, one row per head.
-pub fn candidates_csv(sc: &Scenario, p: &SetPlacement) -> OutputFile {
-    let mut s = String::from("rank,stage,set_margin_deg,set_margin_without_moon_deg,constraint_violation_deg,head,x_body,y_body,z_body,azimuth_deg,elevation_deg\n");
+/// `placement_candidates.csv` (every candidate set, one row per head) and
+/// its metadata sidecar.
+pub fn candidates_csv(sc: &Scenario, p: &SetPlacement) -> Vec<OutputFile> {
+    const HEADER: &str = "rank,stage,set_margin_deg,set_margin_without_moon_deg,constraint_violation_deg,head,x_body,y_body,z_body,azimuth_deg,elevation_deg";
+    let mut s = format!("{HEADER}\n");
+    let mut rows = 0;
     for (r, cd) in p.search.candidates.iter().enumerate() {
         for (tr, b) in sc.trackers.iter().zip(&cd.boresights_body) {
             let (az, el) = az_el_deg(b);
@@ -305,9 +308,19 @@ pub fn candidates_csv(sc: &Scenario, p: &SetPlacement) -> OutputFile {
                 az,
                 el
             ));
+            rows += 1;
         }
     }
-    OutputFile::text("placement_candidates.csv", s)
+    let header: Vec<String> = HEADER.split(',').map(String::from).collect();
+    vec![
+        crate::table::csv_metadata(
+            "placement_candidates.csv",
+            &header,
+            rows,
+            "adkit whole-set placement: every candidate set (rank 1 is the chosen one), one row per head; boresights in the body frame; margins are the worst over every attitude case and season",
+        ),
+        OutputFile::text("placement_candidates.csv", s),
+    ]
 }
 
 /// The boundary of a cone of `half_rad` about `axis`, as azimuth/elevation
@@ -391,13 +404,11 @@ pub fn placement_files(
     p: &SetPlacement,
     top: usize,
 ) -> Result<Vec<OutputFile>, PlotError> {
-    let mut files = vec![
-        OutputFile::text(
-            "placement.json",
-            serde_json::to_string_pretty(&set_placement_json(sc, p, top)).expect("JSON") + "\n",
-        ),
-        candidates_csv(sc, p),
-    ];
+    let mut files = vec![OutputFile::text(
+        "placement.json",
+        serde_json::to_string_pretty(&set_placement_json(sc, p, top)).expect("JSON") + "\n",
+    )];
+    files.extend(candidates_csv(sc, p));
     files.extend(sky_map_files(sc, p)?);
     Ok(files)
 }

@@ -588,7 +588,7 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
         files.extend(mc.csv.iter().cloned());
     }
     if let Some(p) = r.placement {
-        files.push(crate::placement::candidates_csv(sc, p));
+        files.extend(crate::placement::candidates_csv(sc, p));
         files.extend(sky_files);
     }
     for f in figures.into_iter().chain(mc_figures) {
