@@ -241,7 +241,13 @@ fn hostile_names_are_inert_in_every_output() {
         let csv = String::from_utf8(f.bytes.clone()).unwrap();
         let mut lines = csv.lines();
         let header = csv_fields(lines.next().unwrap());
-        assert_eq!(header[0], "time_s", "{}", f.name);
+        // Time series; the placement's candidate sets are ranked.
+        let first = if f.name == "placement_candidates.csv" {
+            "rank"
+        } else {
+            "time_s"
+        };
+        assert_eq!(header[0], first, "{}", f.name);
         let row = csv_fields(lines.next().unwrap());
         assert_eq!(header.len(), row.len(), "{}", f.name);
         for h in &header {
