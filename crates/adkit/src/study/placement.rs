@@ -105,9 +105,12 @@ impl MoonSource {
 /// let sc = Scenario::paper_default();
 /// let (band, source) = adkit::study::placement::moon_band(&sc);
 /// let band = band.expect("the paper's trackers have a Moon keep-out");
-/// assert_eq!(source, adkit::study::placement::MoonSource::Band);
-/// // Obliquity + 5.145° + about 1° of parallax in LEO.
-/// assert!((band.declination_max_rad.to_degrees() - 29.6).abs() < 0.1);
+/// // The default scenario has a [mission]: the real Moon of 2026, near a
+/// // major lunar standstill, reaches ≈ 28.5°, plus ≈ 1° of parallax; never
+/// // more than obliquity + 5.145° + parallax.
+/// assert_eq!(source, adkit::study::placement::MoonSource::Mission);
+/// let dec_deg = band.declination_max_rad.to_degrees();
+/// assert!(dec_deg > 28.0 && dec_deg < 29.7, "{dec_deg}");
 /// ```
 pub fn moon_band(sc: &Scenario) -> (Option<MoonBand>, MoonSource) {
     use crate::constants::{MOON_ORBIT_INCLINATION_DEG, OBLIQUITY_J2000_DEG};
