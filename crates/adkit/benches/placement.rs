@@ -1,6 +1,7 @@
 //! Whole-set placement: today's grid search (every boresight of a 10° grid
 //! scanned with refined minima, its ranking combined into sets) against the
-//! optimiser (10° Fibonacci coarse search, then Nelder-Mead of all heads),
+//! optimiser (10° Fibonacci coarse search, then Nelder-Mead of all heads on
+//! every third sample, polished on every sample),
 //! on the paper's two heads and on the three-head test design. The margins
 //! each finds are printed once before timing (set margin with the Moon
 //! band, then without the Moon, deg).

@@ -275,6 +275,37 @@ fn val_placement_answer_meets_separation_and_obstructions() {
     }
 }
 
+/// The optimiser's global stage uses every third sample time: that copy
+/// is the objective sampled at three times the step (built anew, compared
+/// on every sample), its block skipping is exact too, and its margins are
+/// never below those on every sample (a minimum over fewer samples).
+#[test]
+fn val_placement_subsampled_objective_is_the_coarser_sampling() {
+    for text in [DEFAULT_SCENARIO_TOML, THREE_HEAD] {
+        let sc = load(text, &[]);
+        let obj = objective(&sc, STEP_S);
+        let sub = obj.subsampled(3);
+        let fresh = objective(&sc, 3.0 * STEP_S);
+        assert_eq!(sub.times_s().len(), fresh.times_s().len());
+        for (a, b) in sub.times_s().iter().zip(fresh.times_s()) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+        assert_eq!(
+            obj.subsampled(1).score(&some_sets(sc.trackers.len())[0]),
+            obj.score(&some_sets(sc.trackers.len())[0])
+        );
+        for b in some_sets(sc.trackers.len()) {
+            let (s, f, all) = (sub.score(&b), fresh.score_every_sample(&b), obj.score(&b));
+            assert_eq!(s, sub.score_every_sample(&b));
+            assert_eq!(s.violation_rad, f.violation_rad);
+            assert!((s.margin_rad - f.margin_rad).abs() < 1e-9, "{s:?} vs {f:?}");
+            assert!((s.margin_without_moon_rad - f.margin_without_moon_rad).abs() < 1e-9);
+            assert!(s.margin_rad >= all.margin_rad);
+            assert!(s.margin_without_moon_rad >= all.margin_without_moon_rad);
+        }
+    }
+}
+
 #[test]
 fn val_placement_optimiser_at_least_as_good_as_the_grid() {
     for text in [DEFAULT_SCENARIO_TOML, THREE_HEAD] {

@@ -313,6 +313,35 @@ impl SetObjective {
         o
     }
 
+    /// A copy that keeps every `factor`-th sample time of each scene, and
+    /// the last (`factor` ≥ 1): a cheaper objective for a global search.
+    /// Its minima are taken over fewer samples, so its margins are never
+    /// below this objective's. The rate bounds are kept, and the block
+    /// skipping stays exact over the kept samples (the last gap may be
+    /// shorter than `factor` steps, which only makes the bound looser).
+    pub fn subsampled(&self, factor: usize) -> Self {
+        assert!(factor >= 1, "factor >= 1");
+        let nt = self.times_s.len();
+        let mut keep: Vec<usize> = (0..nt).step_by(factor).collect();
+        if keep.last() != Some(&(nt - 1)) {
+            keep.push(nt - 1);
+        }
+        let samples = (0..self.scenes.len())
+            .flat_map(|sc| keep.iter().map(move |&i| sc * nt + i))
+            .map(|i| self.samples[i])
+            .collect();
+        Self {
+            problem: self.problem.clone(),
+            scenes: self.scenes.clone(),
+            times_s: keep.iter().map(|&i| self.times_s[i]).collect(),
+            samples,
+            sin_band: self.sin_band,
+            rate_bound_rad_per_s: self.rate_bound_rad_per_s.clone(),
+            step_s: self.step_s * factor as f64,
+            moon_floor_rad: self.moon_floor_rad,
+        }
+    }
+
     fn head_margins(&self, i: usize, b: &Vector3<f64>, s: &Sample) -> HeadMargins {
         let h = &self.problem.heads[i];
         let moon = match (self.problem.moon, h.moon_keepout_rad) {

@@ -6,16 +6,22 @@
 //!
 //! 1. **Coarse.** A quasi-uniform Fibonacci sphere of about `4π / spacing²`
 //!    points. Every point is scored for every head alone (obstruction
-//!    violation, then its Sun/Earth-limb margin). Each head keeps its best
-//!    `m` points, at least `3 × spacing` (and at least 10°) apart, so that
-//!    the lists cover distinct regions, with `m^n ≤ 512`; every
-//!    combination is scored with the whole-set objective.
+//!    violation, then its Sun/Earth-limb margin over every
+//!    `global_sample_factor`-th sample time; heads with the same keep-outs
+//!    share the ranking). Each head keeps its best `m` points, at least
+//!    `3 × spacing` (and at least 10°) apart, so that the lists cover
+//!    distinct regions, with `m^n ≤ max_combinations`; every combination is scored with
+//!    the whole-set objective on every sample.
 //! 2. **Refine.** The best few combinations start Nelder-Mead on the 2n
 //!    tangent-plane coordinates (head `i` at `exp(x_i e1_i + y_i e2_i)` about
-//!    its start), initial simplex one coarse spacing, stopped when the
-//!    simplex is smaller than `tolerance_rad`; then restarted about the best
-//!    point with half the simplex until a restart gains nothing (at most
-//!    four runs).
+//!    its start) over every `global_sample_factor`-th sample time, initial
+//!    simplex one coarse spacing, stopped when the simplex is smaller than
+//!    `tolerance_rad`; then restarted about the best point with half the
+//!    simplex until a restart gains nothing (at most four runs).
+//! 3. **Polish.** One more Nelder-Mead run on every sample, from the
+//!    better of the start and the refined point, with the small simplex
+//!    `polish_size_rad`. Every score reported is over every sample.
+//!
 //!    Nelder-Mead only compares scores, so the lexicographic
 //!    [`SetScore`] order (constraints first) is used as it is.
 //!
@@ -34,12 +40,19 @@ use crate::keepout::{StudySetup, TrackerGeometry};
 pub struct OptimiseSettings {
     /// Spacing of the coarse Fibonacci sphere, rad.
     pub coarse_spacing_rad: f64,
-    /// Number of coarse combinations refined.
+    /// Number of the best coarse combinations refined.
     pub starts: usize,
     /// Refinement stops when the simplex is smaller than this, rad.
     pub tolerance_rad: f64,
     /// At most this many objective evaluations per start.
     pub max_evaluations_per_start: usize,
+    /// The restarted Nelder-Mead runs use every this-many-th sample time
+    /// (1: every sample); the polish run uses them all.
+    pub global_sample_factor: usize,
+    /// Initial simplex of the polish run on every sample, rad.
+    pub polish_size_rad: f64,
+    /// At most this many coarse combinations (`m^n`, `m` points per head).
+    pub max_combinations: usize,
 }
 
 impl OptimiseSettings {
@@ -47,9 +60,12 @@ impl OptimiseSettings {
     pub fn with_spacing(coarse_spacing_rad: f64) -> Self {
         Self {
             coarse_spacing_rad,
-            starts: 2,
-            tolerance_rad: 2e-4,
+            starts: 1,
+            tolerance_rad: 5e-4,
             max_evaluations_per_start: 2000,
+            global_sample_factor: 3,
+            polish_size_rad: coarse_spacing_rad / 8.0,
+            max_combinations: MAX_COMBINATIONS / 2,
         }
     }
 }
@@ -121,13 +137,14 @@ pub fn fibonacci_count(spacing_rad: f64) -> usize {
     ((4.0 * std::f64::consts::PI / (spacing_rad * spacing_rad)).round() as usize).clamp(12, 200_000)
 }
 
+/// The grid's combinations (the optimiser's default is half).
 const MAX_COMBINATIONS: usize = 512;
 
-fn per_head_count(n_heads: usize, n_points: usize) -> usize {
+fn per_head_count(n_heads: usize, n_points: usize, max_combinations: usize) -> usize {
     let mut m = 1usize;
     while (m + 1)
         .checked_pow(n_heads as u32)
-        .is_some_and(|c| c <= MAX_COMBINATIONS)
+        .is_some_and(|c| c <= max_combinations)
     {
         m += 1;
     }
@@ -334,16 +351,20 @@ fn nelder_mead(
 /// Nelder-Mead runs from `start` (at most this many).
 const MAX_RESTARTS: usize = 4;
 
-/// Nelder-Mead from `start`, restarted about the best point with half the
-/// simplex until a restart gains nothing or the simplex reaches the
-/// tolerance (at most four runs).
+/// Nelder-Mead from `start` on `global` (a subsampled copy of `obj`, or
+/// `obj` itself), restarted about the best point with half the simplex
+/// until a restart gains nothing or the simplex reaches the tolerance (at
+/// most four runs); then one polish run on `obj` itself from the best
+/// point, with the simplex `polish_size_rad`. The score returned is `obj`'s,
+/// and never worse than the start's.
 pub fn refine(
     obj: &SetObjective,
+    global: &SetObjective,
     start: &[Vector3<f64>],
     s: &OptimiseSettings,
 ) -> (SetCandidate, usize) {
     let mut best = start.to_vec();
-    let mut best_score = obj.score(&best);
+    let mut best_score = global.score(&best);
     let mut evals = 1;
     let mut size = s.coarse_spacing_rad;
     for _ in 0..MAX_RESTARTS {
@@ -351,7 +372,7 @@ pub fn refine(
             break;
         }
         let (b, f, e) = nelder_mead(
-            obj,
+            global,
             &best,
             size,
             s.tolerance_rad,
@@ -368,10 +389,33 @@ pub fn refine(
         }
         size *= 0.5;
     }
+    // The polish on every sample, from the better (on every sample) of the
+    // start and the global runs' best.
+    let start_score = obj.score(start);
+    let mut score = obj.score(&best);
+    evals += 2;
+    if start_score.better_than(&score) {
+        best = start.to_vec();
+        score = start_score;
+    }
+    if s.polish_size_rad >= s.tolerance_rad && evals < s.max_evaluations_per_start {
+        let (b, f, e) = nelder_mead(
+            obj,
+            &best,
+            s.polish_size_rad,
+            s.tolerance_rad,
+            s.max_evaluations_per_start - evals,
+        );
+        evals += e;
+        if f.better_than(&score) {
+            best = b;
+            score = f;
+        }
+    }
     (
         SetCandidate {
             boresights_body: best.iter().map(|v| Unit::new_normalize(*v)).collect(),
-            score: best_score,
+            score,
             stage: Stage::Refined,
         },
         evals,
@@ -379,29 +423,40 @@ pub fn refine(
 }
 
 /// Per-head ranked lists of points (best first): obstruction violation,
-/// then the head's own Sun/Earth-limb margin.
+/// then the head's own Sun/Earth-limb margin over `obj`'s samples. Heads
+/// with the same Sun and limb keep-outs share one ranking.
 fn ranked_lists(obj: &SetObjective, points: &[Vector3<f64>]) -> Vec<Vec<Vector3<f64>>> {
-    (0..obj.problem().heads.len())
-        .map(|h| {
-            let mut scored: Vec<(f64, f64, usize)> = points
-                .par_iter()
-                .enumerate()
-                .map(|(i, p)| {
-                    (
-                        obj.head_violation_rad(p),
-                        obj.head_margin_without_moon(h, p),
-                        i,
-                    )
-                })
-                .collect();
-            scored.sort_by(|a, b| {
-                a.0.total_cmp(&b.0)
-                    .then(b.1.total_cmp(&a.1))
-                    .then(a.2.cmp(&b.2))
-            });
-            scored.into_iter().map(|(_, _, i)| points[i]).collect()
-        })
-        .collect()
+    let heads = &obj.problem().heads;
+    let mut lists: Vec<Vec<Vector3<f64>>> = Vec::with_capacity(heads.len());
+    for (h, head) in heads.iter().enumerate() {
+        let same = heads[..h].iter().position(|o| {
+            (o.sun_keepout_rad, o.earth_limb_keepout_rad)
+                == (head.sun_keepout_rad, head.earth_limb_keepout_rad)
+        });
+        if let Some(j) = same {
+            let l = lists[j].clone();
+            lists.push(l);
+            continue;
+        }
+        let mut scored: Vec<(f64, f64, usize)> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                (
+                    obj.head_violation_rad(p),
+                    obj.head_margin_without_moon(h, p),
+                    i,
+                )
+            })
+            .collect();
+        scored.sort_by(|a, b| {
+            a.0.total_cmp(&b.0)
+                .then(b.1.total_cmp(&a.1))
+                .then(a.2.cmp(&b.2))
+        });
+        lists.push(scored.into_iter().map(|(_, _, i)| points[i]).collect());
+    }
+    lists
 }
 
 /// Combines per-head ranked lists: each head's best `m` diverse points.
@@ -409,9 +464,10 @@ fn combine_ranked(
     obj: &SetObjective,
     ranked: &[Vec<Vector3<f64>>],
     spacing_rad: f64,
+    max_combinations: usize,
 ) -> Vec<SetCandidate> {
     let n = ranked.len();
-    let m = per_head_count(n, ranked[0].len());
+    let m = per_head_count(n, ranked[0].len(), max_combinations);
     let min_sep = (3.0 * spacing_rad).max(10f64.to_radians());
     let lists: Vec<Vec<Vector3<f64>>> = ranked.iter().map(|r| diverse(r, m, min_sep)).collect();
     combinations(obj, &lists)
@@ -422,8 +478,9 @@ fn combine_ranked(
 pub fn optimise(obj: &SetObjective, s: &OptimiseSettings) -> SetSearch {
     let n = obj.problem().heads.len();
     let points = fibonacci_sphere(fibonacci_count(s.coarse_spacing_rad));
-    let ranked = ranked_lists(obj, &points);
-    let coarse = combine_ranked(obj, &ranked, s.coarse_spacing_rad);
+    let global = obj.subsampled(s.global_sample_factor.max(1));
+    let ranked = ranked_lists(&global, &points);
+    let coarse = combine_ranked(obj, &ranked, s.coarse_spacing_rad, s.max_combinations);
     let mut set_evaluations = coarse.len();
     let refined: Vec<(SetCandidate, usize)> = coarse
         .iter()
@@ -433,7 +490,7 @@ pub fn optimise(obj: &SetObjective, s: &OptimiseSettings) -> SetSearch {
         .map(|c| {
             let start: Vec<Vector3<f64>> =
                 c.boresights_body.iter().map(|b| b.into_inner()).collect();
-            refine(obj, &start, s)
+            refine(obj, &global, &start, s)
         })
         .collect();
     let mut candidates: Vec<SetCandidate> = Vec::with_capacity(refined.len() + coarse.len());
@@ -476,7 +533,7 @@ pub fn grid_set(
         .map(|(_, i)| all[i].boresight_body.into_inner())
         .collect();
     let lists = vec![ranked; n];
-    let candidates = combine_ranked(obj, &lists, grid_deg.to_radians());
+    let candidates = combine_ranked(obj, &lists, grid_deg.to_radians(), MAX_COMBINATIONS);
     let set_evaluations = candidates.len();
     (
         SetSearch {
