@@ -17,18 +17,23 @@
 //!
 //! `model.rs` holds the plot data types, `layout.rs` the data ranges,
 //! clipping and legend placement, and `render.rs` the drawing with
-//! plotters and the embedded font.
+//! plotters and the embedded font. `skymap.rs` is the raster kind
+//! ([`SkyMapPlot`]: a value per grid cell as a diverging colour with a colour
+//! bar, the zero contour, markers and outlines), used for the placement
+//! sky map.
 
 mod gantt;
 mod heatmap;
 mod layout;
 mod model;
 mod render;
+mod skymap;
 
 pub use gantt::{render_gantt_png, render_gantt_svg, GanttPlot, GanttRow};
 pub use heatmap::{contour_segments, render_heatmap_png, render_heatmap_svg, HeatMap};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
+pub use skymap::{render_skymap_png, render_skymap_svg, Marker, Outline, SkyMapPlot};
 
 #[cfg(test)]
 mod tests;

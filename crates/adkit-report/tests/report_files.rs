@@ -136,11 +136,15 @@ fn hostile_names_are_inert_in_every_output() {
     let mission = adkit::study::mission::analyse(&sc).unwrap();
     let mc = mc_section();
     let document = format!("name = \"{IMG}\"\n# {SCRIPT}\n");
+    // The placement with its sky maps (a coarse search keeps it quick).
+    let placement =
+        adkit::study::placement::place(&sc, adkit::study::placement::Method::Optimise, 30.0, true);
     let inputs = ReportInputs {
         sc: &sc,
         document: &document,
         keepout: &keepout,
         covariance: &covariance,
+        placement: Some(&placement),
         montecarlo: Some(&mc),
         mission: Some((
             &mission,
@@ -238,7 +242,13 @@ fn hostile_names_are_inert_in_every_output() {
         let csv = String::from_utf8(f.bytes.clone()).unwrap();
         let mut lines = csv.lines();
         let header = csv_fields(lines.next().unwrap());
-        assert_eq!(header[0], "time_s", "{}", f.name);
+        // Time series; the placement's candidate sets are ranked.
+        let first = if f.name == "placement_candidates.csv" {
+            "rank"
+        } else {
+            "time_s"
+        };
+        assert_eq!(header[0], first, "{}", f.name);
         let row = csv_fields(lines.next().unwrap());
         assert_eq!(header.len(), row.len(), "{}", f.name);
         for h in &header {
@@ -286,6 +296,7 @@ fn the_paper_setup_has_the_comparison_and_numeric_verdicts() {
         document: adkit::scenario::DEFAULT_SCENARIO_TOML,
         keepout: &keepout,
         covariance: &covariance,
+        placement: None,
         montecarlo: None,
         mission: None,
         sweep: None,

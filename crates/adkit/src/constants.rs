@@ -30,3 +30,8 @@ pub const SUN_APPARENT_RATE_MAX_RAD_PER_S: f64 = 2.2e-7;
 /// (2π per sidereal month, 2.66e-6) at perigee, where the angular rate is at
 /// most about 1.25 times the mean, rounded up.
 pub const MOON_APPARENT_RATE_MAX_RAD_PER_S: f64 = 3.5e-6;
+/// Mean obliquity of the ecliptic at J2000, deg (IAU-76, the almanac's
+/// constant term).
+pub const OBLIQUITY_J2000_DEG: f64 = 23.439_291;
+/// Mean inclination of the Moon's orbit to the ecliptic, deg.
+pub const MOON_ORBIT_INCLINATION_DEG: f64 = 5.145;

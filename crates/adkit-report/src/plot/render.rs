@@ -128,6 +128,12 @@ pub(super) fn check_size(width: u32, height: u32) -> Result<(), PlotError> {
     Ok(())
 }
 
+/// The size check and the font registration every renderer starts with.
+pub(super) fn ensure_font_for(width: u32, height: u32) -> Result<(), PlotError> {
+    check_size(width, height)?;
+    ensure_font()
+}
+
 /// Registers the embedded font once; later calls return the cached outcome.
 pub(super) fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
