@@ -576,7 +576,7 @@ def mission(scenario: Scenario) -> MissionResult:
 
 
 def placement(scenario: Scenario, grid_deg: float = 10.0, top: int = 5) -> PlacementResult:
-    """The placement search (``adkit placement --json --grid-deg D --top
+    """The placement search (``adkit placement --method grid --json --grid-deg D --top
     N``): boresights every ``grid_deg`` in azimuth and elevation, the
     ``top`` best by worst keep-out margin."""
     data, arrays = _adkit.placement(scenario, grid_deg, top)

@@ -129,7 +129,8 @@ def test_mission_equals_the_cli_json(cli):
 
 def test_placement_equals_the_cli_json(cli):
     r = adkit.placement(PAPER, grid_deg=30, top=3)
-    assert r.to_dict() == cli.json("placement", "--json", "--grid-deg", 30, "--top", 3)
+    # adkit.placement is the one-boresight grid search (`--method grid`).
+    assert r.to_dict() == cli.json("placement", "--json", "--method", "grid", "--grid-deg", 30, "--top", 3)
     assert r.arrays["boresight_body"].shape == (3, 3)
     assert r.arrays["worst_sun_margin_deg"].tolist() == [c["worst_sun_margin_deg"] for c in r.candidates]
     with pytest.raises(ValueError, match=r"^grid_deg=0.1: allowed 0.5 to 90 deg"):
