@@ -360,8 +360,9 @@ pub struct SceneScan {
     pub trackers: Vec<TrackerScan>,
 }
 
-/// Golden-section search for the minimum of `f` on `[a, b]`.
-fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
+/// Golden-section search for the minimum of `f` on `[a, b]` to `tol`:
+/// (t, f(t)).
+pub(crate) fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);

@@ -320,6 +320,8 @@ struct FixedState {
     p_noise: [Matrix6<f64>; 3],
     p_init: [Matrix6<f64>; 2],
     g: Vec<Matrix6x3<f64>>,
+    /// Scratch for the a-priori `g` of a step (kept, so no step allocates).
+    g_prior: Vec<Matrix6x3<f64>>,
     /// Whether the initial errors' shares are nonzero (stepped from the start).
     step_init: bool,
 }
@@ -337,7 +339,8 @@ impl FixedState {
     ) -> Result<(), CovarianceError> {
         let a = &map.a;
         let prior_f = a * self.p * a.transpose() + map.q;
-        let mut g_prior: Vec<Matrix6x3<f64>> = Vec::new();
+        let mut g_prior = std::mem::take(&mut self.g_prior);
+        g_prior.clear();
         g_prior.extend(self.g.iter().zip(&map.a_c).map(|(g, ac)| a * g + ac));
         if let Some(((pf, pt), z)) = peaks {
             for i in 0..6 {
@@ -365,7 +368,7 @@ impl FixedState {
                     *pi = a * *pi * a.transpose();
                 }
             }
-            self.g = g_prior;
+            std::mem::swap(&mut self.g, &mut g_prior);
         } else {
             let ph = self.p * map.h.transpose();
             let yxs = a * ph + map.s;
@@ -392,6 +395,7 @@ impl FixedState {
                 *g = gp - k * (map.h * *g + hc);
             }
         }
+        self.g_prior = g_prior;
         if self.p.iter().any(|v| !v.is_finite()) || (0..6).any(|i| self.p[(i, i)] <= 0.0) {
             return Err(CovarianceError::NotPositiveDefinite {
                 which: "filter",
@@ -656,6 +660,7 @@ fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, C
         g: (0..nc / 3)
             .map(|b| Matrix6x3::from_fn(|i, j| st.g[(i, 3 * b + j)]))
             .collect(),
+        g_prior: Vec::with_capacity(nc / 3),
         step_init: w0 == 0,
     };
     let mut step_maps: Vec<StepMap> = Vec::new();

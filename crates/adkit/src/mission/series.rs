@@ -223,31 +223,6 @@ pub fn sample(
     })
 }
 
-/// Golden-section minimum of `f` on `[a, b]` to `tol`: (t, f(t)).
-fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    while b - a > tol {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    let t = 0.5 * (a + b);
-    (t, f(t))
-}
-
 /// The smallest value of `f`, from its samples `values` at `t_s` (step
 /// `step_s`): every sampled local minimum refined by golden section within
 /// one step either side, to 1 ms (a margin to a fixed direction has one
@@ -269,7 +244,7 @@ pub fn refined_minimum(
         .map(|i| {
             let a = (t_s[i] - step_s).max(t_start);
             let b = (t_s[i] + step_s).min(t_end);
-            let (t, m) = golden_min(&f, a, b, 1e-3);
+            let (t, m) = crate::keepout::golden_min(&f, a, b, 1e-3);
             if m.is_finite() && m < v(i) {
                 (t, m)
             } else {
@@ -284,7 +259,7 @@ pub fn refined_minimum(
 /// 1 ms. None when `iv` is empty.
 pub fn interval_minimum(iv: &[Interval], f: impl Fn(f64) -> f64) -> Option<(f64, f64)> {
     iv.iter()
-        .map(|i| golden_min(&f, i.start_s, i.end_s, 1e-3))
+        .map(|i| crate::keepout::golden_min(&f, i.start_s, i.end_s, 1e-3))
         .filter(|(_, m)| m.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
