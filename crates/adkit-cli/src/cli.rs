@@ -467,8 +467,23 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scenario(ScenarioCommand::Check { file, set }) => {
             let loaded = load(Some(&file), &set)?;
             let s = &loaded.scenario;
+            // A schedule is built here too, so that the errors found only
+            // when it is flown (a slew that does not fit its gap, a target
+            // below the horizon, an unreadable AEM file) show at check time.
+            let schedule = match s.mission.as_ref().and_then(|m| m.schedule.as_ref()) {
+                Some(_) => adkit::study::mission::attitude_schedule(s)?
+                    .map(|sch| {
+                        format!(
+                            ", an attitude schedule of {} segment(s) and {} slew(s)",
+                            sch.segment_names().len(),
+                            sch.slews().count()
+                        )
+                    })
+                    .unwrap_or_default(),
+                None => String::new(),
+            };
             print_stdout(&format!(
-                "{}: ok: \"{}\": {} tracker(s), {} attitude case(s), {} season(s)\n",
+                "{}: ok: \"{}\": {} tracker(s), {} attitude case(s), {} season(s){schedule}\n",
                 file.display(),
                 s.name,
                 s.trackers.len(),

@@ -1861,6 +1861,10 @@ fn scenario_show_round_trips_an_attitude_schedule_and_check_refuses_overlaps() {
     let o = adkit(&["scenario", "show", "--scenario", &p2]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(String::from_utf8(o.stdout).unwrap(), shown);
+    // The check builds the schedule, so the missing AEM file is found.
+    expect_input_error(&["scenario", "check", &p2], &["plan.aem"]);
+    let no_aem = &shown[..shown.rfind("[[mission.attitude_schedule]]").unwrap()];
+    let p2 = write(d.path(), "no_aem.toml", no_aem);
     let o = adkit(&["scenario", "check", &p2]);
     assert!(o.status.success(), "{}", stderr(&o));
     // Overlapping segments: exit 2, naming the key, the value and the rule.
@@ -1877,6 +1881,59 @@ fn scenario_show_round_trips_an_attitude_schedule_and_check_refuses_overlaps() {
             "overlap",
             "`cal`",
         ],
+    );
+}
+
+#[test]
+fn scenario_check_builds_the_schedule_and_names_a_slew_that_does_not_fit() {
+    let d = tempfile::tempdir().unwrap();
+    // Roll +30 deg, then roll -30 deg: a 60 deg eigenaxis slew at 0.5 deg/s
+    // and 0.1 deg/s^2 needs at least 60/0.5 + 0.5/0.1 = 125 s.
+    let schedule = |gap_s: f64| {
+        format!(
+            "\n[mission.slew]\nrate_max_deg_per_s = 0.5\naccel_max_deg_per_s2 = 0.1\n\n[[mission.attitude_schedule]]\nname = \"east\"\nstart_offset_s = 1200.0\nduration_s = 300.0\nmode = \"lvlh\"\nroll_deg = 30.0\n\n[[mission.attitude_schedule]]\nname = \"west\"\nstart_offset_s = {}\nduration_s = 300.0\nmode = \"lvlh\"\nroll_deg = -30.0\n",
+            1500.0 + gap_s
+        )
+    };
+    let ok = write(
+        d.path(),
+        "ok.toml",
+        &format!("{DEFAULT}{}", schedule(600.0)),
+    );
+    let o = adkit(&["scenario", "check", &ok]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    // Four slews: the 600 s gap holds two 30 deg slews of 30/0.5 + 0.5/0.1
+    // = 65 s each, so the spacecraft returns to the default hold between
+    // `east` and `west` (docs/attitude-schedule.md, Placement).
+    assert!(
+        out.contains("an attitude schedule of 2 segment(s) and 4 slew(s)"),
+        "{out}"
+    );
+    let bad = write(
+        d.path(),
+        "bad.toml",
+        &format!("{DEFAULT}{}", schedule(100.0)),
+    );
+    expect_input_error(&["scenario", "check", &bad], &["`east`", "`west`"]);
+    // The mission header names the schedule rather than the hold alone.
+    let o = adkit(&[
+        "keepout",
+        "--scenario",
+        &ok,
+        "--start",
+        "2026-01-01T00:00:00 UTC",
+        "--end",
+        "2026-01-01T04:00:00 UTC",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        out.lines()
+            .next()
+            .unwrap()
+            .ends_with("attitude schedule of 2 segment(s) (nominal outside them)"),
+        "{out}"
     );
 }
 

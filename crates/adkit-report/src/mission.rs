@@ -86,9 +86,23 @@ pub fn timeline_text(sc: &Scenario, tl: &Timeline) -> String {
         m.map_or(String::new(), |m| m.start.to_gregorian_str(hifitime::TimeScale::UTC)),
         tl.duration_s / S_PER_DAY,
         tl.step_s,
-        m.map_or("", |m| sc.attitude_cases[m.attitude].name.as_str()),
+        m.map_or(String::new(), |m| attitude_label(sc, m)),
         timeline_table(sc, tl).to_text()
     )
+}
+
+/// What the mission flies, for headers: the attitude case, or the schedule
+/// of segments (with the case flown outside them).
+fn attitude_label(sc: &Scenario, m: &adkit::scenario::Mission) -> String {
+    let case = &sc.attitude_cases[m.attitude].name;
+    match &m.schedule {
+        Some(s) => format!(
+            "schedule of {} segment(s) ({} outside them)",
+            s.segments.len(),
+            case
+        ),
+        None => case.clone(),
+    }
 }
 
 /// JSON of a timeline: every interval per tracker and body, and all-blind ones.
