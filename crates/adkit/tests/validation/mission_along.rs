@@ -143,3 +143,129 @@ fn val_the_mission_monte_carlo_flies_the_schedule() {
     assert_eq!(stats.runs, 2);
     assert!(stats.failures.is_empty());
 }
+
+/// The imaging-day example (issue 14's `examples/imaging-day`) from its
+/// own file, with its `aem`-free schedule resolved next to it.
+fn imaging_day() -> Scenario {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/imaging-day/scenario.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    load_scenario(path, &text, &[]).unwrap().scenario
+}
+
+const DAY_RUNS: u64 = 100;
+
+#[test]
+fn val_montecarlo_through_the_imaging_day_matches_the_covariance() {
+    use adkit::montecarlo::chi_square_quantile;
+    use adkit::montecarlo::stats::{Moments, SQUARE_SCALE_LOG2};
+    // Three hours of the imaging day, 47 000 s to 57 800 s: the targets
+    // Belem, Santo Domingo and Lima with their six slews, the trackers'
+    // real outages in it from the day's timeline, and the example's gyro
+    // scale factor (300 ppm) and misalignment (30 arcsec, 3σ) in the
+    // truth. The Monte Carlo truth flies the schedule itself (the attitude
+    // law on the dated orbit); the covariance steps the window's rate
+    // history.
+    let sc = imaging_day();
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    let window = Interval::new(47_000.0, 57_800.0);
+    let mut setup = adkit::study::mission::window_setup(&sc, &tl, window, window);
+    setup.compute_budget = false;
+    setup.body_rate = adkit::study::mission::window_body_rate(&sc, window)
+        .unwrap()
+        .expect("a schedule: a history");
+    let sched = adkit::study::mission::attitude_schedule(&sc)
+        .unwrap()
+        .unwrap();
+    let slews: Vec<(f64, f64, f64)> = sched
+        .slews()
+        .filter(|&(a, b, _)| a >= window.start_s && b <= window.end_s)
+        .collect();
+    let outages: Vec<Interval> = setup
+        .channels
+        .iter()
+        .flat_map(|c| c.outages.iter().copied())
+        .collect();
+    assert!(
+        slews.len() >= 6 && !outages.is_empty(),
+        "{slews:?} {outages:?}"
+    );
+    let cov = adkit::covariance::run(&setup).unwrap();
+    // The same window at the LVLH hold's constant rate: the slews ignored.
+    let constant = {
+        let mut c = setup.clone();
+        c.body_rate =
+            BodyRate::Constant(adkit::study::covariance::profile(&sc).body_rate_body(0.0));
+        adkit::covariance::run(&c).unwrap()
+    };
+    let stats = adkit::study::mission::with_window_profile(&sc, window, |p| {
+        adkit::montecarlo::run(&setup, p, DAY_RUNS, 20261218, None)
+    })
+    .unwrap()
+    .unwrap();
+    assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+    assert_eq!(stats.clipped, 0);
+    // The end of each slew and of each outage (the first update after it)
+    // and the window's end: about 10 epochs, 6 states, prior and post,
+    // each MC mean square over N = 100 zero-mean runs against the
+    // covariance's true-error variance in the χ²(N)/N interval at
+    // z = 3.94 (two-sided 8.1e-5 each, so a family-wise false alarm ≤ 1 %
+    // by Bonferroni over up to 120 checks; fixed seed).
+    let n = DAY_RUNS as f64;
+    let z = 3.94;
+    let (lo, hi) = (
+        chi_square_quantile(n, -z) / n,
+        chi_square_quantile(n, z) / n,
+    );
+    let t_up = setup.update_interval_s;
+    let mut checks: Vec<f64> = slews
+        .iter()
+        .map(|&(_, b, _)| b - window.start_s)
+        .chain(outages.iter().map(|o| o.end_s))
+        .map(|t| (t / t_up).ceil() * t_up)
+        .filter(|&t| t < window.end_s - window.start_s)
+        .chain([window.end_s - window.start_s])
+        .collect();
+    checks.sort_by(f64::total_cmp);
+    checks.dedup();
+    assert!(checks.len() * 12 <= 120, "{checks:?}");
+    let sq = |m: &Moments, i: usize| m.sum_sq[i].to_f64(SQUARE_SCALE_LOG2) / n;
+    let at = |r: &adkit::covariance::CovarianceResult, t: f64| {
+        r.epochs
+            .iter()
+            .find(|e| (e.t_s - t).abs() < 1e-6)
+            .unwrap()
+            .clone()
+    };
+    let mut rejected_constant = 0;
+    for &t in &checks {
+        let k = (t / t_up).round() as usize - 1;
+        let ep = &stats.epochs[k];
+        assert_eq!(ep.count, DAY_RUNS);
+        let (c, cc) = (at(&cov, t), at(&constant, t));
+        for i in 0..6 {
+            for (label, ms, var, var_c) in [
+                ("post", sq(&ep.post, i), c.true_post[i], cc.true_post[i]),
+                ("prior", sq(&ep.prior, i), c.true_prior[i], cc.true_prior[i]),
+            ] {
+                let r = ms / var;
+                assert!(
+                    (lo..=hi).contains(&r),
+                    "t={t} {label} state {i}: MC/covariance {r:.3} outside [{lo:.3}, {hi:.3}]"
+                );
+                if !(lo..=hi).contains(&(ms / var_c)) {
+                    rejected_constant += 1;
+                }
+            }
+        }
+    }
+    // The test has power: the covariance that ignores the slews (scale
+    // factor and misalignment then act only through the orbit rate) is
+    // rejected at many of the same checks.
+    assert!(
+        rejected_constant >= 10,
+        "the constant-rate covariance was rejected only {rejected_constant} times"
+    );
+}
