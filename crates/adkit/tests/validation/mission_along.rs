@@ -236,8 +236,8 @@ fn val_montecarlo_through_the_imaging_day_matches_the_covariance() {
         r.epochs
             .iter()
             .find(|e| (e.t_s - t).abs() < 1e-6)
+            .copied()
             .unwrap()
-            .clone()
     };
     let mut rejected_constant = 0;
     for &t in &checks {
