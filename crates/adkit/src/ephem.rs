@@ -5,6 +5,7 @@
 //! eq. 1) is [`SeasonalSun`]; date-based ephemerides implement the same trait.
 
 pub mod almanac;
+pub mod eclipse;
 
 use nalgebra::{Unit, Vector3};
 

@@ -1,4 +1,6 @@
-//! Gyro and star-tracker error models (the paper's eqs. 5-6 and section 3).
+//! Gyro and star-tracker error models (the paper's eqs. 5-6 and section 3),
+//! and the two-axis direction sensors of the KOMPSAT baseline
+//! ([`two_axis`]).
 //!
 //! All values here are 1σ and SI (conventions points 1-2). Datasheet units
 //! are converted at the edge with [`crate::units`].
@@ -16,6 +18,8 @@
 //! body-fixed bias times white noise: `q_meas = q_eci_from_tracker ⊗ δq(β) ⊗
 //! δq(ν)`, with β and ν in tracker axes (x, y across the boresight, z about
 //! it).
+
+pub mod two_axis;
 
 /// The Farrenkopf gyro with optional truth-only scale-factor and misalignment errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
