@@ -149,7 +149,9 @@ impl Check<'_> {
                 "inside the mission span, 0 to {} s after mission.start",
                 crate::scenario::format_number(duration_s)
             );
-            if start_s < 0.0 || start_s >= duration_s {
+            // The start key the user gave and its value as written, for
+            // the errors about the segment's start.
+            let start_given = || {
                 let k = if g.start.is_some() {
                     "start"
                 } else {
@@ -160,7 +162,11 @@ impl Check<'_> {
                     .clone()
                     .map(|s| show_text(&s))
                     .unwrap_or_else(|| crate::scenario::format_number(start_s));
-                return Err(c.invalid(key(k), v, format!("the segment must start {span}")));
+                (key(k), v)
+            };
+            if start_s < 0.0 || start_s >= duration_s {
+                let (k, v) = start_given();
+                return Err(c.invalid(k, v, format!("the segment must start {span}")));
             }
             if end_s <= start_s || end_s > duration_s {
                 let k = if g.end.is_some() { "end" } else { "duration_s" };
@@ -177,18 +183,9 @@ impl Check<'_> {
             }
             if let Some(prev) = segments.last() {
                 if start_s < prev.end_s {
-                    let k = if g.start.is_some() {
-                        "start"
-                    } else {
-                        "start_offset_s"
-                    };
-                    let v = g
-                        .start
-                        .clone()
-                        .map(|s| show_text(&s))
-                        .unwrap_or_else(|| crate::scenario::format_number(start_s));
+                    let (k, v) = start_given();
                     return Err(c.invalid(
-                        key(k),
+                        k,
                         v,
                         format!(
                             "segments must not overlap and must be in time order: `{}` starts at {} s but `{}` (mission.attitude_schedule[{}]) ends at {} s",
