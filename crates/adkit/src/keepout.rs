@@ -22,6 +22,7 @@
 //! ```
 
 pub mod availability;
+pub mod eclipse;
 pub mod events;
 pub mod placement;
 pub mod timeline;
