@@ -54,7 +54,7 @@ use std::collections::HashMap;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::interval::{self, Interval};
-use crate::sensors::{GyroModel, TrackerNoise};
+use crate::sensors::{GyroModel, TrackerErrors, TrackerNoise};
 use discrete::{process_noise, transition};
 
 /// Errors of the covariance engine.
@@ -84,7 +84,7 @@ pub enum PartialWindowPolicy {
 
 /// One measurement channel: a tracker through its mounting, or the fused
 /// attitude solution (identity mounting).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Channel {
     /// Name (tracker name, or `fused`).
     pub name: String,
@@ -94,6 +94,26 @@ pub struct Channel {
     pub noise: TrackerNoise,
     /// Times in which the channel has no samples, `[start, end)`.
     pub outages: Vec<Interval>,
+    /// The head's truth-only misalignment and field-of-view error (zero:
+    /// none).
+    pub errors: TrackerErrors,
+}
+
+impl std::fmt::Debug for Channel {
+    /// As derived, without `errors` when they are all zero, so the text of
+    /// a setup without them (and the Monte Carlo fingerprint made from it)
+    /// is as before they existed.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Channel");
+        d.field("name", &self.name)
+            .field("dcm_body_from_sensor", &self.dcm_body_from_sensor)
+            .field("noise", &self.noise)
+            .field("outages", &self.outages);
+        if self.errors != TrackerErrors::default() {
+            d.field("errors", &self.errors);
+        }
+        d.finish()
+    }
 }
 
 /// Sorted, merged outage intervals with a binary-search lookup.
@@ -187,11 +207,17 @@ pub enum Source {
     ScaleFactor,
     /// Gyro misalignment (truth only).
     Misalignment,
+    /// Tracker head misalignment relative to its nominal mounting (truth
+    /// only, a constant per run).
+    TrackerMisalignment,
+    /// Tracker field-of-view error, a first-order Gauss-Markov process
+    /// (truth only).
+    TrackerFovError,
 }
 
 impl Source {
     /// All sources, in report order.
-    pub const ALL: [Source; 8] = [
+    pub const ALL: [Source; 10] = [
         Source::TrackerNoise,
         Source::TrackerBias,
         Source::AngleRandomWalk,
@@ -200,6 +226,8 @@ impl Source {
         Source::InitialBias,
         Source::ScaleFactor,
         Source::Misalignment,
+        Source::TrackerMisalignment,
+        Source::TrackerFovError,
     ];
 
     /// Snake-case name used in files.
@@ -213,6 +241,8 @@ impl Source {
             Source::RateRandomWalk => "rate_random_walk",
             Source::ScaleFactor => "scale_factor",
             Source::Misalignment => "misalignment",
+            Source::TrackerMisalignment => "tracker_misalignment",
+            Source::TrackerFovError => "tracker_fov_error",
         }
     }
 }
@@ -420,6 +450,9 @@ struct LinearModel {
     gyro_cols: Option<usize>,
     arw: f64,
     rrw: f64,
+    /// Each channel's field-of-view Gauss-Markov block (3 states, tracker
+    /// axes), when modelled: its column offset and the error.
+    fov_cols: Vec<Option<(usize, crate::sensors::FovError)>>,
 }
 
 impl LinearModel {
@@ -450,7 +483,28 @@ impl LinearModel {
             let block = DMatrix::from_fn(3, 3, |i, j| phi12[(i, j)]) * Self::coupling(omega);
             p.view_mut((0, g), (3, 9)).copy_from(&block);
         }
+        for (f, e) in self.fov_cols.iter().flatten() {
+            // f ← e^{−dt/τ} f (exact).
+            let a = e.decay(dt);
+            (0..3).for_each(|i| p[(f + i, f + i)] = a);
+        }
         p
+    }
+
+    /// True when some channel has a field-of-view Gauss-Markov block.
+    fn has_fov(&self) -> bool {
+        self.fov_cols.iter().any(Option::is_some)
+    }
+
+    /// The field-of-view blocks' discrete process noise over `dt`,
+    /// `σ²(1 − e^{−2dt/τ})` per axis (nx × nx).
+    fn q_fov(&self, dt: f64) -> DMatrix<f64> {
+        let mut q = DMatrix::zeros(self.nx, self.nx);
+        for (f, e) in self.fov_cols.iter().flatten() {
+            let qf = e.step_covariance_tracker(dt);
+            (0..3).for_each(|i| q[(f + i, f + i)] = qf[(i, i)]);
+        }
+        q
     }
 
     fn qd(&self, omega: &Vector3<f64>, dt: f64, arw: f64, rrw: f64) -> DMatrix<f64> {
@@ -468,9 +522,18 @@ impl LinearModel {
             m.view_mut((0, b), (3, 3))
                 .copy_from(&ch.dcm_body_from_sensor);
         }
+        if let Some(Some((f, _))) = self.fov_cols.get(c) {
+            m.view_mut((0, *f), (3, 3))
+                .copy_from(&ch.dcm_body_from_sensor);
+        }
         m
     }
 }
+
+/// The index a truth pass uses for [`WindowMap::q_fov`] (after
+/// [`NOISE_SOURCES`]): the field-of-view source is both an initial
+/// (stationary) covariance and a process noise.
+const FOV_NOISE: usize = 3;
 
 /// Noise inputs of a window map, split by source so the budget can use them.
 const NOISE_SOURCES: [Source; 3] = [
@@ -487,6 +550,9 @@ struct WindowMap {
     b: DMatrix<f64>,
     bt: DMatrix<f64>,
     q: [DMatrix<f64>; 3],
+    /// The field-of-view Gauss-Markov noise ([`Source::TrackerFovError`]),
+    /// when the model has it (only the dense builder below makes it).
+    q_fov: Option<DMatrix<f64>>,
     q_total: DMatrix<f64>,
 }
 
@@ -497,7 +563,10 @@ fn build_window(
     t_start: f64,
     window: f64,
 ) -> WindowMap {
-    if model.rate.constant().is_none() {
+    // (The structured builder assumes the truth-only states constant; a
+    // field-of-view Gauss-Markov block decays, so it takes this one, which
+    // is exact for a rate history too.)
+    if model.rate.constant().is_none() && !model.has_fov() {
         return varying::build_window(model, channels, samples, t_start, window);
     }
     let active: Vec<(usize, usize)> = samples
@@ -524,6 +593,7 @@ fn build_window(
         DMatrix::zeros(n, n),
         DMatrix::zeros(n, n),
     ];
+    let mut q_fov = model.has_fov().then(|| DMatrix::<f64>::zeros(n, n));
     let mut t = t_start;
     let rows: Vec<DMatrix<f64>> = active
         .iter()
@@ -545,6 +615,11 @@ fn build_window(
                 q[k] = full;
             }
             q[2] = &pa * &q[2] * pa.transpose();
+            if let Some(qf) = q_fov.as_mut() {
+                let mut full = &pa * &*qf * pa.transpose();
+                full.view_mut((0, 0), (nx, nx)).add_assign(&model.q_fov(dt));
+                *qf = full;
+            }
             t = te;
         }
         // Accumulate residuals of channels sampled now.
@@ -553,7 +628,7 @@ fn build_window(
                 let mut sa = DMatrix::identity(n, n);
                 sa.view_mut((nx + 3 * ai, 0), (3, nx)).copy_from(&rows[ai]);
                 a = &sa * &a;
-                for qk in q.iter_mut() {
+                for qk in q.iter_mut().chain(q_fov.as_mut()) {
                     *qk = &sa * &*qk * sa.transpose();
                 }
                 let ch = &channels[c];
@@ -567,12 +642,16 @@ fn build_window(
     }
     let b = a.columns(0, nx).into_owned();
     let bt = b.transpose();
-    let q_total = &q[0] + &q[1] + &q[2];
+    let mut q_total = &q[0] + &q[1] + &q[2];
+    if let Some(qf) = &q_fov {
+        q_total += qf;
+    }
     WindowMap {
         active,
         b,
         bt,
         q,
+        q_fov,
         q_total,
     }
 }
@@ -691,11 +770,17 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         gyro_cols: None,
         arw: g.arw_rad_per_sqrt_s,
         rrw: g.rrw_rad_per_sqrt_s3,
+        fov_cols: vec![None; nch],
     };
     let mut nx_t = 6;
-    let bias_cols: Vec<Option<usize>> = (0..nch)
-        .map(|_| {
-            setup.truth_has_tracker_bias.then(|| {
+    let bias_cols: Vec<Option<usize>> = setup
+        .channels
+        .iter()
+        .map(|ch| {
+            // A head's misalignment enters as its bias does (to first
+            // order), so it shares the block: the budget separates the two
+            // by their initial covariances.
+            (setup.truth_has_tracker_bias || ch.errors.has_misalignment()).then(|| {
                 nx_t += 3;
                 nx_t - 3
             })
@@ -705,6 +790,17 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         nx_t += 9;
         nx_t - 9
     });
+    // Field-of-view Gauss-Markov blocks, after every other truth state.
+    let fov_cols = setup
+        .channels
+        .iter()
+        .map(|ch| {
+            ch.errors.fov_present().map(|e| {
+                nx_t += 3;
+                (nx_t - 3, *e)
+            })
+        })
+        .collect();
     let truth = LinearModel {
         nx: nx_t,
         rate: setup.body_rate.clone(),
@@ -712,6 +808,7 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         gyro_cols,
         arw: filter.arw,
         rrw: filter.rrw,
+        fov_cols,
     };
     (filter, truth)
 }
@@ -746,10 +843,25 @@ fn initial_block(setup: &CovarianceSetup, truth: &LinearModel, src: Source) -> D
         Source::InitialBias => (3..6).for_each(|i| z[(i, i)] = var_bias),
         Source::TrackerBias => {
             for (c, col) in truth.bias_cols.iter().enumerate() {
-                if let Some(b) = col {
-                    (0..3)
-                        .for_each(|i| z[(b + i, b + i)] = setup.channels[c].noise.bias_rad.powi(2));
+                if let (Some(b), true) = (col, setup.truth_has_tracker_bias) {
+                    let v = setup.channels[c].noise.bias_covariance_tracker();
+                    (0..3).for_each(|i| z[(b + i, b + i)] = v[(i, i)]);
                 }
+            }
+        }
+        Source::TrackerMisalignment => {
+            for (c, col) in truth.bias_cols.iter().enumerate() {
+                if let Some(b) = col {
+                    let v = setup.channels[c].errors.misalignment_covariance_tracker();
+                    (0..3).for_each(|i| z[(b + i, b + i)] = v[(i, i)]);
+                }
+            }
+        }
+        Source::TrackerFovError => {
+            // The Gauss-Markov state starts stationary.
+            for (f, e) in truth.fov_cols.iter().flatten() {
+                let v = e.stationary_covariance_tracker();
+                (0..3).for_each(|i| z[(f + i, f + i)] = v[(i, i)]);
             }
         }
         Source::ScaleFactor => {
@@ -773,8 +885,13 @@ fn source_present(setup: &CovarianceSetup, src: Source) -> bool {
     let g = &setup.gyro;
     match src {
         Source::TrackerBias => {
-            setup.truth_has_tracker_bias && setup.channels.iter().any(|c| c.noise.bias_rad > 0.0)
+            setup.truth_has_tracker_bias && setup.channels.iter().any(|c| c.noise.has_bias())
         }
+        Source::TrackerMisalignment => setup.channels.iter().any(|c| c.errors.has_misalignment()),
+        Source::TrackerFovError => setup
+            .channels
+            .iter()
+            .any(|c| c.errors.fov_present().is_some()),
         Source::ScaleFactor => g.scale_factor_sigma > 0.0,
         Source::Misalignment => g.misalignment_sigma_rad > 0.0,
         Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
@@ -798,6 +915,8 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
             Source::TrackerBias,
             Source::ScaleFactor,
             Source::Misalignment,
+            Source::TrackerMisalignment,
+            Source::TrackerFovError,
         ] {
             z += initial_block(setup, truth, s);
         }
@@ -810,8 +929,11 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
         if !source_present(setup, src) {
             continue;
         }
-        let noise = NOISE_SOURCES.iter().position(|s| *s == src);
-        let init = if noise.is_some() {
+        let noise = NOISE_SOURCES
+            .iter()
+            .position(|s| *s == src)
+            .or((src == Source::TrackerFovError).then_some(FOV_NOISE));
+        let init = if noise.is_some() && src != Source::TrackerFovError {
             DMatrix::zeros(nx_t, nx_t)
         } else {
             initial_block(setup, truth, src)
@@ -1053,6 +1175,10 @@ impl TruthPass {
         let mut yv = y.view_mut((0, 0), (n, n));
         match self.noise {
             None => yv.copy_from(&map.q_total),
+            Some(Some(FOV_NOISE)) => match &map.q_fov {
+                Some(qf) => yv.copy_from(qf),
+                None => yv.fill(0.0),
+            },
             Some(Some(k)) => yv.copy_from(&map.q[k]),
             Some(None) => yv.fill(0.0),
         }

@@ -806,6 +806,7 @@ mod tests {
                     nea_cross_rad: nea,
                     nea_about_boresight_rad: nea,
                     bias_rad: 0.0,
+                    bias_about_boresight_rad: 0.0,
                 },
             )],
             update_interval_s: 10.0,

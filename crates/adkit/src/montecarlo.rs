@@ -345,11 +345,12 @@ impl RunPlan {
         let s = &self.setup;
         let nch = s.channels.len().min(MAX_CHANNELS);
         let mut gyro = GyroSim::new(&s.gyro, &self.omega, &mut rng);
-        let trackers: [Option<TrackerSim>; MAX_CHANNELS] = std::array::from_fn(|k| {
+        let mut trackers: [Option<TrackerSim>; MAX_CHANNELS] = std::array::from_fn(|k| {
             s.channels.get(k).map(|c| {
-                TrackerSim::new(
+                TrackerSim::with_errors(
                     &c.dcm_body_from_sensor,
                     &c.noise,
+                    &c.errors,
                     s.truth_has_tracker_bias,
                     &mut rng,
                 )
@@ -407,7 +408,8 @@ impl RunPlan {
                     if cursor[k] < out.len() && out[cursor[k]].contains(t) {
                         continue;
                     }
-                    let Some(tr) = &trackers[k] else { continue };
+                    let Some(tr) = &mut trackers[k] else { continue };
+                    tr.advance(t, &mut rng);
                     let qm = tr.measure(&q_true, &mut rng);
                     if let Err(error) = filter.feed_tracker(t, k, &qm) {
                         return RunOutcome::Failed { t_s: t, error };

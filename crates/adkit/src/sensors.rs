@@ -15,7 +15,11 @@
 //! **Star tracker.** The output is the true attitude times a constant
 //! body-fixed bias times white noise: `q_meas = q_eci_from_tracker ⊗ δq(β) ⊗
 //! δq(ν)`, with β and ν in tracker axes (x, y across the boresight, z about
-//! it).
+//! it). Each head may add the truth-only errors of [`TrackerErrors`]: a
+//! mounting misalignment and a field-of-view Gauss-Markov error.
+
+mod tracker_errors;
+pub use tracker_errors::{FovError, TrackerErrors};
 
 /// The Farrenkopf gyro with optional truth-only scale-factor and misalignment errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,7 +52,7 @@ impl GyroModel {
 }
 
 /// A star tracker's noise and bias, in tracker axes (1σ).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Clone, Copy, PartialEq)]
 pub struct TrackerNoise {
     /// Sample period, s.
     pub sample_period_s: f64,
@@ -56,8 +60,30 @@ pub struct TrackerNoise {
     pub nea_cross_rad: f64,
     /// Noise-equivalent angle about the boresight, rad.
     pub nea_about_boresight_rad: f64,
-    /// Constant bias per axis, rad (unestimated by the filter).
+    /// Constant bias per cross-boresight axis, rad (unestimated by the
+    /// filter).
     pub bias_rad: f64,
+    /// Constant bias about the boresight, rad (unestimated; equal to
+    /// `bias_rad` unless the scenario gives it apart).
+    pub bias_about_boresight_rad: f64,
+}
+
+impl std::fmt::Debug for TrackerNoise {
+    /// As derived, without `bias_about_boresight_rad` when it equals
+    /// `bias_rad` (an isotropic bias, the only kind before it existed), so
+    /// the text of such a setup, and the Monte Carlo fingerprint made from
+    /// it, is unchanged.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("TrackerNoise");
+        d.field("sample_period_s", &self.sample_period_s)
+            .field("nea_cross_rad", &self.nea_cross_rad)
+            .field("nea_about_boresight_rad", &self.nea_about_boresight_rad)
+            .field("bias_rad", &self.bias_rad);
+        if self.bias_about_boresight_rad.to_bits() != self.bias_rad.to_bits() {
+            d.field("bias_about_boresight_rad", &self.bias_about_boresight_rad);
+        }
+        d.finish()
+    }
 }
 
 impl TrackerNoise {
@@ -68,6 +94,20 @@ impl TrackerNoise {
             self.nea_cross_rad.powi(2),
             self.nea_about_boresight_rad.powi(2),
         ))
+    }
+
+    /// Constant-bias covariance in tracker axes, `diag(β_c², β_c², β_a²)`.
+    pub fn bias_covariance_tracker(&self) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+            self.bias_rad.powi(2),
+            self.bias_rad.powi(2),
+            self.bias_about_boresight_rad.powi(2),
+        ))
+    }
+
+    /// True when either bias is non-zero.
+    pub fn has_bias(&self) -> bool {
+        self.bias_rad > 0.0 || self.bias_about_boresight_rad > 0.0
     }
 }
 

@@ -50,6 +50,7 @@ pub fn is_paper_study(sc: &Scenario) -> bool {
         && sc.seasons == p.seasons
         && sc.trackers == p.trackers
         && sc.tracker_noise == p.tracker_noise
+        && sc.tracker_errors == p.tracker_errors
         && sc.covariance == p.covariance
 }
 

@@ -126,8 +126,8 @@ pub fn summary(
         SummaryMethod::Steady => fast(setup)?.map(|f| f.0).ok_or_else(|| {
             CovarianceError::Setup(
                 "the steady-state solvers do not apply to this case (no stabilising \
-                 steady state, more than four measurement channels, or a varying \
-                 body rate); use \
+                 steady state, more than four measurement channels, a varying \
+                 body rate, or a tracker field-of-view error); use \
                  covariance.method = \"transient\" or \"auto\""
                     .into(),
             )
@@ -177,6 +177,7 @@ fn filter_part(tm: &WindowMap, nx_t: usize) -> WindowMap {
         bt: b.transpose(),
         b,
         q: [sub(&tm.q[0]), sub(&tm.q[1]), sub(&tm.q[2])],
+        q_fov: None,
         q_total: sub(&tm.q_total),
     }
 }
@@ -648,6 +649,12 @@ fn fast_with(
     }
     let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     let (_, truth) = models(setup);
+    // A tracker field-of-view Gauss-Markov error is not a constant of the
+    // split `P + G Z_cc Gᵀ`: such a case is the transient's (`Auto` falls
+    // back to [`run`]).
+    if truth.has_fov() {
+        return Ok(None);
+    }
     let nx_t = truth.nx;
     let nc = nx_t - 6;
     let budget = setup.compute_budget;
@@ -708,8 +715,10 @@ fn fast_with(
         let z = initial_block(setup, &truth, src);
         z.view((6, 6), (nc, nc)).into_owned()
     };
-    let z_cc_total =
-        c_block(Source::TrackerBias) + c_block(Source::ScaleFactor) + c_block(Source::Misalignment);
+    let z_cc_total = c_block(Source::TrackerBias)
+        + c_block(Source::ScaleFactor)
+        + c_block(Source::Misalignment)
+        + c_block(Source::TrackerMisalignment);
     let shares: Vec<(Source, Share)> = Source::ALL
         .into_iter()
         .filter(|s| budget && source_present(setup, *s))
@@ -974,8 +983,10 @@ mod tests {
                     nea_cross_rad: 2.4e-5,
                     nea_about_boresight_rad: 2.4e-5,
                     bias_rad: 1.6e-5,
+                    bias_about_boresight_rad: 1.6e-5,
                 },
                 outages,
+                errors: Default::default(),
             }],
             update_interval_s: 10.0,
             partial_windows: PartialWindowPolicy::Skip,

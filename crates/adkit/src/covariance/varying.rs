@@ -164,6 +164,7 @@ pub(super) fn build_window(
         b,
         bt,
         q,
+        q_fov: None,
         q_total,
     }
 }

@@ -5,7 +5,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 use crate::filter::{renormalise_product, small_rotation};
-use crate::sensors::{GyroModel, TrackerNoise};
+use crate::sensors::{FovError, GyroModel, TrackerErrors, TrackerNoise};
 
 #[inline]
 fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
@@ -105,10 +105,25 @@ pub struct TrackerSim {
     q_bt_beta: UnitQuaternion<f64>,
     sigma: Vector3<f64>,
     beta: Vector3<f64>,
+    /// The head's misalignment μ (tracker axes; zero without one).
+    mu: Vector3<f64>,
+    /// The field-of-view Gauss-Markov error, when modelled.
+    fov: Option<FovSim>,
+}
+
+/// The field-of-view error's state: its value `f` (tracker axes) at time
+/// `t_s`, stepped exactly to each sample time.
+#[derive(Debug, Clone)]
+struct FovSim {
+    error: FovError,
+    sigma: Vector3<f64>,
+    f: Vector3<f64>,
+    t_s: f64,
 }
 
 impl TrackerSim {
-    /// Draws β ~ N(0, bias_rad² I) (3 numbers, always drawn so the random
+    /// Draws β ~ N(0, diag(β_c², β_c², β_a²)) (`bias_rad`,
+    /// `bias_about_boresight_rad`; 3 numbers, always drawn so the random
     /// stream does not depend on `with_bias`), used only when `with_bias`.
     pub fn new<R: Rng + ?Sized>(
         dcm_body_from_tracker: &Matrix3<f64>,
@@ -116,7 +131,11 @@ impl TrackerSim {
         with_bias: bool,
         rng: &mut R,
     ) -> Self {
-        let draw = normal3(rng) * noise.bias_rad;
+        let draw = normal3(rng).component_mul(&Vector3::new(
+            noise.bias_rad,
+            noise.bias_rad,
+            noise.bias_about_boresight_rad,
+        ));
         let beta = if with_bias { draw } else { Vector3::zeros() };
         let q_bt = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
             *dcm_body_from_tracker,
@@ -129,6 +148,65 @@ impl TrackerSim {
                 noise.nea_about_boresight_rad,
             ),
             beta,
+            mu: Vector3::zeros(),
+            fov: None,
+        }
+    }
+
+    /// [`TrackerSim::new`] with the head's `errors`. Draws, in this order: β (3, always), then
+    /// only when present the misalignment μ (3) and the field-of-view
+    /// error's stationary initial value f(0) ~ N(0, σ_f²) (3), so a head
+    /// without them draws exactly what [`TrackerSim::new`] draws. The head
+    /// is mounted at `C ⊗ δq(μ)`: `q_meas = q_eci_from_body ⊗ C ⊗ δq(μ) ⊗
+    /// δq(β) ⊗ δq(f(t)) ⊗ δq(ν)`.
+    pub fn with_errors<R: Rng + ?Sized>(
+        dcm_body_from_tracker: &Matrix3<f64>,
+        noise: &TrackerNoise,
+        errors: &TrackerErrors,
+        with_bias: bool,
+        rng: &mut R,
+    ) -> Self {
+        let mut sim = Self::new(dcm_body_from_tracker, noise, with_bias, rng);
+        if errors.has_misalignment() {
+            let s = Vector3::new(
+                errors.misalignment_cross_rad,
+                errors.misalignment_cross_rad,
+                errors.misalignment_about_boresight_rad,
+            );
+            sim.mu = normal3(rng).component_mul(&s);
+            let q_bt = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                *dcm_body_from_tracker,
+            ));
+            sim.q_bt_beta = q_bt * small_rotation(&sim.mu) * small_rotation(&sim.beta);
+        }
+        if let Some(e) = errors.fov_present() {
+            let sigma = Vector3::new(
+                e.sigma_cross_rad,
+                e.sigma_cross_rad,
+                e.sigma_about_boresight_rad,
+            );
+            sim.fov = Some(FovSim {
+                error: *e,
+                f: normal3(rng).component_mul(&sigma),
+                sigma,
+                t_s: 0.0,
+            });
+        }
+        sim
+    }
+
+    /// Steps the field-of-view error exactly to `t_s` (no-op without one):
+    /// `f ← e^{−Δt/τ} f + σ √(1 − e^{−2Δt/τ}) N` (3 draws). Call before each
+    /// [`TrackerSim::measure`] at a sample time; an outage's skipped samples
+    /// draw nothing (the step spans them exactly).
+    #[inline]
+    pub fn advance<R: Rng + ?Sized>(&mut self, t_s: f64, rng: &mut R) {
+        if let Some(g) = &mut self.fov {
+            let dt = t_s - g.t_s;
+            let a = g.error.decay(dt);
+            let w = (-(-2.0 * dt / g.error.correlation_time_s).exp_m1()).sqrt();
+            g.f = g.f * a + normal3(rng).component_mul(&g.sigma) * w;
+            g.t_s = t_s;
         }
     }
 
@@ -140,11 +218,30 @@ impl TrackerSim {
         rng: &mut R,
     ) -> UnitQuaternion<f64> {
         let nu = normal3(rng).component_mul(&self.sigma);
-        renormalise_product(
-            q_eci_from_body.quaternion()
-                * self.q_bt_beta.quaternion()
-                * small_rotation(&nu).quaternion(),
-        )
+        match &self.fov {
+            None => renormalise_product(
+                q_eci_from_body.quaternion()
+                    * self.q_bt_beta.quaternion()
+                    * small_rotation(&nu).quaternion(),
+            ),
+            Some(g) => renormalise_product(
+                q_eci_from_body.quaternion()
+                    * self.q_bt_beta.quaternion()
+                    * small_rotation(&g.f).quaternion()
+                    * small_rotation(&nu).quaternion(),
+            ),
+        }
+    }
+
+    /// The drawn misalignment (zero without one), tracker axes.
+    pub fn misalignment(&self) -> Vector3<f64> {
+        self.mu
+    }
+
+    /// The field-of-view error at the last [`TrackerSim::advance`] (zero
+    /// without one), tracker axes.
+    pub fn fov_error(&self) -> Vector3<f64> {
+        self.fov.as_ref().map_or(Vector3::zeros(), |g| g.f)
     }
 
     /// The drawn constant bias (zero when the truth has none), tracker axes.

@@ -64,6 +64,9 @@ pub struct Scenario {
     pub trackers: Vec<TrackerGeometry>,
     /// Each tracker's noise and bias, parallel to `trackers`.
     pub tracker_noise: Vec<TrackerNoise>,
+    /// Each tracker's misalignment and field-of-view error (truth only),
+    /// parallel to `trackers` (all zero by default).
+    pub tracker_errors: Vec<crate::sensors::TrackerErrors>,
     /// Covariance-analysis settings.
     pub covariance: CovarianceSettings,
     /// Monte Carlo settings.

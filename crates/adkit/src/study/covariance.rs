@@ -84,6 +84,8 @@ pub fn channels(sc: &Scenario, outages: Vec<Vec<Interval>>) -> Vec<Channel> {
                 dcm_body_from_sensor: Matrix3::identity(),
                 noise: cs.fused,
                 outages: all,
+                // Per-head errors need per-tracker channels (checked).
+                errors: Default::default(),
             }]
         }
         MeasurementMode::PerTracker => sc
@@ -91,11 +93,13 @@ pub fn channels(sc: &Scenario, outages: Vec<Vec<Interval>>) -> Vec<Channel> {
             .iter()
             .zip(&sc.tracker_noise)
             .zip(outages)
-            .map(|((t, n), o)| Channel {
+            .zip(&sc.tracker_errors)
+            .map(|(((t, n), o), e)| Channel {
                 name: t.name.clone(),
                 dcm_body_from_sensor: *t.q_body_from_tracker.to_rotation_matrix().matrix(),
                 noise: *n,
                 outages: o,
+                errors: *e,
             })
             .collect(),
     }
@@ -121,7 +125,7 @@ pub fn profile(sc: &Scenario) -> LvlhHold {
 pub fn setup(sc: &Scenario, case: usize) -> CovarianceSetup {
     let cs = &sc.covariance;
     let channels = channels(sc, tracker_outages(sc, case));
-    let truth_has_tracker_bias = channels.iter().any(|c| c.noise.bias_rad > 0.0);
+    let truth_has_tracker_bias = channels.iter().any(|c| c.noise.has_bias());
     CovarianceSetup {
         gyro: cs.gyro,
         channels,

@@ -246,11 +246,14 @@ pub fn outcome(sc: &Scenario, stats: &MonteCarloStats) -> Result<Outcome, Outcom
     let (mc_setup, _) = setup(sc);
     let truth_has_tracker_bias = mc_setup.truth_has_tracker_bias;
     let truth_has_gyro_errors = mc_setup.gyro.has_truth_only_errors();
+    // A head's misalignment or field-of-view error is an unestimated
+    // tracker error as its bias is.
+    let truth_has_tracker_errors = truth_has_tracker_bias || has_head_errors(&mc_setup);
     Ok(Outcome {
         name: sc.covariance.cases[sc.montecarlo.case].name.clone(),
         consistency: ConsistencyVerdict::from_nees(
             &summary,
-            truth_has_tracker_bias,
+            truth_has_tracker_errors,
             truth_has_gyro_errors,
         ),
         summary,
@@ -264,7 +267,13 @@ pub fn outcome(sc: &Scenario, stats: &MonteCarloStats) -> Result<Outcome, Outcom
 /// The consistency expected without runs, from the truth model of
 /// covariance case 0 (overconfident when it has an unestimated tracker bias).
 pub fn expected_consistency(sc: &Scenario) -> Option<ConsistencyVerdict> {
-    ConsistencyVerdict::expected(super::covariance::setup(sc, 0).truth_has_tracker_bias)
+    let s = super::covariance::setup(sc, 0);
+    ConsistencyVerdict::expected(s.truth_has_tracker_bias || has_head_errors(&s))
+}
+
+/// True when some channel has a head misalignment or field-of-view error.
+fn has_head_errors(s: &crate::covariance::CovarianceSetup) -> bool {
+    s.channels.iter().any(|c| !c.errors.is_none())
 }
 
 /// A Monte Carlo of `runs` runs from the scenario's seed through a mission

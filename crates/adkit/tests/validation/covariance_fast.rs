@@ -87,7 +87,7 @@ fn max_rel(a: &CovarianceSummary, b: &CovarianceSummary) -> f64 {
     m
 }
 
-fn check(setup: &CovarianceSetup, what: &str) {
+pub(crate) fn check(setup: &CovarianceSetup, what: &str) {
     let mut s = setup.clone();
     s.compute_budget = true;
     let slow = run(&s).unwrap().summary();
@@ -206,13 +206,19 @@ fn random_design(rng: &mut Rng) -> CovarianceSetup {
             Channel {
                 name: format!("t{c}"),
                 dcm_body_from_sensor: dcm,
-                noise: TrackerNoise {
-                    sample_period_s: sample,
-                    nea_cross_rad: nea,
-                    nea_about_boresight_rad: nea * rng.log(1.0, 8.0),
-                    bias_rad: arcsec_to_rad(rng.log(0.5, 30.0) / 3.0),
+                noise: {
+                    let nea_about_boresight_rad = nea * rng.log(1.0, 8.0);
+                    let bias_rad = arcsec_to_rad(rng.log(0.5, 30.0) / 3.0);
+                    TrackerNoise {
+                        sample_period_s: sample,
+                        nea_cross_rad: nea,
+                        nea_about_boresight_rad,
+                        bias_rad,
+                        bias_about_boresight_rad: bias_rad,
+                    }
                 },
                 outages,
+                errors: Default::default(),
             }
         })
         .collect();

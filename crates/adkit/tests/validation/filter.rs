@@ -37,6 +37,7 @@ fn two_tracker_setup(policy: PartialWindowPolicy) -> (CovarianceSetup, LvlhHold)
         nea_cross_rad: arcsec_to_rad(5.0),
         nea_about_boresight_rad: arcsec_to_rad(40.0),
         bias_rad: 0.0,
+        bias_about_boresight_rad: 0.0,
     };
     s.channels = vec![
         Channel {
@@ -44,12 +45,14 @@ fn two_tracker_setup(policy: PartialWindowPolicy) -> (CovarianceSetup, LvlhHold)
             dcm_body_from_sensor: mounting(Vector3::new(0.5, -0.5, -0.5)),
             noise: noise(0.5),
             outages: vec![Interval::new(503.2, 731.7), Interval::new(1800.0, 1900.0)],
+            errors: Default::default(),
         },
         Channel {
             name: "st2".into(),
             dcm_body_from_sensor: mounting(Vector3::new(-0.5, -0.5, -0.5)),
             noise: noise(1.0),
             outages: vec![Interval::new(600.0, 1200.0), Interval::new(1955.5, 2004.5)],
+            errors: Default::default(),
         },
     ];
     (s, hold)

@@ -14,4 +14,5 @@ mod placement;
 mod resources;
 mod scenario;
 mod sweep;
+mod tracker_errors;
 mod units;

@@ -42,7 +42,8 @@ impl Check<'_> {
         if measurement == MeasurementMode::Fused {
             // The trap: noise keys on a tracker that the fused filter never reads.
             for t in &raw.trackers {
-                if let Some((key, v)) = t.given_noise_keys().first() {
+                let given = t.given_noise_keys().into_iter();
+                if let Some((key, v)) = given.chain(t.given_error_keys()).next() {
                     return Err(self.invalid(
                         format!("trackers.{}.{key}", t.name),
                         v,

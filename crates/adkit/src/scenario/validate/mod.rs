@@ -15,6 +15,7 @@ mod requirements;
 mod schedule;
 mod sensors;
 mod sweep;
+mod tracker_errors;
 mod trackers;
 
 pub use sweep::{range_values, sweep_key_path};
@@ -295,7 +296,8 @@ impl Scenario {
         let trackers = c.trackers(&raw.trackers)?;
         let keepout: KeepoutSettings =
             c.keepout(&raw.keepout, &orbit.orbit, &attitude_cases, &seasons)?;
-        let tracker_noise = c.trackers_noise(&raw.trackers)?;
+        let mut tracker_noise = c.trackers_noise(&raw.trackers)?;
+        let tracker_errors = c.trackers_errors(&raw.trackers, &mut tracker_noise)?;
         let covariance = c.covariance(
             raw,
             &orbit.orbit,
@@ -322,6 +324,7 @@ impl Scenario {
             seasons,
             trackers,
             tracker_noise,
+            tracker_errors,
             covariance,
             montecarlo,
             requirements,

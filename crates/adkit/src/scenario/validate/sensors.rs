@@ -105,13 +105,17 @@ impl Check<'_> {
                 "a tracker needs some noise: must be greater than 0 arcsec",
             ));
         }
+        let bias_rad = arcsec_to_rad(
+            self.nonneg(&k("bias_arcsec_3sigma"), n.bias_arcsec_3sigma, "arcsec")? / 3.0,
+        );
         Ok(TrackerNoise {
             sample_period_s: self.positive(&k("sample_period_s"), n.sample_period_s, "s")?,
             nea_cross_rad: arcsec_to_rad(cross / 3.0),
             nea_about_boresight_rad: arcsec_to_rad(about / 3.0),
-            bias_rad: arcsec_to_rad(
-                self.nonneg(&k("bias_arcsec_3sigma"), n.bias_arcsec_3sigma, "arcsec")? / 3.0,
-            ),
+            bias_rad,
+            // (A head's own about-boresight bias key is applied in
+            // `tracker_errors.rs`.)
+            bias_about_boresight_rad: bias_rad,
         })
     }
 }

@@ -1,0 +1,107 @@
+//! A star-tracker head's truth-only errors beyond white noise and constant
+//! bias ([`super::TrackerNoise`]), in tracker axes (x, y across the
+//! boresight, z about it), 1σ, SI.
+//!
+//! - **Misalignment** μ: the head is mounted at `C_nominal ⊗ δq(μ)` while
+//!   the filter uses `C_nominal`. A constant per run; to first order it
+//!   enters the residual exactly as a constant bias does (`r = φ + C(β + μ)
+//!   + …`), and is kept as its own error-budget source.
+//! - **Field-of-view error** f: a first-order Gauss-Markov process per
+//!   axis, `ḟ = −f/τ + w`, stationary with variance σ², seen by every
+//!   sample (`r = φ + C(β + μ + f(tᵢ)) + ν`). Over a step Δt it is exactly
+//!   `f ← e^{−Δt/τ} f + w_d`, `w_d ~ N(0, σ²(1 − e^{−2Δt/τ}))`.
+
+/// A first-order Gauss-Markov error per tracker axis (1σ stationary, SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FovError {
+    /// Stationary 1σ per cross-boresight axis, rad.
+    pub sigma_cross_rad: f64,
+    /// Stationary 1σ about the boresight, rad.
+    pub sigma_about_boresight_rad: f64,
+    /// Correlation time τ, s (> 0).
+    pub correlation_time_s: f64,
+}
+
+impl FovError {
+    /// The stationary covariance in tracker axes, `diag(σc², σc², σa²)`.
+    pub fn stationary_covariance_tracker(&self) -> nalgebra::Matrix3<f64> {
+        let (c, a) = (self.sigma_cross_rad, self.sigma_about_boresight_rad);
+        nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(c * c, c * c, a * a))
+    }
+
+    /// The exact transition over `dt`, `e^{−dt/τ}`.
+    pub fn decay(&self, dt_s: f64) -> f64 {
+        (-dt_s / self.correlation_time_s).exp()
+    }
+
+    /// The discrete process-noise covariance over `dt`,
+    /// `diag(σ²)·(1 − e^{−2dt/τ})` (so the stationary variance is kept).
+    pub fn step_covariance_tracker(&self, dt_s: f64) -> nalgebra::Matrix3<f64> {
+        let g = -(-2.0 * dt_s / self.correlation_time_s).exp_m1();
+        self.stationary_covariance_tracker() * g
+    }
+
+    /// True when either sigma is non-zero.
+    pub fn is_present(&self) -> bool {
+        self.sigma_cross_rad > 0.0 || self.sigma_about_boresight_rad > 0.0
+    }
+}
+
+/// A head's truth-only errors beyond noise and bias (all zero by default:
+/// the head is as the filter assumes).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackerErrors {
+    /// Mounting misalignment 1σ per cross-boresight axis, rad.
+    pub misalignment_cross_rad: f64,
+    /// Mounting misalignment 1σ about the boresight, rad.
+    pub misalignment_about_boresight_rad: f64,
+    /// Field-of-view Gauss-Markov error, when modelled.
+    pub fov: Option<FovError>,
+}
+
+impl TrackerErrors {
+    /// The misalignment covariance in tracker axes, `diag(μc², μc², μa²)`.
+    pub fn misalignment_covariance_tracker(&self) -> nalgebra::Matrix3<f64> {
+        let (c, a) = (
+            self.misalignment_cross_rad,
+            self.misalignment_about_boresight_rad,
+        );
+        nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(c * c, c * c, a * a))
+    }
+
+    /// True when the head has a misalignment.
+    pub fn has_misalignment(&self) -> bool {
+        self.misalignment_cross_rad > 0.0 || self.misalignment_about_boresight_rad > 0.0
+    }
+
+    /// The field-of-view error, when it is non-zero.
+    pub fn fov_present(&self) -> Option<&FovError> {
+        self.fov.as_ref().filter(|f| f.is_present())
+    }
+
+    /// True when every error is zero (the head is as the filter assumes).
+    pub fn is_none(&self) -> bool {
+        !self.has_misalignment() && self.fov_present().is_none()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_markov_step_keeps_the_stationary_variance() {
+        // Var(e^{−Δt/τ} f + w) = e^{−2Δt/τ}σ² + σ²(1 − e^{−2Δt/τ}) = σ².
+        let f = FovError {
+            sigma_cross_rad: 2e-5,
+            sigma_about_boresight_rad: 7e-5,
+            correlation_time_s: 300.0,
+        };
+        for dt in [1e-6, 0.5, 10.0, 3000.0] {
+            let a = f.decay(dt);
+            let v = f.stationary_covariance_tracker() * (a * a) + f.step_covariance_tracker(dt);
+            let s = f.stationary_covariance_tracker();
+            assert!(((v - s).norm() / s.norm()) < 1e-14, "dt {dt}");
+        }
+    }
+}

@@ -1,0 +1,524 @@
+//! Per-head tracker errors (issue 12): the anisotropic constant bias, the
+//! head misalignment and the field-of-view Gauss-Markov error, in the
+//! covariance analysis (against closed forms, limits and the fast solvers)
+//! and in the Monte Carlo (against the covariance, within sampling bounds).
+
+use adkit::attitude::AttitudeProfile;
+use adkit::covariance::{
+    self, run, summary, CovarianceSetup, CovarianceSummary, Source, StateVariance, SummaryMethod,
+};
+use adkit::montecarlo::{self, chi_square_quantile};
+use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+use adkit::sensors::{FovError, TrackerErrors};
+use adkit::units::*;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+const W0: f64 = 2.0 * std::f64::consts::PI / (98.0 * 60.0);
+
+/// A general mounting (no axis shared with the body).
+fn mounting() -> Matrix3<f64> {
+    *Rotation3::from_euler_angles(0.3, -0.7, 1.1).matrix()
+}
+
+/// The paper's gyro with one tracker through [`mounting`], 0.5 s samples,
+/// NEA 5″ across and 20″ about the boresight (1σ), bias `(cross, about)`
+/// 1σ rad, at the paper's pitch rate, with the budget.
+fn head_setup(bias: (f64, f64), errors: TrackerErrors) -> CovarianceSetup {
+    let mut s = super::covariance::paper_setup(Vector3::new(0.0, -W0, 0.0), 0.5, true);
+    let ch = &mut s.channels[0];
+    ch.name = "st1".into();
+    ch.dcm_body_from_sensor = mounting();
+    ch.noise.nea_about_boresight_rad = arcsec_to_rad(20.0);
+    ch.noise.bias_rad = bias.0;
+    ch.noise.bias_about_boresight_rad = bias.1;
+    ch.errors = errors;
+    s.truth_has_tracker_bias = bias.0 > 0.0 || bias.1 > 0.0;
+    s.compute_budget = true;
+    s
+}
+
+fn share(budget: &[(Source, StateVariance)], src: Source) -> StateVariance {
+    budget
+        .iter()
+        .find(|(s, _)| *s == src)
+        .unwrap_or_else(|| panic!("no {src:?} in the budget"))
+        .1
+}
+
+/// The closed form of a constant tracker-axis error of covariance `b`
+/// (tracker axes) seen through mounting `c` at body rate `w`: the filter
+/// follows the measured attitude, so the attitude error is the constant
+/// `−C ε` and the bias error the `Δb = [ω×] C ε` that holds it still
+/// (`φ̇ = −[ω×]φ − Δb = 0`); a fixed point of the filter's recursion (every
+/// residual is zero), to which it converges. Variances: `diag(C B Cᵀ)` and
+/// `diag([ω×] C B Cᵀ [ω×]ᵀ)`.
+fn constant_closed_form(c: &Matrix3<f64>, b: &Matrix3<f64>, w: &Vector3<f64>) -> [f64; 6] {
+    let att = c * b * c.transpose();
+    let wx = w.cross_matrix();
+    let drift = wx * att * wx.transpose();
+    [
+        att[(0, 0)],
+        att[(1, 1)],
+        att[(2, 2)],
+        drift[(0, 0)],
+        drift[(1, 1)],
+        drift[(2, 2)],
+    ]
+}
+
+/// `|a − b|` relative to the largest `|b|` of its group (attitude states
+/// 0-2, bias states 3-5), so that a state whose closed form is zero (the
+/// pitch drift at a pitch rate) is held to the same scale.
+fn rel_in_group(a: &[f64; 6], b: &[f64; 6], i: usize) -> f64 {
+    let g = if i < 3 { 0..3 } else { 3..6 };
+    let scale = g.map(|j| b[j].abs()).fold(0.0, f64::max);
+    (a[i] - b[i]).abs() / scale
+}
+
+fn diag3(x: f64, z: f64) -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(x * x, x * x, z * z))
+}
+
+#[test]
+fn val_anisotropic_bias_and_misalignment_against_the_closed_form() {
+    // Bias 3″ across and 15″ about the boresight, misalignment 8″ across
+    // and 2″ about (1σ): each source's end-of-run share against the closed
+    // form above, by the transient (40 orbits: 1 %, as the isotropic drift
+    // floor test) and by the steady-state solver (exact fixed point: 1e-6).
+    let (bc, ba) = (arcsec_to_rad(3.0), arcsec_to_rad(15.0));
+    let (mc, ma) = (arcsec_to_rad(8.0), arcsec_to_rad(2.0));
+    let errors = TrackerErrors {
+        misalignment_cross_rad: mc,
+        misalignment_about_boresight_rad: ma,
+        fov: None,
+    };
+    let s = head_setup((bc, ba), errors);
+    let w = Vector3::new(0.0, -W0, 0.0);
+    let transient = run(&s).unwrap().budget;
+    let steady = summary(&s, SummaryMethod::Steady).unwrap().budget;
+    for (src, b) in [
+        (Source::TrackerBias, diag3(bc, ba)),
+        (Source::TrackerMisalignment, diag3(mc, ma)),
+    ] {
+        let want = constant_closed_form(&mounting(), &b, &w);
+        for (label, budget, tol) in [("transient", &transient, 0.01), ("steady", &steady, 1e-6)] {
+            let got = share(budget, src).to_array();
+            for i in 0..6 {
+                let r = rel_in_group(&got, &want, i);
+                assert!(
+                    r < tol,
+                    "{label} {src:?} state {i}: {} vs closed form {} ({r:e})",
+                    got[i],
+                    want[i]
+                );
+            }
+        }
+        // Power: the isotropic bias of the cross value is a different answer
+        // (the about-boresight part is seen in the body through C).
+        let iso = constant_closed_form(&mounting(), &diag3(b[(0, 0)].sqrt(), b[(0, 0)].sqrt()), &w);
+        let got = share(&steady, src);
+        assert!(
+            (0..3).any(|i| (got[i] / iso[i] - 1.0).abs() > 0.1),
+            "{src:?}: an isotropic model is not told apart"
+        );
+    }
+}
+
+#[test]
+fn val_head_errors_fast_summary_equals_the_transient() {
+    // The fast solvers carry the misalignment (a constant of the split
+    // P + G Z_cc Gᵀ, sharing the bias block) and the anisotropic bias; a
+    // field-of-view error falls back to the transient run under Auto and is
+    // refused by Steady.
+    let sets = [
+        "filter.measurement=\"per-tracker\"",
+        "trackers.ST1.bias_cross_arcsec_3sigma=4.0",
+        "trackers.ST1.bias_about_boresight_arcsec_3sigma=40.0",
+        "trackers.ST1.misalignment_cross_arcsec_3sigma=25.0",
+        "trackers.ST2.misalignment_about_boresight_arcsec_3sigma=60.0",
+    ]
+    .map(String::from);
+    let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+        .unwrap()
+        .scenario;
+    for case in 0..sc.covariance.cases.len() {
+        let setup = adkit::study::covariance::setup(&sc, case);
+        let b = run(&setup).unwrap().summary();
+        assert!(b.budget.iter().any(|x| x.0 == Source::TrackerMisalignment));
+        super::covariance_fast::check(&setup, &format!("head errors case {case}"));
+    }
+    let mut sets = sets.to_vec();
+    sets.extend(
+        [
+            "trackers.ST1.fov_error_cross_arcsec_3sigma=6.0",
+            "trackers.ST1.fov_error_correlation_time_s=300.0",
+            "covariance.orbits=3",
+        ]
+        .map(String::from),
+    );
+    let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+        .unwrap()
+        .scenario;
+    let setup = adkit::study::covariance::setup(&sc, 1);
+    let general = run(&setup).unwrap().summary();
+    assert!(general
+        .budget
+        .iter()
+        .any(|x| x.0 == Source::TrackerFovError));
+    assert_eq!(summary(&setup, SummaryMethod::Auto).unwrap(), general);
+    assert!(summary(&setup, SummaryMethod::Steady).is_err());
+    assert_eq!(
+        adkit::study::covariance::summarise_case(&sc, 1).unwrap(),
+        general
+    );
+}
+
+fn fov(sigma_c: f64, sigma_a: f64, tau: f64) -> TrackerErrors {
+    TrackerErrors {
+        fov: Some(FovError {
+            sigma_cross_rad: sigma_c,
+            sigma_about_boresight_rad: sigma_a,
+            correlation_time_s: tau,
+        }),
+        ..TrackerErrors::default()
+    }
+}
+
+/// A two-tracker setup of different sample periods (so a window's events
+/// split the Gauss-Markov steps unevenly), head 1 with a field-of-view
+/// error.
+fn two_heads(errors: TrackerErrors, orbits: f64) -> CovarianceSetup {
+    let mut s = head_setup((arcsec_to_rad(2.0), arcsec_to_rad(2.0)), errors);
+    let mut second = s.channels[0].clone();
+    second.name = "st2".into();
+    second.dcm_body_from_sensor = *Rotation3::from_euler_angles(-1.2, 0.4, 0.2).matrix();
+    second.noise.sample_period_s = 2.0;
+    second.errors = TrackerErrors::default();
+    s.channels.push(second);
+    s.duration_s = orbits * 98.0 * 60.0;
+    s
+}
+
+#[test]
+fn val_fov_gauss_markov_state_stays_stationary() {
+    // The filter never corrects a truth-only state, so the Gauss-Markov
+    // block of the true-error covariance keeps its closed-form stationary
+    // variance σ² (per tracker axis) through every window, however the
+    // samples split the steps: Var = e^{−2Δt/τ}σ² + σ²(1 − e^{−2Δt/τ}).
+    let (sc, sa, tau) = (arcsec_to_rad(6.0), arcsec_to_rad(20.0), 137.0);
+    let s = two_heads(fov(sc, sa, tau), 2.0);
+    let r = run(&s).unwrap();
+    let z = &r.final_true_covariance;
+    let n = z.nrows();
+    // The block is the last three truth states.
+    for (k, want) in [sc * sc, sc * sc, sa * sa].into_iter().enumerate() {
+        let got = z[(n - 3 + k, n - 3 + k)];
+        assert!(
+            (got / want - 1.0).abs() < 1e-12,
+            "axis {k}: {got} vs {want}"
+        );
+    }
+}
+
+#[test]
+fn val_fov_limits_white_noise_and_constant_bias() {
+    // τ → 0: every sample sees a fresh N(0, σ²) draw, white noise the filter
+    // does not model. The budget is linear in each source's covariance with
+    // the gains fixed, so its share is the tracker-noise share scaled by
+    // σ²/NEA² when the two have the same axis ratio (here σ/NEA = 0.6 on
+    // each axis, one tracker). τ → ∞: a constant, so its share is the
+    // tracker-bias share of a bias of the same σ.
+    let mut s = head_setup((0.0, 0.0), TrackerErrors::default());
+    s.duration_s = 5.0 * 98.0 * 60.0;
+    let (nc, na) = (
+        s.channels[0].noise.nea_cross_rad,
+        s.channels[0].noise.nea_about_boresight_rad,
+    );
+    let k = 0.6;
+    s.channels[0].errors = fov(k * nc, k * na, 1e-9);
+    let white = run(&s).unwrap().budget;
+    let (f, n) = (
+        share(&white, Source::TrackerFovError).to_array(),
+        share(&white, Source::TrackerNoise)
+            .to_array()
+            .map(|v| k * k * v),
+    );
+    for i in 0..6 {
+        let r = rel_in_group(&f, &n, i);
+        assert!(
+            r < 1e-9,
+            "tau -> 0, state {i}: {} vs {} ({r:e})",
+            f[i],
+            n[i]
+        );
+    }
+    let (bc, ba) = (arcsec_to_rad(3.0), arcsec_to_rad(15.0));
+    let mut s = head_setup((bc, ba), fov(bc, ba, 1e15));
+    s.duration_s = 5.0 * 98.0 * 60.0;
+    let constant = run(&s).unwrap().budget;
+    let (f, b) = (
+        share(&constant, Source::TrackerFovError).to_array(),
+        share(&constant, Source::TrackerBias).to_array(),
+    );
+    for i in 0..6 {
+        let r = rel_in_group(&f, &b, i);
+        assert!(
+            r < 1e-6,
+            "tau -> inf, state {i}: {} vs {} ({r:e})",
+            f[i],
+            b[i]
+        );
+    }
+    // In between, the share differs from both limits (τ = the update
+    // interval: partly averaged in a window, partly followed).
+    let mut s = head_setup((0.0, 0.0), fov(bc, ba, 10.0));
+    s.duration_s = 5.0 * 98.0 * 60.0;
+    let mid = share(&run(&s).unwrap().budget, Source::TrackerFovError);
+    assert!((mid[0] / b[0] - 1.0).abs() > 0.05);
+}
+
+#[test]
+fn val_fov_and_head_errors_history_rate_equals_constant() {
+    // A constant rate given as a rate history takes the general (dense)
+    // window builder when a field-of-view block is present; it must give
+    // the constant-rate result.
+    let s = two_heads(
+        TrackerErrors {
+            misalignment_cross_rad: arcsec_to_rad(5.0),
+            misalignment_about_boresight_rad: arcsec_to_rad(9.0),
+            ..fov(arcsec_to_rad(6.0), arcsec_to_rad(20.0), 137.0)
+        },
+        0.3,
+    );
+    let a = run(&s).unwrap();
+    let mut h = s.clone();
+    let w = Vector3::new(0.0, -W0, 0.0);
+    let n = (s.duration_s / 0.5) as usize + 1;
+    h.body_rate =
+        covariance::BodyRate::Piecewise(covariance::RateHistory::new(0.5, vec![w; n]).unwrap());
+    let b = run(&h).unwrap();
+    let (ea, eb) = (a.epochs.last().unwrap(), b.epochs.last().unwrap());
+    for i in 0..6 {
+        let r = (ea.true_post[i] / eb.true_post[i] - 1.0).abs();
+        assert!(r < 1e-9, "state {i}: ({r:e})");
+    }
+}
+
+/// The χ² bounds of `N·s²/σ²` for N zero-mean Gaussian samples, divided by
+/// N, at two-sided probability 99.9 % (z = 3.2905).
+fn variance_ratio_bounds(n: f64) -> (f64, f64) {
+    let z = 3.290_526_731_491_925_5;
+    (
+        chi_square_quantile(n, -z) / n,
+        chi_square_quantile(n, z) / n,
+    )
+}
+
+/// The final mean squares of `stats` against `cov`'s final true
+/// variances, every state, posterior then prior.
+fn ratios(stats: &montecarlo::MonteCarloStats, cov: &covariance::CovarianceResult) -> Vec<f64> {
+    let last = stats.epochs.last().unwrap();
+    let n = last.count as f64;
+    let e = cov.epochs.last().unwrap();
+    let sq = |m: &adkit::montecarlo::stats::Moments, i: usize| {
+        m.sum_sq[i].to_f64(adkit::montecarlo::stats::SQUARE_SCALE_LOG2) / n
+    };
+    let mut out = Vec::new();
+    for i in 0..6 {
+        out.push(sq(&last.post, i) / e.true_post[i]);
+        out.push(sq(&last.prior, i) / e.true_prior[i]);
+    }
+    out
+}
+
+fn mc_setup(errors: TrackerErrors, bias: (f64, f64)) -> CovarianceSetup {
+    let profile = super::montecarlo::paper_profile();
+    let mut s = head_setup(bias, errors);
+    s.body_rate = profile.body_rate_body(0.0).into();
+    s.duration_s = 2.0 * profile.orbit.period_s();
+    s.peak_window_s = profile.orbit.period_s();
+    s.compute_budget = false;
+    s
+}
+
+#[test]
+fn val_mc_head_errors_match_covariance() {
+    // 200 runs of 2 orbits, one tracker through a general mounting:
+    // (a) anisotropic bias (3″/30″) with misalignment (10″/4″); (b) a
+    // field-of-view error (8″/25″, τ = 60 s). At the final epoch, per state,
+    // the MC mean square against the covariance's true-error variance, in
+    // the χ²(200)/200 99.9 % interval [0.703, 1.362] (24 checks per case).
+    // Power: the covariance without the head error is rejected.
+    let (lo, hi) = variance_ratio_bounds(200.0);
+    let cases = [
+        (
+            "bias+misalignment",
+            mc_setup(
+                TrackerErrors {
+                    misalignment_cross_rad: arcsec_to_rad(10.0),
+                    misalignment_about_boresight_rad: arcsec_to_rad(4.0),
+                    fov: None,
+                },
+                (arcsec_to_rad(3.0), arcsec_to_rad(30.0)),
+            ),
+        ),
+        (
+            "fov",
+            mc_setup(
+                fov(arcsec_to_rad(8.0), arcsec_to_rad(25.0), 60.0),
+                (0.0, 0.0),
+            ),
+        ),
+    ];
+    let profile = super::montecarlo::paper_profile();
+    for (what, setup) in cases {
+        let stats = montecarlo::run(&setup, &profile, 200, 20261218, None).unwrap();
+        assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+        assert_eq!(stats.epochs.last().unwrap().count, 200);
+        for (j, r) in ratios(&stats, &run(&setup).unwrap()).iter().enumerate() {
+            assert!(
+                (lo..=hi).contains(r),
+                "{what}: check {j}: MC/covariance variance ratio {r:.3} outside [{lo:.3}, {hi:.3}]"
+            );
+        }
+        let mut without = setup.clone();
+        without.channels[0].errors = TrackerErrors::default();
+        without.channels[0].noise.bias_about_boresight_rad = without.channels[0].noise.bias_rad;
+        let rejected = ratios(&stats, &run(&without).unwrap())
+            .iter()
+            .filter(|r| !(lo..=hi).contains(*r))
+            .count();
+        assert!(
+            rejected >= 1,
+            "{what}: the model without the head error was not rejected"
+        );
+    }
+}
+
+/// The default scenario's summary has no row for a zero head error, and
+/// the keys load as documented (about defaults to cross; 3σ in the file).
+#[test]
+fn val_scenario_keys_load_and_default_has_no_rows() {
+    let sc = adkit::scenario::Scenario::paper_default();
+    assert!(sc.tracker_errors.iter().all(|e| e.is_none()));
+    let setup = adkit::study::covariance::setup(&sc, 0);
+    let s: CovarianceSummary = summary(&setup, SummaryMethod::Auto).unwrap();
+    assert!(!s
+        .budget
+        .iter()
+        .any(|b| matches!(b.0, Source::TrackerMisalignment | Source::TrackerFovError)));
+    let sets = [
+        "filter.measurement=\"per-tracker\"",
+        "trackers.ST1.bias_about_boresight_arcsec_3sigma=30.0",
+        "trackers.ST2.bias_cross_arcsec_3sigma=6.0",
+        "trackers.ST2.misalignment_cross_arcsec_3sigma=9.0",
+        "trackers.ST2.fov_error_about_boresight_arcsec_3sigma=12.0",
+        "trackers.ST2.fov_error_correlation_time_s=50.0",
+    ]
+    .map(String::from);
+    let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+        .unwrap()
+        .scenario;
+    let (n1, n2) = (sc.tracker_noise[0], sc.tracker_noise[1]);
+    let a = |v: f64| arcsec_to_rad(v / 3.0);
+    assert_eq!(
+        (n1.bias_rad, n1.bias_about_boresight_rad),
+        (a(10.0), a(30.0))
+    );
+    assert_eq!((n2.bias_rad, n2.bias_about_boresight_rad), (a(6.0), a(6.0)));
+    let e2 = sc.tracker_errors[1];
+    assert_eq!(
+        (
+            e2.misalignment_cross_rad,
+            e2.misalignment_about_boresight_rad
+        ),
+        (a(9.0), a(9.0))
+    );
+    let f = e2.fov.unwrap();
+    assert_eq!(
+        (
+            f.sigma_cross_rad,
+            f.sigma_about_boresight_rad,
+            f.correlation_time_s
+        ),
+        (0.0, a(12.0), 50.0)
+    );
+    assert!(sc.tracker_errors[0].is_none());
+}
+
+#[test]
+fn val_scenario_key_errors_name_the_key() {
+    let bad = [
+        (
+            "trackers.ST1.misalignment_cross_arcsec_3sigma=-1.0",
+            "trackers.ST1.misalignment_cross_arcsec_3sigma",
+        ),
+        (
+            "trackers.ST2.fov_error_cross_arcsec_3sigma=-2.0",
+            "trackers.ST2.fov_error_cross_arcsec_3sigma",
+        ),
+        (
+            "trackers.ST1.bias_about_boresight_arcsec_3sigma=-0.5",
+            "trackers.ST1.bias_about_boresight_arcsec_3sigma",
+        ),
+    ];
+    let base = "filter.measurement=\"per-tracker\"".to_string();
+    for (set, key) in bad {
+        let e = load_scenario(
+            EMBEDDED_ORIGIN,
+            DEFAULT_SCENARIO_TOML,
+            &[base.clone(), set.into()],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains(key) && e.contains("0 or more"), "{set}: {e}");
+    }
+    let with = |extra: &[&str]| {
+        let mut v = vec![base.clone()];
+        v.extend(extra.iter().map(|s| s.to_string()));
+        load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &v)
+            .unwrap_err()
+            .to_string()
+    };
+    for tau in ["0.0", "-3.0"] {
+        let e = with(&[
+            "trackers.ST1.fov_error_cross_arcsec_3sigma=5.0",
+            &format!("trackers.ST1.fov_error_correlation_time_s={tau}"),
+        ]);
+        assert!(
+            e.contains("trackers.ST1.fov_error_correlation_time_s") && e.contains("greater than 0"),
+            "{e}"
+        );
+    }
+    let e = with(&["trackers.ST1.fov_error_cross_arcsec_3sigma=5.0"]);
+    assert!(
+        e.contains("trackers.ST1.fov_error_correlation_time_s"),
+        "{e}"
+    );
+    let e = with(&["trackers.ST1.fov_error_correlation_time_s=5.0"]);
+    assert!(
+        e.contains("trackers.ST1.fov_error_correlation_time_s"),
+        "{e}"
+    );
+    let e = with(&[
+        "trackers.ST1.bias_arcsec_3sigma=5.0",
+        "trackers.ST1.bias_cross_arcsec_3sigma=5.0",
+    ]);
+    assert!(
+        e.contains("trackers.ST1.bias_cross_arcsec_3sigma")
+            && e.contains("trackers.ST1.bias_arcsec_3sigma"),
+        "{e}"
+    );
+    // The fused filter never reads a head's keys: the trap names it.
+    let e = load_scenario(
+        EMBEDDED_ORIGIN,
+        DEFAULT_SCENARIO_TOML,
+        &["trackers.ST2.misalignment_cross_arcsec_3sigma=5.0".to_string()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("trackers.ST2.misalignment_cross_arcsec_3sigma") && e.contains("fused"),
+        "{e}"
+    );
+}
