@@ -75,7 +75,45 @@ pub fn budget_table(c: &CovarianceCaseResult) -> Table {
         row.extend(d.iter().map(|x| format!("{x:.5}")));
         t.row(row);
     }
+    if let Some(h) = harmonics(c) {
+        for (name, (a, d)) in [
+            ("tracker_harmonics: peak |mean|", h.peak_abs_mean),
+            ("bound: peak |mean| + peak 3-sigma", h.bound),
+        ] {
+            let mut row = vec![name.to_string()];
+            row.extend(a.iter().map(|x| format!("{x:.3}")));
+            row.extend(d.iter().map(|x| format!("{x:.5}")));
+            t.row(row);
+        }
+    }
     t
+}
+
+/// How the harmonics' mean and the 3σ are combined, in words (the JSON's
+/// `combined` and the docs).
+pub const HARMONIC_BOUND_RULE: &str =
+    "peak |mean| + peak 3-sigma, both a priori over the last orbit (an upper bound on the largest |mean| + 3-sigma)";
+
+/// The harmonics' peak `|mean|` and the bound `peak |mean| + peak 3σ`
+/// (attitude arcsec, drift deg/h), when the case has harmonics.
+struct HarmonicRows {
+    peak_abs_mean: ([f64; 3], [f64; 3]),
+    bound: ([f64; 3], [f64; 3]),
+}
+
+fn harmonics(c: &CovarianceCaseResult) -> Option<HarmonicRows> {
+    let m = c.result.mean_error.as_ref()?;
+    let p = m.peak_abs_prior;
+    let a = std::array::from_fn(|i| rad_to_arcsec(p[i]));
+    let d = std::array::from_fn(|i| rad_per_s_to_deg_per_hr(p[i + 3]));
+    let (sa, sd) = att_drift_3sigma(&c.result.peak_true_prior_sigma());
+    Some(HarmonicRows {
+        peak_abs_mean: (a, d),
+        bound: (
+            std::array::from_fn(|i| a[i] + sa[i]),
+            std::array::from_fn(|i| d[i] + sd[i]),
+        ),
+    })
 }
 
 /// The whole text report of `adkit covariance`.
@@ -124,7 +162,7 @@ pub fn covariance_json(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Value {
                     (src.as_str().to_string(), json!({"attitude_3sigma_arcsec": a, "drift_3sigma_deg_per_hr": d}))
                 })
                 .collect();
-            json!({
+            let mut case = json!({
                 "name": c.name,
                 "attitude_3sigma_arcsec": att,
                 "drift_3sigma_deg_per_hr": drift,
@@ -137,7 +175,17 @@ pub fn covariance_json(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Value {
                 "budget": budget,
                 "outages": c.outages.iter().map(|o| json!({"start_s": o.start_s, "end_s": o.end_s})).collect::<Vec<_>>(),
                 "epochs": c.result.epochs.len(),
-            })
+            });
+            if let Some(h) = harmonics(c) {
+                case["tracker_harmonics"] = json!({
+                    "peak_abs_mean_attitude_arcsec": h.peak_abs_mean.0,
+                    "peak_abs_mean_drift_deg_per_hr": h.peak_abs_mean.1,
+                    "bound_attitude_arcsec": h.bound.0,
+                    "bound_drift_deg_per_hr": h.bound.1,
+                    "combined": HARMONIC_BOUND_RULE,
+                });
+            }
+            case
         })
         .collect::<Vec<_>>();
     json!({

@@ -41,11 +41,13 @@
 //! alone; the terms sum to the total.
 
 pub mod discrete;
+mod mean;
 pub mod rate;
 pub mod steady;
 mod summary;
 mod varying;
 
+pub use mean::MeanError;
 pub use rate::{BodyRate, RateHistory};
 pub use summary::{summary, CovarianceSummary, SummaryMethod};
 
@@ -395,6 +397,9 @@ pub struct CovarianceResult {
     pub final_true_covariance: DMatrix<f64>,
     /// Start of the peak window, s.
     pub peak_window_start_s: f64,
+    /// The error's mean under the trackers' harmonics, when some head has
+    /// them (every other source is zero-mean).
+    pub mean_error: Option<MeanError>,
 }
 
 impl CovarianceResult {
@@ -715,6 +720,8 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
     let mut p = filter_initial_covariance(setup);
     let (mut passes, budget_sources) = truth_passes(setup, &truth);
     let mut sched = Schedule::new(setup);
+    let mut mean = mean::MeanPass::new(setup, truth.nx, truth.nx + 3 * setup.channels.len());
+    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
     let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
     let mut epochs = Vec::with_capacity(n_windows.min(setup.max_stored_epochs + n_peak));
@@ -728,7 +735,13 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
             gain.as_ref(),
             t0 + t_up,
         )?;
-        if w % stride == 0 || w + n_peak >= n_windows {
+        let keep = w % stride == 0 || w + n_peak >= n_windows;
+        if let Some(mp) = mean.as_mut() {
+            let in_peak = t0 + t_up > peak_window_start_s;
+            let map = &sched.truth_maps[idx];
+            mp.step(map, setup, &sched.samples, gain.as_ref(), in_peak, keep);
+        }
+        if keep {
             epochs.push(EpochVariances {
                 t_s: t0 + t_up,
                 updated: gain.is_some(),
@@ -747,13 +760,13 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
         .zip(passes)
         .map(|(src, t)| (src, diag6(&t.z)))
         .collect();
-    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     Ok(CovarianceResult {
         epochs,
         budget,
         final_filter_covariance: p,
         final_true_covariance: final_true,
         peak_window_start_s,
+        mean_error: mean.map(mean::MeanPass::finish),
     })
 }
 

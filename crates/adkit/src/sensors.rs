@@ -16,10 +16,11 @@
 //! body-fixed bias times white noise: `q_meas = q_eci_from_tracker ⊗ δq(β) ⊗
 //! δq(ν)`, with β and ν in tracker axes (x, y across the boresight, z about
 //! it). Each head may add the truth-only errors of [`TrackerErrors`]: a
-//! mounting misalignment and a field-of-view Gauss-Markov error.
+//! mounting misalignment, a field-of-view Gauss-Markov error and
+//! orbit-periodic harmonics.
 
 mod tracker_errors;
-pub use tracker_errors::{FovError, TrackerErrors};
+pub use tracker_errors::{FovError, Harmonic, TrackerErrors, MAX_HARMONICS};
 
 /// The Farrenkopf gyro with optional truth-only scale-factor and misalignment errors.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -84,6 +84,10 @@ pub struct CovarianceSummary {
     /// End-of-run a-posteriori true-error variance, all sources (the
     /// budget table's total row).
     pub budget_total: StateVariance,
+    /// The largest `|mean|` a priori over the peak window under the
+    /// trackers' harmonics, state order (rad, rad/s), when some head has
+    /// them ([`MeanError`]).
+    pub mean_error_peak_abs: Option<[f64; 6]>,
 }
 
 impl CovarianceResult {
@@ -99,6 +103,7 @@ impl CovarianceResult {
                 .epochs
                 .last()
                 .map_or_else(Default::default, |e| e.true_post),
+            mean_error_peak_abs: self.mean_error.as_ref().map(|m| m.peak_abs_prior),
         }
     }
 }
@@ -127,7 +132,7 @@ pub fn summary(
             CovarianceError::Setup(
                 "the steady-state solvers do not apply to this case (no stabilising \
                  steady state, more than four measurement channels, a varying \
-                 body rate, or a tracker field-of-view error); use \
+                 body rate, or a tracker field-of-view error or harmonic); use \
                  covariance.method = \"transient\" or \"auto\""
                     .into(),
             )
@@ -652,7 +657,9 @@ fn fast_with(
     // A tracker field-of-view Gauss-Markov error is not a constant of the
     // split `P + G Z_cc Gᵀ`: such a case is the transient's (`Auto` falls
     // back to [`run`]).
-    if truth.has_fov() {
+    // Harmonics are carried as the error's mean, which only the transient
+    // propagates: such a case is the transient's too.
+    if truth.has_fov() || setup.channels.iter().any(|c| c.errors.has_harmonics()) {
         return Ok(None);
     }
     let nx_t = truth.nx;
@@ -824,6 +831,7 @@ fn fast_with(
                 peak_filter_prior_sigma: sigma(&prior_f),
                 budget,
                 budget_total,
+                mean_error_peak_abs: None,
             },
             0,
         )));
@@ -954,6 +962,7 @@ fn fast_with(
             peak_filter_prior_sigma: StateSigma::from_array(peak_f),
             budget,
             budget_total,
+            mean_error_peak_abs: None,
         },
         n_windows - w0,
     )))

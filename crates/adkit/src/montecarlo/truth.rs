@@ -109,6 +109,11 @@ pub struct TrackerSim {
     mu: Vector3<f64>,
     /// The field-of-view Gauss-Markov error, when modelled.
     fov: Option<FovSim>,
+    /// The head's harmonics, when it has them.
+    harmonics: Option<TrackerErrors>,
+    /// The slowly varying error at the last [`TrackerSim::advance`]: the
+    /// field-of-view error plus the harmonics, tracker axes.
+    low_frequency: Vector3<f64>,
 }
 
 /// The field-of-view error's state: its value `f` (tracker axes) at time
@@ -150,6 +155,8 @@ impl TrackerSim {
             beta,
             mu: Vector3::zeros(),
             fov: None,
+            harmonics: None,
+            low_frequency: Vector3::zeros(),
         }
     }
 
@@ -158,7 +165,7 @@ impl TrackerSim {
     /// error's stationary initial value f(0) ~ N(0, σ_f²) (3), so a head
     /// without them draws exactly what [`TrackerSim::new`] draws. The head
     /// is mounted at `C ⊗ δq(μ)`: `q_meas = q_eci_from_body ⊗ C ⊗ δq(μ) ⊗
-    /// δq(β) ⊗ δq(f(t)) ⊗ δq(ν)`.
+    /// δq(β) ⊗ δq(f(t) + h(t)) ⊗ δq(ν)` (h the harmonics, no draws).
     pub fn with_errors<R: Rng + ?Sized>(
         dcm_body_from_tracker: &Matrix3<f64>,
         noise: &TrackerNoise,
@@ -192,13 +199,16 @@ impl TrackerSim {
                 t_s: 0.0,
             });
         }
+        // (Harmonics are deterministic: no draws.)
+        sim.harmonics = errors.has_harmonics().then_some(*errors);
         sim
     }
 
     /// Steps the field-of-view error exactly to `t_s` (no-op without one):
-    /// `f ← e^{−Δt/τ} f + σ √(1 − e^{−2Δt/τ}) N` (3 draws). Call before each
-    /// [`TrackerSim::measure`] at a sample time; an outage's skipped samples
-    /// draw nothing (the step spans them exactly).
+    /// `f ← e^{−Δt/τ} f + σ √(1 − e^{−2Δt/τ}) N` (3 draws), and evaluates
+    /// the harmonics at `t_s` (run time, the covariance analysis's). Call
+    /// before each [`TrackerSim::measure`] at a sample time; an outage's
+    /// skipped samples draw nothing (the step spans them exactly).
     #[inline]
     pub fn advance<R: Rng + ?Sized>(&mut self, t_s: f64, rng: &mut R) {
         if let Some(g) = &mut self.fov {
@@ -207,6 +217,13 @@ impl TrackerSim {
             let w = (-(-2.0 * dt / g.error.correlation_time_s).exp_m1()).sqrt();
             g.f = g.f * a + normal3(rng).component_mul(&g.sigma) * w;
             g.t_s = t_s;
+        }
+        if self.fov.is_some() || self.harmonics.is_some() {
+            self.low_frequency = self.fov.as_ref().map_or(Vector3::zeros(), |g| g.f)
+                + self
+                    .harmonics
+                    .as_ref()
+                    .map_or(Vector3::zeros(), |h| h.harmonic_value(t_s));
         }
     }
 
@@ -218,18 +235,19 @@ impl TrackerSim {
         rng: &mut R,
     ) -> UnitQuaternion<f64> {
         let nu = normal3(rng).component_mul(&self.sigma);
-        match &self.fov {
-            None => renormalise_product(
+        if self.fov.is_none() && self.harmonics.is_none() {
+            renormalise_product(
                 q_eci_from_body.quaternion()
                     * self.q_bt_beta.quaternion()
                     * small_rotation(&nu).quaternion(),
-            ),
-            Some(g) => renormalise_product(
+            )
+        } else {
+            renormalise_product(
                 q_eci_from_body.quaternion()
                     * self.q_bt_beta.quaternion()
-                    * small_rotation(&g.f).quaternion()
+                    * small_rotation(&self.low_frequency).quaternion()
                     * small_rotation(&nu).quaternion(),
-            ),
+            )
         }
     }
 

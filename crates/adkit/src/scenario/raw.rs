@@ -742,7 +742,43 @@ pub struct RawTracker {
     /// field-of-view error).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fov_error_correlation_time_s: Option<f64>,
+    /// Orbit-periodic (thermo-elastic) harmonic terms, deterministic (absent:
+    /// none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub harmonics: Vec<RawHarmonic>,
     // ---- end of the per-head tracker errors.
+}
+
+/// One orbit-periodic harmonic term of a head, `A cos(k·u + φ)` with `u`
+/// the orbit's argument of latitude from the analysis's time origin (see
+/// `docs/covariance.md`): an element of `[[trackers]] harmonics`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHarmonic {
+    /// Multiple k of the orbit frequency: 1 or 2.
+    pub multiple: f64,
+    /// The tracker axes it moves.
+    pub axis: HarmonicAxis,
+    /// Amplitude A, arcsec (0 or more; an amplitude, not a sigma).
+    pub amplitude_arcsec: f64,
+    /// Phase φ at the time origin, deg.
+    pub phase_deg: f64,
+}
+
+/// The tracker axes of a harmonic term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HarmonicAxis {
+    /// Both cross-boresight axes (x and y), in phase.
+    Cross,
+    /// About the boresight (z).
+    About,
+    /// Tracker x.
+    X,
+    /// Tracker y.
+    Y,
+    /// Tracker z (the same as `about`).
+    Z,
 }
 
 impl RawTracker {

@@ -10,6 +10,67 @@
 //!   axis, `ḟ = −f/τ + w`, stationary with variance σ², seen by every
 //!   sample (`r = φ + C(β + μ + f(tᵢ)) + ν`). Over a step Δt it is exactly
 //!   `f ← e^{−Δt/τ} f + w_d`, `w_d ~ N(0, σ²(1 − e^{−2Δt/τ}))`.
+//! - **Harmonics** h(t): deterministic orbit-periodic (thermo-elastic)
+//!   terms, `h(t) = c ∘ cos ωt + s ∘ sin ωt` per tracker axis, seen by every
+//!   sample (`r = … + C h(tᵢ)`). Known given amplitude and phase, so the
+//!   covariance analysis carries their effect as the error's *mean*
+//!   (`covariance::MeanError`), not as a covariance. `t` is the engine's
+//!   time (0 at the run start); [`Harmonic::shifted`] moves the origin.
+
+use nalgebra::Vector3;
+
+/// At most this many harmonic terms per head (the scenario gives 1× and 2×
+/// the orbit frequency).
+pub const MAX_HARMONICS: usize = 2;
+
+/// One deterministic harmonic term per tracker axis:
+/// `h(t) = c ∘ cos ωt + s ∘ sin ωt` (rad, tracker axes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    /// Angular frequency ω, rad/s (> 0).
+    pub omega_rad_per_s: f64,
+    /// Cosine coefficients per tracker axis (x, y, z), rad.
+    pub cos_rad: [f64; 3],
+    /// Sine coefficients per tracker axis, rad.
+    pub sin_rad: [f64; 3],
+}
+
+impl Harmonic {
+    /// `A_i cos(ωt + φ_i)` per axis: `c = A cos φ`, `s = −A sin φ`.
+    pub fn from_amplitude_phase(
+        omega_rad_per_s: f64,
+        amplitude_rad: [f64; 3],
+        phase_rad: [f64; 3],
+    ) -> Self {
+        Self {
+            omega_rad_per_s,
+            cos_rad: std::array::from_fn(|i| amplitude_rad[i] * phase_rad[i].cos()),
+            sin_rad: std::array::from_fn(|i| -amplitude_rad[i] * phase_rad[i].sin()),
+        }
+    }
+
+    /// The value at `t_s`, tracker axes, rad.
+    pub fn value(&self, t_s: f64) -> Vector3<f64> {
+        let (sn, cs) = (self.omega_rad_per_s * t_s).sin_cos();
+        Vector3::from_fn(|i, _| self.cos_rad[i] * cs + self.sin_rad[i] * sn)
+    }
+
+    /// The same term with its time origin at `t0_s`: `shifted(t0).value(t)
+    /// = value(t + t0)`.
+    pub fn shifted(&self, t0_s: f64) -> Self {
+        let (sn, cs) = (self.omega_rad_per_s * t0_s).sin_cos();
+        Self {
+            omega_rad_per_s: self.omega_rad_per_s,
+            cos_rad: std::array::from_fn(|i| self.cos_rad[i] * cs + self.sin_rad[i] * sn),
+            sin_rad: std::array::from_fn(|i| -self.cos_rad[i] * sn + self.sin_rad[i] * cs),
+        }
+    }
+
+    /// True when some coefficient is non-zero.
+    pub fn is_present(&self) -> bool {
+        self.cos_rad.iter().chain(&self.sin_rad).any(|v| *v != 0.0)
+    }
+}
 
 /// A first-order Gauss-Markov error per tracker axis (1σ stationary, SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +118,8 @@ pub struct TrackerErrors {
     pub misalignment_about_boresight_rad: f64,
     /// Field-of-view Gauss-Markov error, when modelled.
     pub fov: Option<FovError>,
+    /// Orbit-periodic harmonic terms (deterministic), when modelled.
+    pub harmonics: [Option<Harmonic>; MAX_HARMONICS],
 }
 
 impl TrackerErrors {
@@ -79,9 +142,32 @@ impl TrackerErrors {
         self.fov.as_ref().filter(|f| f.is_present())
     }
 
+    /// True when some harmonic term is non-zero.
+    pub fn has_harmonics(&self) -> bool {
+        self.harmonics.iter().flatten().any(Harmonic::is_present)
+    }
+
+    /// The sum of the harmonic terms at `t_s`, tracker axes, rad.
+    pub fn harmonic_value(&self, t_s: f64) -> Vector3<f64> {
+        self.harmonics
+            .iter()
+            .flatten()
+            .fold(Vector3::zeros(), |a, h| a + h.value(t_s))
+    }
+
+    /// The same errors with the harmonics' time origin at `t0_s` (a window
+    /// that starts `t0_s` after the time their phases refer to).
+    pub fn shifted(&self, t0_s: f64) -> Self {
+        let mut e = *self;
+        for h in e.harmonics.iter_mut().flatten() {
+            *h = h.shifted(t0_s);
+        }
+        e
+    }
+
     /// True when every error is zero (the head is as the filter assumes).
     pub fn is_none(&self) -> bool {
-        !self.has_misalignment() && self.fov_present().is_none()
+        !self.has_misalignment() && self.fov_present().is_none() && !self.has_harmonics()
     }
 }
 
@@ -102,6 +188,20 @@ mod tests {
             let v = f.stationary_covariance_tracker() * (a * a) + f.step_covariance_tracker(dt);
             let s = f.stationary_covariance_tracker();
             assert!(((v - s).norm() / s.norm()) < 1e-14, "dt {dt}");
+        }
+    }
+
+    #[test]
+    fn harmonic_amplitude_phase_and_shift() {
+        let w = 1.3e-3;
+        let h = Harmonic::from_amplitude_phase(w, [2.0, 0.0, 5.0], [0.4, 0.0, -2.0]);
+        for t in [0.0, 17.0, 4000.0] {
+            let v = h.value(t);
+            assert!((v.x - 2.0 * (w * t + 0.4).cos()).abs() < 1e-14);
+            assert!((v.z - 5.0 * (w * t - 2.0).cos()).abs() < 1e-14);
+            assert_eq!(v.y, 0.0);
+            let s = h.shifted(900.0);
+            assert!((s.value(t) - h.value(t + 900.0)).norm() < 1e-13);
         }
     }
 }

@@ -550,6 +550,11 @@ pub fn window_setup(
     setup.duration_s = window.end_s - window.start_s;
     setup.peak_window_s = window.end_s - centre.start_s;
     setup.channels = super::covariance::channels(sc, engine::window_outages(tl, window));
+    // The heads' harmonic phases refer to the mission start; the window's
+    // time starts at `window.start_s`.
+    for ch in &mut setup.channels {
+        ch.errors = ch.errors.shifted(window.start_s);
+    }
     setup
 }
 

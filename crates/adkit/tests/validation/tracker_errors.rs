@@ -9,7 +9,7 @@ use adkit::covariance::{
 };
 use adkit::montecarlo::{self, chi_square_quantile};
 use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
-use adkit::sensors::{FovError, TrackerErrors};
+use adkit::sensors::{FovError, Harmonic, TrackerErrors};
 use adkit::units::*;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -90,7 +90,7 @@ fn val_anisotropic_bias_and_misalignment_against_the_closed_form() {
     let errors = TrackerErrors {
         misalignment_cross_rad: mc,
         misalignment_about_boresight_rad: ma,
-        fov: None,
+        ..TrackerErrors::default()
     };
     let s = head_setup((bc, ba), errors);
     let w = Vector3::new(0.0, -W0, 0.0);
@@ -357,7 +357,7 @@ fn val_mc_head_errors_match_covariance() {
                 TrackerErrors {
                     misalignment_cross_rad: arcsec_to_rad(10.0),
                     misalignment_about_boresight_rad: arcsec_to_rad(4.0),
-                    fov: None,
+                    ..TrackerErrors::default()
                 },
                 (arcsec_to_rad(3.0), arcsec_to_rad(30.0)),
             ),
@@ -519,6 +519,235 @@ fn val_scenario_key_errors_name_the_key() {
     .to_string();
     assert!(
         e.contains("trackers.ST2.misalignment_cross_arcsec_3sigma") && e.contains("fused"),
+        "{e}"
+    );
+}
+
+/// Head errors with one harmonic term `A_i cos(ωt + φ)` per tracker axis.
+fn harmonic(omega: f64, amplitude_rad: [f64; 3], phase_rad: [f64; 3]) -> TrackerErrors {
+    TrackerErrors {
+        harmonics: [
+            Some(Harmonic::from_amplitude_phase(
+                omega,
+                amplitude_rad,
+                phase_rad,
+            )),
+            None,
+        ],
+        ..TrackerErrors::default()
+    }
+}
+
+#[test]
+fn val_harmonic_mean_limits() {
+    // (a) ω → 0 (here 1e-13 rad/s, a period of 2 million years): the
+    // harmonic is the constant h = A (phase 0), and the mean converges to
+    // the constant-error fixed point of the closed form above: φ = −C A,
+    // Δb = [ω×] C A (truth minus estimate), to 1 % after 40 orbits.
+    // (b) A period equal to the update window with its 20 evenly spaced
+    // samples: every window's sum Σ cos(ω tᵢ + φ) is zero (roots of
+    // unity), so the filter never sees it: the mean stays zero.
+    // (c) Slow, a period of 20 orbits (ω ≪ the filter's bandwidth): the
+    // attitude mean follows −C h(t) to within 5 % of |A| over the last
+    // orbit (quasi-static tracking; the lag is O(ω / bandwidth)).
+    // The harmonic never changes the covariance or the budget.
+    let amp = [
+        arcsec_to_rad(12.0),
+        arcsec_to_rad(-5.0),
+        arcsec_to_rad(30.0),
+    ];
+    let w = Vector3::new(0.0, -W0, 0.0);
+    let ca = mounting() * Vector3::from(amp);
+    let want = [ca.x, ca.y, ca.z].map(|v| -v);
+    let drift = w.cross(&ca);
+    let mut s = head_setup((0.0, 0.0), harmonic(1e-13, amp, [0.0; 3]));
+    let r = run(&s).unwrap();
+    let m = r.mean_error.as_ref().unwrap();
+    let post = m.post.last().unwrap();
+    let scale = ca.norm();
+    for i in 0..3 {
+        assert!(
+            (post[i] - want[i]).abs() < 0.01 * scale,
+            "attitude {i}: {} vs {}",
+            post[i],
+            want[i]
+        );
+        assert!(
+            (post[3 + i] - drift[i]).abs() < 0.01 * drift.norm(),
+            "drift {i}: {} vs {}",
+            post[3 + i],
+            drift[i]
+        );
+    }
+    // Power: the opposite sign (the filter following +C A) is far off.
+    assert!((0..3).any(|i| (post[i] - ca[i]).abs() > 0.5 * scale));
+    s.channels[0].errors = TrackerErrors::default();
+    let plain = run(&s).unwrap();
+    assert!(plain.mean_error.is_none());
+    assert_eq!(plain.epochs, r.epochs);
+    assert_eq!(plain.budget, r.budget);
+
+    let mut s = head_setup(
+        (0.0, 0.0),
+        harmonic(2.0 * std::f64::consts::PI / 10.0, amp, [0.3, -1.0, 2.0]),
+    );
+    s.duration_s = 2.0 * 98.0 * 60.0;
+    let m = run(&s).unwrap().mean_error.unwrap();
+    let peak = m
+        .peak_abs_prior
+        .iter()
+        .chain(&m.peak_abs_post)
+        .fold(0.0f64, |a, b| a.max(*b));
+    assert!(peak < 1e-12 * scale, "synchronous harmonic seen: {peak:e}");
+
+    let omega = W0 / 20.0;
+    let phase = [0.4, 1.0, -0.7];
+    let s = head_setup((0.0, 0.0), harmonic(omega, amp, phase));
+    let r = run(&s).unwrap();
+    let m = r.mean_error.as_ref().unwrap();
+    let h = Harmonic::from_amplitude_phase(omega, amp, phase);
+    let mut worst = 0.0f64;
+    for (e, post) in r.epochs.iter().zip(&m.post) {
+        if e.t_s <= r.peak_window_start_s {
+            continue;
+        }
+        let follow = -(mounting() * h.value(e.t_s));
+        for i in 0..3 {
+            worst = worst.max((post[i] - follow[i]).abs() / Vector3::from(amp).norm());
+        }
+    }
+    eprintln!("slow harmonic: largest departure from -C h(t): {worst:.2e} of |A|");
+    assert!(worst < 0.05, "slow harmonic not followed: {worst}");
+}
+
+#[test]
+fn val_harmonic_fast_summary_falls_back() {
+    let s = head_setup(
+        (arcsec_to_rad(2.0), arcsec_to_rad(2.0)),
+        harmonic(W0, [arcsec_to_rad(5.0), 0.0, 0.0], [0.0; 3]),
+    );
+    let mut s = s;
+    s.duration_s = 3.0 * 98.0 * 60.0;
+    let general = run(&s).unwrap().summary();
+    assert!(general.mean_error_peak_abs.is_some());
+    assert_eq!(summary(&s, SummaryMethod::Auto).unwrap(), general);
+    assert!(summary(&s, SummaryMethod::Steady).is_err());
+}
+
+#[test]
+fn val_mc_harmonic_mean_matches_predicted_mean() {
+    // 200 runs of 2 orbits with 1× and 2× orbit-rate harmonics on every
+    // axis (no random tracker bias, so the spread is the noise's): at every
+    // 10th epoch of the last orbit, per state, the MC sample mean against
+    // the predicted mean, within 4.5 standard errors (σ_true/√N; p = 7e-6
+    // per check). The MC error is estimate minus truth: its mean is −m.
+    // Power: a prediction of zero mean is rejected.
+    let profile = super::montecarlo::paper_profile();
+    let n0 = profile.orbit.mean_motion_rad_per_s();
+    let mut errors = harmonic(
+        n0,
+        [
+            arcsec_to_rad(20.0),
+            arcsec_to_rad(15.0),
+            arcsec_to_rad(40.0),
+        ],
+        [0.5, -1.2, 2.0],
+    );
+    errors.harmonics[1] = Some(Harmonic::from_amplitude_phase(
+        2.0 * n0,
+        [arcsec_to_rad(10.0), arcsec_to_rad(0.0), arcsec_to_rad(25.0)],
+        [1.0, 0.0, -0.3],
+    ));
+    let setup = mc_setup(errors, (0.0, 0.0));
+    let runs = 200;
+    let stats = montecarlo::run(&setup, &profile, runs, 77, None).unwrap();
+    assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+    let cov = run(&setup).unwrap();
+    let m = cov.mean_error.as_ref().unwrap();
+    assert_eq!(stats.epochs.len(), cov.epochs.len());
+    let z = 4.5;
+    let (mut checks, mut rejected_zero, mut worst) = (0, 0, 0.0f64);
+    for (k, (e, me)) in cov.epochs.iter().zip(&stats.epochs).enumerate() {
+        if e.t_s <= cov.peak_window_start_s || k % 10 != 0 {
+            continue;
+        }
+        let n = me.count as f64;
+        for i in 0..6 {
+            let mc_mean = me.post.sum[i].to_f64(adkit::montecarlo::stats::VALUE_SCALE_LOG2) / n;
+            let se = (e.true_post[i] / n).sqrt();
+            let d = (mc_mean + m.post[k][i]).abs() / se;
+            worst = worst.max(d);
+            assert!(
+                d < z,
+                "epoch {k} state {i}: MC mean {mc_mean:e} vs predicted {:e} ({d:.2} SE)",
+                -m.post[k][i]
+            );
+            if mc_mean.abs() / se > z {
+                rejected_zero += 1;
+            }
+            checks += 1;
+        }
+    }
+    eprintln!("harmonic MC mean: {checks} checks, worst {worst:.2} SE; zero-mean rejected in {rejected_zero}");
+    assert!(
+        rejected_zero > checks / 4,
+        "a zero-mean prediction was not rejected"
+    );
+}
+
+#[test]
+fn val_harmonic_keys_load_and_errors_name_the_key() {
+    let base = "filter.measurement=\"per-tracker\"".to_string();
+    let h = "trackers.ST1.harmonics=[{multiple=1, axis=\"cross\", amplitude_arcsec=6.0, phase_deg=90.0}, \
+             {multiple=2, axis=\"z\", amplitude_arcsec=4.0, phase_deg=0.0}, \
+             {multiple=1, axis=\"x\", amplitude_arcsec=3.0, phase_deg=90.0}]";
+    let sc = load_scenario(
+        EMBEDDED_ORIGIN,
+        DEFAULT_SCENARIO_TOML,
+        &[base.clone(), h.to_string()],
+    )
+    .unwrap()
+    .scenario;
+    let e = sc.tracker_errors[0];
+    let n0 = sc.orbit.mean_motion_rad_per_s();
+    let (h1, h2) = (e.harmonics[0].unwrap(), e.harmonics[1].unwrap());
+    assert_eq!((h1.omega_rad_per_s, h2.omega_rad_per_s), (n0, 2.0 * n0));
+    // 6″ cos(u + 90°) on x and y, plus 3″ on x: x is 9″ cos(u + 90°).
+    let t = 1234.0;
+    let v = h1.value(t);
+    assert!(
+        (v.x - arcsec_to_rad(9.0) * (n0 * t + std::f64::consts::FRAC_PI_2).cos()).abs() < 1e-15
+    );
+    assert!(
+        (v.y - arcsec_to_rad(6.0) * (n0 * t + std::f64::consts::FRAC_PI_2).cos()).abs() < 1e-15
+    );
+    assert_eq!(v.z, 0.0);
+    assert!((h2.value(t).z - arcsec_to_rad(4.0) * (2.0 * n0 * t).cos()).abs() < 1e-15);
+    for (multiple, amplitude, key) in [
+        ("3", "1.0", "harmonics[0].multiple"),
+        ("0", "1.0", "harmonics[0].multiple"),
+        ("-1", "1.0", "harmonics[0].multiple"),
+        ("1.5", "1.0", "harmonics[0].multiple"),
+        ("1", "-2.0", "harmonics[0].amplitude_arcsec"),
+    ] {
+        let set = format!(
+            "trackers.ST2.harmonics=[{{axis=\"about\", phase_deg=0.0, \
+             amplitude_arcsec={amplitude}, multiple={multiple}}}]"
+        );
+        let e = load_scenario(
+            EMBEDDED_ORIGIN,
+            DEFAULT_SCENARIO_TOML,
+            &[base.clone(), set.clone()],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains(&format!("trackers.ST2.{key}")), "{set}: {e}");
+    }
+    let e = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[h.to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("trackers.ST1.harmonics") && e.contains("fused"),
         "{e}"
     );
 }

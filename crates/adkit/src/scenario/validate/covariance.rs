@@ -42,6 +42,14 @@ impl Check<'_> {
         if measurement == MeasurementMode::Fused {
             // The trap: noise keys on a tracker that the fused filter never reads.
             for t in &raw.trackers {
+                if !t.harmonics.is_empty() {
+                    return Err(self.invalid(
+                        format!("trackers.{}.harmonics", t.name),
+                        format!("({} terms)", t.harmonics.len()),
+                        "is not used with filter.measurement = \"fused\": set \
+                         filter.measurement = \"per-tracker\" or remove the key",
+                    ));
+                }
                 let given = t.given_noise_keys().into_iter();
                 if let Some((key, v)) = given.chain(t.given_error_keys()).next() {
                     return Err(self.invalid(

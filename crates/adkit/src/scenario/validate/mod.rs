@@ -297,7 +297,11 @@ impl Scenario {
         let keepout: KeepoutSettings =
             c.keepout(&raw.keepout, &orbit.orbit, &attitude_cases, &seasons)?;
         let mut tracker_noise = c.trackers_noise(&raw.trackers)?;
-        let tracker_errors = c.trackers_errors(&raw.trackers, &mut tracker_noise)?;
+        let tracker_errors = c.trackers_errors(
+            &raw.trackers,
+            &mut tracker_noise,
+            orbit.orbit.mean_motion_rad_per_s(),
+        )?;
         let covariance = c.covariance(
             raw,
             &orbit.orbit,

@@ -6,14 +6,17 @@
 //! with "fused").
 
 use super::Check;
-use crate::scenario::raw::RawTracker;
+use crate::scenario::raw::{HarmonicAxis, RawHarmonic, RawTracker};
 use crate::scenario::ScenarioError;
-use crate::sensors::{FovError, TrackerErrors, TrackerNoise};
+use crate::sensors::{FovError, Harmonic, TrackerErrors, TrackerNoise, MAX_HARMONICS};
 use crate::units::*;
 
 /// The largest 3σ value of any of these keys, arcsec (the error model is
 /// small-angle; the same bound as the tracker noise's).
 const MAX_ARCSEC_3SIGMA: f64 = 36_000.0;
+
+/// At most this many harmonic terms per head.
+pub(crate) const MAX_HARMONIC_TERMS: usize = 16;
 
 impl Check<'_> {
     /// A 3σ arcsec key: finite, 0 or more, at most [`MAX_ARCSEC_3SIGMA`];
@@ -48,21 +51,86 @@ impl Check<'_> {
 
     /// Each tracker's errors, parallel to `raw`; the anisotropic bias keys
     /// are written into `noise` (the bias lives with the noise).
+    /// `orbit_rate_rad_per_s` is the orbit's mean motion (the harmonics'
+    /// fundamental).
     pub(super) fn trackers_errors(
         &self,
         raw: &[RawTracker],
         noise: &mut [TrackerNoise],
+        orbit_rate_rad_per_s: f64,
     ) -> Result<Vec<TrackerErrors>, ScenarioError> {
         raw.iter()
             .zip(noise.iter_mut())
-            .map(|(t, n)| self.tracker_errors(t, n))
+            .map(|(t, n)| self.tracker_errors(t, n, orbit_rate_rad_per_s))
             .collect()
+    }
+
+    /// A head's harmonic terms, summed per multiple (terms at one frequency
+    /// on one axis add).
+    fn harmonics(
+        &self,
+        prefix: &str,
+        raw: &[RawHarmonic],
+        orbit_rate_rad_per_s: f64,
+    ) -> Result<[Option<Harmonic>; MAX_HARMONICS], ScenarioError> {
+        let key = format!("{prefix}harmonics");
+        if raw.len() > MAX_HARMONIC_TERMS {
+            return Err(self.invalid(
+                &key,
+                format!("({} terms)", raw.len()),
+                format!("at most {MAX_HARMONIC_TERMS} terms per tracker"),
+            ));
+        }
+        let mut out: [Option<Harmonic>; MAX_HARMONICS] = [None; MAX_HARMONICS];
+        for (i, h) in raw.iter().enumerate() {
+            let k = |f: &str| format!("{key}[{i}].{f}");
+            self.finite(&k("multiple"), h.multiple)?;
+            let slot = match h.multiple {
+                1.0 => 0,
+                2.0 => 1,
+                m => {
+                    return Err(self.invalid(
+                        k("multiple"),
+                        m,
+                        "allowed 1 or 2 (times the orbit frequency; a harmonic needs a \
+                         positive frequency)",
+                    ))
+                }
+            };
+            let amp = arcsec_to_rad(self.range(
+                &k("amplitude_arcsec"),
+                self.nonneg(&k("amplitude_arcsec"), h.amplitude_arcsec, "arcsec")?,
+                0.0,
+                MAX_ARCSEC_3SIGMA,
+                "arcsec (small-angle model)",
+            )?);
+            let phase = deg_to_rad(self.finite(&k("phase_deg"), h.phase_deg)?);
+            let axes = match h.axis {
+                HarmonicAxis::Cross => [1.0, 1.0, 0.0],
+                HarmonicAxis::About | HarmonicAxis::Z => [0.0, 0.0, 1.0],
+                HarmonicAxis::X => [1.0, 0.0, 0.0],
+                HarmonicAxis::Y => [0.0, 1.0, 0.0],
+            };
+            let omega = h.multiple * orbit_rate_rad_per_s;
+            let term = Harmonic::from_amplitude_phase(omega, axes.map(|a| a * amp), [phase; 3]);
+            let sum = out[slot].get_or_insert(Harmonic {
+                omega_rad_per_s: omega,
+                cos_rad: [0.0; 3],
+                sin_rad: [0.0; 3],
+            });
+            for j in 0..3 {
+                sum.cos_rad[j] += term.cos_rad[j];
+                sum.sin_rad[j] += term.sin_rad[j];
+            }
+        }
+        Ok(out)
     }
 
     fn tracker_errors(
         &self,
         t: &RawTracker,
         noise: &mut TrackerNoise,
+        orbit_rate_rad_per_s: f64,
     ) -> Result<TrackerErrors, ScenarioError> {
         let prefix = format!("trackers.{}.", t.name);
         let k = |f: &str| format!("{prefix}{f}");
@@ -148,6 +216,7 @@ impl Check<'_> {
             misalignment_cross_rad: mis_c,
             misalignment_about_boresight_rad: mis_a,
             fov,
+            harmonics: self.harmonics(&prefix, &t.harmonics, orbit_rate_rad_per_s)?,
         })
     }
 }
