@@ -3240,3 +3240,59 @@ fn mission_out_writes_the_flown_attitude_as_an_aem_that_reads_back() {
     }
     assert!(worst < 1e-9, "worst {worst:e} rad");
 }
+
+/// The per-head tracker-error keys: bad values exit 2 naming the key; a
+/// run shows the new budget rows and the harmonics' mean, and `scenario
+/// show` prints a file with them that loads back.
+#[test]
+fn tracker_head_error_keys() {
+    let pt = "filter.measurement=\"per-tracker\"";
+    for (set, key) in [
+        (
+            "trackers.ST1.misalignment_cross_arcsec_3sigma=-1",
+            "trackers.ST1.misalignment_cross_arcsec_3sigma",
+        ),
+        (
+            "trackers.ST2.fov_error_correlation_time_s=0",
+            "trackers.ST2.fov_error_correlation_time_s",
+        ),
+        (
+            "trackers.ST1.harmonics=[{multiple=3, axis=\"x\", amplitude_arcsec=1.0, phase_deg=0.0}]",
+            "trackers.ST1.harmonics[0].multiple",
+        ),
+    ] {
+        let fov = "trackers.ST2.fov_error_cross_arcsec_3sigma=5";
+        expect_input_error(&["covariance", "--set", pt, "--set", fov, "--set", set], &[key]);
+    }
+    let sets = [
+        pt,
+        "covariance.orbits=2",
+        "trackers.ST1.misalignment_cross_arcsec_3sigma=20",
+        "trackers.ST2.fov_error_cross_arcsec_3sigma=5",
+        "trackers.ST2.fov_error_correlation_time_s=120",
+        "trackers.ST1.harmonics=[{multiple=1, axis=\"cross\", amplitude_arcsec=4.0, phase_deg=30.0}]",
+    ];
+    let mut args = vec!["covariance", "--json"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let o = adkit(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let case = &v["cases"][0];
+    assert!(case["budget"]["tracker_misalignment"].is_object(), "{case}");
+    assert!(case["budget"]["tracker_fov_error"].is_object(), "{case}");
+    let h = &case["tracker_harmonics"];
+    assert!(h["peak_abs_mean_attitude_arcsec"][0].as_f64().unwrap() > 0.0, "{h}");
+    assert!(h["combined"].as_str().unwrap().contains("3-sigma"));
+    let mut args = vec!["scenario", "show"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let o = adkit(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = tempfile::tempdir().unwrap();
+    let p = write(d.path(), "s.toml", &String::from_utf8(o.stdout).unwrap());
+    let o = adkit(&["scenario", "check", &p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
