@@ -3283,7 +3283,10 @@ fn tracker_head_error_keys() {
     assert!(case["budget"]["tracker_misalignment"].is_object(), "{case}");
     assert!(case["budget"]["tracker_fov_error"].is_object(), "{case}");
     let h = &case["tracker_harmonics"];
-    assert!(h["peak_abs_mean_attitude_arcsec"][0].as_f64().unwrap() > 0.0, "{h}");
+    assert!(
+        h["peak_abs_mean_attitude_arcsec"][0].as_f64().unwrap() > 0.0,
+        "{h}"
+    );
     assert!(h["combined"].as_str().unwrap().contains("3-sigma"));
     let mut args = vec!["scenario", "show"];
     for s in &sets {

@@ -360,7 +360,12 @@ impl Filter {
             }
             q_bt[k] = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
             r_body[k] = c * r * c.transpose();
-            r_gate[k] = r_body[k] + Matrix3::identity() * noise.bias_rad.powi(2);
+            r_gate[k] = if noise.bias_about_boresight_rad == noise.bias_rad {
+                r_body[k] + Matrix3::identity() * noise.bias_rad.powi(2)
+            } else {
+                // An anisotropic bias, through the mounting.
+                r_body[k] + c * noise.bias_covariance_tracker() * c.transpose()
+            };
             expected[k] = (t_up / per).round() as u32;
         }
         Ok(Self {

@@ -19,7 +19,9 @@
 //! pieces, so the two describe the same system. The gyro is sampled exactly
 //! ([`GyroSim`]); each tracker channel gives `q_true ⊗ C_bt ⊗ δq(β) ⊗
 //! δq(ν)` every sample period outside its outages ([`TrackerSim`]), β drawn
-//! per run when `truth_has_tracker_bias`, ν ~ N(0, diag(σc², σc², σa²)).
+//! per run when `truth_has_tracker_bias`, ν ~ N(0, diag(σc², σc², σa²)),
+//! and a head's own errors ([`crate::sensors::TrackerErrors`]: mounting
+//! `C ⊗ δq(μ)`, and `δq(f(t) + h(t))` before the noise).
 //! The initial bias is drawn from N(0, σ_b0²); the filter starts at
 //! `q_true(0) ⊗ δq(a)`, `a ~ N(0, σ_att0²)`, with `b̂ = 0`, so its initial
 //! error has the covariance analysis's P0.
@@ -37,8 +39,12 @@
 //!
 //! Run i uses [`rng::run_rng`]`(seed, i)` only. Per run it draws, in order:
 //! the gyro's initial bias, scale factors and misalignments (12 numbers),
-//! each channel's β (3 each, always drawn), the initial attitude error (3);
-//! then per gyro sample 6 numbers and per tracker sample 3. Statistics are
+//! each channel's β (3 each, always drawn; then, only for a head that has
+//! them, its misalignment μ (3) and its field-of-view error's initial value
+//! (3)), the initial attitude error (3); then per gyro sample 6 numbers and
+//! per tracker sample 3 (a head with a field-of-view error draws 3 more
+//! first, its Gauss-Markov step). Harmonics draw nothing. So a scenario
+//! without head errors draws exactly as before they existed. Statistics are
 //! fixed-point integer sums ([`stats`]), so results are bit-identical for
 //! any thread count, order or sharding. Shard k of n holds the runs
 //! i ≡ k (mod n).

@@ -68,6 +68,11 @@ fn keepout_bytes_per_sample(n_trackers: usize) -> f64 {
 /// Peak memory per stored covariance epoch: the record (208 bytes) and its
 /// CSV row for `--out`.
 const COVARIANCE_BYTES_PER_EPOCH: f64 = 470.0;
+/// More per stored epoch when some head has harmonics: the error's mean a
+/// priori and a posteriori (`covariance::MeanError`, 2 × 6 numbers).
+const MEAN_ERROR_BYTES_PER_EPOCH: f64 = 96.0;
+/// At most this many `harmonics` terms per tracker.
+pub const MAX_HARMONICS_PER_TRACKER: usize = 16;
 /// Peak memory per Monte Carlo update epoch: the fixed-point sums of the
 /// parallel accumulators, the summary and the prediction (measured 5.1 kB
 /// on 2 threads; more threads hold more accumulators).
@@ -136,8 +141,13 @@ impl Scenario {
                 OutageSpec::Interval { trackers, .. } => trackers.len() as f64,
             })
             .sum();
-        let covariance_bytes =
-            n_cases * stored * COVARIANCE_BYTES_PER_EPOCH + outage_intervals * BYTES_PER_INTERVAL;
+        let per_epoch = COVARIANCE_BYTES_PER_EPOCH
+            + if self.tracker_errors.iter().any(|e| e.has_harmonics()) {
+                MEAN_ERROR_BYTES_PER_EPOCH
+            } else {
+                0.0
+            };
+        let covariance_bytes = n_cases * stored * per_epoch + outage_intervals * BYTES_PER_INTERVAL;
 
         let mc = &self.montecarlo;
         let montecarlo_epochs = (mc.duration_s / cv.update_interval_s).floor();
@@ -188,6 +198,14 @@ impl Check<'_> {
             }
         };
         limit("trackers", raw.trackers.len(), MAX_TRACKERS, "trackers")?;
+        for t in &raw.trackers {
+            limit(
+                &format!("trackers.{}.harmonics", t.name),
+                t.harmonics.len(),
+                MAX_HARMONICS_PER_TRACKER,
+                "harmonic terms per tracker",
+            )?;
+        }
         limit(
             "attitude",
             raw.attitude.len(),

@@ -15,9 +15,6 @@ use crate::units::*;
 /// small-angle; the same bound as the tracker noise's).
 const MAX_ARCSEC_3SIGMA: f64 = 36_000.0;
 
-/// At most this many harmonic terms per head.
-pub(crate) const MAX_HARMONIC_TERMS: usize = 16;
-
 impl Check<'_> {
     /// A 3σ arcsec key: finite, 0 or more, at most [`MAX_ARCSEC_3SIGMA`];
     /// returned as 1σ rad.
@@ -73,14 +70,8 @@ impl Check<'_> {
         raw: &[RawHarmonic],
         orbit_rate_rad_per_s: f64,
     ) -> Result<[Option<Harmonic>; MAX_HARMONICS], ScenarioError> {
+        // (Their count is bounded in `resources.rs`.)
         let key = format!("{prefix}harmonics");
-        if raw.len() > MAX_HARMONIC_TERMS {
-            return Err(self.invalid(
-                &key,
-                format!("({} terms)", raw.len()),
-                format!("at most {MAX_HARMONIC_TERMS} terms per tracker"),
-            ));
-        }
         let mut out: [Option<Harmonic>; MAX_HARMONICS] = [None; MAX_HARMONICS];
         for (i, h) in raw.iter().enumerate() {
             let k = |f: &str| format!("{key}[{i}].{f}");
