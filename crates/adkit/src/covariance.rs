@@ -187,11 +187,13 @@ pub enum Source {
     ScaleFactor,
     /// Gyro misalignment (truth only).
     Misalignment,
+    /// Gyro bias instability: the first-order Gauss-Markov bias (truth only).
+    BiasInstability,
 }
 
 impl Source {
     /// All sources, in report order.
-    pub const ALL: [Source; 8] = [
+    pub const ALL: [Source; 9] = [
         Source::TrackerNoise,
         Source::TrackerBias,
         Source::AngleRandomWalk,
@@ -200,6 +202,7 @@ impl Source {
         Source::InitialBias,
         Source::ScaleFactor,
         Source::Misalignment,
+        Source::BiasInstability,
     ];
 
     /// Snake-case name used in files.
@@ -213,6 +216,7 @@ impl Source {
             Source::RateRandomWalk => "rate_random_walk",
             Source::ScaleFactor => "scale_factor",
             Source::Misalignment => "misalignment",
+            Source::BiasInstability => "bias_instability",
         }
     }
 }
@@ -420,6 +424,10 @@ struct LinearModel {
     gyro_cols: Option<usize>,
     arw: f64,
     rrw: f64,
+    /// Column offset of the gyro's Gauss-Markov bias block (3 states, truth
+    /// only), with its stationary 1σ and correlation time.
+    gyro_gm_cols: Option<usize>,
+    gm_sigma_tau: (f64, f64),
 }
 
 impl LinearModel {
@@ -450,7 +458,31 @@ impl LinearModel {
             let block = DMatrix::from_fn(3, 3, |i, j| phi12[(i, j)]) * Self::coupling(omega);
             p.view_mut((0, g), (3, 9)).copy_from(&block);
         }
+        if let Some(g) = self.gyro_gm_cols {
+            // φ̇ = … − b_gm, ḃ_gm = −b_gm/τ + w (exact).
+            let (sigma, tau) = self.gm_sigma_tau;
+            let (phib, decay, _) = discrete::gauss_markov_bias(omega, dt, sigma, tau);
+            p.view_mut((0, g), (3, 3))
+                .copy_from(&DMatrix::from_fn(3, 3, |i, j| phib[(i, j)]));
+            (0..3).for_each(|i| p[(g + i, g + i)] = decay);
+        }
         p
+    }
+
+    /// The Gauss-Markov bias's process noise over `dt` (nx × nx, on the
+    /// attitude and Gauss-Markov blocks), when the model has that bias.
+    fn qd_gm(&self, omega: &Vector3<f64>, dt: f64) -> Option<DMatrix<f64>> {
+        let g = self.gyro_gm_cols?;
+        let (sigma, tau) = self.gm_sigma_tau;
+        let (_, _, q6) = discrete::gauss_markov_bias(omega, dt, sigma, tau);
+        let idx = |i: usize| if i < 3 { i } else { g + i - 3 };
+        let mut q = DMatrix::zeros(self.nx, self.nx);
+        for i in 0..6 {
+            for j in 0..6 {
+                q[(idx(i), idx(j))] = q6[(i, j)];
+            }
+        }
+        Some(q)
     }
 
     fn qd(&self, omega: &Vector3<f64>, dt: f64, arw: f64, rrw: f64) -> DMatrix<f64> {
@@ -472,11 +504,13 @@ impl LinearModel {
     }
 }
 
-/// Noise inputs of a window map, split by source so the budget can use them.
-const NOISE_SOURCES: [Source; 3] = [
+/// Noise inputs of a window map, split by source so the budget can use them
+/// (the last, the Gauss-Markov bias, is the map's `q_gm`).
+const NOISE_SOURCES: [Source; 4] = [
     Source::AngleRandomWalk,
     Source::RateRandomWalk,
     Source::TrackerNoise,
+    Source::BiasInstability,
 ];
 
 /// The linear map of one update window for the augmented state `[x, s]`:
@@ -487,7 +521,20 @@ struct WindowMap {
     b: DMatrix<f64>,
     bt: DMatrix<f64>,
     q: [DMatrix<f64>; 3],
+    /// The Gauss-Markov bias's share (the fourth noise source), when the
+    /// model has that bias (built by the dense builder only).
+    q_gm: Option<DMatrix<f64>>,
     q_total: DMatrix<f64>,
+}
+
+impl WindowMap {
+    /// Noise source `k` of [`NOISE_SOURCES`] (none: zero).
+    fn noise(&self, k: usize) -> Option<&DMatrix<f64>> {
+        match k {
+            0..3 => Some(&self.q[k]),
+            _ => self.q_gm.as_ref(),
+        }
+    }
 }
 
 fn build_window(
@@ -497,7 +544,8 @@ fn build_window(
     t_start: f64,
     window: f64,
 ) -> WindowMap {
-    if model.rate.constant().is_none() {
+    // (A Gauss-Markov bias is built here, varying rate or not.)
+    if model.rate.constant().is_none() && model.gyro_gm_cols.is_none() {
         return varying::build_window(model, channels, samples, t_start, window);
     }
     let active: Vec<(usize, usize)> = samples
@@ -524,6 +572,7 @@ fn build_window(
         DMatrix::zeros(n, n),
         DMatrix::zeros(n, n),
     ];
+    let mut q_gm = model.gyro_gm_cols.map(|_| DMatrix::<f64>::zeros(n, n));
     let mut t = t_start;
     let rows: Vec<DMatrix<f64>> = active
         .iter()
@@ -545,6 +594,11 @@ fn build_window(
                 q[k] = full;
             }
             q[2] = &pa * &q[2] * pa.transpose();
+            if let (Some(qg), Some(qsrc)) = (q_gm.as_mut(), model.qd_gm(&omega, dt)) {
+                let mut full = &pa * &*qg * pa.transpose();
+                full.view_mut((0, 0), (nx, nx)).add_assign(&qsrc);
+                *qg = full;
+            }
             t = te;
         }
         // Accumulate residuals of channels sampled now.
@@ -553,7 +607,7 @@ fn build_window(
                 let mut sa = DMatrix::identity(n, n);
                 sa.view_mut((nx + 3 * ai, 0), (3, nx)).copy_from(&rows[ai]);
                 a = &sa * &a;
-                for qk in q.iter_mut() {
+                for qk in q.iter_mut().chain(q_gm.as_mut()) {
                     *qk = &sa * &*qk * sa.transpose();
                 }
                 let ch = &channels[c];
@@ -567,12 +621,16 @@ fn build_window(
     }
     let b = a.columns(0, nx).into_owned();
     let bt = b.transpose();
-    let q_total = &q[0] + &q[1] + &q[2];
+    let mut q_total = &q[0] + &q[1] + &q[2];
+    if let Some(qg) = &q_gm {
+        q_total += qg;
+    }
     WindowMap {
         active,
         b,
         bt,
         q,
+        q_gm,
         q_total,
     }
 }
@@ -684,13 +742,16 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
 fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     let nch = setup.channels.len();
     let g = &setup.gyro;
+    // The filter's model uses its assumed noises; the truth the real ones.
     let filter = LinearModel {
         nx: 6,
         rate: setup.body_rate.clone(),
         bias_cols: vec![None; nch],
         gyro_cols: None,
-        arw: g.arw_rad_per_sqrt_s,
-        rrw: g.rrw_rad_per_sqrt_s3,
+        arw: g.filter_arw(),
+        rrw: g.filter_rrw(),
+        gyro_gm_cols: None,
+        gm_sigma_tau: (0.0, 0.0),
     };
     let mut nx_t = 6;
     let bias_cols: Vec<Option<usize>> = (0..nch)
@@ -705,13 +766,19 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         nx_t += 9;
         nx_t - 9
     });
+    let gyro_gm_cols = g.has_gauss_markov_bias().then(|| {
+        nx_t += 3;
+        nx_t - 3
+    });
     let truth = LinearModel {
         nx: nx_t,
         rate: setup.body_rate.clone(),
         bias_cols,
         gyro_cols,
-        arw: filter.arw,
-        rrw: filter.rrw,
+        arw: g.arw_rad_per_sqrt_s,
+        rrw: g.rrw_rad_per_sqrt_s3,
+        gyro_gm_cols,
+        gm_sigma_tau: (g.bias_gm_sigma_rad_per_s, g.bias_gm_correlation_time_s),
     };
     (filter, truth)
 }
@@ -762,6 +829,12 @@ fn initial_block(setup: &CovarianceSetup, truth: &LinearModel, src: Source) -> D
                 (3..9).for_each(|i| z[(o + i, o + i)] = g.misalignment_sigma_rad.powi(2));
             }
         }
+        Source::BiasInstability => {
+            // Stationary from the start.
+            if let Some(o) = truth.gyro_gm_cols {
+                (0..3).for_each(|i| z[(o + i, o + i)] = g.bias_gm_sigma_rad_per_s.powi(2));
+            }
+        }
         _ => {}
     }
     z
@@ -777,6 +850,7 @@ fn source_present(setup: &CovarianceSetup, src: Source) -> bool {
         }
         Source::ScaleFactor => g.scale_factor_sigma > 0.0,
         Source::Misalignment => g.misalignment_sigma_rad > 0.0,
+        Source::BiasInstability => g.has_gauss_markov_bias(),
         Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
         Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
         Source::TrackerNoise => true,
@@ -798,6 +872,7 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
             Source::TrackerBias,
             Source::ScaleFactor,
             Source::Misalignment,
+            Source::BiasInstability,
         ] {
             z += initial_block(setup, truth, s);
         }
@@ -811,7 +886,8 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
             continue;
         }
         let noise = NOISE_SOURCES.iter().position(|s| *s == src);
-        let init = if noise.is_some() {
+        // (The Gauss-Markov bias is both: its stationary start and its noise.)
+        let init = if noise.is_some() && src != Source::BiasInstability {
             DMatrix::zeros(nx_t, nx_t)
         } else {
             initial_block(setup, truth, src)
@@ -1053,7 +1129,10 @@ impl TruthPass {
         let mut yv = y.view_mut((0, 0), (n, n));
         match self.noise {
             None => yv.copy_from(&map.q_total),
-            Some(Some(k)) => yv.copy_from(&map.q[k]),
+            Some(Some(k)) => match map.noise(k) {
+                Some(q) => yv.copy_from(q),
+                None => yv.fill(0.0),
+            },
             Some(None) => yv.fill(0.0),
         }
         yv.gemm(1.0, &self.tmp.view((0, 0), (n, nx)), &map.bt, 1.0);

@@ -305,8 +305,8 @@ impl Filter {
         }
         let g = &config.gyro;
         for (name, v) in [
-            ("angle random walk", g.arw_rad_per_sqrt_s),
-            ("rate random walk", g.rrw_rad_per_sqrt_s3),
+            ("angle random walk", g.filter_arw()),
+            ("rate random walk", g.filter_rrw()),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(format!("{name} {v}"));
@@ -380,8 +380,9 @@ impl Filter {
             expected,
             update_interval_s: t_up,
             policy: config.partial_windows,
-            arw: g.arw_rad_per_sqrt_s,
-            rrw: g.rrw_rad_per_sqrt_s3,
+            // The filter's own tuning (the truth's unless assumed otherwise).
+            arw: g.filter_arw(),
+            rrw: g.filter_rrw(),
             p0: config.initial_covariance(),
             b0: config.initial_bias_rad_per_s,
             q_tol: config.quaternion_norm_tolerance,
@@ -798,6 +799,10 @@ mod tests {
                 sample_period_s: 0.25,
                 scale_factor_sigma: 0.0,
                 misalignment_sigma_rad: 0.0,
+                bias_gm_sigma_rad_per_s: 0.0,
+                bias_gm_correlation_time_s: 0.0,
+                assumed_arw_rad_per_sqrt_s: None,
+                assumed_rrw_rad_per_sqrt_s3: None,
             },
             channels: vec![(
                 Matrix3::identity(),

@@ -11,6 +11,8 @@ pub const RAD_PER_DEG: f64 = PI / 180.0;
 pub const RAD_PER_ARCSEC: f64 = PI / (180.0 * 3600.0);
 /// Seconds per hour.
 pub const S_PER_HOUR: f64 = 3600.0;
+/// A `_3sigma` key's value over its 1σ value.
+pub const SIGMA_PER_3SIGMA: f64 = 3.0;
 /// Seconds per minute.
 pub const S_PER_MIN: f64 = 60.0;
 /// Minutes per hour.

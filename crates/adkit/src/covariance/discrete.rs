@@ -122,9 +122,87 @@ pub fn system_matrix(omega: &Vector3<f64>) -> Matrix6<f64> {
     f
 }
 
+/// The exact discretisation over `t` of a first-order Gauss-Markov gyro
+/// bias `b` (stationary 1σ `sigma`, correlation time `tau`) driving the
+/// attitude error, `φ̇ = −[ω×]φ − b`, `ḃ = −b/τ + w`, `E[w wᵀ] = 2σ²/τ · I`
+/// (the state `[φ, b]`): the coupling `Φ_φb`, the decay `e^(−t/τ)` and the
+/// process noise of `[φ, b]` (6×6), by Van Loan's method (one 12×12 matrix
+/// exponential). The `b` block of the noise is `σ²(1 − e^(−2t/τ))`.
+pub fn gauss_markov_bias(
+    omega: &Vector3<f64>,
+    t: f64,
+    sigma: f64,
+    tau: f64,
+) -> (Matrix3<f64>, f64, Matrix6<f64>) {
+    let mut a = Matrix6::<f64>::zeros();
+    a.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(omega)));
+    a.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-Matrix3::identity()));
+    a.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-Matrix3::identity() / tau));
+    let mut gqg = Matrix6::<f64>::zeros();
+    for i in 3..6 {
+        gqg[(i, i)] = 2.0 * sigma * sigma / tau;
+    }
+    let mut m = SMatrix::<f64, 12, 12>::zeros();
+    m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(-a * t));
+    m.fixed_view_mut::<6, 6>(0, 6).copy_from(&(gqg * t));
+    m.fixed_view_mut::<6, 6>(6, 6).copy_from(&(a.transpose() * t));
+    let e = m.exp();
+    let phi = e.fixed_view::<6, 6>(6, 6).transpose();
+    let mut q = phi * e.fixed_view::<6, 6>(0, 6);
+    q = (q + q.transpose()) * 0.5;
+    let decay = (-t / tau).exp();
+    // The b block in closed form (exact; the exponential's rounding aside).
+    let qb = sigma * sigma * -(-2.0 * t / tau).exp_m1();
+    for i in 3..6 {
+        q[(i, i)] = qb;
+    }
+    (phi.fixed_view::<3, 3>(0, 3).into_owned(), decay, q)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn val_gauss_markov_discretisation_against_closed_forms() {
+        let (sigma, tau) = (3e-6, 200.0);
+        // At rest the attitude error of a stationary GM rate integrates to
+        // Var φ(t) = 2σ²τ (t − τ(1 − e^(−t/τ))) (the integral of the
+        // autocorrelation), and Cov(φ(t), b(t)) = −σ²τ(1 − e^(−t/τ)).
+        for t in [1.0, 50.0, 400.0] {
+            let (phib, decay, q) = gauss_markov_bias(&Vector3::zeros(), t, sigma, tau);
+            let x = (-t / tau).exp();
+            assert!((decay - x).abs() < 1e-15);
+            // Φ_φb = −τ(1 − e^(−t/τ)) I.
+            assert!((phib[(0, 0)] + tau * (1.0 - x)).abs() < 1e-9 * tau, "{phib}");
+            // Start stationary: P(t) = Φ diag(0, σ²) Φᵀ + Q.
+            let var_phi = phib[(0, 0)].powi(2) * sigma * sigma + q[(0, 0)];
+            let want = 2.0 * sigma * sigma * tau * (t - tau * (1.0 - x));
+            assert!((var_phi / want - 1.0).abs() < 1e-9, "t {t}: {var_phi} vs {want}");
+            let cov = phib[(0, 0)] * x * sigma * sigma + q[(0, 3)];
+            let want_cov = -sigma * sigma * tau * (1.0 - x);
+            assert!((cov / want_cov - 1.0).abs() < 1e-9, "t {t}: {cov} vs {want_cov}");
+            assert!((q[(3, 3)] - sigma * sigma * (1.0 - x * x)).abs() < 1e-12 * sigma * sigma);
+        }
+        // Turning: against a fine Euler-free integration of the same system
+        // (sub-steps of the exact map compose to the whole step).
+        let w = Vector3::new(1e-3, -2e-3, 1.1e-3);
+        let (p1, d1, q1) = gauss_markov_bias(&w, 60.0, sigma, tau);
+        let (ph, dh, qh) = gauss_markov_bias(&w, 30.0, sigma, tau);
+        let big = |phib: Matrix3<f64>, d: f64| {
+            let mut f = Matrix6::<f64>::identity();
+            f.fixed_view_mut::<3, 3>(0, 0).copy_from(&transition(&w, 30.0).fixed_view::<3, 3>(0, 0));
+            f.fixed_view_mut::<3, 3>(0, 3).copy_from(&phib);
+            f.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * d));
+            f
+        };
+        let fh = big(ph, dh);
+        let q2 = fh * qh * fh.transpose() + qh;
+        let f2 = fh * fh;
+        assert!((d1 - dh * dh).abs() < 1e-15);
+        assert!((f2.fixed_view::<3, 3>(0, 3) - p1).norm() < 1e-9 * p1.norm());
+        assert!((q2 - q1).norm() < 1e-9 * q1.norm(), "{q2} vs {q1}");
+    }
 
     #[test]
     fn val_transition_against_matrix_exponential() {

@@ -126,8 +126,9 @@ pub fn summary(
         SummaryMethod::Steady => fast(setup)?.map(|f| f.0).ok_or_else(|| {
             CovarianceError::Setup(
                 "the steady-state solvers do not apply to this case (no stabilising \
-                 steady state, more than four measurement channels, or a varying \
-                 body rate); use \
+                 steady state, more than four measurement channels, a varying \
+                 body rate, a gyro bias instability or a filter tuned to other \
+                 noises than the truth's); use \
                  covariance.method = \"transient\" or \"auto\""
                     .into(),
             )
@@ -177,6 +178,7 @@ fn filter_part(tm: &WindowMap, nx_t: usize) -> WindowMap {
         bt: b.transpose(),
         b,
         q: [sub(&tm.q[0]), sub(&tm.q[1]), sub(&tm.q[2])],
+        q_gm: None,
         q_total: sub(&tm.q_total),
     }
 }
@@ -646,6 +648,13 @@ fn fast_with(
     if setup.body_rate.constant().is_none() {
         return Ok(None);
     }
+    // The split `e = e₀ + G c` needs the truth's noises to be the filter's
+    // and its extra states constant: a gyro bias instability (a
+    // Gauss-Markov state) or a filter tuned to other noises is the
+    // transient's.
+    if setup.gyro.has_gauss_markov_bias() || setup.gyro.filter_mismatched() {
+        return Ok(None);
+    }
     let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     let (_, truth) = models(setup);
     let nx_t = truth.nx;
@@ -965,6 +974,10 @@ mod tests {
                 sample_period_s: 0.25,
                 scale_factor_sigma: 0.0,
                 misalignment_sigma_rad: 0.0,
+                bias_gm_sigma_rad_per_s: 0.0,
+                bias_gm_correlation_time_s: 0.0,
+                assumed_arw_rad_per_sqrt_s: None,
+                assumed_rrw_rad_per_sqrt_s3: None,
             },
             channels: vec![Channel {
                 name: "fused".into(),

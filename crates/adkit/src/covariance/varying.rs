@@ -164,6 +164,7 @@ pub(super) fn build_window(
         b,
         bt,
         q,
+        q_gm: None,
         q_total,
     }
 }

@@ -28,6 +28,11 @@ fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
 /// `ω + b(t) + η_v(t)`, `ḃ = η_u` (the bridge term σu²Δt/12 is the part of
 /// the mean bias not explained by its end points). `S = diag(s)` and the
 /// off-diagonal `M` are drawn once per gyro (truth only).
+///
+/// A bias instability adds a first-order Gauss-Markov bias `g`
+/// ([`GaussMarkovSim`]), sampled exactly: its end value and its average
+/// over the period are drawn jointly given its start, and the average is
+/// added to the measured rate.
 #[derive(Debug, Clone)]
 pub struct GyroSim {
     omega_sensed: Vector3<f64>,
@@ -35,6 +40,69 @@ pub struct GyroSim {
     rrw_step: f64,
     noise: f64,
     scale_misalignment: Matrix3<f64>,
+    gm: Option<GaussMarkovSim>,
+}
+
+/// A first-order Gauss-Markov process per axis (stationary 1σ σ,
+/// correlation time τ) sampled exactly over a period Δt, with `a = e^(−h)`,
+/// `h = Δt/τ`: given `g_k`, `g_{k+1} = a g_k + w₁` and the period's average
+/// `ḡ_k = g_k (1 − a)/h + w₂`, with (from the stochastic integrals of
+/// `ġ = −g/τ + w`, `E[w²] = 2σ²/τ`)
+///
+/// ```text
+/// Var w₁ = σ²(1 − a²),   Cov(w₁, w₂) = σ²(1 − a)²/h,
+/// Var w₂ = (2σ²/h²)(h − 2(1 − a) + (1 − a²)/2)
+/// ```
+///
+/// (the last by its series `h³/3 − h⁴/4 + 7h⁵/60` when h < 10⁻³).
+#[derive(Debug, Clone)]
+pub struct GaussMarkovSim {
+    state: Vector3<f64>,
+    decay: f64,
+    mean_gain: f64,
+    /// Cholesky factor of the covariance of `(w₁, w₂)`: `[l11, 0; l21, l22]`.
+    l: [f64; 3],
+}
+
+impl GaussMarkovSim {
+    /// Draws the stationary start `g₀ ~ N(0, σ² I)` (3 numbers).
+    pub fn new<R: Rng + ?Sized>(sigma: f64, tau: f64, dt: f64, rng: &mut R) -> Self {
+        let h = dt / tau;
+        let one_minus_a = -(-h).exp_m1();
+        let a = 1.0 - one_minus_a;
+        let s2 = sigma * sigma;
+        let v1 = s2 * one_minus_a * (1.0 + a);
+        let c12 = s2 * one_minus_a * one_minus_a / h;
+        let f = if h < 1e-3 {
+            h * h * h * (1.0 / 3.0 - h / 4.0 + 7.0 * h * h / 60.0)
+        } else {
+            h - 2.0 * one_minus_a + 0.5 * one_minus_a * (1.0 + a)
+        };
+        let v2 = 2.0 * s2 * f / (h * h);
+        let l11 = v1.sqrt();
+        let l21 = if l11 > 0.0 { c12 / l11 } else { 0.0 };
+        let l22 = (v2 - l21 * l21).max(0.0).sqrt();
+        Self {
+            state: normal3(rng) * sigma,
+            decay: a,
+            mean_gain: one_minus_a / h,
+            l: [l11, l21, l22],
+        }
+    }
+
+    /// One period: returns the average over it and moves to its end (6 numbers).
+    #[inline]
+    pub fn step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Vector3<f64> {
+        let (n1, n2) = (normal3(rng), normal3(rng));
+        let mean = self.state * self.mean_gain + n1 * self.l[1] + n2 * self.l[2];
+        self.state = self.state * self.decay + n1 * self.l[0];
+        mean
+    }
+
+    /// The current value, rad/s.
+    pub fn value(&self) -> Vector3<f64> {
+        self.state
+    }
 }
 
 impl GyroSim {
@@ -51,12 +119,23 @@ impl GyroSim {
         });
         let sm = Matrix3::new(s.x, m[0], m[1], m[2], s.y, m[3], m[4], m[5], s.z);
         let (su, sv) = (model.rrw_rad_per_sqrt_s3, model.arw_rad_per_sqrt_s);
+        // Drawn last (3 numbers), only when the gyro has a bias instability,
+        // so the stream of a gyro without one is unchanged.
+        let gm = model.has_gauss_markov_bias().then(|| {
+            GaussMarkovSim::new(
+                model.bias_gm_sigma_rad_per_s,
+                model.bias_gm_correlation_time_s,
+                dt,
+                rng,
+            )
+        });
         Self {
             omega_sensed: omega_body + sm * omega_body,
             bias,
             rrw_step: su * dt.sqrt(),
             noise: (sv * sv / dt + su * su * dt / 12.0).sqrt(),
             scale_misalignment: sm,
+            gm,
         }
     }
 
@@ -64,8 +143,11 @@ impl GyroSim {
     #[inline]
     pub fn sample<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Vector3<f64> {
         let b_next = self.bias + normal3(rng) * self.rrw_step;
-        let w = self.omega_sensed + (self.bias + b_next) * 0.5 + normal3(rng) * self.noise;
+        let mut w = self.omega_sensed + (self.bias + b_next) * 0.5 + normal3(rng) * self.noise;
         self.bias = b_next;
+        if let Some(gm) = self.gm.as_mut() {
+            w += gm.step(rng);
+        }
         w
     }
 
@@ -81,14 +163,24 @@ impl GyroSim {
     ) -> Vector3<f64> {
         let b_next = self.bias + normal3(rng) * self.rrw_step;
         let sensed = omega_body + self.scale_misalignment * omega_body;
-        let w = sensed + (self.bias + b_next) * 0.5 + normal3(rng) * self.noise;
+        let mut w = sensed + (self.bias + b_next) * 0.5 + normal3(rng) * self.noise;
         self.bias = b_next;
+        if let Some(gm) = self.gm.as_mut() {
+            w += gm.step(rng);
+        }
         w
     }
 
-    /// The true bias at the end of the last sample period, rad/s.
+    /// The true random-walk bias at the end of the last sample period,
+    /// rad/s: the covariance's bias state (a bias instability is a separate
+    /// truth state, [`GyroSim::gauss_markov_bias`], as in the covariance).
     pub fn bias(&self) -> Vector3<f64> {
         self.bias
+    }
+
+    /// The Gauss-Markov bias now, rad/s (zero without a bias instability).
+    pub fn gauss_markov_bias(&self) -> Vector3<f64> {
+        self.gm.as_ref().map_or(Vector3::zeros(), |g| g.value())
     }
 
     /// The drawn `S + M`.

@@ -6,7 +6,7 @@
 use toml_edit::{DocumentMut, Item, Value};
 
 use super::overrides::apply_override;
-use super::raw::{self, RawScenario, RawSweepFile};
+use super::raw::{RawScenario, RawSweepFile};
 use super::{MeasurementMode, Scenario, ScenarioError, SweepSpec};
 
 /// The paper's spacecraft (Rhee & Kim), as a commented scenario file.
@@ -44,12 +44,14 @@ impl Scenario {
 /// absent, and so do tracker noise keys in fused mode (an error there).
 fn with_defaults(doc: &DocumentMut, raw: &RawScenario, scenario: &Scenario) -> String {
     let mut full = raw.clone();
+    // A noise key left out is shown in its 3σ form; one given stays in the
+    // form the user gave.
+    full.gyro.fill_sigma_defaults();
+    full.filter.fill_sigma_defaults();
+    full.fused_measurement.fill_sigma_defaults();
     if scenario.covariance.measurement == MeasurementMode::PerTracker {
-        let d = raw::DEFAULT_TRACKER_NOISE;
         for t in &mut full.trackers {
-            t.sample_period_s.get_or_insert(d.sample_period_s);
-            t.nea_arcsec_3sigma.get_or_insert(d.nea_arcsec_3sigma);
-            t.bias_arcsec_3sigma.get_or_insert(d.bias_arcsec_3sigma);
+            t.fill_sigma_defaults();
         }
     }
     let defaults = toml::to_string(&full)

@@ -63,6 +63,14 @@ fn set_in_table(
                 Ok(())
             }
             None => {
+                // A noise key set in one sigma form replaces the other form
+                // (`--set gyro.arw_deg_per_sqrt_s_1sigma=…` on a file that
+                // has `_3sigma`).
+                for (a, b) in [("_1sigma", "_3sigma"), ("_3sigma", "_1sigma")] {
+                    if let Some(stem) = seg.strip_suffix(a) {
+                        table.remove(&format!("{stem}{b}"));
+                    }
+                }
                 table.insert(seg, Item::Value(value));
                 Ok(())
             }

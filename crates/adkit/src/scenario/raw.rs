@@ -414,56 +414,160 @@ pub struct RawRequirements {
     pub available_separation_min_deg: Option<f64>,
 }
 
-/// `[gyro]`: the Farrenkopf gyro (3σ values; alternatives in datasheet units).
+/// A noise or bias key in its two sigma forms, `<stem>_1sigma` and
+/// `<stem>_3sigma`, as given (validation takes exactly one: see
+/// `Check::sigma` in `validate/mod.rs`). Every such key of the file is a
+/// pair of `Option<f64>` fields named so, read through [`SigmaPair::of`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SigmaPair {
+    /// The dotted key path without its `_1sigma`/`_3sigma` suffix.
+    pub stem: &'static str,
+    /// `<stem>_1sigma`.
+    pub one: Option<f64>,
+    /// `<stem>_3sigma`.
+    pub three: Option<f64>,
+}
+
+impl SigmaPair {
+    /// The pair `stem` (a key name without its suffix) from its two fields.
+    pub fn of(stem: &'static str, one: Option<f64>, three: Option<f64>) -> Self {
+        Self { stem, one, three }
+    }
+    /// Whether either form is given.
+    pub fn given(&self) -> bool {
+        self.one.is_some() || self.three.is_some()
+    }
+}
+
+/// Sets `<stem>_3sigma` to `default_3sigma` when neither form of the pair
+/// is given (the resolved document shows the default in the default's form).
+pub fn fill_sigma_default(one: &Option<f64>, three: &mut Option<f64>, default_3sigma: f64) {
+    if one.is_none() && three.is_none() {
+        *three = Some(default_3sigma);
+    }
+}
+
+/// `[gyro]`: the Farrenkopf gyro, with a Gauss-Markov bias instability.
+/// Every noise and bias key has a `_1sigma` and a `_3sigma` form.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawGyro {
     /// Sample period, s.
     pub sample_period_s: f64,
+    /// Angle random walk, deg/√s, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arw_deg_per_sqrt_s_1sigma: Option<f64>,
     /// Angle random walk, deg/√s, 3σ.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arw_deg_per_sqrt_s_3sigma: Option<f64>,
+    /// Angle random walk, deg/√h, 1σ (datasheet unit; alternative).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arw_deg_per_sqrt_hr_1sigma: Option<f64>,
     /// Angle random walk, deg/√h, 3σ (datasheet unit; alternative).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arw_deg_per_sqrt_hr_3sigma: Option<f64>,
+    /// Rate random walk, deg/√s³, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rrw_deg_per_sqrt_s3_1sigma: Option<f64>,
     /// Rate random walk, deg/√s³, 3σ.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rrw_deg_per_sqrt_s3_3sigma: Option<f64>,
+    /// Rate random walk, deg/h/√h, 1σ (datasheet unit; alternative).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rrw_deg_per_hr_per_sqrt_hr_1sigma: Option<f64>,
     /// Rate random walk, deg/h/√h, 3σ (datasheet unit; alternative).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rrw_deg_per_hr_per_sqrt_hr_3sigma: Option<f64>,
+    /// Bias stability, deg/h, 1σ, reached after `bias_stability_tau_s` as a
+    /// random walk (alternative to RRW).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_stability_deg_per_hr_1sigma: Option<f64>,
     /// Bias stability, deg/h, 3σ, reached after `bias_stability_tau_s` (alternative to RRW).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_stability_deg_per_hr_3sigma: Option<f64>,
     /// Time over which the bias stability holds, s.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_stability_tau_s: Option<f64>,
-    /// Initial bias uncertainty, deg/h, 3σ.
-    pub initial_bias_deg_per_hr_3sigma: f64,
-    /// Scale-factor error, ppm, 3σ (truth only).
-    pub scale_factor_ppm_3sigma: f64,
-    /// Misalignment per off-diagonal element, arcsec, 3σ (truth only).
-    pub misalignment_arcsec_3sigma: f64,
+    /// Bias instability: the Allan-deviation floor, deg/h, 1σ; a
+    /// first-order Gauss-Markov bias in the truth (with
+    /// `bias_instability_correlation_time_s`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_instability_deg_per_hr_1sigma: Option<f64>,
+    /// Bias instability (Allan-deviation floor), deg/h, 3σ (= 3 × the floor).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_instability_deg_per_hr_3sigma: Option<f64>,
+    /// Correlation time of the bias-instability Gauss-Markov process, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_instability_correlation_time_s: Option<f64>,
+    /// Initial bias uncertainty, deg/h, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_bias_deg_per_hr_1sigma: Option<f64>,
+    /// Initial bias uncertainty, deg/h, 3σ (neither form: 0.1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_bias_deg_per_hr_3sigma: Option<f64>,
+    /// Scale-factor error, ppm, 1σ (truth only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale_factor_ppm_1sigma: Option<f64>,
+    /// Scale-factor error, ppm, 3σ (truth only; neither form: 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale_factor_ppm_3sigma: Option<f64>,
+    /// Misalignment per off-diagonal element, arcsec, 1σ (truth only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misalignment_arcsec_1sigma: Option<f64>,
+    /// Misalignment per off-diagonal element, arcsec, 3σ (truth only; neither form: 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misalignment_arcsec_3sigma: Option<f64>,
 }
+
+/// Defaults of `[gyro]` keys whose absence means a value, 3σ.
+pub const DEFAULT_INITIAL_BIAS_DEG_PER_HR_3SIGMA: f64 = 0.1;
 
 impl Default for RawGyro {
     fn default() -> Self {
         Self {
             sample_period_s: 0.25,
+            arw_deg_per_sqrt_s_1sigma: None,
             arw_deg_per_sqrt_s_3sigma: None,
+            arw_deg_per_sqrt_hr_1sigma: None,
             arw_deg_per_sqrt_hr_3sigma: None,
+            rrw_deg_per_sqrt_s3_1sigma: None,
             rrw_deg_per_sqrt_s3_3sigma: None,
+            rrw_deg_per_hr_per_sqrt_hr_1sigma: None,
             rrw_deg_per_hr_per_sqrt_hr_3sigma: None,
+            bias_stability_deg_per_hr_1sigma: None,
             bias_stability_deg_per_hr_3sigma: None,
             bias_stability_tau_s: None,
-            initial_bias_deg_per_hr_3sigma: 0.1,
-            scale_factor_ppm_3sigma: 0.0,
-            misalignment_arcsec_3sigma: 0.0,
+            bias_instability_deg_per_hr_1sigma: None,
+            bias_instability_deg_per_hr_3sigma: None,
+            bias_instability_correlation_time_s: None,
+            initial_bias_deg_per_hr_1sigma: None,
+            initial_bias_deg_per_hr_3sigma: None,
+            scale_factor_ppm_1sigma: None,
+            scale_factor_ppm_3sigma: None,
+            misalignment_arcsec_1sigma: None,
+            misalignment_arcsec_3sigma: None,
         }
     }
 }
 
-/// `[filter]`: timing and measurement model.
+impl RawGyro {
+    /// Fills the keys whose absence means a value (resolved document).
+    pub fn fill_sigma_defaults(&mut self) {
+        fill_sigma_default(
+            &self.initial_bias_deg_per_hr_1sigma,
+            &mut self.initial_bias_deg_per_hr_3sigma,
+            DEFAULT_INITIAL_BIAS_DEG_PER_HR_3SIGMA,
+        );
+        fill_sigma_default(&self.scale_factor_ppm_1sigma, &mut self.scale_factor_ppm_3sigma, 0.0);
+        fill_sigma_default(
+            &self.misalignment_arcsec_1sigma,
+            &mut self.misalignment_arcsec_3sigma,
+            0.0,
+        );
+    }
+}
+
+/// `[filter]`: timing, measurement model and the filter's own tuning.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawFilter {
@@ -475,8 +579,24 @@ pub struct RawFilter {
     /// `"skip"` a channel's update when its window touches an outage, or `"use-valid-samples"`.
     #[serde(deserialize_with = "choice")]
     pub partial_windows: PartialWindows,
-    /// Initial attitude uncertainty per axis, arcsec, 3σ.
-    pub initial_attitude_arcsec_3sigma: f64,
+    /// Initial attitude uncertainty per axis, arcsec, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_attitude_arcsec_1sigma: Option<f64>,
+    /// Initial attitude uncertainty per axis, arcsec, 3σ (neither form: 30).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_attitude_arcsec_3sigma: Option<f64>,
+    /// The filter's assumed angle random walk, deg/√h, 1σ (absent: the gyro's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub assumed_arw_deg_per_sqrt_hr_1sigma: Option<f64>,
+    /// The filter's assumed angle random walk, deg/√h, 3σ (absent: the gyro's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub assumed_arw_deg_per_sqrt_hr_3sigma: Option<f64>,
+    /// The filter's assumed rate random walk, deg/h/√h, 1σ (absent: the gyro's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub assumed_rrw_deg_per_hr_per_sqrt_hr_1sigma: Option<f64>,
+    /// The filter's assumed rate random walk, deg/h/√h, 3σ (absent: the gyro's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub assumed_rrw_deg_per_hr_per_sqrt_hr_3sigma: Option<f64>,
     /// `adkit filter`: largest plausible body rate in a gyro file, deg/s.
     pub max_rate_deg_per_s: f64,
     /// `adkit filter`: innovation gate on each tracker sample's residual,
@@ -484,38 +604,98 @@ pub struct RawFilter {
     pub innovation_gate_sigma: f64,
 }
 
+/// Default of `filter.initial_attitude_arcsec_3sigma`.
+pub const DEFAULT_INITIAL_ATTITUDE_ARCSEC_3SIGMA: f64 = 30.0;
+
 impl Default for RawFilter {
     fn default() -> Self {
         Self {
             update_interval_s: 10.0,
             measurement: Measurement::Fused,
             partial_windows: PartialWindows::Skip,
-            initial_attitude_arcsec_3sigma: 30.0,
+            initial_attitude_arcsec_1sigma: None,
+            initial_attitude_arcsec_3sigma: None,
+            assumed_arw_deg_per_sqrt_hr_1sigma: None,
+            assumed_arw_deg_per_sqrt_hr_3sigma: None,
+            assumed_rrw_deg_per_hr_per_sqrt_hr_1sigma: None,
+            assumed_rrw_deg_per_hr_per_sqrt_hr_3sigma: None,
             max_rate_deg_per_s: 10.0,
             innovation_gate_sigma: 8.0,
         }
     }
 }
 
-/// Tracker noise keys (in `[fused_measurement]` and in each `[[trackers]]`).
+impl RawFilter {
+    /// Fills the keys whose absence means a value (resolved document).
+    pub fn fill_sigma_defaults(&mut self) {
+        fill_sigma_default(
+            &self.initial_attitude_arcsec_1sigma,
+            &mut self.initial_attitude_arcsec_3sigma,
+            DEFAULT_INITIAL_ATTITUDE_ARCSEC_3SIGMA,
+        );
+    }
+}
+
+/// Tracker noise keys (in `[fused_measurement]` and in each `[[trackers]]`),
+/// each in a `_1sigma` and a `_3sigma` form.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawTrackerNoise {
     /// Sample period, s.
     pub sample_period_s: f64,
-    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ.
-    pub nea_arcsec_3sigma: f64,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_arcsec_1sigma: Option<f64>,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ (neither form: 15).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_arcsec_3sigma: Option<f64>,
+    /// Noise-equivalent angle about the boresight, arcsec, 1σ (absent: same as cross).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_about_boresight_arcsec_1sigma: Option<f64>,
     /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nea_about_boresight_arcsec_3sigma: Option<f64>,
-    /// Constant bias per axis, arcsec, 3σ (not estimated by the filter).
-    pub bias_arcsec_3sigma: f64,
+    /// Constant bias per axis, arcsec, 1σ (not estimated by the filter).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_arcsec_1sigma: Option<f64>,
+    /// Constant bias per axis, arcsec, 3σ (neither form: 10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_arcsec_3sigma: Option<f64>,
 }
 
 impl Default for RawTrackerNoise {
     fn default() -> Self {
-        DEFAULT_TRACKER_NOISE
+        Self {
+            sample_period_s: DEFAULT_TRACKER_NOISE.sample_period_s,
+            nea_arcsec_1sigma: None,
+            nea_arcsec_3sigma: None,
+            nea_about_boresight_arcsec_1sigma: None,
+            nea_about_boresight_arcsec_3sigma: None,
+            bias_arcsec_1sigma: None,
+            bias_arcsec_3sigma: None,
+        }
     }
+}
+
+impl RawTrackerNoise {
+    /// Fills the keys whose absence means a value (resolved document).
+    pub fn fill_sigma_defaults(&mut self) {
+        let d = DEFAULT_TRACKER_NOISE;
+        fill_sigma_default(&self.nea_arcsec_1sigma, &mut self.nea_arcsec_3sigma, d.nea_arcsec_3sigma);
+        fill_sigma_default(&self.bias_arcsec_1sigma, &mut self.bias_arcsec_3sigma, d.bias_arcsec_3sigma);
+    }
+}
+
+/// The defaults of absent tracker noise keys, 3σ (the same in
+/// `[fused_measurement]` and `[[trackers]]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerNoiseDefaults {
+    /// Sample period, s.
+    pub sample_period_s: f64,
+    /// Cross-boresight NEA, arcsec, 3σ.
+    pub nea_arcsec_3sigma: f64,
+    /// Constant bias, arcsec, 3σ.
+    pub bias_arcsec_3sigma: f64,
 }
 
 /// `[covariance]`: run length, attitude and cases.
@@ -702,28 +882,41 @@ pub struct RawTracker {
     /// Sample period, s (absent: [`DEFAULT_TRACKER_NOISE`]'s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sample_period_s: Option<f64>,
-    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ (absent:
-    /// [`DEFAULT_TRACKER_NOISE`]'s).
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_arcsec_1sigma: Option<f64>,
+    /// Noise-equivalent angle per cross-boresight axis, arcsec, 3σ (neither
+    /// form: [`DEFAULT_TRACKER_NOISE`]'s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nea_arcsec_3sigma: Option<f64>,
+    /// Noise-equivalent angle about the boresight, arcsec, 1σ (absent: same as cross).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nea_about_boresight_arcsec_1sigma: Option<f64>,
     /// Noise-equivalent angle about the boresight, arcsec, 3σ (absent: same as cross).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nea_about_boresight_arcsec_3sigma: Option<f64>,
-    /// Constant bias per tracker axis, arcsec, 3σ (absent:
+    /// Constant bias per tracker axis, arcsec, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_arcsec_1sigma: Option<f64>,
+    /// Constant bias per tracker axis, arcsec, 3σ (neither form:
     /// [`DEFAULT_TRACKER_NOISE`]'s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_arcsec_3sigma: Option<f64>,
 }
 
 impl RawTracker {
-    /// The noise keys as given, with absent ones at their defaults.
+    /// The noise keys as given, with an absent sample period at its default.
     pub fn noise(&self) -> RawTrackerNoise {
-        let d = RawTrackerNoise::default();
         RawTrackerNoise {
-            sample_period_s: self.sample_period_s.unwrap_or(d.sample_period_s),
-            nea_arcsec_3sigma: self.nea_arcsec_3sigma.unwrap_or(d.nea_arcsec_3sigma),
+            sample_period_s: self
+                .sample_period_s
+                .unwrap_or(DEFAULT_TRACKER_NOISE.sample_period_s),
+            nea_arcsec_1sigma: self.nea_arcsec_1sigma,
+            nea_arcsec_3sigma: self.nea_arcsec_3sigma,
+            nea_about_boresight_arcsec_1sigma: self.nea_about_boresight_arcsec_1sigma,
             nea_about_boresight_arcsec_3sigma: self.nea_about_boresight_arcsec_3sigma,
-            bias_arcsec_3sigma: self.bias_arcsec_3sigma.unwrap_or(d.bias_arcsec_3sigma),
+            bias_arcsec_1sigma: self.bias_arcsec_1sigma,
+            bias_arcsec_3sigma: self.bias_arcsec_3sigma,
         }
     }
 
@@ -731,24 +924,38 @@ impl RawTracker {
     pub fn given_noise_keys(&self) -> Vec<(&'static str, f64)> {
         [
             ("sample_period_s", self.sample_period_s),
+            ("nea_arcsec_1sigma", self.nea_arcsec_1sigma),
             ("nea_arcsec_3sigma", self.nea_arcsec_3sigma),
+            (
+                "nea_about_boresight_arcsec_1sigma",
+                self.nea_about_boresight_arcsec_1sigma,
+            ),
             (
                 "nea_about_boresight_arcsec_3sigma",
                 self.nea_about_boresight_arcsec_3sigma,
             ),
+            ("bias_arcsec_1sigma", self.bias_arcsec_1sigma),
             ("bias_arcsec_3sigma", self.bias_arcsec_3sigma),
         ]
         .into_iter()
         .filter_map(|(k, v)| v.map(|v| (k, v)))
         .collect()
     }
+
+    /// Fills the noise keys whose absence means a value (resolved document,
+    /// per-tracker mode).
+    pub fn fill_sigma_defaults(&mut self) {
+        let d = DEFAULT_TRACKER_NOISE;
+        self.sample_period_s.get_or_insert(d.sample_period_s);
+        fill_sigma_default(&self.nea_arcsec_1sigma, &mut self.nea_arcsec_3sigma, d.nea_arcsec_3sigma);
+        fill_sigma_default(&self.bias_arcsec_1sigma, &mut self.bias_arcsec_3sigma, d.bias_arcsec_3sigma);
+    }
 }
 
 /// The defaults of absent tracker noise keys (the same as
 /// `[fused_measurement]`'s).
-pub const DEFAULT_TRACKER_NOISE: RawTrackerNoise = RawTrackerNoise {
+pub const DEFAULT_TRACKER_NOISE: TrackerNoiseDefaults = TrackerNoiseDefaults {
     sample_period_s: 0.5,
     nea_arcsec_3sigma: 15.0,
-    nea_about_boresight_arcsec_3sigma: None,
     bias_arcsec_3sigma: 10.0,
 };

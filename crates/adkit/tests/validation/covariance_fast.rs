@@ -233,6 +233,10 @@ fn random_design(rng: &mut Rng) -> CovarianceSetup {
             } else {
                 0.0
             },
+            bias_gm_sigma_rad_per_s: 0.0,
+            bias_gm_correlation_time_s: 0.0,
+            assumed_arw_rad_per_sqrt_s: None,
+            assumed_rrw_rad_per_sqrt_s3: None,
         },
         channels,
         update_interval_s: update,

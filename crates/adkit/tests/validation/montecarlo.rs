@@ -223,6 +223,10 @@ fn val_gyro_allan_deviation_matches_arw_and_rrw() {
         sample_period_s: dt,
         scale_factor_sigma: 0.0,
         misalignment_sigma_rad: 0.0,
+        bias_gm_sigma_rad_per_s: 0.0,
+        bias_gm_correlation_time_s: 0.0,
+        assumed_arw_rad_per_sqrt_s: None,
+        assumed_rrw_rad_per_sqrt_s3: None,
     };
     let mut rng = montecarlo::rng::run_rng(2024, 0);
     let mut gyro = GyroSim::new(&model, &Vector3::zeros(), &mut rng);

@@ -182,6 +182,7 @@ pub(in crate::covariance) fn build_window_structured(
         bt: b.transpose(),
         b,
         q,
+        q_gm: None,
         q_total,
     }
 }

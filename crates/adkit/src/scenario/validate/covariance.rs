@@ -7,7 +7,8 @@ use crate::interval::Interval;
 use crate::keepout::TrackerGeometry;
 use crate::orbit::CircularOrbit;
 use crate::scenario::raw::{
-    CovarianceMethod, Measurement, OutageKind, PartialWindows, RawScenario,
+    CovarianceMethod, Measurement, OutageKind, PartialWindows, RawScenario, SigmaPair,
+    DEFAULT_INITIAL_ATTITUDE_ARCSEC_3SIGMA,
 };
 use crate::scenario::{
     format_number, AttitudeCase, CovarianceCase, CovarianceSettings, MeasurementMode, OutageSpec,
@@ -27,9 +28,32 @@ impl Check<'_> {
         trackers: &[TrackerGeometry],
         tracker_noise: &[TrackerNoise],
     ) -> Result<CovarianceSettings, ScenarioError> {
-        let gyro = self.gyro(&raw.gyro)?;
+        let mut gyro = self.gyro(&raw.gyro)?;
         let gyro_period = gyro.sample_period_s;
         let f = &raw.filter;
+        // The filter's own tuning (absent: the truth's noises).
+        gyro.assumed_arw_rad_per_sqrt_s = self
+            .sigma(
+                "filter.",
+                SigmaPair::of(
+                    "assumed_arw_deg_per_sqrt_hr",
+                    f.assumed_arw_deg_per_sqrt_hr_1sigma,
+                    f.assumed_arw_deg_per_sqrt_hr_3sigma,
+                ),
+                "deg/sqrt(h)",
+            )?
+            .map(deg_per_sqrt_hr_to_rad_per_sqrt_s);
+        gyro.assumed_rrw_rad_per_sqrt_s3 = self
+            .sigma(
+                "filter.",
+                SigmaPair::of(
+                    "assumed_rrw_deg_per_hr_per_sqrt_hr",
+                    f.assumed_rrw_deg_per_hr_per_sqrt_hr_1sigma,
+                    f.assumed_rrw_deg_per_hr_per_sqrt_hr_3sigma,
+                ),
+                "deg/h/sqrt(h)",
+            )?
+            .map(deg_per_hr_per_sqrt_hr_to_rad_per_sqrt_s3);
         let update = self.positive("filter.update_interval_s", f.update_interval_s, "s")?;
         let measurement = match f.measurement {
             Measurement::Fused => MeasurementMode::Fused,
@@ -74,13 +98,25 @@ impl Check<'_> {
             self.multiple(key, *p, gyro_period, "gyro.sample_period_s")?;
             self.multiple("filter.update_interval_s", update, *p, key)?;
         }
-        let initial_attitude_sigma_rad = arcsec_to_rad(
-            self.positive(
-                "filter.initial_attitude_arcsec_3sigma",
-                f.initial_attitude_arcsec_3sigma,
-                "arcsec",
-            )? / 3.0,
+        let initial_attitude = SigmaPair::of(
+            "initial_attitude_arcsec",
+            f.initial_attitude_arcsec_1sigma,
+            f.initial_attitude_arcsec_3sigma,
         );
+        for (key, v) in [
+            ("filter.initial_attitude_arcsec_1sigma", initial_attitude.one),
+            ("filter.initial_attitude_arcsec_3sigma", initial_attitude.three),
+        ] {
+            if let Some(v) = v {
+                self.positive(key, v, "arcsec")?;
+            }
+        }
+        let initial_attitude_sigma_rad = arcsec_to_rad(self.sigma_or(
+            "filter.",
+            initial_attitude,
+            DEFAULT_INITIAL_ATTITUDE_ARCSEC_3SIGMA,
+            "arcsec",
+        )?);
         let max_rate_rad_per_s = deg_to_rad(self.range(
             "filter.max_rate_deg_per_s",
             f.max_rate_deg_per_s,
@@ -231,7 +267,25 @@ impl Check<'_> {
         }
         // Bounds past which the small-angle error model (and the numbers) stop
         // meaning anything; each is far beyond any real sensor.
-        let limits: [(&str, f64, f64, &str); 6] = [
+        let limits: [(&str, f64, f64, &str); 9] = [
+            (
+                "gyro.bias_instability_deg_per_hr_3sigma",
+                gyro.bias_gm_sigma_rad_per_s,
+                deg_per_hr_to_rad_per_s(36_000.0) / 3.0,
+                "at most 36000 deg/h",
+            ),
+            (
+                "filter.assumed_arw_deg_per_sqrt_hr_3sigma",
+                gyro.filter_arw(),
+                deg_to_rad(1.0) / 3.0,
+                "at most 60 deg/sqrt(h) (3-sigma)",
+            ),
+            (
+                "filter.assumed_rrw_deg_per_hr_per_sqrt_hr_3sigma",
+                gyro.filter_rrw(),
+                deg_to_rad(0.1) / 3.0,
+                "at most 21600 deg/h/sqrt(h)",
+            ),
             (
                 "gyro.arw_deg_per_sqrt_s_3sigma",
                 gyro.arw_rad_per_sqrt_s,

@@ -22,7 +22,8 @@ pub use sweep::{range_values, sweep_key_path};
 use nalgebra::{Unit, Vector3};
 
 use super::error::{show_text, Echo};
-use super::raw::RawScenario;
+use super::raw::{RawScenario, SigmaPair};
+use crate::units::SIGMA_PER_3SIGMA;
 use super::{format_number, KeepoutSettings, Scenario, ScenarioError};
 
 /// What a name of an attitude case, season, tracker or covariance case may
@@ -229,6 +230,92 @@ impl Check<'_> {
             Some(name) => self.lookup(key, name, names, what),
             None => Ok(names.clone().position(|n| n == preferred).unwrap_or(0)),
         }
+    }
+
+    /// The one mechanism for every noise or bias key: a [`SigmaPair`]
+    /// `<stem>_1sigma` / `<stem>_3sigma`, checked 0 or more (`unit` names the
+    /// key's unit), as its 1σ value in that unit; `None` when neither form is
+    /// given. Both given is an error naming both keys. `prefix` is the
+    /// table's key path with its dot (`gyro.`, `trackers.ST1.`).
+    pub(super) fn sigma(
+        &self,
+        prefix: &str,
+        p: SigmaPair,
+        unit: &str,
+    ) -> Result<Option<f64>, ScenarioError> {
+        let (k1, k3) = (
+            format!("{prefix}{}_1sigma", p.stem),
+            format!("{prefix}{}_3sigma", p.stem),
+        );
+        match (p.one, p.three) {
+            (Some(a), Some(b)) => Err(self.invalid(
+                format!("{k1} and {k3}"),
+                format!("{} and {}", format_number(a), format_number(b)),
+                format!("give one of {k1} and {k3}, not both"),
+            )),
+            (Some(v), None) => Ok(Some(self.nonneg(&k1, v, unit)?)),
+            (None, Some(v)) => Ok(Some(self.nonneg(&k3, v, unit)? / SIGMA_PER_3SIGMA)),
+            (None, None) => Ok(None),
+        }
+    }
+
+    /// [`Check::sigma`] with `default_3sigma` (3σ) when neither form is given.
+    pub(super) fn sigma_or(
+        &self,
+        prefix: &str,
+        p: SigmaPair,
+        default_3sigma: f64,
+        unit: &str,
+    ) -> Result<f64, ScenarioError> {
+        Ok(self
+            .sigma(prefix, p, unit)?
+            .unwrap_or(default_3sigma / SIGMA_PER_3SIGMA))
+    }
+
+    /// Exactly one of several alternative keys (unit forms of one
+    /// quantity, each a [`SigmaPair`]): the index of the one given and its
+    /// 1σ value in its own unit. None given is an error (`required`) naming
+    /// every form, or `Ok(None)` when not required; two given is an error
+    /// naming both.
+    pub(super) fn sigma_one_of(
+        &self,
+        prefix: &str,
+        alternatives: &[(SigmaPair, &str)],
+        required: bool,
+    ) -> Result<Option<(usize, f64)>, ScenarioError> {
+        let mut found: Option<(usize, f64)> = None;
+        for (i, (p, unit)) in alternatives.iter().enumerate() {
+            if let Some(v) = self.sigma(prefix, *p, unit)? {
+                if let Some((j, _)) = found {
+                    let (a, b) = (
+                        format!("{prefix}{}", alternatives[j].0.stem),
+                        format!("{prefix}{}", p.stem),
+                    );
+                    return Err(self.invalid(
+                        format!("{a}_* and {b}_*"),
+                        "(both given)",
+                        format!("give one of {a}_1sigma, {a}_3sigma, {b}_1sigma and {b}_3sigma"),
+                    ));
+                }
+                found = Some((i, v));
+            }
+        }
+        if found.is_none() && required {
+            let all: Vec<String> = alternatives
+                .iter()
+                .flat_map(|(p, _)| {
+                    [
+                        format!("{prefix}{}_1sigma", p.stem),
+                        format!("{prefix}{}_3sigma", p.stem),
+                    ]
+                })
+                .collect();
+            return Err(self.missing(
+                format!("{prefix}{}_1sigma", alternatives[0].0.stem),
+                format!("give one of {}", all.join(", ")),
+            ));
+        }
+        Ok(found)
     }
 
     pub(super) fn nonneg(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
