@@ -74,7 +74,7 @@ pub use stats::{
     chi_square_quantile, shard_runs, EpochSummary, LayoutError, MergeError, MonteCarloStats,
     MonteCarloSummary, NeesCriteria, NeesVerdict, MAX_RUNS,
 };
-pub use truth::{GyroSim, TrackerSim};
+pub use truth::{GaussMarkovSim, GyroSim, TrackerSim};
 
 /// Errors of a Monte Carlo set.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
