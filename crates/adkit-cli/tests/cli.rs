@@ -298,6 +298,22 @@ fn covariance_bad_input() {
         &["fused_measurement.nea_arcsec_3sigma=nan"],
         &["fused_measurement.nea_arcsec_3sigma", "finite"],
     );
+    // Sigma forms and the bias instability (exit 2, the key named).
+    e(
+        &["gyro.bias_instability_deg_per_hr_1sigma=-0.01"],
+        &["gyro.bias_instability_deg_per_hr_1sigma", "0 or more"],
+    );
+    e(
+        &[
+            "gyro.bias_instability_deg_per_hr_1sigma=0.01",
+            "gyro.bias_instability_correlation_time_s=0",
+        ],
+        &["gyro.bias_instability_correlation_time_s", "greater than 0"],
+    );
+    e(
+        &["gyro.bias_instability_deg_per_hr_3sigma=0.03"],
+        &["gyro.bias_instability_correlation_time_s", "required"],
+    );
     e(
         &["filter.update_interval_s=10.25"],
         &[

@@ -125,7 +125,8 @@ impl GyroModel {
 
     /// True when the filter's assumed noises differ from the truth's.
     pub fn filter_mismatched(&self) -> bool {
-        self.filter_arw() != self.arw_rad_per_sqrt_s || self.filter_rrw() != self.rrw_rad_per_sqrt_s3
+        self.filter_arw() != self.arw_rad_per_sqrt_s
+            || self.filter_rrw() != self.rrw_rad_per_sqrt_s3
     }
 }
 
@@ -262,8 +263,14 @@ mod tests {
         }
         let t_peak = 0.5 * (a + b);
         let peak_ratio = f(t_peak).sqrt() / sigma;
-        assert!((t_peak / tau - GM_ALLAN_PEAK_T_OVER_TAU).abs() < 1e-4, "{t_peak}");
-        assert!((peak_ratio - GM_ALLAN_PEAK_RATIO).abs() < 1e-9, "{peak_ratio}");
+        assert!(
+            (t_peak / tau - GM_ALLAN_PEAK_T_OVER_TAU).abs() < 1e-4,
+            "{t_peak}"
+        );
+        assert!(
+            (peak_ratio - GM_ALLAN_PEAK_RATIO).abs() < 1e-9,
+            "{peak_ratio}"
+        );
         // A floor read off the curve converts back to the σ that made it.
         let floor = f(t_peak).sqrt();
         let s = GyroModel::gauss_markov_sigma_from_allan_floor(floor);

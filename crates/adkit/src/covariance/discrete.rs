@@ -136,8 +136,10 @@ pub fn gauss_markov_bias(
 ) -> (Matrix3<f64>, f64, Matrix6<f64>) {
     let mut a = Matrix6::<f64>::zeros();
     a.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(omega)));
-    a.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-Matrix3::identity()));
-    a.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-Matrix3::identity() / tau));
+    a.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(-Matrix3::identity()));
+    a.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(-Matrix3::identity() / tau));
     let mut gqg = Matrix6::<f64>::zeros();
     for i in 3..6 {
         gqg[(i, i)] = 2.0 * sigma * sigma / tau;
@@ -145,7 +147,8 @@ pub fn gauss_markov_bias(
     let mut m = SMatrix::<f64, 12, 12>::zeros();
     m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(-a * t));
     m.fixed_view_mut::<6, 6>(0, 6).copy_from(&(gqg * t));
-    m.fixed_view_mut::<6, 6>(6, 6).copy_from(&(a.transpose() * t));
+    m.fixed_view_mut::<6, 6>(6, 6)
+        .copy_from(&(a.transpose() * t));
     let e = m.exp();
     let phi = e.fixed_view::<6, 6>(6, 6).transpose();
     let mut q = phi * e.fixed_view::<6, 6>(0, 6);
@@ -174,14 +177,23 @@ mod tests {
             let x = (-t / tau).exp();
             assert!((decay - x).abs() < 1e-15);
             // Φ_φb = −τ(1 − e^(−t/τ)) I.
-            assert!((phib[(0, 0)] + tau * (1.0 - x)).abs() < 1e-9 * tau, "{phib}");
+            assert!(
+                (phib[(0, 0)] + tau * (1.0 - x)).abs() < 1e-9 * tau,
+                "{phib}"
+            );
             // Start stationary: P(t) = Φ diag(0, σ²) Φᵀ + Q.
             let var_phi = phib[(0, 0)].powi(2) * sigma * sigma + q[(0, 0)];
             let want = 2.0 * sigma * sigma * tau * (t - tau * (1.0 - x));
-            assert!((var_phi / want - 1.0).abs() < 1e-9, "t {t}: {var_phi} vs {want}");
+            assert!(
+                (var_phi / want - 1.0).abs() < 1e-9,
+                "t {t}: {var_phi} vs {want}"
+            );
             let cov = phib[(0, 0)] * x * sigma * sigma + q[(0, 3)];
             let want_cov = -sigma * sigma * tau * (1.0 - x);
-            assert!((cov / want_cov - 1.0).abs() < 1e-9, "t {t}: {cov} vs {want_cov}");
+            assert!(
+                (cov / want_cov - 1.0).abs() < 1e-9,
+                "t {t}: {cov} vs {want_cov}"
+            );
             assert!((q[(3, 3)] - sigma * sigma * (1.0 - x * x)).abs() < 1e-12 * sigma * sigma);
         }
         // Turning: against a fine Euler-free integration of the same system
@@ -191,9 +203,11 @@ mod tests {
         let (ph, dh, qh) = gauss_markov_bias(&w, 30.0, sigma, tau);
         let big = |phib: Matrix3<f64>, d: f64| {
             let mut f = Matrix6::<f64>::identity();
-            f.fixed_view_mut::<3, 3>(0, 0).copy_from(&transition(&w, 30.0).fixed_view::<3, 3>(0, 0));
+            f.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&transition(&w, 30.0).fixed_view::<3, 3>(0, 0));
             f.fixed_view_mut::<3, 3>(0, 3).copy_from(&phib);
-            f.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * d));
+            f.fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(Matrix3::identity() * d));
             f
         };
         let fh = big(ph, dh);

@@ -558,7 +558,11 @@ impl RawGyro {
             &mut self.initial_bias_deg_per_hr_3sigma,
             DEFAULT_INITIAL_BIAS_DEG_PER_HR_3SIGMA,
         );
-        fill_sigma_default(&self.scale_factor_ppm_1sigma, &mut self.scale_factor_ppm_3sigma, 0.0);
+        fill_sigma_default(
+            &self.scale_factor_ppm_1sigma,
+            &mut self.scale_factor_ppm_3sigma,
+            0.0,
+        );
         fill_sigma_default(
             &self.misalignment_arcsec_1sigma,
             &mut self.misalignment_arcsec_3sigma,
@@ -681,8 +685,16 @@ impl RawTrackerNoise {
     /// Fills the keys whose absence means a value (resolved document).
     pub fn fill_sigma_defaults(&mut self) {
         let d = DEFAULT_TRACKER_NOISE;
-        fill_sigma_default(&self.nea_arcsec_1sigma, &mut self.nea_arcsec_3sigma, d.nea_arcsec_3sigma);
-        fill_sigma_default(&self.bias_arcsec_1sigma, &mut self.bias_arcsec_3sigma, d.bias_arcsec_3sigma);
+        fill_sigma_default(
+            &self.nea_arcsec_1sigma,
+            &mut self.nea_arcsec_3sigma,
+            d.nea_arcsec_3sigma,
+        );
+        fill_sigma_default(
+            &self.bias_arcsec_1sigma,
+            &mut self.bias_arcsec_3sigma,
+            d.bias_arcsec_3sigma,
+        );
     }
 }
 
@@ -947,8 +959,16 @@ impl RawTracker {
     pub fn fill_sigma_defaults(&mut self) {
         let d = DEFAULT_TRACKER_NOISE;
         self.sample_period_s.get_or_insert(d.sample_period_s);
-        fill_sigma_default(&self.nea_arcsec_1sigma, &mut self.nea_arcsec_3sigma, d.nea_arcsec_3sigma);
-        fill_sigma_default(&self.bias_arcsec_1sigma, &mut self.bias_arcsec_3sigma, d.bias_arcsec_3sigma);
+        fill_sigma_default(
+            &self.nea_arcsec_1sigma,
+            &mut self.nea_arcsec_3sigma,
+            d.nea_arcsec_3sigma,
+        );
+        fill_sigma_default(
+            &self.bias_arcsec_1sigma,
+            &mut self.bias_arcsec_3sigma,
+            d.bias_arcsec_3sigma,
+        );
     }
 }
 

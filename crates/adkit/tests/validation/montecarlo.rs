@@ -356,7 +356,10 @@ fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
         );
         filter_differs |= (e.filter_post[i] / e.true_post[i] - 1.0).abs() > 0.1;
     }
-    assert!(filter_differs, "the mismatched filter's covariance equals the truth's");
+    assert!(
+        filter_differs,
+        "the mismatched filter's covariance equals the truth's"
+    );
     // The budget has the bias instability by name and sums to the total.
     let bi = cov
         .budget
@@ -366,7 +369,11 @@ fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
     assert!(bi.1.attitude_rad2.iter().all(|v| *v > 0.0));
     for i in 0..6 {
         let sum: f64 = cov.budget.iter().map(|(_, v)| v[i]).sum();
-        assert!((sum / e.true_post[i] - 1.0).abs() < 1e-9, "state {i}: {sum} vs {}", e.true_post[i]);
+        assert!(
+            (sum / e.true_post[i] - 1.0).abs() < 1e-9,
+            "state {i}: {sum} vs {}",
+            e.true_post[i]
+        );
     }
     // The fast summary falls back to the general path: the same numbers.
     let fast = covariance::summary(&setup, covariance::SummaryMethod::Auto).unwrap();
@@ -380,7 +387,10 @@ fn val_filter_tuning_equal_to_truth_is_todays_result() {
     let mut same = setup.clone();
     same.gyro.assumed_arw_rad_per_sqrt_s = Some(setup.gyro.arw_rad_per_sqrt_s);
     same.gyro.assumed_rrw_rad_per_sqrt_s3 = Some(setup.gyro.rrw_rad_per_sqrt_s3);
-    assert_eq!(covariance::run(&same).unwrap(), covariance::run(&setup).unwrap());
+    assert_eq!(
+        covariance::run(&same).unwrap(),
+        covariance::run(&setup).unwrap()
+    );
 }
 
 #[test]
@@ -408,7 +418,13 @@ fn val_gauss_markov_sim_matches_its_exact_moments() {
     let h: f64 = dt / tau;
     let var_mean = sigma * sigma * 2.0 * (h - 1.0 + (-h).exp()) / (h * h);
     let (lo, hi) = variance_ratio_bounds(n);
-    for (label, r) in [("end", s_end / n / (sigma * sigma)), ("mean", s_mean / n / var_mean)] {
-        assert!((lo..=hi).contains(&r), "{label}: ratio {r:.4} outside [{lo:.4}, {hi:.4}]");
+    for (label, r) in [
+        ("end", s_end / n / (sigma * sigma)),
+        ("mean", s_mean / n / var_mean),
+    ] {
+        assert!(
+            (lo..=hi).contains(&r),
+            "{label}: ratio {r:.4} outside [{lo:.4}, {hi:.4}]"
+        );
     }
 }

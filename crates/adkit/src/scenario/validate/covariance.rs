@@ -104,8 +104,14 @@ impl Check<'_> {
             f.initial_attitude_arcsec_3sigma,
         );
         for (key, v) in [
-            ("filter.initial_attitude_arcsec_1sigma", initial_attitude.one),
-            ("filter.initial_attitude_arcsec_3sigma", initial_attitude.three),
+            (
+                "filter.initial_attitude_arcsec_1sigma",
+                initial_attitude.one,
+            ),
+            (
+                "filter.initial_attitude_arcsec_3sigma",
+                initial_attitude.three,
+            ),
         ] {
             if let Some(v) = v {
                 self.positive(key, v, "arcsec")?;

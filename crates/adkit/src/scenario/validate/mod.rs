@@ -23,8 +23,8 @@ use nalgebra::{Unit, Vector3};
 
 use super::error::{show_text, Echo};
 use super::raw::{RawScenario, SigmaPair};
-use crate::units::SIGMA_PER_3SIGMA;
 use super::{format_number, KeepoutSettings, Scenario, ScenarioError};
+use crate::units::SIGMA_PER_3SIGMA;
 
 /// What a name of an attitude case, season, tracker or covariance case may
 /// hold: these names become file names and HTML ids.

@@ -22,11 +22,19 @@ impl Check<'_> {
             "gyro.",
             &[
                 (
-                    p("arw_deg_per_sqrt_s", g.arw_deg_per_sqrt_s_1sigma, g.arw_deg_per_sqrt_s_3sigma),
+                    p(
+                        "arw_deg_per_sqrt_s",
+                        g.arw_deg_per_sqrt_s_1sigma,
+                        g.arw_deg_per_sqrt_s_3sigma,
+                    ),
                     "deg/sqrt(s)",
                 ),
                 (
-                    p("arw_deg_per_sqrt_hr", g.arw_deg_per_sqrt_hr_1sigma, g.arw_deg_per_sqrt_hr_3sigma),
+                    p(
+                        "arw_deg_per_sqrt_hr",
+                        g.arw_deg_per_sqrt_hr_1sigma,
+                        g.arw_deg_per_sqrt_hr_3sigma,
+                    ),
                     "deg/sqrt(h)",
                 ),
             ],
@@ -38,7 +46,11 @@ impl Check<'_> {
         };
         let rrw_forms = [
             (
-                p("rrw_deg_per_sqrt_s3", g.rrw_deg_per_sqrt_s3_1sigma, g.rrw_deg_per_sqrt_s3_3sigma),
+                p(
+                    "rrw_deg_per_sqrt_s3",
+                    g.rrw_deg_per_sqrt_s3_1sigma,
+                    g.rrw_deg_per_sqrt_s3_3sigma,
+                ),
                 "deg/sqrt(s^3)",
             ),
             (
@@ -129,7 +141,11 @@ impl Check<'_> {
             sample_period_s: gyro_period,
             scale_factor_sigma: self.sigma_or(
                 "gyro.",
-                p("scale_factor_ppm", g.scale_factor_ppm_1sigma, g.scale_factor_ppm_3sigma),
+                p(
+                    "scale_factor_ppm",
+                    g.scale_factor_ppm_1sigma,
+                    g.scale_factor_ppm_3sigma,
+                ),
                 0.0,
                 "ppm",
             )? * 1e-6,
@@ -214,5 +230,215 @@ impl Check<'_> {
             nea_about_boresight_rad: arcsec_to_rad(about),
             bias_rad: arcsec_to_rad(bias),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{load_scenario, Scenario, ScenarioError, DEFAULT_SCENARIO_TOML};
+
+    fn load(extra: &[String]) -> Result<Scenario, ScenarioError> {
+        load_scenario("t.toml", DEFAULT_SCENARIO_TOML, extra).map(|l| l.scenario)
+    }
+
+    /// Every noise/bias key, as `(key stem, 3σ value)`, in the default's
+    /// per-tracker form where needed.
+    const KEYS: [(&str, f64); 15] = [
+        ("gyro.arw_deg_per_sqrt_s", 6e-6),
+        ("gyro.arw_deg_per_sqrt_hr", 4e-4),
+        ("gyro.rrw_deg_per_sqrt_s3", 3e-8),
+        ("gyro.rrw_deg_per_hr_per_sqrt_hr", 6e-3),
+        ("gyro.initial_bias_deg_per_hr", 0.3),
+        ("gyro.scale_factor_ppm", 30.0),
+        ("gyro.misalignment_arcsec", 20.0),
+        ("gyro.bias_instability_deg_per_hr", 0.009),
+        ("filter.initial_attitude_arcsec", 45.0),
+        ("filter.assumed_arw_deg_per_sqrt_hr", 5e-4),
+        ("filter.assumed_rrw_deg_per_hr_per_sqrt_hr", 9e-3),
+        ("fused_measurement.nea_arcsec", 12.0),
+        ("fused_measurement.bias_arcsec", 6.0),
+        ("fused_measurement.nea_about_boresight_arcsec", 30.0),
+        ("trackers.ST1.nea_arcsec", 9.0),
+    ];
+
+    /// The overrides that make `stem` valid on its own (an alternative unit
+    /// form replaces the default's; a tracker key needs per-tracker mode).
+    fn context(stem: &str) -> Vec<String> {
+        let mut v = Vec::new();
+        if stem.starts_with("gyro.arw_deg_per_sqrt_hr") {
+            v.push("gyro.arw_deg_per_sqrt_s_3sigma=__remove".to_string());
+        }
+        if stem.starts_with("gyro.rrw_deg_per_hr") {
+            v.push("gyro.rrw_deg_per_sqrt_s3_3sigma=__remove".to_string());
+        }
+        if stem.starts_with("gyro.bias_instability") {
+            v.push("gyro.bias_instability_correlation_time_s=600".to_string());
+        }
+        if stem.starts_with("trackers.") {
+            v.push("filter.measurement=per-tracker".to_string());
+        }
+        v
+    }
+
+    /// The default text with the `__remove` overrides applied as deletions.
+    fn load_with(over: Vec<String>) -> Result<Scenario, ScenarioError> {
+        load_text_with(DEFAULT_SCENARIO_TOML, over)
+    }
+
+    fn load_text_with(text: &str, over: Vec<String>) -> Result<Scenario, ScenarioError> {
+        let mut text = text.to_string();
+        let mut rest = Vec::new();
+        for o in over {
+            match o.strip_suffix("=__remove") {
+                Some(key) => {
+                    let name = key.rsplit('.').next().unwrap();
+                    text = text
+                        .lines()
+                        .filter(|l| !l.starts_with(&format!("{name} =")))
+                        .collect::<Vec<_>>()
+                        .join("\n");
+                }
+                None => rest.push(o),
+            }
+        }
+        load_scenario("t.toml", &text, &rest).map(|l| l.scenario)
+    }
+
+    #[test]
+    fn one_and_three_sigma_forms_give_the_same_scenario() {
+        for (stem, v3) in KEYS {
+            let mut a = context(stem);
+            a.push(format!("{stem}_3sigma={v3}"));
+            let mut b = context(stem);
+            b.push(format!("{stem}_1sigma={}", v3 / 3.0));
+            let (sa, sb) = (load_with(a).unwrap(), load_with(b).unwrap());
+            let g = |s: &Scenario| format!("{:?}", s);
+            // The 1σ form is v/3 exactly in decimal only up to rounding: the
+            // scenarios agree to 1e-15 relative in every number.
+            let (ta, tb) = (g(&sa), g(&sb));
+            assert!(numbers_close(&ta, &tb), "{stem}: 1σ and 3σ forms differ");
+            // And the form changes something (the test can fail).
+            assert_ne!(ta, g(&Scenario::paper_default()), "{stem}: no effect");
+        }
+    }
+
+    /// Two Debug texts equal except for numbers within 1e-14 relative.
+    fn numbers_close(a: &str, b: &str) -> bool {
+        let split = |s: &str| {
+            s.split(|c: char| !(c.is_ascii_digit() || ".-+eE".contains(c)))
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        };
+        let strip = |s: &str| s.replace(|c: char| c.is_ascii_digit() || ".-+eE".contains(c), "");
+        if strip(a) != strip(b) {
+            return false;
+        }
+        split(a).iter().zip(split(b).iter()).all(|(x, y)| {
+            x == y
+                || match (x.parse::<f64>(), y.parse::<f64>()) {
+                    (Ok(p), Ok(q)) => (p - q).abs() <= 1e-14 * p.abs().max(q.abs()),
+                    _ => false,
+                }
+        })
+    }
+
+    #[test]
+    fn both_forms_or_neither_is_an_error_naming_both() {
+        for (stem, v3) in KEYS {
+            let (table, key) = stem.rsplit_once('.').unwrap();
+            let mut text: String = DEFAULT_SCENARIO_TOML
+                .lines()
+                .filter(|l| !l.starts_with(&format!("{key}_3sigma =")))
+                .collect::<Vec<_>>()
+                .join("\n");
+            let header = match table {
+                "trackers.ST1" => "name = \"ST1\"".to_string(),
+                t => format!("\n[{t}]"),
+            };
+            text = text.replacen(
+                &header,
+                &format!("{header}\n{key}_1sigma = {}\n{key}_3sigma = {v3}", v3 / 3.0),
+                1,
+            );
+            let e = load_text_with(&text, context(stem))
+                .err()
+                .unwrap_or_else(|| panic!("{stem}: both forms accepted"))
+                .to_string();
+            assert!(
+                e.contains(&format!("{stem}_1sigma")) && e.contains(&format!("{stem}_3sigma")),
+                "{stem}: {e}"
+            );
+        }
+        // Neither form of a required key.
+        let e = load_with(vec!["gyro.arw_deg_per_sqrt_s_3sigma=__remove".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("gyro.arw_deg_per_sqrt_s_1sigma")
+                && e.contains("gyro.arw_deg_per_sqrt_s_3sigma"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn bad_sigma_and_correlation_time_name_the_key() {
+        for (set, key) in [
+            (
+                "gyro.arw_deg_per_sqrt_s_1sigma=-1",
+                "gyro.arw_deg_per_sqrt_s_1sigma",
+            ),
+            (
+                "gyro.bias_instability_deg_per_hr_1sigma=-0.01",
+                "gyro.bias_instability_deg_per_hr_1sigma",
+            ),
+            (
+                "gyro.bias_instability_deg_per_hr_1sigma=0.01",
+                "gyro.bias_instability_correlation_time_s",
+            ),
+            (
+                "gyro.bias_instability_correlation_time_s=100",
+                "gyro.bias_instability_correlation_time_s",
+            ),
+        ] {
+            let e = load(&[set.to_string()]).unwrap_err().to_string();
+            assert!(e.contains(key), "{set}: {e}");
+        }
+        for tau in ["0", "-5"] {
+            let e = load(&[
+                "gyro.bias_instability_deg_per_hr_1sigma=0.01".into(),
+                format!("gyro.bias_instability_correlation_time_s={tau}"),
+            ])
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("gyro.bias_instability_correlation_time_s"),
+                "{e}"
+            );
+        }
+        // A valid one: the Gauss-Markov σ is the floor over 0.61736.
+        let s = load(&[
+            "gyro.bias_instability_deg_per_hr_1sigma=0.01".into(),
+            "gyro.bias_instability_correlation_time_s=100".into(),
+        ])
+        .unwrap();
+        let g = s.covariance.gyro;
+        let want =
+            crate::units::deg_per_hr_to_rad_per_s(0.01) / crate::sensors::GM_ALLAN_PEAK_RATIO;
+        assert!((g.bias_gm_sigma_rad_per_s / want - 1.0).abs() < 1e-15);
+        assert_eq!(g.bias_gm_correlation_time_s, 100.0);
+    }
+
+    #[test]
+    fn show_prints_the_given_form_and_loads_back() {
+        let over = [
+            "gyro.arw_deg_per_sqrt_s_1sigma=2e-6".to_string(),
+            "filter.assumed_rrw_deg_per_hr_per_sqrt_hr_1sigma=0.002".to_string(),
+        ];
+        let l = load_scenario("t.toml", DEFAULT_SCENARIO_TOML, &over).unwrap();
+        assert!(l.document.contains("arw_deg_per_sqrt_s_1sigma = 2e-6"));
+        assert!(!l.document.contains("arw_deg_per_sqrt_s_3sigma ="));
+        let back = load_scenario("back.toml", &l.document, &[]).unwrap();
+        assert_eq!(back.scenario, l.scenario);
+        assert_eq!(back.document, l.document);
     }
 }
