@@ -30,8 +30,21 @@
 //! of `[x, β, u]` is propagated with the *filter's* gain sequence; this is
 //! the direct form of the paper's eqs. 21-26 (see `docs/covariance.md` for
 //! the corrected equations and the test that checks one against the
-//! other). When the truth has no extra states, the true-error covariance is
-//! the filter covariance exactly.
+//! other). When the truth has no extra states and the filter assumes the
+//! truth's noises, the true-error covariance is the filter covariance
+//! exactly.
+//!
+//! A gyro bias instability adds a first-order Gauss-Markov bias `b_gm`
+//! (3 states, `ḃ_gm = −b_gm/τ + w`, stationary 1σ σ, coupling
+//! `φ̇ = … − b_gm`), discretised exactly ([`discrete::gauss_markov_bias`]:
+//! decay `e^(−dt/τ)`, noise `σ²(1 − e^(−2dt/τ))` on its own block) and
+//! started stationary. The filter does not model it; the reported
+//! true drift error is the total bias error `Δb + b_gm` (the rate error
+//! the filter's estimate leaves). The filter's model may also assume other
+//! ARW/RRW densities than the truth's ([`GyroModel::filter_arw`]); the
+//! truth passes use the real ones, so a mismatch shows as true-error ≠
+//! filter covariance, and the budget's ARW/RRW rows are the truth's noises
+//! propagated through the mistuned filter's gains.
 //!
 //! # Error budget
 //!
@@ -663,6 +676,19 @@ fn diag6(m: &DMatrix<f64>) -> StateVariance {
     StateVariance::from_array(std::array::from_fn(|i| m[(i, i)]))
 }
 
+/// The truth's reported variances: [`diag6`], with the drift error the
+/// total bias error `Δb + b_gm` when the truth has a Gauss-Markov bias
+/// block at `gm` (the rate error left after the filter's bias estimate).
+fn truth_diag6(m: &DMatrix<f64>, gm: Option<usize>) -> StateVariance {
+    let mut v = diag6(m);
+    if let Some(g) = gm {
+        for i in 0..3 {
+            v.bias_rad2_per_s2[i] += m[(g + i, g + i)] + 2.0 * m[(3 + i, g + i)];
+        }
+    }
+    v
+}
+
 /// The usual bound on the update epochs kept per case (about 200 MB).
 pub const MAX_STORED_EPOCHS: usize = 1_000_000;
 
@@ -724,7 +750,7 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
     let budget = budget_sources
         .into_iter()
         .zip(passes)
-        .map(|(src, t)| (src, diag6(&t.z)))
+        .map(|(src, t)| (src, truth_diag6(&t.z, t.gm_cols)))
         .collect();
     let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
     Ok(CovarianceResult {
@@ -879,7 +905,7 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
         z
     };
     let max_n = nx_t + 3 * setup.channels.len();
-    let mut passes = vec![TruthPass::new(total_init, None, max_n)];
+    let mut passes = vec![TruthPass::new(total_init, None, max_n, truth.gyro_gm_cols)];
     let mut budget_sources = Vec::new();
     for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
         if !source_present(setup, src) {
@@ -892,7 +918,7 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
         } else {
             initial_block(setup, truth, src)
         };
-        passes.push(TruthPass::new(init, Some(noise), max_n));
+        passes.push(TruthPass::new(init, Some(noise), max_n, truth.gyro_gm_cols));
         budget_sources.push(src);
     }
     (passes, budget_sources)
@@ -1073,7 +1099,7 @@ fn truth_step(
             true_prior = pr;
         }
     }
-    let true_post = diag6(&passes[0].z);
+    let true_post = truth_diag6(&passes[0].z, passes[0].gm_cols);
     if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
         return Err(CovarianceError::NotPositiveDefinite {
             which: "true-error",
@@ -1095,10 +1121,17 @@ struct TruthPass {
     kys: DMatrix<f64>,
     kss: DMatrix<f64>,
     c: DMatrix<f64>,
+    /// The Gauss-Markov bias block, whose value adds to the reported drift error.
+    gm_cols: Option<usize>,
 }
 
 impl TruthPass {
-    fn new(z: DMatrix<f64>, noise: Option<Option<usize>>, max_n: usize) -> Self {
+    fn new(
+        z: DMatrix<f64>,
+        noise: Option<Option<usize>>,
+        max_n: usize,
+        gm_cols: Option<usize>,
+    ) -> Self {
         let nx = z.nrows();
         let max_m = max_n - nx;
         Self {
@@ -1109,12 +1142,14 @@ impl TruthPass {
             c: DMatrix::zeros(6, 6),              // K·Y_ss·Kᵀ
             z,
             noise,
+            gm_cols,
         }
     }
 
     /// One window: propagates through `map` and applies `gain` when the
     /// window updates. Returns the prior variances of the six filter states.
     fn step(&mut self, map: &WindowMap, gain: Option<&DMatrix<f64>>) -> StateVariance {
+        let gm = self.gm_cols;
         let nx = self.z.nrows();
         let n = map.b.nrows();
         let (z, y, c, kys, kss) = (
@@ -1136,7 +1171,7 @@ impl TruthPass {
             Some(None) => yv.fill(0.0),
         }
         yv.gemm(1.0, &self.tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
-        let prior = StateVariance::from_array(std::array::from_fn(|i| y[(i, i)]));
+        let prior = truth_diag6(y, gm);
         match gain {
             Some(k) => {
                 // e⁺ = e − K̃ s with K̃ = [K; 0] (only the filter's six states

@@ -171,11 +171,11 @@ impl GyroSim {
         w
     }
 
-    /// The true random-walk bias at the end of the last sample period,
-    /// rad/s: the covariance's bias state (a bias instability is a separate
-    /// truth state, [`GyroSim::gauss_markov_bias`], as in the covariance).
+    /// The true bias at the end of the last sample period, rad/s: the
+    /// random walk plus the Gauss-Markov bias when there is one (the
+    /// covariance's reported drift error is of this total too).
     pub fn bias(&self) -> Vector3<f64> {
-        self.bias
+        self.bias + self.gauss_markov_bias()
     }
 
     /// The Gauss-Markov bias now, rad/s (zero without a bias instability).

@@ -326,14 +326,14 @@ fn val_reproducible_across_threads_and_shards() {
 #[test]
 fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
     // The paper's case with a gyro bias instability in the truth (a
-    // first-order Gauss-Markov bias, σ = 0.03 deg/h, τ = 300 s) that the
+    // first-order Gauss-Markov bias, σ = 0.003 deg/h, τ = 300 s) that the
     // filter does not model, and a filter that assumes 3× the truth's RRW
     // and 0.8× its ARW. 100 runs of one orbit: per state at the final epoch
     // the MC mean square against the covariance's TRUE-error variance within
     // the χ² 99.9 % bounds; the filter's own covariance differs from it.
     let profile = paper_profile();
     let mut setup = paper_setup(false, profile.orbit.period_s());
-    setup.gyro.bias_gm_sigma_rad_per_s = deg_per_hr_to_rad_per_s(0.03);
+    setup.gyro.bias_gm_sigma_rad_per_s = deg_per_hr_to_rad_per_s(0.003);
     setup.gyro.bias_gm_correlation_time_s = 300.0;
     setup.gyro.assumed_rrw_rad_per_sqrt_s3 = Some(3.0 * setup.gyro.rrw_rad_per_sqrt_s3);
     setup.gyro.assumed_arw_rad_per_sqrt_s = Some(0.8 * setup.gyro.arw_rad_per_sqrt_s);
@@ -359,6 +359,28 @@ fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
     assert!(
         filter_differs,
         "the mismatched filter's covariance equals the truth's"
+    );
+    // Power: the covariance without the bias instability is rejected.
+    let mut without = setup.clone();
+    without.gyro.bias_gm_sigma_rad_per_s = 0.0;
+    without.gyro.bias_gm_correlation_time_s = 0.0;
+    let we = covariance::run(&without).unwrap();
+    let we = we.epochs.last().unwrap();
+    let rejected = (0..6)
+        .filter(|&i| {
+            let ms = last.post.sum_sq[i].to_f64(adkit::montecarlo::stats::SQUARE_SCALE_LOG2) / n;
+            eprintln!(
+                "state {i}: MC/true {:.3}, MC/without-GM {:.3}, filter/true {:.3}",
+                ms / e.true_post[i],
+                ms / we.true_post[i],
+                e.filter_post[i] / e.true_post[i]
+            );
+            !(lo..=hi).contains(&(ms / we.true_post[i]))
+        })
+        .count();
+    assert!(
+        rejected >= 3,
+        "a covariance without the bias instability was not rejected ({rejected})"
     );
     // The budget has the bias instability by name and sums to the total.
     let bi = cov

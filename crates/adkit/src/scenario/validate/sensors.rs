@@ -139,16 +139,23 @@ impl Check<'_> {
                 "deg/h",
             )?),
             sample_period_s: gyro_period,
-            scale_factor_sigma: self.sigma_or(
-                "gyro.",
-                p(
+            scale_factor_sigma: {
+                let sf = p(
                     "scale_factor_ppm",
                     g.scale_factor_ppm_1sigma,
                     g.scale_factor_ppm_3sigma,
-                ),
-                0.0,
-                "ppm",
-            )? * 1e-6,
+                );
+                self.sigma("gyro.", sf, "ppm")?;
+                // ppm to a ratio before the 3σ division, as always (the
+                // same bits as before the 1σ forms existed).
+                let ratio = |v: Option<f64>| v.map(|v| v * 1e-6);
+                self.sigma_or(
+                    "gyro.",
+                    p(sf.stem, ratio(sf.one), ratio(sf.three)),
+                    0.0,
+                    "ppm",
+                )?
+            },
             misalignment_sigma_rad: arcsec_to_rad(self.sigma_or(
                 "gyro.",
                 p(
