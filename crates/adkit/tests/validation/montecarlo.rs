@@ -369,12 +369,6 @@ fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
     let rejected = (0..6)
         .filter(|&i| {
             let ms = last.post.sum_sq[i].to_f64(adkit::montecarlo::stats::SQUARE_SCALE_LOG2) / n;
-            eprintln!(
-                "state {i}: MC/true {:.3}, MC/without-GM {:.3}, filter/true {:.3}",
-                ms / e.true_post[i],
-                ms / we.true_post[i],
-                e.filter_post[i] / e.true_post[i]
-            );
             !(lo..=hi).contains(&(ms / we.true_post[i]))
         })
         .count();
