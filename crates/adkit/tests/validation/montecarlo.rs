@@ -444,3 +444,36 @@ fn val_gauss_markov_sim_matches_its_exact_moments() {
         );
     }
 }
+
+#[test]
+fn val_covariance_of_gauss_markov_bias_alone_is_its_closed_form() {
+    // No tracker sample (one outage over the run), no rotation: the
+    // bias-instability budget term is the open-loop GM process alone. Its
+    // drift share stays at the stationary σ² and its attitude share is the
+    // integrated GM variance 2σ²τ (t − τ(1 − e^(−t/τ))), at every epoch.
+    let (sigma, tau) = (deg_per_hr_to_rad_per_s(0.01), 250.0);
+    let mut setup = paper_setup(false, 2000.0);
+    setup.body_rate = covariance::BodyRate::Constant(Vector3::zeros());
+    setup.channels[0].outages = vec![Interval::new(0.0, 1e6)];
+    setup.gyro.bias_gm_sigma_rad_per_s = sigma;
+    setup.gyro.bias_gm_correlation_time_s = tau;
+    setup.compute_budget = true;
+    let r = covariance::run(&setup).unwrap();
+    let (_, bi) = r
+        .budget
+        .iter()
+        .find(|(s, _)| *s == covariance::Source::BiasInstability)
+        .unwrap();
+    let t = r.epochs.last().unwrap().t_s;
+    let want_att = 2.0 * sigma * sigma * tau * (t - tau * (1.0 - (-t / tau).exp()));
+    for i in 0..3 {
+        assert!(
+            (bi.attitude_rad2[i] / want_att - 1.0).abs() < 1e-9,
+            "{bi:?} vs {want_att}"
+        );
+        assert!(
+            (bi.bias_rad2_per_s2[i] / (sigma * sigma) - 1.0).abs() < 1e-9,
+            "{bi:?}"
+        );
+    }
+}
