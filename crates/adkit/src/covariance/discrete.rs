@@ -199,12 +199,12 @@ mod tests {
         // Turning: against a fine Euler-free integration of the same system
         // (sub-steps of the exact map compose to the whole step).
         let w = Vector3::new(1e-3, -2e-3, 1.1e-3);
-        let (p1, d1, q1) = gauss_markov_bias(&w, 60.0, sigma, tau);
-        let (ph, dh, qh) = gauss_markov_bias(&w, 30.0, sigma, tau);
+        let (p1, d1, q1) = gauss_markov_bias(&w, 64.0, sigma, tau);
+        let (ph, dh, qh) = gauss_markov_bias(&w, 32.0, sigma, tau);
         let big = |phib: Matrix3<f64>, d: f64| {
             let mut f = Matrix6::<f64>::identity();
             f.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&transition(&w, 30.0).fixed_view::<3, 3>(0, 0));
+                .copy_from(&transition(&w, 32.0).fixed_view::<3, 3>(0, 0));
             f.fixed_view_mut::<3, 3>(0, 3).copy_from(&phib);
             f.fixed_view_mut::<3, 3>(3, 3)
                 .copy_from(&(Matrix3::identity() * d));

@@ -55,6 +55,9 @@ pub struct GyroSim {
 /// ```
 ///
 /// (the last by its series `h³/3 − h⁴/4 + 7h⁵/60` when h < 10⁻³).
+/// The `h⁵` coefficient of that series, 7/60.
+const SERIES_H5: f64 = 0.116_666_666_666_666_67;
+
 #[derive(Debug, Clone)]
 pub struct GaussMarkovSim {
     state: Vector3<f64>,
@@ -74,7 +77,7 @@ impl GaussMarkovSim {
         let v1 = s2 * one_minus_a * (1.0 + a);
         let c12 = s2 * one_minus_a * one_minus_a / h;
         let f = if h < 1e-3 {
-            h * h * h * (1.0 / 3.0 - h / 4.0 + 7.0 * h * h / 60.0)
+            h * h * h * (1.0 / 3.0 - h / 4.0 + SERIES_H5 * h * h)
         } else {
             h - 2.0 * one_minus_a + 0.5 * one_minus_a * (1.0 + a)
         };

@@ -477,3 +477,44 @@ fn val_covariance_of_gauss_markov_bias_alone_is_its_closed_form() {
         );
     }
 }
+
+#[test]
+fn val_gauss_markov_bias_along_a_rate_history_equals_constant_rate() {
+    // A rate history whose pieces all hold the constant rate (60 s grid)
+    // takes the dense builder with the Gauss-Markov block; it must give the
+    // constant-rate run's numbers (to rounding), budget included.
+    let profile = paper_profile();
+    let mut setup = paper_setup(true, 3000.0);
+    setup.gyro.bias_gm_sigma_rad_per_s = deg_per_hr_to_rad_per_s(0.004);
+    setup.gyro.bias_gm_correlation_time_s = 500.0;
+    setup.compute_budget = true;
+    let w = profile.body_rate_body(0.0);
+    let mut varying = setup.clone();
+    varying.body_rate =
+        covariance::BodyRate::Piecewise(covariance::RateHistory::new(60.0, vec![w; 60]).unwrap());
+    let (a, b) = (
+        covariance::run(&setup).unwrap(),
+        covariance::run(&varying).unwrap(),
+    );
+    let (ea, eb) = (a.epochs.last().unwrap(), b.epochs.last().unwrap());
+    for i in 0..6 {
+        assert!(
+            (ea.true_post[i] / eb.true_post[i] - 1.0).abs() < 1e-9,
+            "state {i}"
+        );
+        assert!(
+            (ea.filter_post[i] / eb.filter_post[i] - 1.0).abs() < 1e-9,
+            "state {i}"
+        );
+    }
+    assert_eq!(a.budget.len(), b.budget.len());
+    for ((sa, va), (sb, vb)) in a.budget.iter().zip(&b.budget) {
+        assert_eq!(sa, sb);
+        for i in 0..6 {
+            assert!(
+                (va[i] - vb[i]).abs() <= 1e-9 * ea.true_post[i],
+                "{sa:?} state {i}"
+            );
+        }
+    }
+}

@@ -11,6 +11,12 @@ use crate::scenario::ScenarioError;
 use crate::sensors::{GyroModel, TrackerNoise};
 use crate::units::*;
 
+/// The key path of the form of `p` that is given (the `_1sigma` one if both).
+fn given_key(prefix: &str, p: &SigmaPair) -> String {
+    let form = if p.one.is_some() { "1sigma" } else { "3sigma" };
+    format!("{prefix}{}_{form}", p.stem)
+}
+
 impl Check<'_> {
     /// Checks `[gyro]`. Every noise key goes through [`Check::sigma`] (one
     /// of its `_1sigma`/`_3sigma` forms) and, where a quantity has several
@@ -78,7 +84,7 @@ impl Check<'_> {
                 let tau = self.required(
                     "gyro.bias_stability_tau_s",
                     g.bias_stability_tau_s,
-                    "required with gyro.bias_stability_deg_per_hr_1sigma or _3sigma",
+                    &format!("required with {}", given_key("gyro.", &rrw_forms[2].0)),
                 )?;
                 let tau = self.positive("gyro.bias_stability_tau_s", tau, "s")?;
                 GyroModel::rrw_from_bias_stability(sb, tau)
@@ -103,7 +109,7 @@ impl Check<'_> {
                 let tau = self.required(
                     "gyro.bias_instability_correlation_time_s",
                     g.bias_instability_correlation_time_s,
-                    "required with gyro.bias_instability_deg_per_hr_1sigma or _3sigma",
+                    &format!("required with {}", given_key("gyro.", &instability)),
                 )?;
                 let tau = self.positive("gyro.bias_instability_correlation_time_s", tau, "s")?;
                 let sigma =
