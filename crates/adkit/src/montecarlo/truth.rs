@@ -43,6 +43,9 @@ pub struct GyroSim {
     gm: Option<GaussMarkovSim>,
 }
 
+/// The `h⁵` coefficient of the series in [`GaussMarkovSim`], 7/60.
+const SERIES_H5: f64 = 0.116_666_666_666_666_67;
+
 /// A first-order Gauss-Markov process per axis (stationary 1σ σ,
 /// correlation time τ) sampled exactly over a period Δt, with `a = e^(−h)`,
 /// `h = Δt/τ`: given `g_k`, `g_{k+1} = a g_k + w₁` and the period's average
@@ -55,9 +58,6 @@ pub struct GyroSim {
 /// ```
 ///
 /// (the last by its series `h³/3 − h⁴/4 + 7h⁵/60` when h < 10⁻³).
-/// The `h⁵` coefficient of that series, 7/60.
-const SERIES_H5: f64 = 0.116_666_666_666_666_67;
-
 #[derive(Debug, Clone)]
 pub struct GaussMarkovSim {
     state: Vector3<f64>,
