@@ -30,8 +30,21 @@
 //! of `[x, β, u]` is propagated with the *filter's* gain sequence; this is
 //! the direct form of the paper's eqs. 21-26 (see `docs/covariance.md` for
 //! the corrected equations and the test that checks one against the
-//! other). When the truth has no extra states, the true-error covariance is
-//! the filter covariance exactly.
+//! other). When the truth has no extra states and the filter assumes the
+//! truth's noises, the true-error covariance is the filter covariance
+//! exactly.
+//!
+//! A gyro bias instability adds a first-order Gauss-Markov bias `b_gm`
+//! (3 states, `ḃ_gm = −b_gm/τ + w`, stationary 1σ σ, coupling
+//! `φ̇ = … − b_gm`), discretised exactly ([`discrete::gauss_markov_bias`]:
+//! decay `e^(−dt/τ)`, noise `σ²(1 − e^(−2dt/τ))` on its own block) and
+//! started stationary. The filter does not model it; the reported
+//! true drift error is the total bias error `Δb + b_gm` (the rate error
+//! the filter's estimate leaves). The filter's model may also assume other
+//! ARW/RRW densities than the truth's ([`GyroModel::filter_arw`]); the
+//! truth passes use the real ones, so a mismatch shows as true-error ≠
+//! filter covariance, and the budget's ARW/RRW rows are the truth's noises
+//! propagated through the mistuned filter's gains.
 //!
 //! # Error budget
 //!
@@ -215,11 +228,13 @@ pub enum Source {
     /// Tracker field-of-view error, a first-order Gauss-Markov process
     /// (truth only).
     TrackerFovError,
+    /// Gyro bias instability: the first-order Gauss-Markov bias (truth only).
+    BiasInstability,
 }
 
 impl Source {
     /// All sources, in report order.
-    pub const ALL: [Source; 10] = [
+    pub const ALL: [Source; 11] = [
         Source::TrackerNoise,
         Source::TrackerBias,
         Source::AngleRandomWalk,
@@ -230,6 +245,7 @@ impl Source {
         Source::Misalignment,
         Source::TrackerMisalignment,
         Source::TrackerFovError,
+        Source::BiasInstability,
     ];
 
     /// Snake-case name used in files.
@@ -245,6 +261,7 @@ impl Source {
             Source::Misalignment => "misalignment",
             Source::TrackerMisalignment => "tracker_misalignment",
             Source::TrackerFovError => "tracker_fov_error",
+            Source::BiasInstability => "bias_instability",
         }
     }
 }
@@ -458,6 +475,10 @@ struct LinearModel {
     /// Each channel's field-of-view Gauss-Markov block (3 states, tracker
     /// axes), when modelled: its column offset and the error.
     fov_cols: Vec<Option<(usize, crate::sensors::FovError)>>,
+    /// Column offset of the gyro's Gauss-Markov bias block (3 states, truth
+    /// only), with its stationary 1σ and correlation time.
+    gyro_gm_cols: Option<usize>,
+    gm_sigma_tau: (f64, f64),
 }
 
 impl LinearModel {
@@ -493,6 +514,14 @@ impl LinearModel {
             let a = e.decay(dt);
             (0..3).for_each(|i| p[(f + i, f + i)] = a);
         }
+        if let Some(g) = self.gyro_gm_cols {
+            // φ̇ = … − b_gm, ḃ_gm = −b_gm/τ + w (exact).
+            let (sigma, tau) = self.gm_sigma_tau;
+            let (phib, decay, _) = discrete::gauss_markov_bias(omega, dt, sigma, tau);
+            p.view_mut((0, g), (3, 3))
+                .copy_from(&DMatrix::from_fn(3, 3, |i, j| phib[(i, j)]));
+            (0..3).for_each(|i| p[(g + i, g + i)] = decay);
+        }
         p
     }
 
@@ -510,6 +539,22 @@ impl LinearModel {
             (0..3).for_each(|i| q[(f + i, f + i)] = qf[(i, i)]);
         }
         q
+    }
+
+    /// The Gauss-Markov bias's process noise over `dt` (nx × nx, on the
+    /// attitude and Gauss-Markov blocks), when the model has that bias.
+    fn qd_gm(&self, omega: &Vector3<f64>, dt: f64) -> Option<DMatrix<f64>> {
+        let g = self.gyro_gm_cols?;
+        let (sigma, tau) = self.gm_sigma_tau;
+        let (_, _, q6) = discrete::gauss_markov_bias(omega, dt, sigma, tau);
+        let idx = |i: usize| if i < 3 { i } else { g + i - 3 };
+        let mut q = DMatrix::zeros(self.nx, self.nx);
+        for i in 0..6 {
+            for j in 0..6 {
+                q[(idx(i), idx(j))] = q6[(i, j)];
+            }
+        }
+        Some(q)
     }
 
     fn qd(&self, omega: &Vector3<f64>, dt: f64, arw: f64, rrw: f64) -> DMatrix<f64> {
@@ -538,13 +583,15 @@ impl LinearModel {
 /// The index a truth pass uses for [`WindowMap::q_fov`] (after
 /// [`NOISE_SOURCES`]): the field-of-view source is both an initial
 /// (stationary) covariance and a process noise.
-const FOV_NOISE: usize = 3;
+const FOV_NOISE: usize = 4;
 
-/// Noise inputs of a window map, split by source so the budget can use them.
-const NOISE_SOURCES: [Source; 3] = [
+/// Noise inputs of a window map, split by source so the budget can use them
+/// (the last, the Gauss-Markov bias, is the map's `q_gm`).
+const NOISE_SOURCES: [Source; 4] = [
     Source::AngleRandomWalk,
     Source::RateRandomWalk,
     Source::TrackerNoise,
+    Source::BiasInstability,
 ];
 
 /// The linear map of one update window for the augmented state `[x, s]`:
@@ -558,7 +605,21 @@ struct WindowMap {
     /// The field-of-view Gauss-Markov noise ([`Source::TrackerFovError`]),
     /// when the model has it (only the dense builder below makes it).
     q_fov: Option<DMatrix<f64>>,
+    /// The Gauss-Markov bias's share (the fourth noise source), when the
+    /// model has that bias (built by the dense builder only).
+    q_gm: Option<DMatrix<f64>>,
     q_total: DMatrix<f64>,
+}
+
+impl WindowMap {
+    /// Noise source `k` of [`NOISE_SOURCES`] (none: zero).
+    fn noise(&self, k: usize) -> Option<&DMatrix<f64>> {
+        match k {
+            FOV_NOISE => self.q_fov.as_ref(),
+            3 => self.q_gm.as_ref(),
+            _ => Some(&self.q[k]),
+        }
+    }
 }
 
 fn build_window(
@@ -570,8 +631,9 @@ fn build_window(
 ) -> WindowMap {
     // (The structured builder assumes the truth-only states constant; a
     // field-of-view Gauss-Markov block decays, so it takes this one, which
-    // is exact for a rate history too.)
-    if model.rate.constant().is_none() && !model.has_fov() {
+    // is exact for a rate history too. A Gauss-Markov bias is built here,
+    // varying rate or not.)
+    if model.rate.constant().is_none() && !model.has_fov() && model.gyro_gm_cols.is_none() {
         return varying::build_window(model, channels, samples, t_start, window);
     }
     let active: Vec<(usize, usize)> = samples
@@ -599,6 +661,7 @@ fn build_window(
         DMatrix::zeros(n, n),
     ];
     let mut q_fov = model.has_fov().then(|| DMatrix::<f64>::zeros(n, n));
+    let mut q_gm = model.gyro_gm_cols.map(|_| DMatrix::<f64>::zeros(n, n));
     let mut t = t_start;
     let rows: Vec<DMatrix<f64>> = active
         .iter()
@@ -625,6 +688,11 @@ fn build_window(
                 full.view_mut((0, 0), (nx, nx)).add_assign(&model.q_fov(dt));
                 *qf = full;
             }
+            if let (Some(qg), Some(qsrc)) = (q_gm.as_mut(), model.qd_gm(&omega, dt)) {
+                let mut full = &pa * &*qg * pa.transpose();
+                full.view_mut((0, 0), (nx, nx)).add_assign(&qsrc);
+                *qg = full;
+            }
             t = te;
         }
         // Accumulate residuals of channels sampled now.
@@ -633,7 +701,7 @@ fn build_window(
                 let mut sa = DMatrix::identity(n, n);
                 sa.view_mut((nx + 3 * ai, 0), (3, nx)).copy_from(&rows[ai]);
                 a = &sa * &a;
-                for qk in q.iter_mut().chain(q_fov.as_mut()) {
+                for qk in q.iter_mut().chain(q_fov.as_mut()).chain(q_gm.as_mut()) {
                     *qk = &sa * &*qk * sa.transpose();
                 }
                 let ch = &channels[c];
@@ -651,12 +719,16 @@ fn build_window(
     if let Some(qf) = &q_fov {
         q_total += qf;
     }
+    if let Some(qg) = &q_gm {
+        q_total += qg;
+    }
     WindowMap {
         active,
         b,
         bt,
         q,
         q_fov,
+        q_gm,
         q_total,
     }
 }
@@ -687,6 +759,19 @@ fn symmetrize(m: &mut DMatrix<f64>) {
 
 fn diag6(m: &DMatrix<f64>) -> StateVariance {
     StateVariance::from_array(std::array::from_fn(|i| m[(i, i)]))
+}
+
+/// The truth's reported variances: [`diag6`], with the drift error the
+/// total bias error `Δb + b_gm` when the truth has a Gauss-Markov bias
+/// block at `gm` (the rate error left after the filter's bias estimate).
+fn truth_diag6(m: &DMatrix<f64>, gm: Option<usize>) -> StateVariance {
+    let mut v = diag6(m);
+    if let Some(g) = gm {
+        for i in 0..3 {
+            v.bias_rad2_per_s2[i] += m[(g + i, g + i)] + 2.0 * m[(3 + i, g + i)];
+        }
+    }
+    v
 }
 
 /// The usual bound on the update epochs kept per case (about 200 MB).
@@ -758,7 +843,7 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
     let budget = budget_sources
         .into_iter()
         .zip(passes)
-        .map(|(src, t)| (src, diag6(&t.z)))
+        .map(|(src, t)| (src, truth_diag6(&t.z, t.gm_cols)))
         .collect();
     Ok(CovarianceResult {
         epochs,
@@ -776,14 +861,17 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
 fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     let nch = setup.channels.len();
     let g = &setup.gyro;
+    // The filter's model uses its assumed noises; the truth the real ones.
     let filter = LinearModel {
         nx: 6,
         rate: setup.body_rate.clone(),
         bias_cols: vec![None; nch],
         gyro_cols: None,
-        arw: g.arw_rad_per_sqrt_s,
-        rrw: g.rrw_rad_per_sqrt_s3,
+        arw: g.filter_arw(),
+        rrw: g.filter_rrw(),
         fov_cols: vec![None; nch],
+        gyro_gm_cols: None,
+        gm_sigma_tau: (0.0, 0.0),
     };
     let mut nx_t = 6;
     let bias_cols: Vec<Option<usize>> = setup
@@ -803,6 +891,10 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         nx_t += 9;
         nx_t - 9
     });
+    let gyro_gm_cols = g.has_gauss_markov_bias().then(|| {
+        nx_t += 3;
+        nx_t - 3
+    });
     // Field-of-view Gauss-Markov blocks, after every other truth state.
     let fov_cols = setup
         .channels
@@ -819,9 +911,11 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         rate: setup.body_rate.clone(),
         bias_cols,
         gyro_cols,
-        arw: filter.arw,
-        rrw: filter.rrw,
+        arw: g.arw_rad_per_sqrt_s,
+        rrw: g.rrw_rad_per_sqrt_s3,
         fov_cols,
+        gyro_gm_cols,
+        gm_sigma_tau: (g.bias_gm_sigma_rad_per_s, g.bias_gm_correlation_time_s),
     };
     (filter, truth)
 }
@@ -887,6 +981,12 @@ fn initial_block(setup: &CovarianceSetup, truth: &LinearModel, src: Source) -> D
                 (3..9).for_each(|i| z[(o + i, o + i)] = g.misalignment_sigma_rad.powi(2));
             }
         }
+        Source::BiasInstability => {
+            // Stationary from the start.
+            if let Some(o) = truth.gyro_gm_cols {
+                (0..3).for_each(|i| z[(o + i, o + i)] = g.bias_gm_sigma_rad_per_s.powi(2));
+            }
+        }
         _ => {}
     }
     z
@@ -907,6 +1007,7 @@ fn source_present(setup: &CovarianceSetup, src: Source) -> bool {
             .any(|c| c.errors.fov_present().is_some()),
         Source::ScaleFactor => g.scale_factor_sigma > 0.0,
         Source::Misalignment => g.misalignment_sigma_rad > 0.0,
+        Source::BiasInstability => g.has_gauss_markov_bias(),
         Source::AngleRandomWalk => g.arw_rad_per_sqrt_s > 0.0,
         Source::RateRandomWalk => g.rrw_rad_per_sqrt_s3 > 0.0,
         Source::TrackerNoise => true,
@@ -930,13 +1031,14 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
             Source::Misalignment,
             Source::TrackerMisalignment,
             Source::TrackerFovError,
+            Source::BiasInstability,
         ] {
             z += initial_block(setup, truth, s);
         }
         z
     };
     let max_n = nx_t + 3 * setup.channels.len();
-    let mut passes = vec![TruthPass::new(total_init, None, max_n)];
+    let mut passes = vec![TruthPass::new(total_init, None, max_n, truth.gyro_gm_cols)];
     let mut budget_sources = Vec::new();
     for src in Source::ALL.into_iter().filter(|_| setup.compute_budget) {
         if !source_present(setup, src) {
@@ -946,12 +1048,17 @@ fn truth_passes(setup: &CovarianceSetup, truth: &LinearModel) -> (Vec<TruthPass>
             .iter()
             .position(|s| *s == src)
             .or((src == Source::TrackerFovError).then_some(FOV_NOISE));
-        let init = if noise.is_some() && src != Source::TrackerFovError {
+        // (The Gauss-Markov bias and the field-of-view error are both: a
+        // stationary start and a process noise.)
+        let init = if noise.is_some()
+            && src != Source::TrackerFovError
+            && src != Source::BiasInstability
+        {
             DMatrix::zeros(nx_t, nx_t)
         } else {
             initial_block(setup, truth, src)
         };
-        passes.push(TruthPass::new(init, Some(noise), max_n));
+        passes.push(TruthPass::new(init, Some(noise), max_n, truth.gyro_gm_cols));
         budget_sources.push(src);
     }
     (passes, budget_sources)
@@ -1132,7 +1239,7 @@ fn truth_step(
             true_prior = pr;
         }
     }
-    let true_post = diag6(&passes[0].z);
+    let true_post = truth_diag6(&passes[0].z, passes[0].gm_cols);
     if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
         return Err(CovarianceError::NotPositiveDefinite {
             which: "true-error",
@@ -1154,10 +1261,17 @@ struct TruthPass {
     kys: DMatrix<f64>,
     kss: DMatrix<f64>,
     c: DMatrix<f64>,
+    /// The Gauss-Markov bias block, whose value adds to the reported drift error.
+    gm_cols: Option<usize>,
 }
 
 impl TruthPass {
-    fn new(z: DMatrix<f64>, noise: Option<Option<usize>>, max_n: usize) -> Self {
+    fn new(
+        z: DMatrix<f64>,
+        noise: Option<Option<usize>>,
+        max_n: usize,
+        gm_cols: Option<usize>,
+    ) -> Self {
         let nx = z.nrows();
         let max_m = max_n - nx;
         Self {
@@ -1168,12 +1282,14 @@ impl TruthPass {
             c: DMatrix::zeros(6, 6),              // K·Y_ss·Kᵀ
             z,
             noise,
+            gm_cols,
         }
     }
 
     /// One window: propagates through `map` and applies `gain` when the
     /// window updates. Returns the prior variances of the six filter states.
     fn step(&mut self, map: &WindowMap, gain: Option<&DMatrix<f64>>) -> StateVariance {
+        let gm = self.gm_cols;
         let nx = self.z.nrows();
         let n = map.b.nrows();
         let (z, y, c, kys, kss) = (
@@ -1188,15 +1304,14 @@ impl TruthPass {
         let mut yv = y.view_mut((0, 0), (n, n));
         match self.noise {
             None => yv.copy_from(&map.q_total),
-            Some(Some(FOV_NOISE)) => match &map.q_fov {
-                Some(qf) => yv.copy_from(qf),
+            Some(Some(k)) => match map.noise(k) {
+                Some(q) => yv.copy_from(q),
                 None => yv.fill(0.0),
             },
-            Some(Some(k)) => yv.copy_from(&map.q[k]),
             Some(None) => yv.fill(0.0),
         }
         yv.gemm(1.0, &self.tmp.view((0, 0), (n, nx)), &map.bt, 1.0);
-        let prior = StateVariance::from_array(std::array::from_fn(|i| y[(i, i)]));
+        let prior = truth_diag6(y, gm);
         match gain {
             Some(k) => {
                 // e⁺ = e − K̃ s with K̃ = [K; 0] (only the filter's six states

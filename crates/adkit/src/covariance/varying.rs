@@ -165,6 +165,7 @@ pub(super) fn build_window(
         bt,
         q,
         q_fov: None,
+        q_gm: None,
         q_total,
     }
 }

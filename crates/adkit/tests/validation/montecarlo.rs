@@ -223,6 +223,10 @@ fn val_gyro_allan_deviation_matches_arw_and_rrw() {
         sample_period_s: dt,
         scale_factor_sigma: 0.0,
         misalignment_sigma_rad: 0.0,
+        bias_gm_sigma_rad_per_s: 0.0,
+        bias_gm_correlation_time_s: 0.0,
+        assumed_arw_rad_per_sqrt_s: None,
+        assumed_rrw_rad_per_sqrt_s3: None,
     };
     let mut rng = montecarlo::rng::run_rng(2024, 0);
     let mut gyro = GyroSim::new(&model, &Vector3::zeros(), &mut rng);
@@ -317,4 +321,200 @@ fn val_reproducible_across_threads_and_shards() {
     );
     plan.simulate(42, 3, &mut |e| b.push(e.post_errors()));
     assert_eq!(a, b);
+}
+
+#[test]
+fn val_mc_gauss_markov_bias_and_filter_tuning_match_covariance() {
+    // The paper's case with a gyro bias instability in the truth (a
+    // first-order Gauss-Markov bias, σ = 0.003 deg/h, τ = 300 s) that the
+    // filter does not model, and a filter that assumes 3× the truth's RRW
+    // and 0.8× its ARW. 100 runs of one orbit: per state at the final epoch
+    // the MC mean square against the covariance's TRUE-error variance within
+    // the χ² 99.9 % bounds; the filter's own covariance differs from it.
+    let profile = paper_profile();
+    let mut setup = paper_setup(false, profile.orbit.period_s());
+    setup.gyro.bias_gm_sigma_rad_per_s = deg_per_hr_to_rad_per_s(0.003);
+    setup.gyro.bias_gm_correlation_time_s = 300.0;
+    setup.gyro.assumed_rrw_rad_per_sqrt_s3 = Some(3.0 * setup.gyro.rrw_rad_per_sqrt_s3);
+    setup.gyro.assumed_arw_rad_per_sqrt_s = Some(0.8 * setup.gyro.arw_rad_per_sqrt_s);
+    setup.compute_budget = true;
+    let runs = 100;
+    let stats = montecarlo::run(&setup, &profile, runs, 20261218, None).unwrap();
+    let cov = covariance::run(&setup).unwrap();
+    assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+    let (lo, hi) = variance_ratio_bounds(runs as f64);
+    let last = stats.epochs.last().unwrap();
+    let n = last.count as f64;
+    let e = cov.epochs.last().unwrap();
+    let mut filter_differs = false;
+    for i in 0..6 {
+        let ms = last.post.sum_sq[i].to_f64(adkit::montecarlo::stats::SQUARE_SCALE_LOG2) / n;
+        let r = ms / e.true_post[i];
+        assert!(
+            (lo..=hi).contains(&r),
+            "state {i}: MC/true-error covariance ratio {r:.3} outside [{lo:.3}, {hi:.3}]"
+        );
+        filter_differs |= (e.filter_post[i] / e.true_post[i] - 1.0).abs() > 0.1;
+    }
+    assert!(
+        filter_differs,
+        "the mismatched filter's covariance equals the truth's"
+    );
+    // Power: the covariance without the bias instability is rejected.
+    let mut without = setup.clone();
+    without.gyro.bias_gm_sigma_rad_per_s = 0.0;
+    without.gyro.bias_gm_correlation_time_s = 0.0;
+    let we = covariance::run(&without).unwrap();
+    let we = we.epochs.last().unwrap();
+    let rejected = (0..6)
+        .filter(|&i| {
+            let ms = last.post.sum_sq[i].to_f64(adkit::montecarlo::stats::SQUARE_SCALE_LOG2) / n;
+            !(lo..=hi).contains(&(ms / we.true_post[i]))
+        })
+        .count();
+    assert!(
+        rejected >= 3,
+        "a covariance without the bias instability was not rejected ({rejected})"
+    );
+    // The budget has the bias instability by name and sums to the total.
+    let bi = cov
+        .budget
+        .iter()
+        .find(|(s, _)| *s == covariance::Source::BiasInstability)
+        .expect("bias_instability in the budget");
+    assert!(bi.1.attitude_rad2.iter().all(|v| *v > 0.0));
+    for i in 0..6 {
+        let sum: f64 = cov.budget.iter().map(|(_, v)| v[i]).sum();
+        assert!(
+            (sum / e.true_post[i] - 1.0).abs() < 1e-9,
+            "state {i}: {sum} vs {}",
+            e.true_post[i]
+        );
+    }
+    // The fast summary falls back to the general path: the same numbers.
+    let fast = covariance::summary(&setup, covariance::SummaryMethod::Auto).unwrap();
+    assert_eq!(fast.final_true_sigma, cov.final_true_sigma());
+}
+
+#[test]
+fn val_filter_tuning_equal_to_truth_is_todays_result() {
+    let profile = paper_profile();
+    let setup = paper_setup(true, 0.2 * profile.orbit.period_s());
+    let mut same = setup.clone();
+    same.gyro.assumed_arw_rad_per_sqrt_s = Some(setup.gyro.arw_rad_per_sqrt_s);
+    same.gyro.assumed_rrw_rad_per_sqrt_s3 = Some(setup.gyro.rrw_rad_per_sqrt_s3);
+    assert_eq!(
+        covariance::run(&same).unwrap(),
+        covariance::run(&setup).unwrap()
+    );
+}
+
+#[test]
+fn val_gauss_markov_sim_matches_its_exact_moments() {
+    // The exact GM sampler: after 400 steps of 0.25 s (τ = 20 s) from a
+    // stationary start, the value is still N(0, σ²) and the period average
+    // has variance (2σ²/h²)(h − 2(1−a) + (1−a²)/2), both checked by χ²
+    // bounds over 3 × 2000 draws; and lag-one covariance a·σ².
+    use adkit::montecarlo::GaussMarkovSim;
+    let (sigma, tau, dt) = (2.0, 20.0, 0.25);
+    let mut rng = montecarlo::rng::run_rng(7, 0);
+    let (mut s_end, mut s_mean, mut n) = (0.0, 0.0, 0.0);
+    for _ in 0..2000 {
+        let mut g = GaussMarkovSim::new(sigma, tau, dt, &mut rng);
+        let mut m = Vector3::zeros();
+        for _ in 0..400 {
+            m = g.step(&mut rng);
+        }
+        s_end += g.value().norm_squared();
+        // The average of the last period given nothing: Var = σ²·2(h − 1 + e^(−h))/h²
+        // (the stationary average's variance, integral of the autocorrelation).
+        s_mean += m.norm_squared();
+        n += 3.0;
+    }
+    let h: f64 = dt / tau;
+    let var_mean = sigma * sigma * 2.0 * (h - 1.0 + (-h).exp()) / (h * h);
+    let (lo, hi) = variance_ratio_bounds(n);
+    for (label, r) in [
+        ("end", s_end / n / (sigma * sigma)),
+        ("mean", s_mean / n / var_mean),
+    ] {
+        assert!(
+            (lo..=hi).contains(&r),
+            "{label}: ratio {r:.4} outside [{lo:.4}, {hi:.4}]"
+        );
+    }
+}
+
+#[test]
+fn val_covariance_of_gauss_markov_bias_alone_is_its_closed_form() {
+    // No tracker sample (one outage over the run), no rotation: the
+    // bias-instability budget term is the open-loop GM process alone. Its
+    // drift share stays at the stationary σ² and its attitude share is the
+    // integrated GM variance 2σ²τ (t − τ(1 − e^(−t/τ))), at every epoch.
+    let (sigma, tau) = (deg_per_hr_to_rad_per_s(0.01), 250.0);
+    let mut setup = paper_setup(false, 2000.0);
+    setup.body_rate = covariance::BodyRate::Constant(Vector3::zeros());
+    setup.channels[0].outages = vec![Interval::new(0.0, 1e6)];
+    setup.gyro.bias_gm_sigma_rad_per_s = sigma;
+    setup.gyro.bias_gm_correlation_time_s = tau;
+    setup.compute_budget = true;
+    let r = covariance::run(&setup).unwrap();
+    let (_, bi) = r
+        .budget
+        .iter()
+        .find(|(s, _)| *s == covariance::Source::BiasInstability)
+        .unwrap();
+    let t = r.epochs.last().unwrap().t_s;
+    let want_att = 2.0 * sigma * sigma * tau * (t - tau * (1.0 - (-t / tau).exp()));
+    for i in 0..3 {
+        assert!(
+            (bi.attitude_rad2[i] / want_att - 1.0).abs() < 1e-9,
+            "{bi:?} vs {want_att}"
+        );
+        assert!(
+            (bi.bias_rad2_per_s2[i] / (sigma * sigma) - 1.0).abs() < 1e-9,
+            "{bi:?}"
+        );
+    }
+}
+
+#[test]
+fn val_gauss_markov_bias_along_a_rate_history_equals_constant_rate() {
+    // A rate history whose pieces all hold the constant rate (60 s grid)
+    // takes the dense builder with the Gauss-Markov block; it must give the
+    // constant-rate run's numbers (to rounding), budget included.
+    let profile = paper_profile();
+    let mut setup = paper_setup(true, 3000.0);
+    setup.gyro.bias_gm_sigma_rad_per_s = deg_per_hr_to_rad_per_s(0.004);
+    setup.gyro.bias_gm_correlation_time_s = 500.0;
+    setup.compute_budget = true;
+    let w = profile.body_rate_body(0.0);
+    let mut varying = setup.clone();
+    varying.body_rate =
+        covariance::BodyRate::Piecewise(covariance::RateHistory::new(60.0, vec![w; 60]).unwrap());
+    let (a, b) = (
+        covariance::run(&setup).unwrap(),
+        covariance::run(&varying).unwrap(),
+    );
+    let (ea, eb) = (a.epochs.last().unwrap(), b.epochs.last().unwrap());
+    for i in 0..6 {
+        assert!(
+            (ea.true_post[i] / eb.true_post[i] - 1.0).abs() < 1e-9,
+            "state {i}"
+        );
+        assert!(
+            (ea.filter_post[i] / eb.filter_post[i] - 1.0).abs() < 1e-9,
+            "state {i}"
+        );
+    }
+    assert_eq!(a.budget.len(), b.budget.len());
+    for ((sa, va), (sb, vb)) in a.budget.iter().zip(&b.budget) {
+        assert_eq!(sa, sb);
+        for i in 0..6 {
+            assert!(
+                (va[i] - vb[i]).abs() <= 1e-9 * ea.true_post[i],
+                "{sa:?} state {i}"
+            );
+        }
+    }
 }

@@ -183,6 +183,7 @@ pub(in crate::covariance) fn build_window_structured(
         b,
         q,
         q_fov: None,
+        q_gm: None,
         q_total,
     }
 }

@@ -125,13 +125,21 @@ impl Check<'_> {
     ) -> Result<TrackerErrors, ScenarioError> {
         let prefix = format!("trackers.{}.", t.name);
         let k = |f: &str| format!("{prefix}{f}");
-        if let (Some(_), Some(v)) = (t.bias_arcsec_3sigma, t.bias_cross_arcsec_3sigma) {
+        let bias_key = if t.bias_arcsec_1sigma.is_some() {
+            "bias_arcsec_1sigma"
+        } else {
+            "bias_arcsec_3sigma"
+        };
+        if let (Some(_), Some(v)) = (
+            t.bias_arcsec_3sigma.or(t.bias_arcsec_1sigma),
+            t.bias_cross_arcsec_3sigma,
+        ) {
             return Err(self.invalid(
                 k("bias_cross_arcsec_3sigma"),
                 v,
                 format!(
-                    "give one of {} and {} (bias_arcsec_3sigma is the bias of every axis)",
-                    k("bias_arcsec_3sigma"),
+                    "give one of {} and {} ({bias_key} is the bias of every axis)",
+                    k(bias_key),
                     k("bias_cross_arcsec_3sigma")
                 ),
             ));
