@@ -798,6 +798,8 @@ mod tests {
                 sample_period_s: 0.25,
                 scale_factor_sigma: 0.0,
                 misalignment_sigma_rad: 0.0,
+                bias_gm_sigma_rad_per_s: 0.0,
+                bias_gm_correlation_time_s: 0.0,
             },
             channels: vec![(
                 Matrix3::identity(),

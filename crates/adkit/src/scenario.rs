@@ -42,4 +42,5 @@ pub use model::{
 };
 pub use resources::ResourceEstimate;
 pub use resources::MAX_SWEEP_DESIGNS;
+pub use resources::{MAX_ALLAN_GYRO_SAMPLES, MAX_ALLAN_STORED_SAMPLES};
 pub use validate::{is_safe_name, range_values, sweep_key_path, MAX_TITLE_CHARS, NAME_RULE};

@@ -16,6 +16,11 @@
 //! body-fixed bias times white noise: `q_meas = q_eci_from_tracker ⊗ δq(β) ⊗
 //! δq(ν)`, with β and ν in tracker axes (x, y across the boresight, z about
 //! it).
+//!
+//! **Allan variance.** [`allan`] holds the closed-form Allan variance of each
+//! gyro noise term and the overlapping Allan-deviation estimator.
+
+pub mod allan;
 
 /// The Farrenkopf gyro with optional truth-only scale-factor and misalignment errors.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +37,11 @@ pub struct GyroModel {
     pub scale_factor_sigma: f64,
     /// Misalignment per off-diagonal element, rad (1σ), truth only.
     pub misalignment_sigma_rad: f64,
+    /// First-order Gauss-Markov bias (bias instability) per axis, rad/s
+    /// (1σ, the process's steady-state sigma); 0 = none.
+    pub bias_gm_sigma_rad_per_s: f64,
+    /// Correlation time of the Gauss-Markov bias, s (0.0 with sigma 0.0 = none).
+    pub bias_gm_correlation_time_s: f64,
 }
 
 impl GyroModel {

@@ -8,7 +8,7 @@
 //!
 //! One file per study: [`keepout`], [`placement`], [`covariance`],
 //! [`montecarlo`], [`mission`], [`filter`] (replay of recorded
-//! measurements), and the trade studies over them: [`sweep`] and the
+//! measurements), [`gyro`] (the Allan-deviation curve), and the trade studies over them: [`sweep`] and the
 //! inverse [`design`]. The engines know nothing of [`Scenario`]; a test below
 //! greps their sources to keep it so.
 //!
@@ -17,6 +17,7 @@
 pub mod covariance;
 pub mod design;
 pub mod filter;
+pub mod gyro;
 pub mod keepout;
 pub mod mission;
 pub mod montecarlo;

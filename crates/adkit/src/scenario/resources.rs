@@ -54,6 +54,13 @@ pub const MAX_SAMPLES_PER_WINDOW: f64 = 2000.0;
 /// At most this many simulated gyro steps over all Monte Carlo runs (about
 /// 4 million per second per core: some 7 core-hours).
 pub const MAX_MONTECARLO_GYRO_STEPS: f64 = 1.0e11;
+/// At most this many simulated gyro samples (per axis) in the `adkit gyro
+/// allan` check (about 4 million per second: some 25 s).
+pub const MAX_ALLAN_GYRO_SAMPLES: f64 = 1.0e8;
+/// At most this many samples per axis are stored for the Allan check (3 axes
+/// of f64 and the cumulative sums: about 130 MB); a longer simulation stores
+/// block averages of consecutive samples.
+pub const MAX_ALLAN_STORED_SAMPLES: usize = 4_000_000;
 /// At most this many outage intervals expanded over a covariance run, over
 /// all trackers and cases.
 pub const MAX_OUTAGE_INTERVALS: f64 = 1.0e7;

@@ -233,6 +233,8 @@ fn random_design(rng: &mut Rng) -> CovarianceSetup {
             } else {
                 0.0
             },
+            bias_gm_sigma_rad_per_s: 0.0,
+            bias_gm_correlation_time_s: 0.0,
         },
         channels,
         update_interval_s: update,

@@ -1,4 +1,5 @@
 //! Validation tests against independent results. Modules mirror `src/`.
+mod allan;
 mod along;
 mod attitude_schedule;
 mod covariance;

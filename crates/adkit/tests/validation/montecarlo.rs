@@ -223,6 +223,8 @@ fn val_gyro_allan_deviation_matches_arw_and_rrw() {
         sample_period_s: dt,
         scale_factor_sigma: 0.0,
         misalignment_sigma_rad: 0.0,
+        bias_gm_sigma_rad_per_s: 0.0,
+        bias_gm_correlation_time_s: 0.0,
     };
     let mut rng = montecarlo::rng::run_rng(2024, 0);
     let mut gyro = GyroSim::new(&model, &Vector3::zeros(), &mut rng);

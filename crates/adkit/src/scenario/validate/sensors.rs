@@ -69,6 +69,10 @@ impl Check<'_> {
                     "arcsec",
                 )? / 3.0,
             ),
+            // The Gauss-Markov bias keys come with the scenario-keys work;
+            // until then there is none.
+            bias_gm_sigma_rad_per_s: 0.0,
+            bias_gm_correlation_time_s: 0.0,
         })
     }
 
