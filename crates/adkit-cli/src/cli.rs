@@ -81,6 +81,9 @@ enum Command {
     /// key that still meets it, the others fixed, and the current design's
     /// margin in the key's units and as a factor.
     Design(DesignArgs),
+    /// Gyro model checks: `adkit gyro allan` draws the Allan deviation.
+    #[command(subcommand)]
+    Gyro(crate::gyro_cmd::GyroCommand),
 }
 
 const SWEEP_LONG_ABOUT: &str = "\
@@ -422,11 +425,11 @@ enum ScenarioCommand {
 pub struct ScenarioArgs {
     /// Scenario TOML file (default: the embedded paper scenario).
     #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Override a scenario key, e.g. --set orbit.altitude_km=700 or
     /// --set trackers.ST1.sun_keepout_deg=35 (repeatable).
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-    set: Vec<String>,
+    pub(crate) set: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -764,6 +767,7 @@ pub fn run(cli: Cli) -> Result<()> {
             a.force,
             a.quiet,
         ),
+        Command::Gyro(c) => crate::gyro_cmd::run(c),
         Command::Design(a) => crate::sweep_cmd::design_command(
             &a.params,
             a.scenario.scenario.as_deref(),
@@ -806,7 +810,7 @@ pub fn run(cli: Cli) -> Result<()> {
 /// The shape of the keep-out, covariance and mission commands: check the
 /// `--out` folder before any work, run the study, write its files into the
 /// folder (when one is given), then print its JSON or its text.
-fn study_command<S>(
+pub(crate) fn study_command<S>(
     out: Option<&Path>,
     force: bool,
     json: bool,
@@ -829,7 +833,7 @@ fn study_command<S>(
 }
 
 /// `f` under a spinner labelled `label` (cleared when it ends).
-fn staged<T, E>(label: &str, f: impl FnOnce() -> Result<T, E>) -> Result<T>
+pub(crate) fn staged<T, E>(label: &str, f: impl FnOnce() -> Result<T, E>) -> Result<T>
 where
     anyhow::Error: From<E>,
 {

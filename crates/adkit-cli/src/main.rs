@@ -5,6 +5,7 @@
 
 mod cli;
 mod filter_cmd;
+mod gyro_cmd;
 mod io;
 mod mc;
 mod report;

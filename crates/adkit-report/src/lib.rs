@@ -9,6 +9,7 @@ pub mod covariance;
 pub mod ephem;
 pub mod escape;
 pub mod filter;
+pub mod gyro;
 pub mod keepout;
 pub mod mission;
 pub mod montecarlo;

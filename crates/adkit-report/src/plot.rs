@@ -20,17 +20,20 @@
 //! plotters and the embedded font. `skymap.rs` is the raster kind
 //! ([`SkyMapPlot`]: a value per grid cell as a diverging colour with a colour
 //! bar, the zero contour, markers and outlines), used for the placement
-//! sky map.
+//! sky map. `loglog.rs` is the log-log kind ([`LogLogPlot`]: lines, points
+//! with error bars and labelled marks), drawn for the Allan-deviation figure.
 
 mod gantt;
 mod heatmap;
 mod layout;
+mod loglog;
 mod model;
 mod render;
 mod skymap;
 
 pub use gantt::{render_gantt_png, render_gantt_svg, GanttPlot, GanttRow};
 pub use heatmap::{contour_segments, render_heatmap_png, render_heatmap_svg, HeatMap};
+pub use loglog::{render_loglog_png, render_loglog_svg, ErrorBars, LabelledPoint, LogLogPlot};
 pub use model::{Band, HLine, LinePlot, LineStyle, Series, Shade};
 pub use render::{render_png, render_svg, PlotError, PALETTE};
 pub use skymap::{render_skymap_png, render_skymap_svg, Marker, Outline, SkyMapPlot};

@@ -205,7 +205,9 @@ impl AllanModel {
     /// refined by golden section in `ln T` around the best one.
     pub fn floor(&self, t_min: f64, t_max: f64) -> (f64, f64) {
         let (l0, l1) = (t_min.ln(), t_max.ln());
-        let steps = (((l1 - l0) / std::f64::consts::LN_10) * 40.0).ceil().max(2.0) as usize;
+        let steps = (((l1 - l0) / std::f64::consts::LN_10) * 40.0)
+            .ceil()
+            .max(2.0) as usize;
         let h = (l1 - l0) / steps as f64;
         let f = |l: f64| self.avar(l.exp());
         let best = (0..=steps)

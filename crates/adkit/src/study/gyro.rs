@@ -15,8 +15,8 @@ use nalgebra::Vector3;
 
 use crate::montecarlo::rng::run_rng;
 use crate::montecarlo::truth::GyroSim;
-use crate::scenario::{MAX_ALLAN_GYRO_SAMPLES, MAX_ALLAN_STORED_SAMPLES};
 use crate::scenario::Scenario;
+use crate::scenario::{MAX_ALLAN_GYRO_SAMPLES, MAX_ALLAN_STORED_SAMPLES};
 use crate::sensors::allan::{
     adev_interval, edf_overlapping, gauss_markov_peak, log_cluster_sizes, overlapping_adev,
     AllanCurvePoint, AllanDatasheet, AllanModel, AllanSimCheck, AllanSimPoint, AllanStudy,

@@ -164,7 +164,11 @@ fn val_estimator_on_white_noise() {
         let edf = edf_overlapping(PowerLaw::White, n, e.cluster_size);
         let (lo, hi) = adev_interval(e.adev, edf, Z_95);
         assert!(edf > 250.0);
-        assert!(within_widened(model, e.adev, lo, hi, 4.0), "m={}", e.cluster_size);
+        assert!(
+            within_widened(model, e.adev, lo, hi, 4.0),
+            "m={}",
+            e.cluster_size
+        );
         inside += usize::from(lo <= model && model <= hi);
     }
     assert!(inside >= sizes.len() / 2, "{inside} of {}", sizes.len());
@@ -229,7 +233,10 @@ fn val_edf_formulas_by_monte_carlo() {
         let edf_mc = 2.0 * mean * mean / var;
         let edf = edf_overlapping(law, n, m);
         assert!(edf >= 10.0);
-        assert!((edf_mc / edf - 1.0).abs() < 0.2, "{law:?} m={m}: {edf_mc} vs {edf}");
+        assert!(
+            (edf_mc / edf - 1.0).abs() < 0.2,
+            "{law:?} m={m}: {edf_mc} vs {edf}"
+        );
     }
 }
 
@@ -322,8 +329,7 @@ fn val_datasheet_points_in_datasheet_units() {
     )
     .unwrap();
     let arw = st.datasheet.arw.unwrap();
-    let n_deg_per_sqrt_hr =
-        st.model.arw_rad_per_sqrt_s / deg_per_sqrt_hr_to_rad_per_sqrt_s(1.0);
+    let n_deg_per_sqrt_hr = st.model.arw_rad_per_sqrt_s / deg_per_sqrt_hr_to_rad_per_sqrt_s(1.0);
     assert_eq!(arw.cluster_time_s, S_PER_HOUR);
     assert!((rad_per_s_to_deg_per_hr(arw.adev_rad_per_s) / n_deg_per_sqrt_hr - 1.0).abs() < 1e-12);
     let rrw = st.datasheet.rrw.unwrap();
