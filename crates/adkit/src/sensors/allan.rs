@@ -501,7 +501,7 @@ mod tests {
 
     #[test]
     fn gm_series_joins_the_closed_form() {
-        for a in [0.49, 0.5, 0.51] {
+        for a in [0.49f64, 0.5, 0.51] {
             let closed = 2.0 * a - 3.0 + 4.0 * (-a).exp() - (-2.0 * a).exp();
             assert!((gm_shape(a) - closed).abs() < 1e-14 * closed.abs().max(1e-3));
         }
