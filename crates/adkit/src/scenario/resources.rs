@@ -55,7 +55,7 @@ pub const MAX_SAMPLES_PER_WINDOW: f64 = 2000.0;
 /// 4 million per second per core: some 7 core-hours).
 pub const MAX_MONTECARLO_GYRO_STEPS: f64 = 1.0e11;
 /// At most this many simulated gyro samples (per axis) in the `adkit gyro
-/// allan` check (about 4 million per second: some 25 s).
+/// allan` check (about 12 million per second: some 8 s).
 pub const MAX_ALLAN_GYRO_SAMPLES: f64 = 1.0e8;
 /// At most this many samples per axis are stored for the Allan check (3 axes
 /// of f64 and the cumulative sums: about 130 MB); a longer simulation stores
