@@ -46,10 +46,14 @@
 //! it). Each head may add the truth-only errors of [`TrackerErrors`]: a
 //! mounting misalignment, a field-of-view Gauss-Markov error and
 //! orbit-periodic harmonics.
+//!
+//! **Allan variance.** [`allan`] holds the closed-form Allan variance of each
+//! gyro noise term and the overlapping Allan-deviation estimator.
 
 mod tracker_errors;
 pub use tracker_errors::{FovError, Harmonic, TrackerErrors, MAX_HARMONICS};
 
+pub mod allan;
 pub mod two_axis;
 
 /// The Farrenkopf gyro with optional truth-only scale-factor and misalignment errors.
