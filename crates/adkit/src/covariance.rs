@@ -684,9 +684,10 @@ pub fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError>
 fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     let nch = setup.channels.len();
     let g = &setup.gyro;
+    let rate = setup.body_rate.for_maps();
     let filter = LinearModel {
         nx: 6,
-        rate: setup.body_rate.clone(),
+        rate: rate.clone(),
         bias_cols: vec![None; nch],
         gyro_cols: None,
         arw: g.arw_rad_per_sqrt_s,
@@ -707,7 +708,7 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     });
     let truth = LinearModel {
         nx: nx_t,
-        rate: setup.body_rate.clone(),
+        rate,
         bias_cols,
         gyro_cols,
         arw: filter.arw,
@@ -868,13 +869,16 @@ impl Schedule {
     ) -> usize {
         self.sample_pattern(setup, t0);
         let t_up = setup.update_interval_s;
-        if setup.body_rate.constant().is_none() {
+        // The models' rate (runs of nearly equal pieces merged).
+        let rate = &filter.rate;
+        if rate.constant().is_none() {
             // A varying rate: the window's map depends on its rates and on
-            // where the grid edges fall in it, so they join the key; the
+            // where the rate changes in it, so they join the key; the
             // maps are built as met and kept boundedly (a run along a
-            // profile meets most windows once).
+            // profile meets most of its slew and tracking windows once,
+            // the windows of a run of equal pieces once per pattern).
             let mut edges = Vec::new();
-            setup.body_rate.edges_within(t0, t0 + t_up, &mut edges);
+            rate.edges_within(t0, t0 + t_up, &mut edges);
             let mut k = Vec::with_capacity(8 * (edges.len() + 1));
             let mut push = |x: f64| {
                 let b = x.to_bits();
@@ -883,7 +887,7 @@ impl Schedule {
             let mut from = t0;
             for &e in edges.iter().chain(std::iter::once(&(t0 + t_up))) {
                 push(e - t0);
-                let w = setup.body_rate.over(from, e);
+                let w = rate.over(from, e);
                 w.iter().for_each(|&x| push(x));
                 from = e;
             }

@@ -20,6 +20,28 @@
 //! grid is the gyro period), so the two describe the same system.
 //! The angle turned through a piece, and so the scale-factor error it
 //! causes (`∫ D(ω) dt`), is the profile's exactly.
+//!
+//! # Runs
+//!
+//! Most of a day is spent in holds whose body rate hardly changes: an LVLH
+//! hold on a J2-precessing orbit turns at the orbit rate plus the node
+//! rate's projection, which varies by about 2·10⁻⁷ rad/s over an orbit;
+//! inertial and Sun pointing turn at nearly zero. The covariance engine's
+//! window maps take the history with its runs merged
+//! ([`RateHistory::merged_runs`]): consecutive pieces whose components stay
+//! within the history's map tolerance ([`RATE_RUN_TOLERANCE_RAD_PER_S`],
+//! 10⁻⁸ rad/s, unless set with [`RateHistory::with_map_tolerance`]) of each
+//! other become their mean, and an edge between equal pieces is no event.
+//! Every window inside a run then has one rate and one map per sample
+//! pattern, built once ([`super::varying`]); slews and target tracking,
+//! whose rates change by more than that each gyro period, keep their
+//! pieces. The maps' error is that of a rate error of at most the
+//! tolerance in the kinematics and in the scale-factor and misalignment
+//! coupling `D(ω)`. The imaging-day example's reported 3σ change by at
+//! most 3.3·10⁻⁸ relative, and
+//! `val_merged_rate_runs_match_the_gyro_grid` bounds the change along a
+//! slewing law on a J2 orbit to 10⁻⁶ relative. The Monte Carlo truth flies
+//! the pieces themselves.
 
 use std::sync::Arc;
 
@@ -77,8 +99,9 @@ impl BodyRate {
         }
     }
 
-    /// The grid edges strictly inside `(t0_s, t1_s)` (none for a constant
-    /// rate), in increasing order, appended to `out`.
+    /// The grid edges strictly inside `(t0_s, t1_s)` at which the rate
+    /// changes (none for a constant rate; an edge between two equal pieces
+    /// is no event), in increasing order, appended to `out`.
     pub(crate) fn edges_within(&self, t0_s: f64, t1_s: f64, out: &mut Vec<f64>) {
         if let BodyRate::Piecewise(h) = self {
             let first = (t0_s / h.step_s).floor().max(0.0) as usize + 1;
@@ -88,13 +111,30 @@ impl BodyRate {
                 if t >= t1_s {
                     break;
                 }
-                if t > t0_s {
+                if t > t0_s && h.rates_body[k] != h.rates_body[k - 1] {
                     out.push(t);
                 }
             }
         }
     }
+
+    /// The rate the covariance engine's window maps use: a history with its
+    /// runs of nearly equal pieces merged ([`RateHistory::merged_runs`] at
+    /// its [`RateHistory::map_tolerance_rad_per_s`]), a constant rate as it
+    /// is.
+    pub(crate) fn for_maps(&self) -> BodyRate {
+        match self {
+            BodyRate::Constant(_) => self.clone(),
+            BodyRate::Piecewise(h) => BodyRate::Piecewise(h.merged_runs(h.map_tolerance_rad_per_s)),
+        }
+    }
 }
+
+/// The covariance engine's window maps take the pieces of a rate history
+/// that stay within this much (each component) of their run's mean as that
+/// mean, rad/s: the default [`RateHistory::map_tolerance_rad_per_s`]
+/// (module docs, Runs).
+pub const RATE_RUN_TOLERANCE_RAD_PER_S: f64 = 1e-8;
 
 /// Rates piecewise constant on a grid: `rates_body[k]` over
 /// `[k·step_s, (k+1)·step_s)`, from t = 0; before 0 the first piece holds
@@ -103,6 +143,8 @@ impl BodyRate {
 pub struct RateHistory {
     step_s: f64,
     rates_body: Arc<[Vector3<f64>]>,
+    /// The covariance maps merge runs of pieces within this much, rad/s.
+    map_tolerance_rad_per_s: f64,
 }
 
 impl std::fmt::Debug for RateHistory {
@@ -154,7 +196,29 @@ impl RateHistory {
         Ok(Self {
             step_s,
             rates_body: rates_body.into(),
+            map_tolerance_rad_per_s: RATE_RUN_TOLERANCE_RAD_PER_S,
         })
+    }
+
+    /// The history with the covariance maps' run tolerance set to
+    /// `tol_rad_per_s` (0: only bitwise-equal pieces share a map, the
+    /// covariance of the grid as it is), refusing a negative or non-finite
+    /// one. The Monte Carlo truth always flies the pieces themselves.
+    pub fn with_map_tolerance(mut self, tol_rad_per_s: f64) -> Result<Self, CovarianceError> {
+        if !(tol_rad_per_s.is_finite() && tol_rad_per_s >= 0.0) {
+            return Err(CovarianceError::Setup(format!(
+                "body-rate map tolerance {tol_rad_per_s} rad/s must be finite and not negative"
+            )));
+        }
+        self.map_tolerance_rad_per_s = tol_rad_per_s;
+        Ok(self)
+    }
+
+    /// How far, each component, the covariance maps let a piece's rate be
+    /// from the rate they use for it, rad/s ([`RATE_RUN_TOLERANCE_RAD_PER_S`]
+    /// unless set with [`RateHistory::with_map_tolerance`]).
+    pub fn map_tolerance_rad_per_s(&self) -> f64 {
+        self.map_tolerance_rad_per_s
     }
 
     /// The pieces that carry `profile` exactly from its attitude at each
@@ -180,6 +244,42 @@ impl RateHistory {
             q = q_next;
         }
         Self::new(step_s, rates)
+    }
+
+    /// The history with each run of consecutive pieces whose components
+    /// all lie within `tol_rad_per_s` of each other (largest minus smallest,
+    /// per component) replaced by the run's mean, so every piece is within
+    /// `tol_rad_per_s` of its new rate; the runs are taken greedily from the
+    /// start. The angle turned over a run, `Σ ω_k T`, is kept (to rounding).
+    /// A tolerance of 0 merges only bitwise-equal pieces.
+    pub fn merged_runs(&self, tol_rad_per_s: f64) -> RateHistory {
+        let r = &self.rates_body;
+        let mut out = Vec::with_capacity(r.len());
+        let mut start = 0;
+        while start < r.len() {
+            let (mut lo, mut hi) = (r[start], r[start]);
+            let mut end = start + 1;
+            while end < r.len() {
+                let (l, h) = (lo.inf(&r[end]), hi.sup(&r[end]));
+                if (h - l).iter().any(|&d| d > tol_rad_per_s) {
+                    break;
+                }
+                (lo, hi) = (l, h);
+                end += 1;
+            }
+            let w = if lo == hi {
+                r[start]
+            } else {
+                r[start..end].iter().sum::<Vector3<f64>>() / (end - start) as f64
+            };
+            out.extend(std::iter::repeat_n(w, end - start));
+            start = end;
+        }
+        RateHistory {
+            step_s: self.step_s,
+            rates_body: out.into(),
+            map_tolerance_rad_per_s: self.map_tolerance_rad_per_s,
+        }
     }
 
     /// The grid step, s.
@@ -257,7 +357,8 @@ mod tests {
 
     #[test]
     fn edges_inside_an_interval() {
-        let r = BodyRate::Piecewise(RateHistory::new(0.5, vec![Vector3::zeros(); 10]).unwrap());
+        let pieces = (0..10).map(|k| Vector3::new(0.0, k as f64, 0.0)).collect();
+        let r = BodyRate::Piecewise(RateHistory::new(0.5, pieces).unwrap());
         let mut e = Vec::new();
         r.edges_within(1.0, 2.6, &mut e);
         assert_eq!(e, vec![1.5, 2.0, 2.5]);
@@ -267,6 +368,58 @@ mod tests {
         e.clear();
         BodyRate::Constant(Vector3::zeros()).edges_within(0.0, 10.0, &mut e);
         assert!(e.is_empty());
+        // Between equal pieces the rate does not change: no event.
+        let mut pieces = vec![Vector3::zeros(); 10];
+        pieces[6].x = 1.0;
+        let r = BodyRate::Piecewise(RateHistory::new(0.5, pieces).unwrap());
+        r.edges_within(0.0, 100.0, &mut e);
+        assert_eq!(e, vec![3.0, 3.5]);
+    }
+
+    #[test]
+    fn merged_runs_stay_within_the_tolerance_and_keep_the_angle() {
+        // A slow drift (1e-10 rad/s per piece), a step of 1e-3 rad/s, and a
+        // fast ramp that never merges.
+        let tol = 1e-8;
+        let mut v: Vec<Vector3<f64>> = (0..1000)
+            .map(|k| Vector3::new(1e-10 * k as f64, -1e-3, 3e-11 * k as f64))
+            .collect();
+        v.extend((0..50).map(|k| Vector3::new(0.0, 1e-3 * k as f64, 0.0)));
+        v.extend((0..500).map(|_| Vector3::new(2e-4, 0.0, 0.0)));
+        let h = RateHistory::new(0.1, v.clone()).unwrap();
+        let m = h.merged_runs(tol);
+        assert_eq!(m.rates_body().len(), v.len());
+        let mut runs = 1usize;
+        for k in 0..v.len() {
+            let d = m.rates_body()[k] - v[k];
+            assert!(d.amax() <= tol, "piece {k}: {d}");
+            if k > 0 && m.rates_body()[k] != m.rates_body()[k - 1] {
+                runs += 1;
+            }
+        }
+        // The drift: runs of about 100 pieces (1e-8 / 1e-10); the ramp: one
+        // per piece; the hold: one.
+        assert!((10..=12).contains(&runs.saturating_sub(50)), "{runs} runs");
+        // Every run keeps its turned angle Σ ω_k T.
+        let (mut a, mut b) = (Vector3::zeros(), Vector3::zeros());
+        for k in 0..v.len() {
+            a += v[k];
+            b += m.rates_body()[k];
+            if k + 1 == v.len() || m.rates_body()[k + 1] != m.rates_body()[k] {
+                assert!((a - b).norm() < 1e-15 * (1.0 + a.norm()) * 100.0, "{k}");
+            }
+        }
+        // Tolerance 0 leaves a history without equal neighbours unchanged,
+        // and the map tolerance is carried and checked.
+        assert_eq!(h.merged_runs(0.0).rates_body(), h.rates_body());
+        assert_eq!(h.map_tolerance_rad_per_s(), RATE_RUN_TOLERANCE_RAD_PER_S);
+        let h0 = h.clone().with_map_tolerance(0.0).unwrap();
+        assert_eq!(
+            BodyRate::Piecewise(h0.clone()).for_maps(),
+            BodyRate::Piecewise(h0)
+        );
+        assert!(h.clone().with_map_tolerance(-1.0).is_err());
+        assert!(h.with_map_tolerance(f64::NAN).is_err());
     }
 
     #[test]

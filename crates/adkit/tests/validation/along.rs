@@ -381,10 +381,29 @@ fn val_constant_rate_as_a_history_equals_the_constant_rate() {
     s.compute_budget = true;
     s.channels[0].outages = vec![Interval::new(1000.2, 1400.0), Interval::new(5000.0, 5003.0)];
     let a = covariance::run(&s).unwrap();
-    let mut h = s.clone();
     let n = (s.duration_s / 0.25) as usize;
-    h.body_rate = BodyRate::Piecewise(RateHistory::new(0.25, vec![w; n]).unwrap());
-    let b = covariance::run(&h).unwrap();
+    let constant_history = RateHistory::new(0.25, vec![w; n]).unwrap();
+    // The same rate with every other piece one unit in the last place off,
+    // with no run merging: every window is cut at every gyro period.
+    let mut alternating = vec![w; n];
+    for p in alternating.iter_mut().skip(1).step_by(2) {
+        p.y = f64::from_bits(p.y.to_bits() + 1);
+    }
+    let cut_history = RateHistory::new(0.25, alternating)
+        .unwrap()
+        .with_map_tolerance(0.0)
+        .unwrap();
+    for history in [constant_history, cut_history] {
+        let mut h = s.clone();
+        h.body_rate = BodyRate::Piecewise(history);
+        let b = covariance::run(&h).unwrap();
+        assert_equal_to_1e12(&a, &b);
+    }
+}
+
+/// `a` and `b` agree to 1e-12 relative in every epoch's variances and in
+/// the budget (relative to the final total).
+fn assert_equal_to_1e12(a: &covariance::CovarianceResult, b: &covariance::CovarianceResult) {
     assert_eq!(a.epochs.len(), b.epochs.len());
     let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
     let mut worst = 0.0f64;
@@ -412,6 +431,72 @@ fn val_constant_rate_as_a_history_equals_the_constant_rate() {
         }
     }
     assert!(worst < 1e-12, "worst relative difference {worst:e}");
+}
+
+#[test]
+fn val_merged_rate_runs_match_the_gyro_grid() {
+    // LVLH holds on a J2-precessing dated orbit (whose body rate drifts by
+    // about 2e-7 rad/s over an orbit) with four rest-to-rest roll slews,
+    // gyro scale factor and misalignment and tracker biases in the truth, a
+    // tracker outage across a slew: the covariance with the history's runs
+    // merged at the default map tolerance agrees with the covariance of
+    // the gyro grid's own pieces (tolerance 0) to 1e-6 relative in every
+    // epoch's sigmas, while most windows share their rate.
+    let (orbit, ephem) = dated_orbit();
+    let duration = 2.0 * 5900.0;
+    let r = 30f64.to_radians();
+    let slews = vec![
+        (1500.0, 40.0, 0.0, r),
+        (3000.0, 40.0, r, -r),
+        (6100.0, 60.0, -r, 0.0),
+        (9000.0, 30.0, 0.0, 0.5 * r),
+    ];
+    let law = RollLaw::new(0.0, 1.0, slews);
+    let flown = Flown::new(&orbit, &ephem, &law, 0.0, duration + 1.0).unwrap();
+    let mut s = super::covariance::paper_setup(Vector3::zeros(), 0.5, true);
+    s.duration_s = duration;
+    s.update_interval_s = 2.0;
+    s.gyro.scale_factor_sigma = 3e-4;
+    s.gyro.misalignment_sigma_rad = 3e-4;
+    s.channels[0].outages = vec![Interval::new(2990.0, 3100.0)];
+    let grid = RateHistory::from_profile(&flown, s.gyro.sample_period_s, duration).unwrap();
+    let merged = grid.merged_runs(grid.map_tolerance_rad_per_s());
+    let changes = merged
+        .rates_body()
+        .windows(2)
+        .filter(|p| p[0] != p[1])
+        .count();
+    assert!(
+        changes * 20 < merged.rates_body().len(),
+        "{changes} rate changes in {} pieces",
+        merged.rates_body().len()
+    );
+    let mut a = s.clone();
+    a.body_rate = BodyRate::Piecewise(grid.clone());
+    let mut b = s;
+    b.body_rate = BodyRate::Piecewise(grid.with_map_tolerance(0.0).unwrap());
+    let (a, b) = (covariance::run(&a).unwrap(), covariance::run(&b).unwrap());
+    assert_eq!(a.epochs.len(), b.epochs.len());
+    let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
+    let mut worst = 0.0f64;
+    for (ea, eb) in a.epochs.iter().zip(&b.epochs) {
+        for i in 0..6 {
+            for (x, y) in [
+                (ea.true_post[i], eb.true_post[i]),
+                (ea.true_prior[i], eb.true_prior[i]),
+                (ea.filter_post[i], eb.filter_post[i]),
+                (ea.filter_prior[i], eb.filter_prior[i]),
+            ] {
+                worst = worst.max(rel(x.sqrt(), y.sqrt()));
+            }
+        }
+    }
+    // (The largest difference, 5e-7, is in the bias sigmas about x and z
+    // in the first 100 s, whose convergence depends on the rotation.)
+    assert!(worst < 1e-6, "worst relative difference {worst:e}");
+    // The merged maps are not the grid's (the two are different
+    // computations).
+    assert!(worst > 0.0);
 }
 
 fn montecarlo_profile_rate() -> Vector3<f64> {
