@@ -1,7 +1,8 @@
 //! The engines along a slewing attitude (issue 14): the attitude evaluation
 //! (an attitude law flown on a dated orbit, [`Flown`]), a day's keep-out
-//! timeline along the law, and a day's transient covariance along the
-//! flown rate history. Before measuring, a counting allocator checks that
+//! timeline along the law, a day's transient covariance along the
+//! flown rate history, and one outage candidate's covariance window of
+//! examples/imaging-day as `adkit mission` runs it. Before measuring, a counting allocator checks that
 //! evaluating the attitude allocates nothing per sample.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -158,6 +159,30 @@ fn bench(c: &mut Criterion) {
     let history = RateHistory::from_profile(&flown, setup.gyro.sample_period_s, day).unwrap();
     setup.body_rate = BodyRate::Piecewise(history);
     g.bench_function("covariance_day_along_rate_history", |b| {
+        b.iter(|| covariance::run(&setup).unwrap())
+    });
+    // examples/imaging-day: one outage candidate's covariance window as
+    // `adkit mission` runs it (worst_by_effect: the 15-orbit lead, the
+    // timeline's outages, the rate history on the 10 Hz gyro grid with its
+    // runs merged, no budget), here the window through the Sun calibration.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/imaging-day/scenario.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let sc = load_scenario(path, &text, &[]).unwrap().scenario;
+    let tl = adkit::study::mission::timeline(&sc, None).unwrap();
+    let centre = adkit::interval::Interval::new(72_000.0, 72_600.0);
+    let window = adkit::interval::Interval::new(
+        centre.start_s - sc.covariance.duration_s,
+        (centre.end_s + sc.orbit.period_s()).min(tl.duration_s),
+    );
+    let mut setup = adkit::study::mission::window_setup(&sc, &tl, centre, window);
+    setup.compute_budget = false;
+    setup.body_rate = adkit::study::mission::window_body_rate(&sc, window)
+        .unwrap()
+        .unwrap();
+    g.bench_function("imaging_day_candidate_window_covariance", |b| {
         b.iter(|| covariance::run(&setup).unwrap())
     });
     g.finish();

@@ -994,13 +994,18 @@ fn truth_step(
     gain: Option<&DMatrix<f64>>,
     t_end: f64,
 ) -> Result<(StateVariance, StateVariance), CovarianceError> {
-    let mut true_prior = StateVariance::default();
-    for (i, pass) in passes.iter_mut().enumerate() {
-        let pr = pass.step(map, gain);
-        if i == 0 {
-            true_prior = pr;
+    // With the budget, the passes (one per source) are independent given
+    // the gain: they run in parallel, each exactly as alone.
+    let true_prior = match passes {
+        [only] => only.step(map, gain),
+        _ => {
+            use rayon::prelude::*;
+            passes
+                .par_iter_mut()
+                .map(|pass| pass.step(map, gain))
+                .collect::<Vec<_>>()[0]
         }
-    }
+    };
     let true_post = diag6(&passes[0].z);
     if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
         return Err(CovarianceError::NotPositiveDefinite {
