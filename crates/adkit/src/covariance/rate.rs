@@ -390,8 +390,8 @@ mod tests {
         let m = h.merged_runs(tol);
         assert_eq!(m.rates_body().len(), v.len());
         let mut runs = 1usize;
-        for k in 0..v.len() {
-            let d = m.rates_body()[k] - v[k];
+        for (k, vk) in v.iter().enumerate() {
+            let d = m.rates_body()[k] - vk;
             assert!(d.amax() <= tol, "piece {k}: {d}");
             if k > 0 && m.rates_body()[k] != m.rates_body()[k - 1] {
                 runs += 1;
@@ -402,8 +402,8 @@ mod tests {
         assert!((10..=12).contains(&runs.saturating_sub(50)), "{runs} runs");
         // Every run keeps its turned angle Σ ω_k T.
         let (mut a, mut b) = (Vector3::zeros(), Vector3::zeros());
-        for k in 0..v.len() {
-            a += v[k];
+        for (k, vk) in v.iter().enumerate() {
+            a += vk;
             b += m.rates_body()[k];
             if k + 1 == v.len() || m.rates_body()[k + 1] != m.rates_body()[k] {
                 assert!((a - b).norm() < 1e-15 * (1.0 + a.norm()) * 100.0, "{k}");
