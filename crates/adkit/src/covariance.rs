@@ -862,9 +862,10 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
     let nch = setup.channels.len();
     let g = &setup.gyro;
     // The filter's model uses its assumed noises; the truth the real ones.
+    let rate = setup.body_rate.for_maps();
     let filter = LinearModel {
         nx: 6,
-        rate: setup.body_rate.clone(),
+        rate: rate.clone(),
         bias_cols: vec![None; nch],
         gyro_cols: None,
         arw: g.filter_arw(),
@@ -908,7 +909,7 @@ fn models(setup: &CovarianceSetup) -> (LinearModel, LinearModel) {
         .collect();
     let truth = LinearModel {
         nx: nx_t,
-        rate: setup.body_rate.clone(),
+        rate,
         bias_cols,
         gyro_cols,
         arw: g.arw_rad_per_sqrt_s,
@@ -1110,13 +1111,16 @@ impl Schedule {
     ) -> usize {
         self.sample_pattern(setup, t0);
         let t_up = setup.update_interval_s;
-        if setup.body_rate.constant().is_none() {
+        // The models' rate (runs of nearly equal pieces merged).
+        let rate = &filter.rate;
+        if rate.constant().is_none() {
             // A varying rate: the window's map depends on its rates and on
-            // where the grid edges fall in it, so they join the key; the
+            // where the rate changes in it, so they join the key; the
             // maps are built as met and kept boundedly (a run along a
-            // profile meets most windows once).
+            // profile meets most of its slew and tracking windows once,
+            // the windows of a run of equal pieces once per pattern).
             let mut edges = Vec::new();
-            setup.body_rate.edges_within(t0, t0 + t_up, &mut edges);
+            rate.edges_within(t0, t0 + t_up, &mut edges);
             let mut k = Vec::with_capacity(8 * (edges.len() + 1));
             let mut push = |x: f64| {
                 let b = x.to_bits();
@@ -1125,7 +1129,7 @@ impl Schedule {
             let mut from = t0;
             for &e in edges.iter().chain(std::iter::once(&(t0 + t_up))) {
                 push(e - t0);
-                let w = setup.body_rate.over(from, e);
+                let w = rate.over(from, e);
                 w.iter().for_each(|&x| push(x));
                 from = e;
             }
@@ -1232,13 +1236,18 @@ fn truth_step(
     gain: Option<&DMatrix<f64>>,
     t_end: f64,
 ) -> Result<(StateVariance, StateVariance), CovarianceError> {
-    let mut true_prior = StateVariance::default();
-    for (i, pass) in passes.iter_mut().enumerate() {
-        let pr = pass.step(map, gain);
-        if i == 0 {
-            true_prior = pr;
+    // With the budget, the passes (one per source) are independent given
+    // the gain: they run in parallel, each exactly as alone.
+    let true_prior = match passes {
+        [only] => only.step(map, gain),
+        _ => {
+            use rayon::prelude::*;
+            passes
+                .par_iter_mut()
+                .map(|pass| pass.step(map, gain))
+                .collect::<Vec<_>>()[0]
         }
-    }
+    };
     let true_post = truth_diag6(&passes[0].z, passes[0].gm_cols);
     if true_post.iter().any(|v| v.is_nan() || *v < 0.0) {
         return Err(CovarianceError::NotPositiveDefinite {
