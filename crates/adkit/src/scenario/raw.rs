@@ -914,7 +914,7 @@ pub struct RawTracker {
     /// [`DEFAULT_TRACKER_NOISE`]'s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_arcsec_3sigma: Option<f64>,
-    // ---- Per-head tracker errors (issue 12), all 3σ, tracker axes, used
+    // ---- Per-head tracker errors (issue 12), 1σ or 3σ, tracker axes, used
     // only with `filter.measurement = "per-tracker"`; checked in
     // `validate/tracker_errors.rs`. Absent: zero (no such error), except
     // that each `_about_boresight_` key defaults to its `_cross_` key.
@@ -922,23 +922,41 @@ pub struct RawTracker {
     /// `bias_arcsec_3sigma`; give one of the two).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_cross_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_cross_arcsec_1sigma: Option<f64>,
     /// Constant bias about the boresight, arcsec, 3σ (absent: the cross value).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bias_about_boresight_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_about_boresight_arcsec_1sigma: Option<f64>,
     /// Head misalignment relative to its nominal mounting, per
     /// cross-boresight axis, arcsec, 3σ (truth only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub misalignment_cross_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misalignment_cross_arcsec_1sigma: Option<f64>,
     /// Head misalignment about the boresight, arcsec, 3σ (absent: the cross value).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub misalignment_about_boresight_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misalignment_about_boresight_arcsec_1sigma: Option<f64>,
     /// Field-of-view error (first-order Gauss-Markov), stationary 3σ per
     /// cross-boresight axis, arcsec.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fov_error_cross_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fov_error_cross_arcsec_1sigma: Option<f64>,
     /// Field-of-view error about the boresight, arcsec, 3σ (absent: the cross value).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fov_error_about_boresight_arcsec_3sigma: Option<f64>,
+    /// The same, 1σ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fov_error_about_boresight_arcsec_1sigma: Option<f64>,
     /// Field-of-view error correlation time τ, s (> 0; required with a
     /// field-of-view error).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -988,25 +1006,46 @@ impl RawTracker {
     pub fn given_error_keys(&self) -> Vec<(&'static str, f64)> {
         [
             ("bias_cross_arcsec_3sigma", self.bias_cross_arcsec_3sigma),
+            ("bias_cross_arcsec_1sigma", self.bias_cross_arcsec_1sigma),
             (
                 "bias_about_boresight_arcsec_3sigma",
                 self.bias_about_boresight_arcsec_3sigma,
+            ),
+            (
+                "bias_about_boresight_arcsec_1sigma",
+                self.bias_about_boresight_arcsec_1sigma,
             ),
             (
                 "misalignment_cross_arcsec_3sigma",
                 self.misalignment_cross_arcsec_3sigma,
             ),
             (
+                "misalignment_cross_arcsec_1sigma",
+                self.misalignment_cross_arcsec_1sigma,
+            ),
+            (
                 "misalignment_about_boresight_arcsec_3sigma",
                 self.misalignment_about_boresight_arcsec_3sigma,
+            ),
+            (
+                "misalignment_about_boresight_arcsec_1sigma",
+                self.misalignment_about_boresight_arcsec_1sigma,
             ),
             (
                 "fov_error_cross_arcsec_3sigma",
                 self.fov_error_cross_arcsec_3sigma,
             ),
             (
+                "fov_error_cross_arcsec_1sigma",
+                self.fov_error_cross_arcsec_1sigma,
+            ),
+            (
                 "fov_error_about_boresight_arcsec_3sigma",
                 self.fov_error_about_boresight_arcsec_3sigma,
+            ),
+            (
+                "fov_error_about_boresight_arcsec_1sigma",
+                self.fov_error_about_boresight_arcsec_1sigma,
             ),
             (
                 "fov_error_correlation_time_s",

@@ -260,7 +260,7 @@ mod tests {
 
     /// Every noise/bias key, as `(key stem, 3σ value)`, in the default's
     /// per-tracker form where needed.
-    const KEYS: [(&str, f64); 15] = [
+    const KEYS: [(&str, f64); 21] = [
         ("gyro.arw_deg_per_sqrt_s", 6e-6),
         ("gyro.arw_deg_per_sqrt_hr", 4e-4),
         ("gyro.rrw_deg_per_sqrt_s3", 3e-8),
@@ -276,6 +276,12 @@ mod tests {
         ("fused_measurement.bias_arcsec", 6.0),
         ("fused_measurement.nea_about_boresight_arcsec", 30.0),
         ("trackers.ST1.nea_arcsec", 9.0),
+        ("trackers.ST1.bias_about_boresight_arcsec", 25.0),
+        ("trackers.ST1.misalignment_cross_arcsec", 12.0),
+        ("trackers.ST1.misalignment_about_boresight_arcsec", 30.0),
+        ("trackers.ST1.fov_error_cross_arcsec", 4.0),
+        ("trackers.ST1.fov_error_about_boresight_arcsec", 9.0),
+        ("trackers.ST1.bias_cross_arcsec", 7.0),
     ];
 
     /// The overrides that make `stem` valid on its own (an alternative unit
@@ -294,6 +300,13 @@ mod tests {
         if stem.starts_with("trackers.") {
             v.push("filter.measurement=per-tracker".to_string());
         }
+        if stem.contains(".fov_error_") {
+            v.push(format!(
+                "{}.fov_error_correlation_time_s=120",
+                &stem[..stem.rfind('.').unwrap()]
+            ));
+        }
+
         v
     }
 

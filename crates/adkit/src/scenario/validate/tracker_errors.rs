@@ -1,12 +1,13 @@
 //! Each `[[trackers]]` head's errors beyond its white noise (issue 12): the
 //! constant bias across and about the boresight apart, the head
-//! misalignment and the field-of-view Gauss-Markov error, 3σ in the file,
-//! 1σ SI in the checked scenario. Used only with `filter.measurement =
+//! misalignment and the field-of-view Gauss-Markov error, 1σ or 3σ in the
+//! file (`_1sigma`/`_3sigma`, [`Check::sigma`]), 1σ SI in the checked
+//! scenario. Used only with `filter.measurement =
 //! "per-tracker"` (the fused trap in `covariance.rs` names a key given
 //! with "fused").
 
 use super::Check;
-use crate::scenario::raw::{HarmonicAxis, RawHarmonic, RawTracker};
+use crate::scenario::raw::{HarmonicAxis, RawHarmonic, RawTracker, SigmaPair};
 use crate::scenario::ScenarioError;
 use crate::sensors::{FovError, Harmonic, TrackerErrors, TrackerNoise, MAX_HARMONICS};
 use crate::units::*;
@@ -16,12 +17,24 @@ use crate::units::*;
 const MAX_ARCSEC_3SIGMA: f64 = 36_000.0;
 
 impl Check<'_> {
-    /// A 3σ arcsec key: finite, 0 or more, at most [`MAX_ARCSEC_3SIGMA`];
-    /// returned as 1σ rad.
-    fn arcsec_3sigma(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
-        self.nonneg(key, v, "arcsec")?;
-        let v = self.range(key, v, 0.0, MAX_ARCSEC_3SIGMA, "arcsec (small-angle model)")?;
-        Ok(arcsec_to_rad(v / 3.0))
+    /// A sigma pair in arcsec (either form, [`Check::sigma`]), at most
+    /// [`MAX_ARCSEC_3SIGMA`] at 3σ (a third of it at 1σ); 1σ rad.
+    fn arcsec_sigma(&self, prefix: &str, p: SigmaPair) -> Result<Option<f64>, ScenarioError> {
+        let Some(sigma) = self.sigma(prefix, p, "arcsec")? else {
+            return Ok(None);
+        };
+        let (suffix, given, max) = match (p.one, p.three) {
+            (Some(v), _) => ("1sigma", v, MAX_ARCSEC_3SIGMA / SIGMA_PER_3SIGMA),
+            (_, v) => ("3sigma", v.unwrap_or(0.0), MAX_ARCSEC_3SIGMA),
+        };
+        self.range(
+            &format!("{prefix}{}_{suffix}", p.stem),
+            given,
+            0.0,
+            max,
+            "arcsec (small-angle model)",
+        )?;
+        Ok(Some(arcsec_to_rad(sigma)))
     }
 
     /// A cross/about pair: the about key defaults to the cross one; both
@@ -29,16 +42,11 @@ impl Check<'_> {
     fn cross_about(
         &self,
         prefix: &str,
-        (cross_key, cross): (&str, Option<f64>),
-        (about_key, about): (&str, Option<f64>),
+        cross: SigmaPair,
+        about: SigmaPair,
     ) -> Result<Option<(f64, f64)>, ScenarioError> {
-        let k = |f: &str| format!("{prefix}{f}");
-        let c = cross
-            .map(|v| self.arcsec_3sigma(&k(cross_key), v))
-            .transpose()?;
-        let a = about
-            .map(|v| self.arcsec_3sigma(&k(about_key), v))
-            .transpose()?;
+        let c = self.arcsec_sigma(prefix, cross)?;
+        let a = self.arcsec_sigma(prefix, about)?;
         Ok(match (c, a) {
             (None, None) => None,
             (Some(c), None) => Some((c, c)),
@@ -125,39 +133,43 @@ impl Check<'_> {
     ) -> Result<TrackerErrors, ScenarioError> {
         let prefix = format!("trackers.{}.", t.name);
         let k = |f: &str| format!("{prefix}{f}");
-        let bias_key = if t.bias_arcsec_1sigma.is_some() {
-            "bias_arcsec_1sigma"
-        } else {
-            "bias_arcsec_3sigma"
-        };
-        if let (Some(_), Some(v)) = (
-            t.bias_arcsec_3sigma.or(t.bias_arcsec_1sigma),
+        let p = SigmaPair::of;
+        let bias_cross = p(
+            "bias_cross_arcsec",
+            t.bias_cross_arcsec_1sigma,
             t.bias_cross_arcsec_3sigma,
-        ) {
+        );
+        let bias_about = p(
+            "bias_about_boresight_arcsec",
+            t.bias_about_boresight_arcsec_1sigma,
+            t.bias_about_boresight_arcsec_3sigma,
+        );
+        let given_key = |q: SigmaPair| {
+            k(&format!(
+                "{}_{}",
+                q.stem,
+                if q.one.is_some() { "1sigma" } else { "3sigma" }
+            ))
+        };
+        let bias_all = p("bias_arcsec", t.bias_arcsec_1sigma, t.bias_arcsec_3sigma);
+        if bias_all.given() && bias_cross.given() {
             return Err(self.invalid(
-                k("bias_cross_arcsec_3sigma"),
-                v,
+                given_key(bias_cross),
+                bias_cross.one.or(bias_cross.three).unwrap_or(0.0),
                 format!(
-                    "give one of {} and {} ({bias_key} is the bias of every axis)",
-                    k(bias_key),
-                    k("bias_cross_arcsec_3sigma")
+                    "give one of {} and {} ({} is the bias of every axis)",
+                    given_key(bias_all),
+                    given_key(bias_cross),
+                    given_key(bias_all)
                 ),
             ));
         }
-        let cross_given = t.bias_cross_arcsec_3sigma;
-        if let Some((c, a)) = self.cross_about(
-            &prefix,
-            ("bias_cross_arcsec_3sigma", cross_given),
-            (
-                "bias_about_boresight_arcsec_3sigma",
-                t.bias_about_boresight_arcsec_3sigma,
-            ),
-        )? {
-            // An about key alone keeps the cross bias of bias_arcsec_3sigma.
-            if cross_given.is_some() {
+        if let Some((c, a)) = self.cross_about(&prefix, bias_cross, bias_about)? {
+            // An about key alone keeps the cross bias of bias_arcsec.
+            if bias_cross.given() {
                 noise.bias_rad = c;
             }
-            noise.bias_about_boresight_rad = if t.bias_about_boresight_arcsec_3sigma.is_some() {
+            noise.bias_about_boresight_rad = if bias_about.given() {
                 a
             } else {
                 noise.bias_rad
@@ -166,24 +178,29 @@ impl Check<'_> {
         let (mis_c, mis_a) = self
             .cross_about(
                 &prefix,
-                (
-                    "misalignment_cross_arcsec_3sigma",
+                p(
+                    "misalignment_cross_arcsec",
+                    t.misalignment_cross_arcsec_1sigma,
                     t.misalignment_cross_arcsec_3sigma,
                 ),
-                (
-                    "misalignment_about_boresight_arcsec_3sigma",
+                p(
+                    "misalignment_about_boresight_arcsec",
+                    t.misalignment_about_boresight_arcsec_1sigma,
                     t.misalignment_about_boresight_arcsec_3sigma,
                 ),
             )?
             .unwrap_or((0.0, 0.0));
+        let fov_cross = p(
+            "fov_error_cross_arcsec",
+            t.fov_error_cross_arcsec_1sigma,
+            t.fov_error_cross_arcsec_3sigma,
+        );
         let fov_sigmas = self.cross_about(
             &prefix,
-            (
-                "fov_error_cross_arcsec_3sigma",
-                t.fov_error_cross_arcsec_3sigma,
-            ),
-            (
-                "fov_error_about_boresight_arcsec_3sigma",
+            fov_cross,
+            p(
+                "fov_error_about_boresight_arcsec",
+                t.fov_error_about_boresight_arcsec_1sigma,
                 t.fov_error_about_boresight_arcsec_3sigma,
             ),
         )?;
@@ -194,8 +211,8 @@ impl Check<'_> {
                     k("fov_error_correlation_time_s"),
                     tau,
                     format!(
-                        "is used only with {}: give it or remove the correlation time",
-                        k("fov_error_cross_arcsec_3sigma")
+                        "is used only with {} (or its _1sigma form): give it or remove the correlation time",
+                        given_key(fov_cross)
                     ),
                 ))
             }
