@@ -54,6 +54,15 @@ impl<'a> McInputs<'a> {
 
 /// The warning of an overconfident filter, in words (none otherwise).
 pub fn consistency_warning(v: &ConsistencyVerdict) -> Option<String> {
+    if v.kind == NeesVerdict::Underconfident && v.cause == Some(InconsistencyCause::FilterTuning) {
+        return Some(match v.nees_fractions {
+            Some((_, below)) => format!(
+                "filter is underconfident: it assumes other gyro noises than the truth's (filter.assumed_*; NEES below its 99% chi-square interval at {:.0}% of the epochs)",
+                100.0 * below
+            ),
+            None => "filter is underconfident: it assumes other gyro noises than the truth's (filter.assumed_*)".to_string(),
+        });
+    }
     if v.kind != NeesVerdict::Overconfident {
         return None;
     }
@@ -63,6 +72,12 @@ pub fn consistency_warning(v: &ConsistencyVerdict) -> Option<String> {
         }
         Some(InconsistencyCause::UnestimatedGyroErrors) => {
             ": the truth model has unestimated gyro scale-factor or misalignment errors"
+        }
+        Some(InconsistencyCause::UnmodelledBiasInstability) => {
+            ": the truth model has a gyro bias instability the filter does not model"
+        }
+        Some(InconsistencyCause::FilterTuning) => {
+            ": it assumes other gyro noises than the truth's (filter.assumed_*)"
         }
         None => "",
     };
@@ -451,6 +466,26 @@ mod tests {
         assert!(
             gyro.contains("scale-factor or misalignment") && !gyro.contains("tracker"),
             "{gyro}"
+        );
+        let gm = w(Some(InconsistencyCause::UnmodelledBiasInstability));
+        assert!(
+            gm.contains("bias instability") && !gm.contains("tracker"),
+            "{gm}"
+        );
+        let tuning = w(Some(InconsistencyCause::FilterTuning));
+        assert!(
+            tuning.contains("filter.assumed_") && tuning.contains("42%"),
+            "{tuning}"
+        );
+        let under = consistency_warning(&ConsistencyVerdict {
+            kind: NeesVerdict::Underconfident,
+            nees_fractions: Some((0.0, 0.37)),
+            cause: Some(InconsistencyCause::FilterTuning),
+        })
+        .unwrap();
+        assert!(
+            under.contains("underconfident") && under.contains("37%"),
+            "{under}"
         );
         let none = w(None);
         assert!(

@@ -471,6 +471,26 @@ pub enum InconsistencyCause {
     /// The truth has gyro scale-factor or misalignment errors the filter
     /// does not estimate.
     UnestimatedGyroErrors,
+    /// The truth has a Gauss-Markov gyro bias instability the filter does
+    /// not model.
+    UnmodelledBiasInstability,
+    /// The filter assumes other gyro noises (ARW, RRW) than the truth's.
+    FilterTuning,
+}
+
+/// What the truth has that the filter does not model, for naming the cause
+/// of an inconsistent Monte Carlo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TruthExtras {
+    /// Unestimated tracker errors: a constant bias, or a head's
+    /// misalignment or field-of-view error.
+    pub tracker_errors: bool,
+    /// Gyro scale-factor or misalignment errors.
+    pub gyro_errors: bool,
+    /// A Gauss-Markov gyro bias instability.
+    pub bias_instability: bool,
+    /// The filter's assumed ARW/RRW differ from the truth's.
+    pub filter_tuning: bool,
 }
 
 /// Whether the filter's covariance is consistent with its errors.
@@ -487,22 +507,26 @@ pub struct ConsistencyVerdict {
 
 impl ConsistencyVerdict {
     /// The verdict of a Monte Carlo's NEES test. An overconfident verdict
-    /// names the truth-only error behind it: the tracker bias when the truth
-    /// has one, else the gyro's scale factor and misalignment when it has
-    /// those, else no cause.
-    pub fn from_nees(
-        summary: &MonteCarloSummary,
-        truth_has_tracker_bias: bool,
-        truth_has_gyro_errors: bool,
-    ) -> Self {
-        let cause = if summary.verdict != NeesVerdict::Overconfident {
-            None
-        } else if truth_has_tracker_bias {
-            Some(InconsistencyCause::UnestimatedTrackerBias)
-        } else if truth_has_gyro_errors {
-            Some(InconsistencyCause::UnestimatedGyroErrors)
-        } else {
-            None
+    /// names the truth-only error behind it, in this order: the tracker
+    /// errors, the gyro's scale factor and misalignment, the bias
+    /// instability, then the filter's tuning; an underconfident one names
+    /// the tuning when the filter assumes other noises (a filter that
+    /// assumes more noise than there is); else no cause.
+    pub fn from_nees(summary: &MonteCarloSummary, truth: TruthExtras) -> Self {
+        let cause = match summary.verdict {
+            NeesVerdict::Overconfident if truth.tracker_errors => {
+                Some(InconsistencyCause::UnestimatedTrackerBias)
+            }
+            NeesVerdict::Overconfident if truth.gyro_errors => {
+                Some(InconsistencyCause::UnestimatedGyroErrors)
+            }
+            NeesVerdict::Overconfident if truth.bias_instability => {
+                Some(InconsistencyCause::UnmodelledBiasInstability)
+            }
+            NeesVerdict::Overconfident | NeesVerdict::Underconfident if truth.filter_tuning => {
+                Some(InconsistencyCause::FilterTuning)
+            }
+            _ => None,
         };
         Self {
             kind: summary.verdict,
@@ -535,7 +559,13 @@ mod consistency_tests {
         s.runs = 3;
         let mut summary = s.summary(&NeesCriteria::default());
         summary.verdict = NeesVerdict::Overconfident;
-        let cause = |b, g| ConsistencyVerdict::from_nees(&summary, b, g).cause;
+        let extras = |tracker_errors, gyro_errors, bias_instability, filter_tuning| TruthExtras {
+            tracker_errors,
+            gyro_errors,
+            bias_instability,
+            filter_tuning,
+        };
+        let cause = |b, g| ConsistencyVerdict::from_nees(&summary, extras(b, g, true, true)).cause;
         assert_eq!(
             cause(true, true),
             Some(InconsistencyCause::UnestimatedTrackerBias)
@@ -544,10 +574,32 @@ mod consistency_tests {
             cause(false, true),
             Some(InconsistencyCause::UnestimatedGyroErrors)
         );
-        assert_eq!(cause(false, false), None);
+        assert_eq!(
+            cause(false, false),
+            Some(InconsistencyCause::UnmodelledBiasInstability)
+        );
+        let only_tuning = extras(false, false, false, true);
+        assert_eq!(
+            ConsistencyVerdict::from_nees(&summary, only_tuning).cause,
+            Some(InconsistencyCause::FilterTuning)
+        );
+        assert_eq!(
+            ConsistencyVerdict::from_nees(&summary, TruthExtras::default()).cause,
+            None
+        );
+        // Underconfidence has one known cause: a filter assuming more noise.
+        summary.verdict = NeesVerdict::Underconfident;
+        assert_eq!(
+            ConsistencyVerdict::from_nees(&summary, only_tuning).cause,
+            Some(InconsistencyCause::FilterTuning)
+        );
+        assert_eq!(
+            ConsistencyVerdict::from_nees(&summary, extras(true, true, true, false)).cause,
+            None
+        );
         summary.verdict = NeesVerdict::Consistent;
         assert_eq!(
-            ConsistencyVerdict::from_nees(&summary, true, true).cause,
+            ConsistencyVerdict::from_nees(&summary, extras(true, true, true, true)).cause,
             None
         );
     }

@@ -19,7 +19,7 @@ use crate::attitude::{AttitudeProfile, LvlhHold};
 use crate::covariance::{CovarianceError, CovarianceResult, CovarianceSetup};
 use crate::montecarlo::stats::{MonteCarloStats, MonteCarloSummary, NeesCriteria, MAX_RUNS};
 use crate::montecarlo::{MonteCarloError, RunPlan};
-use crate::requirements::ConsistencyVerdict;
+use crate::requirements::{ConsistencyVerdict, TruthExtras};
 use crate::scenario::Scenario;
 
 /// The fewest runs with sample statistics.
@@ -253,8 +253,12 @@ pub fn outcome(sc: &Scenario, stats: &MonteCarloStats) -> Result<Outcome, Outcom
         name: sc.covariance.cases[sc.montecarlo.case].name.clone(),
         consistency: ConsistencyVerdict::from_nees(
             &summary,
-            truth_has_tracker_errors,
-            truth_has_gyro_errors,
+            TruthExtras {
+                tracker_errors: truth_has_tracker_errors,
+                gyro_errors: truth_has_gyro_errors,
+                bias_instability: mc_setup.gyro.has_gauss_markov_bias(),
+                filter_tuning: mc_setup.gyro.filter_mismatched(),
+            },
         ),
         summary,
         predicted,
