@@ -363,29 +363,7 @@ pub struct SceneScan {
 
 /// Golden-section search for the minimum of `f` on `[a, b]` to `tol`:
 /// (t, f(t)).
-pub(crate) fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    while (b - a).abs() > tol {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    let t = 0.5 * (a + b);
-    (t, f(t))
-}
+pub(crate) use crate::numeric::golden_section_min as golden_min;
 
 fn latitude(snap: &Snapshot) -> f64 {
     (snap.r_eci_km.z / snap.r_eci_km.norm()).asin()

@@ -62,6 +62,7 @@ pub mod io;
 pub mod keepout;
 pub mod mission;
 pub mod montecarlo;
+pub mod numeric;
 pub mod orbit;
 pub mod requirements;
 pub mod scenario;
