@@ -797,18 +797,7 @@ mod tests {
 
     fn config(nea: f64, period: f64) -> FilterConfig {
         FilterConfig {
-            gyro: GyroModel {
-                arw_rad_per_sqrt_s: 1e-6,
-                rrw_rad_per_sqrt_s3: 1e-8,
-                initial_bias_sigma_rad_per_s: 1e-5,
-                sample_period_s: 0.25,
-                scale_factor_sigma: 0.0,
-                misalignment_sigma_rad: 0.0,
-                bias_gm_sigma_rad_per_s: 0.0,
-                bias_gm_correlation_time_s: 0.0,
-                assumed_arw_rad_per_sqrt_s: None,
-                assumed_rrw_rad_per_sqrt_s3: None,
-            },
+            gyro: GyroModel::farrenkopf(1e-6, 1e-8, 1e-5, 0.25),
             channels: vec![(
                 Matrix3::identity(),
                 TrackerNoise {

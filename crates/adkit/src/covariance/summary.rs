@@ -986,18 +986,7 @@ mod tests {
     fn paper(outages: Vec<Interval>) -> CovarianceSetup {
         let period = 98.0 * crate::units::S_PER_MIN + 3.3;
         CovarianceSetup {
-            gyro: GyroModel {
-                arw_rad_per_sqrt_s: 3.4e-8,
-                rrw_rad_per_sqrt_s3: 1.5e-10,
-                initial_bias_sigma_rad_per_s: 1.6e-7,
-                sample_period_s: 0.25,
-                scale_factor_sigma: 0.0,
-                misalignment_sigma_rad: 0.0,
-                bias_gm_sigma_rad_per_s: 0.0,
-                bias_gm_correlation_time_s: 0.0,
-                assumed_arw_rad_per_sqrt_s: None,
-                assumed_rrw_rad_per_sqrt_s3: None,
-            },
+            gyro: GyroModel::farrenkopf(3.4e-8, 1.5e-10, 1.6e-7, 0.25),
             channels: vec![Channel {
                 name: "fused".into(),
                 dcm_body_from_sensor: Matrix3::identity(),

@@ -15,18 +15,12 @@ pub(crate) fn paper_setup(
     bias: bool,
 ) -> CovarianceSetup {
     CovarianceSetup {
-        gyro: GyroModel {
-            arw_rad_per_sqrt_s: deg_to_rad(5.8903e-6 / 3.0),
-            rrw_rad_per_sqrt_s3: deg_to_rad(2.5305e-8 / 3.0),
-            initial_bias_sigma_rad_per_s: deg_per_hr_to_rad_per_s(0.1),
-            sample_period_s: 0.25,
-            scale_factor_sigma: 0.0,
-            misalignment_sigma_rad: 0.0,
-            bias_gm_sigma_rad_per_s: 0.0,
-            bias_gm_correlation_time_s: 0.0,
-            assumed_arw_rad_per_sqrt_s: None,
-            assumed_rrw_rad_per_sqrt_s3: None,
-        },
+        gyro: GyroModel::farrenkopf(
+            deg_to_rad(5.8903e-6 / 3.0),
+            deg_to_rad(2.5305e-8 / 3.0),
+            deg_per_hr_to_rad_per_s(0.1),
+            0.25,
+        ),
         channels: vec![Channel {
             name: "fused".into(),
             dcm_body_from_sensor: Matrix3::identity(),

@@ -216,18 +216,7 @@ fn val_gyro_allan_deviation_matches_arw_and_rrw() {
     // A gyro whose white noise ignored 1/√Δt or whose bias step were σuΔt
     // would miss by factors of 3 or more.
     let (sv, su, dt) = (1e-3, 1e-5, 0.1);
-    let model = GyroModel {
-        arw_rad_per_sqrt_s: sv,
-        rrw_rad_per_sqrt_s3: su,
-        initial_bias_sigma_rad_per_s: 0.0,
-        sample_period_s: dt,
-        scale_factor_sigma: 0.0,
-        misalignment_sigma_rad: 0.0,
-        bias_gm_sigma_rad_per_s: 0.0,
-        bias_gm_correlation_time_s: 0.0,
-        assumed_arw_rad_per_sqrt_s: None,
-        assumed_rrw_rad_per_sqrt_s3: None,
-    };
+    let model = GyroModel::farrenkopf(sv, su, 0.0, dt);
     let mut rng = montecarlo::rng::run_rng(2024, 0);
     let mut gyro = GyroSim::new(&model, &Vector3::zeros(), &mut rng);
     let ms = [10usize, 100, 1000, 10_000, 30_000];
