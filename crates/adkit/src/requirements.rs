@@ -319,21 +319,41 @@ pub fn dated_verdicts(
     out
 }
 
+/// One covariance case's peaks for the knowledge verdicts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KnowledgePeak<'a> {
+    /// Case name.
+    pub case: &'a str,
+    /// Largest a-priori true-error 1σ over the last orbit.
+    pub sigma: StateSigma,
+    /// Largest a-priori |mean| of the error over the last orbit, state
+    /// order (rad, rad/s), when the truth has deterministic errors (the
+    /// trackers' orbit harmonics); `None`: zero-mean.
+    pub mean_abs: Option<[f64; 6]>,
+}
+
 /// Knowledge verdicts per axis: the largest a-priori true-error 3σ over
-/// the last orbit of every covariance case against the requirement.
+/// the last orbit of every covariance case against the requirement, with
+/// the largest |mean| added when the truth has deterministic errors
+/// (`peak |mean| + peak 3σ`, the bound the covariance report shows: never
+/// below the peak of `|mean| + 3σ`).
 pub fn knowledge_verdicts(req: &Requirements, cases: &[CaseResult]) -> Vec<RequirementVerdict> {
-    let peaks: Vec<(&str, StateSigma)> = cases
+    let peaks: Vec<KnowledgePeak> = cases
         .iter()
-        .map(|c| (c.name.as_str(), c.result.peak_true_prior_sigma()))
+        .map(|c| KnowledgePeak {
+            case: c.name.as_str(),
+            sigma: c.result.peak_true_prior_sigma(),
+            mean_abs: c.result.mean_error.as_ref().map(|m| m.peak_abs_prior),
+        })
         .collect();
     knowledge_verdicts_from_peaks(req, &peaks)
 }
 
-/// [`knowledge_verdicts`] from each case's name and its largest a-priori
-/// true-error 1σ over the last orbit (however it was computed).
+/// [`knowledge_verdicts`] from each case's peaks (however they were
+/// computed).
 pub fn knowledge_verdicts_from_peaks(
     req: &Requirements,
-    peaks: &[(&str, StateSigma)],
+    peaks: &[KnowledgePeak],
 ) -> Vec<RequirementVerdict> {
     let mut out = Vec::new();
     for (kind, limits) in [
@@ -352,7 +372,10 @@ pub fn knowledge_verdicts_from_peaks(
         for (i, ax) in AXES.iter().enumerate() {
             let values: Vec<(f64, &str)> = peaks
                 .iter()
-                .map(|(name, peak)| (3.0 * peak[i + offset], *name))
+                .map(|p| {
+                    let mean = p.mean_abs.map_or(0.0, |m| m[i + offset]);
+                    (3.0 * p.sigma[i + offset] + mean, p.case)
+                })
                 .collect();
             let worst = values.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0));
             let Some((v, case)) = worst else { continue };

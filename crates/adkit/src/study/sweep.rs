@@ -34,7 +34,8 @@ use rayon::prelude::*;
 
 use crate::covariance::{CovarianceError, StateSigma};
 use crate::requirements::{
-    availability_verdict, keepout_verdicts, knowledge_verdicts_from_peaks, RequirementVerdict,
+    availability_verdict, keepout_verdicts, knowledge_verdicts_from_peaks, KnowledgePeak,
+    RequirementVerdict,
 };
 use crate::scenario::{
     sweep_key_path, Scenario, ScenarioError, ScenarioSource, SweepSpec, SweepValue,
@@ -54,6 +55,9 @@ pub struct CaseHeadline {
     pub peak_true_prior_sigma: StateSigma,
     /// Largest a-priori filter sigma over the last orbit.
     pub peak_filter_prior_sigma: StateSigma,
+    /// Largest a-priori |mean| of the error over the last orbit, when the
+    /// trackers have orbit harmonics (state order, rad and rad/s).
+    pub mean_error_peak_abs: Option<[f64; 6]>,
 }
 
 /// The headline numbers of covariance case `case`: the one place the
@@ -72,6 +76,7 @@ pub fn covariance_headline(sc: &Scenario, case: usize) -> Result<CaseHeadline, C
         final_filter_sigma: r.final_filter_sigma,
         peak_true_prior_sigma: r.peak_true_prior_sigma,
         peak_filter_prior_sigma: r.peak_filter_prior_sigma,
+        mean_error_peak_abs: r.mean_error_peak_abs,
     })
 }
 
@@ -183,9 +188,13 @@ fn covariance_part(sc: &Scenario) -> Result<(Vec<CaseHeadline>, Vec<RequirementV
         .map(|i| covariance_headline(sc, i))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| e.to_string())?;
-    let peaks: Vec<(&str, StateSigma)> = cases
+    let peaks: Vec<KnowledgePeak> = cases
         .iter()
-        .map(|c| (c.name.as_str(), c.peak_true_prior_sigma))
+        .map(|c| KnowledgePeak {
+            case: c.name.as_str(),
+            sigma: c.peak_true_prior_sigma,
+            mean_abs: c.mean_error_peak_abs,
+        })
         .collect();
     let verdicts = knowledge_verdicts_from_peaks(&sc.requirements, &peaks);
     Ok((cases, verdicts))

@@ -751,3 +751,64 @@ fn val_harmonic_keys_load_and_errors_name_the_key() {
         "{e}"
     );
 }
+
+#[test]
+fn val_knowledge_verdicts_add_the_harmonic_mean_to_the_3sigma() {
+    // A 20″ once-per-orbit cross-boresight harmonic on ST1: the knowledge
+    // verdict of each axis is the peak 3σ plus the peak |mean| of the
+    // case (the covariance report's bound), in the full study and in the
+    // sweep's headline path alike, and the harmonic raises it above the
+    // zero-mean 3σ alone.
+    let sets = [
+        "filter.measurement=\"per-tracker\"".to_string(),
+        "covariance.orbits=3".to_string(),
+        "trackers.ST1.harmonics=[{multiple=1, axis=\"cross\", amplitude_arcsec=20.0, phase_deg=30.0}]"
+            .to_string(),
+    ];
+    let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+        .unwrap()
+        .scenario;
+    let cases = adkit::study::covariance::analyse(&sc).unwrap();
+    let verdicts = adkit::requirements::knowledge_verdicts(&sc.requirements, &cases);
+    let headlines: Vec<_> = (0..cases.len())
+        .map(|i| adkit::study::sweep::covariance_headline(&sc, i).unwrap())
+        .collect();
+    for (i, axis) in ["roll", "pitch", "yaw"].iter().enumerate() {
+        let want = cases
+            .iter()
+            .map(|c| {
+                let m = c.result.mean_error.as_ref().expect("harmonics: a mean");
+                3.0 * c.result.peak_true_prior_sigma()[i] + m.peak_abs_prior[i]
+            })
+            .fold(0.0, f64::max);
+        let zero_mean = cases
+            .iter()
+            .map(|c| 3.0 * c.result.peak_true_prior_sigma()[i])
+            .fold(0.0, f64::max);
+        let v = verdicts
+            .iter()
+            .find(|v| {
+                v.kind == adkit::requirements::RequirementKind::AttitudeKnowledge
+                    && v.subject == *axis
+            })
+            .unwrap();
+        assert!(
+            (v.achieved - want).abs() <= 1e-12 * want,
+            "{axis}: {} vs {want}",
+            v.achieved
+        );
+        assert!(
+            v.achieved > zero_mean * 1.01,
+            "{axis}: the mean adds nothing"
+        );
+        // The sweep's headline carries the same mean.
+        let h = headlines
+            .iter()
+            .map(|h| 3.0 * h.peak_true_prior_sigma[i] + h.mean_error_peak_abs.unwrap()[i])
+            .fold(0.0, f64::max);
+        assert!(
+            (h - want).abs() <= 1e-9 * want,
+            "{axis}: headline {h} vs {want}"
+        );
+    }
+}
