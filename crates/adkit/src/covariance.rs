@@ -622,6 +622,32 @@ impl WindowMap {
     }
 }
 
+/// The active channels of a window (those with samples in it) with their
+/// sample counts, and its event times in order: every sample time, the
+/// edges of the body-rate pieces (so that each sub-step has one rate) and
+/// the window end. The one setup of every window-map builder.
+fn window_events(
+    model: &LinearModel,
+    samples: &[Vec<f64>],
+    t_start: f64,
+    window: f64,
+) -> (Vec<(usize, usize)>, Vec<f64>) {
+    let active = samples
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.is_empty())
+        .map(|(c, s)| (c, s.len()))
+        .collect();
+    let mut events: Vec<f64> = samples.iter().flatten().copied().collect();
+    model
+        .rate
+        .edges_within(t_start, t_start + window, &mut events);
+    events.push(t_start + window);
+    events.sort_by(f64::total_cmp);
+    events.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    (active, events)
+}
+
 fn build_window(
     model: &LinearModel,
     channels: &[Channel],
@@ -636,24 +662,10 @@ fn build_window(
     if model.rate.constant().is_none() && !model.has_fov() && model.gyro_gm_cols.is_none() {
         return varying::build_window(model, channels, samples, t_start, window);
     }
-    let active: Vec<(usize, usize)> = samples
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| !s.is_empty())
-        .map(|(c, s)| (c, s.len()))
-        .collect();
+    let (active, events) = window_events(model, samples, t_start, window);
     let nx = model.nx;
     let m = 3 * active.len();
     let n = nx + m;
-    // Events: every sample time of every active channel, the edges of the
-    // body-rate pieces (so that each sub-step has one rate) and the window end.
-    let mut events: Vec<f64> = samples.iter().flatten().copied().collect();
-    model
-        .rate
-        .edges_within(t_start, t_start + window, &mut events);
-    events.push(t_start + window);
-    events.sort_by(f64::total_cmp);
-    events.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     let mut a = DMatrix::<f64>::identity(n, n);
     let mut q: [DMatrix<f64>; 3] = [
         DMatrix::zeros(n, n),

@@ -66,22 +66,10 @@ pub(super) fn build_window(
     t_start: f64,
     window: f64,
 ) -> WindowMap {
-    let active: Vec<(usize, usize)> = samples
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| !s.is_empty())
-        .map(|(c, s)| (c, s.len()))
-        .collect();
+    let (active, events) = super::window_events(model, samples, t_start, window);
     let nx = model.nx;
     let m = 3 * active.len();
     let n = nx + m;
-    let mut events: Vec<f64> = samples.iter().flatten().copied().collect();
-    model
-        .rate
-        .edges_within(t_start, t_start + window, &mut events);
-    events.push(t_start + window);
-    events.sort_by(f64::total_cmp);
-    events.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     // b = (the steps) · [I; 0], n × nx.
     let mut b = DMatrix::<f64>::zeros(n, nx);
     b.view_mut((0, 0), (nx, nx)).fill_with_identity();

@@ -28,19 +28,12 @@ pub(in crate::covariance) fn build_window_structured(
     let Some(omega) = model.rate.constant() else {
         return super::super::build_window(model, channels, samples, t_start, window);
     };
-    let active: Vec<(usize, usize)> = samples
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| !s.is_empty())
-        .map(|(c, s)| (c, s.len()))
-        .collect();
+    // (A constant rate has no piece edges: the events are the samples and
+    // the window end.)
+    let (active, events) = super::super::window_events(model, samples, t_start, window);
     let nx = model.nx;
     let m = 3 * active.len();
     let n = nx + m;
-    let mut events: Vec<f64> = samples.iter().flatten().copied().collect();
-    events.push(t_start + window);
-    events.sort_by(f64::total_cmp);
-    events.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
 
     // b: n×nx, starts as [I; 0].
     let mut b = DMatrix::<f64>::zeros(n, nx);
