@@ -369,3 +369,64 @@ fn bad_sim_duration_is_refused() {
         assert!(e.to_string().contains("simulated duration"), "{e}");
     }
 }
+
+#[test]
+fn val_truth_gyro_with_a_bias_instability_follows_the_gauss_markov_curve() {
+    // The truth gyro with a Gauss-Markov bias instability (Allan floor
+    // 0.01 deg/h, τ = 60 s: it dominates the default gyro's curve from
+    // tens of seconds to an hour) simulated for 2 h: the model with the
+    // Gauss-Markov term lies inside every widened interval (the bound of
+    // the test above), and the model without it lies outside at some
+    // cluster times (the simulation carries the term).
+    let sets = [
+        "gyro.bias_instability_deg_per_hr_1sigma=0.01".to_string(),
+        "gyro.bias_instability_correlation_time_s=60".to_string(),
+    ];
+    let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+        .unwrap()
+        .scenario;
+    let g = &sc.covariance.gyro;
+    assert!(g.bias_gm_sigma_rad_per_s > 0.0);
+    let st = allan(
+        &sc,
+        &AllanOptions {
+            sim_duration_s: 2.0 * S_PER_HOUR,
+        },
+    )
+    .unwrap();
+    let without = AllanModel {
+        gm_sigma_rad_per_s: 0.0,
+        gm_correlation_time_s: 0.0,
+        ..AllanModel::from_gyro(g)
+    };
+    let mut outside_without = 0;
+    for p in &st.sim.points {
+        let model = AllanModel::from_gyro(g).avar(p.cluster_time_s).sqrt();
+        assert!((model - p.model_adev_rad_per_s).abs() <= 1e-12 * model);
+        assert!(
+            within_widened(
+                model,
+                p.adev_rad_per_s,
+                p.lower_rad_per_s,
+                p.upper_rad_per_s,
+                4.0
+            ),
+            "T={}",
+            p.cluster_time_s
+        );
+        let w = without.avar(p.cluster_time_s).sqrt();
+        if !within_widened(
+            w,
+            p.adev_rad_per_s,
+            p.lower_rad_per_s,
+            p.upper_rad_per_s,
+            1.0,
+        ) {
+            outside_without += 1;
+        }
+    }
+    assert!(
+        outside_without >= 3,
+        "only {outside_without} points reject the model without the Gauss-Markov term"
+    );
+}
