@@ -46,18 +46,18 @@ pub fn run(
     let rows = &run.rows;
     match out {
         Some(dir) => {
-            write_out_dir(dir, &estimate_files(rows), force)?;
+            write_out_dir(dir, &estimate_files(rows, &run.carried_states), force)?;
             print_stdout(&format!(
                 "wrote {}: {}",
                 dir.join(adkit_report::filter::ESTIMATE_FILE).display(),
-                estimate_summary(rows, &run.rejected)
+                estimate_summary(rows, &run.rejected, &run.carried_states)
             ))
         }
         None => {
             if run.rejected.total > 0 {
                 eprintln!("adkit: note: {}", rejected_text(&run.rejected));
             }
-            print_stdout(&estimate_csv(rows))
+            print_stdout(&estimate_csv(rows, &run.carried_states))
         }
     }
 }

@@ -169,7 +169,10 @@ impl PyMekf {
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let sc = scenario.get().scenario();
         let replay = FilterReplay::new(sc).map_err(replay_error)?;
-        let filter = Filter::new(replay.config()).map_err(|e| filter_error(e, "scenario"))?;
+        // The sample-by-sample object is the six-state filter: a scenario
+        // that carries calibration states is refused here (`_run` too).
+        let config = replay.six_state_config().map_err(replay_error)?;
+        let filter = Filter::new(config).map_err(|e| filter_error(e, "scenario"))?;
         Ok(Self {
             replay,
             filter,
@@ -492,7 +495,8 @@ pub struct FilterRunRows {
 impl FilterRunRows {
     /// `estimate.csv` as `adkit filter` writes it.
     fn estimate_csv(&self) -> String {
-        adkit_report::filter::estimate_csv(&self.rows)
+        // PyMekf refuses carried states: no carried columns.
+        adkit_report::filter::estimate_csv(&self.rows, &[])
     }
 
     /// The one-line summary `adkit filter --out` prints.
@@ -500,6 +504,7 @@ impl FilterRunRows {
         rows_named(&adkit_report::filter::estimate_summary(
             &self.rows,
             &self.rejected,
+            &[],
         ))
     }
 }

@@ -47,15 +47,29 @@
 //! gain exactly. The covariance is propagated with only its attitude rows
 //! changed (`Φ = I` below them), `O(N²)` per step.
 //!
-//! This filter has no innovation gate (a configuration with one is
-//! refused); it is the Monte Carlo's filter when a source is carried.
+//! # Start-up, innovation gate and re-initialisation
+//!
+//! As [`super::Filter`]: [`ExtendedFilter::new`] initialises from the first
+//! tracker sample (calibration estimates zero, `P = P0`);
+//! [`super::FilterConfig::innovation_gate_sigma`] gates each tracker
+//! sample on `S = H P Hᵀ + R_k (+ the channel's bias covariance when its
+//! bias block is not carried)`, the full residual covariance with the
+//! carried tracker block (`H = [I … C …]`); and after
+//! [`super::REINIT_AFTER_WINDOWS`] windows with all of a channel's samples
+//! rejected the attitude re-initialises from that channel's next sample
+//! (less its estimated tracker bias `C β̂`), the attitude covariance back
+//! to `P0`'s with its cross terms to every other state cleared, the bias,
+//! calibration estimates and their covariance kept. The Monte Carlo flies
+//! it from a given state without a gate; the measurement replay
+//! ([`crate::study::filter`]) with the scenario's gate.
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
 use super::reset::fold;
 use super::{
-    channels_used, check_time, checked_measurement, propagate_attitude, small_angle_vector, update,
-    Filter, FilterConfig, FilterError, UpdateReport, MAX_CHANNELS,
+    channels_used, check_time, checked_measurement, propagate_attitude, small_angle_vector,
+    small_rotation, update, Filter, FilterConfig, FilterError, UpdateReport, MAX_CHANNELS,
+    REINIT_AFTER_WINDOWS,
 };
 use crate::covariance::discrete::{gyro_coupling as coupling, process_noise, transition};
 use crate::covariance::{CarriedLayout, CovarianceSetup, PartialWindowPolicy, StateChoice};
@@ -126,7 +140,20 @@ pub struct ExtendedFilter {
     gyro_cols: Option<usize>,
     n_states: usize,
     consider: [bool; N],
+    p0: ExtendedMatrix,
+    b0: Vector3<f64>,
+    // Innovation gate: the residual noise per channel (with the bias of a
+    // channel whose block is not carried), the squared gate, and the
+    // rejections and re-initialisations (as the six-state filter's).
+    r_gate: [Matrix3<f64>; MAX_CHANNELS],
+    gate_sq: Option<f64>,
+    rejected: [u32; MAX_CHANNELS],
+    rejected_total: u64,
+    locked_out: [u32; MAX_CHANNELS],
+    reinit_total: u64,
+    last_reinit_s: f64,
     // State.
+    initialised: bool,
     t: f64,
     q: UnitQuaternion<f64>,
     b: Vector3<f64>,
@@ -162,9 +189,6 @@ impl ExtendedFilter {
     ) -> Result<Self, FilterError> {
         let base = Filter::new(&config.base)?;
         let bad = |m: String| Err(FilterError::Config(m));
-        if config.base.innovation_gate_sigma.is_some() {
-            return bad("the extended filter has no innovation gate".into());
-        }
         let lay = &config.layout;
         if lay.n_states > N
             || lay.states.len() + 6 != lay.n_states
@@ -190,6 +214,8 @@ impl ExtendedFilter {
             consider[6 + i] = s.choice == StateChoice::Consider;
         }
         let p0 = config.initial_covariance();
+        let tracker_cols: [Option<usize>; MAX_CHANNELS] =
+            std::array::from_fn(|k| lay.tracker_cols.get(k).copied().flatten());
         let mut f = Self {
             n_channels: base.n_channels,
             q_body_from_tracker: base.q_body_from_tracker,
@@ -209,10 +235,27 @@ impl ExtendedFilter {
             rrw: base.rrw,
             q_tol: base.q_tol,
             t_tol: base.t_tol,
-            tracker_cols: std::array::from_fn(|k| lay.tracker_cols.get(k).copied().flatten()),
+            tracker_cols,
             gyro_cols: lay.gyro_cols,
             n_states: lay.n_states,
             consider,
+            p0,
+            b0: config.base.initial_bias_rad_per_s,
+            // A carried block holds the channel's bias in P.
+            r_gate: std::array::from_fn(|k| {
+                if tracker_cols[k].is_some() {
+                    base.r_body[k]
+                } else {
+                    base.r_gate[k]
+                }
+            }),
+            gate_sq: base.gate_sq,
+            rejected: [0; MAX_CHANNELS],
+            rejected_total: 0,
+            locked_out: [0; MAX_CHANNELS],
+            reinit_total: 0,
+            last_reinit_s: f64::NAN,
+            initialised: true,
             t: t0_s,
             q: UnitQuaternion::new_normalize(q0.into_inner()),
             b: b0,
@@ -236,11 +279,87 @@ impl ExtendedFilter {
         Ok(f)
     }
 
+    /// A filter that initialises itself from the first tracker sample
+    /// (`q̂ = q_meas ⊗ q_body_from_tracker*`, `b̂ =
+    /// initial_bias_rad_per_s`, calibration estimates zero, `P = P0`), as
+    /// [`Filter::new`]; gyro samples before it are only remembered for
+    /// their rate.
+    pub fn new(config: &ExtendedConfig) -> Result<Self, FilterError> {
+        let b0 = config.base.initial_bias_rad_per_s;
+        let mut f = Self::with_state(config, 0.0, UnitQuaternion::identity(), b0)?;
+        f.initialised = false;
+        f.t = f64::NEG_INFINITY;
+        f.window_end = f64::INFINITY;
+        Ok(f)
+    }
+
+    fn initialise(&mut self, t_s: f64, q: UnitQuaternion<f64>) {
+        self.initialised = true;
+        self.t = t_s;
+        self.q = UnitQuaternion::new_normalize(q.into_inner());
+        self.b = self.b0;
+        self.cal = ExtendedVector::zeros();
+        self.cal_prior = ExtendedVector::zeros();
+        self.gyro_inverse = Matrix3::identity();
+        self.p = self.p0;
+        self.p_prior = self.p0;
+        self.t_cov = t_s;
+        self.omega_int = Vector3::zeros();
+        self.grid_t0 = t_s;
+        self.window_index = 0;
+        self.window_end = t_s + self.update_interval_s;
+        self.clear_window();
+    }
+
     fn clear_window(&mut self) {
         self.pxs = [MatN3::zeros(); MAX_CHANNELS];
         self.pss = [[Matrix3::zeros(); MAX_CHANNELS]; MAX_CHANNELS];
         self.s = [Vector3::zeros(); MAX_CHANNELS];
         self.count = [0; MAX_CHANNELS];
+        self.rejected = [0; MAX_CHANNELS];
+    }
+
+    /// Re-initialises the attitude from a sample at the filter's time (see
+    /// the module notes).
+    #[cold]
+    fn reinitialise(&mut self, q: UnitQuaternion<f64>) {
+        self.q = UnitQuaternion::new_normalize(q.into_inner());
+        for j in 0..N {
+            for i in 0..3 {
+                let v = if j < 3 { self.p0[(i, j)] } else { 0.0 };
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
+        self.pxs = [MatN3::zeros(); MAX_CHANNELS];
+        self.pss = [[Matrix3::zeros(); MAX_CHANNELS]; MAX_CHANNELS];
+        self.s = [Vector3::zeros(); MAX_CHANNELS];
+        self.count = [0; MAX_CHANNELS];
+        self.locked_out = [0; MAX_CHANNELS];
+        self.reinit_total += 1;
+        self.last_reinit_s = self.t;
+    }
+
+    /// True once the filter has a state.
+    pub fn is_initialised(&self) -> bool {
+        self.initialised
+    }
+    /// End of the open update window, s (infinite before initialisation).
+    pub fn window_end(&self) -> f64 {
+        self.window_end
+    }
+    /// Tracker samples rejected by the innovation gate so far.
+    pub fn rejected_samples(&self) -> u64 {
+        self.rejected_total
+    }
+    /// Times the filter re-initialised from a tracker sample after the gate
+    /// had locked it out.
+    pub fn reinitialisations(&self) -> u64 {
+        self.reinit_total
+    }
+    /// Time of the last re-initialisation, s (NaN: none).
+    pub fn last_reinitialisation_s(&self) -> f64 {
+        self.last_reinit_s
     }
 
     /// Attitude estimate `q̂ = q_eci_from_body`.
@@ -370,6 +489,13 @@ impl ExtendedFilter {
         if !omega_meas_body.iter().all(|v| v.is_finite()) {
             return Err(FilterError::NonFinite { t_s });
         }
+        if !self.initialised {
+            if !t_s.is_finite() {
+                return Err(FilterError::NonFinite { t_s });
+            }
+            self.omega_meas_last = *omega_meas_body;
+            return Ok(None);
+        }
         self.check_time(t_s)?;
         let report = self.close_windows_before(t_s, omega_meas_body)?;
         self.advance_attitude(t_s, omega_meas_body);
@@ -394,6 +520,11 @@ impl ExtendedFilter {
             });
         }
         let qm = checked_measurement(t_s, q_meas, self.q_tol)?;
+        let q_bt = self.q_body_from_tracker[channel];
+        if !self.initialised {
+            self.initialise(t_s, qm * q_bt.inverse());
+            return Ok(None);
+        }
         self.check_time(t_s)?;
         let w = self.omega_meas_last;
         let report = self.close_windows_before(t_s, &w)?;
@@ -402,14 +533,43 @@ impl ExtendedFilter {
         let dq = if self.identity_mount[channel] {
             self.q.inverse() * qm
         } else {
-            self.q.inverse() * qm * self.q_body_from_tracker[channel].inverse()
+            self.q.inverse() * qm * q_bt.inverse()
         };
-        let mut r = small_angle_vector(&dq);
-        if let Some(b) = self.tracker_cols[channel] {
-            r -= self.dcm_body_from_tracker[channel] * self.cal.fixed_rows::<3>(b);
+        // The estimated tracker bias, body axes.
+        let c_beta = self.tracker_cols[channel].map_or(Vector3::zeros(), |b| {
+            self.dcm_body_from_tracker[channel] * self.cal.fixed_rows::<3>(b)
+        });
+        if self.locked_out[channel] >= REINIT_AFTER_WINDOWS {
+            self.reinitialise(qm * q_bt.inverse() * small_rotation(&(-c_beta)));
+            return Ok(report);
+        }
+        let r = small_angle_vector(&dq) - c_beta;
+        if let Some(gate_sq) = self.gate_sq {
+            let (_, hph) = self.pht_hph(channel);
+            let d2 = (hph + self.r_gate[channel])
+                .cholesky()
+                .map(|c| r.dot(&c.solve(&r)))
+                .filter(|d2| d2.is_finite())
+                .ok_or(FilterError::NotPositiveDefinite { t_s })?;
+            if d2 > gate_sq {
+                self.rejected[channel] += 1;
+                self.rejected_total += 1;
+                return Ok(report);
+            }
         }
         self.accumulate(channel, &r);
         Ok(report)
+    }
+
+    /// `P Hᵀ` and `H P Hᵀ` of channel `k`.
+    #[inline]
+    fn pht_hph(&self, k: usize) -> (MatN3, Matrix3<f64>) {
+        let mut pht: MatN3 = self.p.fixed_view::<N, 3>(0, 0).into_owned();
+        if let Some(b) = self.tracker_cols[k] {
+            pht += self.p.fixed_view::<N, 3>(0, b) * self.dcm_body_from_tracker[k].transpose();
+        }
+        let hph = self.h_times(k, &pht);
+        (pht, hph)
     }
 
     /// `H X` for an `N×3` block `X`: `X[0:3] + C X[b:b+3]`.
@@ -430,12 +590,8 @@ impl ExtendedFilter {
                 self.pss[j][k] = self.pss[k][j].transpose();
             }
         }
-        let mut pht: MatN3 = self.p.fixed_view::<N, 3>(0, 0).into_owned();
-        if let Some(b) = self.tracker_cols[k] {
-            pht += self.p.fixed_view::<N, 3>(0, b) * self.dcm_body_from_tracker[k].transpose();
-        }
+        let (pht, hph) = self.pht_hph(k);
         let hk = self.h_times(k, &self.pxs[k]);
-        let hph = self.h_times(k, &pht);
         let kk = self.pss[k][k] + hk + hk.transpose() + hph + self.r_body[k];
         self.pss[k][k] = 0.5 * (kk + kk.transpose());
         self.pxs[k] += pht;
@@ -446,6 +602,9 @@ impl ExtendedFilter {
     /// Closes the windows that end at or before `t_s` and extrapolates the
     /// attitude to `t_s` (as [`Filter::advance`]).
     pub fn advance(&mut self, t_s: f64) -> Result<Option<UpdateReport>, FilterError> {
+        if !self.initialised {
+            return Ok(None);
+        }
         self.check_time(t_s)?;
         let w = self.omega_meas_last;
         let mut report = None;
@@ -462,6 +621,13 @@ impl ExtendedFilter {
         let t_we = self.window_end;
         self.propagate_covariance();
         let used = channels_used(&self.count, &self.expected, self.policy, self.n_channels);
+        for k in 0..self.n_channels {
+            if self.count[k] > 0 {
+                self.locked_out[k] = 0;
+            } else if self.rejected[k] > 0 {
+                self.locked_out[k] += 1;
+            }
+        }
         let attitude_prior = self.q;
         let bias_prior = self.b;
         self.p_prior = self.p;
@@ -509,7 +675,7 @@ impl ExtendedFilter {
             used,
             samples: self.count,
             expected_samples: self.expected,
-            rejected: [0; MAX_CHANNELS],
+            rejected: self.rejected,
             correction,
             attitude_prior,
             bias_prior,
@@ -634,6 +800,102 @@ mod tests {
                 assert!(((pa[(i, j)] - pe[(i, j)]) / s).abs() < 1e-10, "{i} {j}");
             }
         }
+    }
+
+    #[test]
+    fn start_up_gate_and_re_initialisation_are_the_six_state_filters() {
+        // Without carried states the extended filter started from the
+        // first tracker sample is the six-state one: the same stream (at
+        // rest, a flipped sample at 12.5 s, a 0.1 rad/s gyro glitch at 25 s
+        // that locks the 8σ gate out) gives the same rejections, the same
+        // re-initialisation and the same estimate.
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.2, 1.0);
+        let flipped = q * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+        let mut cfg = ExtendedConfig {
+            base: base(),
+            layout: CarriedLayout {
+                n_states: 6,
+                tracker_cols: vec![None],
+                gyro_cols: None,
+                states: Vec::new(),
+            },
+        };
+        cfg.base.innovation_gate_sigma = Some(8.0);
+        let mut a = Filter::new(&cfg.base).unwrap();
+        let mut e = ExtendedFilter::new(&cfg).unwrap();
+        assert!(!e.is_initialised() && e.advance(0.0).unwrap().is_none());
+        let (mut ra, mut re) = (Vec::new(), Vec::new());
+        for g in 1..=480 {
+            let t = 0.25 * g as f64;
+            let w = if g == 100 {
+                Vector3::new(0.1, 0.0, 0.0)
+            } else {
+                Vector3::zeros()
+            };
+            ra.extend(a.feed_gyro(t, &w).unwrap());
+            re.extend(e.feed_gyro(t, &w).unwrap());
+            if g % 2 == 0 {
+                let m = if g == 50 { flipped } else { q };
+                ra.extend(a.feed_tracker(t, 0, &m).unwrap());
+                re.extend(e.feed_tracker(t, 0, &m).unwrap());
+            }
+            ra.extend(a.advance(t).unwrap());
+            re.extend(e.advance(t).unwrap());
+        }
+        assert!(e.is_initialised());
+        assert_eq!(ra.len(), re.len());
+        for (x, y) in ra.iter().zip(&re) {
+            assert_eq!((x.t_s, x.used, x.rejected), (y.t_s, y.used, y.rejected));
+        }
+        assert!(a.rejected_samples() > 20);
+        assert_eq!(a.rejected_samples(), e.rejected_samples());
+        assert_eq!((a.reinitialisations(), e.reinitialisations()), (1, 1));
+        assert_eq!(a.last_reinitialisation_s(), e.last_reinitialisation_s());
+        assert!(a.attitude().angle_to(&e.attitude()) < 1e-12);
+        assert!((a.bias() - e.bias()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn re_initialisation_keeps_the_calibration_states() {
+        // Carried gyro states: the glitch re-initialises the attitude, its
+        // covariance back to P0's with every cross term cleared, while the
+        // calibration covariance is kept.
+        let mut cfg = ExtendedConfig {
+            base: base(),
+            layout: gyro_layout(StateChoice::Estimate, 1e-3),
+        };
+        cfg.base.innovation_gate_sigma = Some(8.0);
+        let q = UnitQuaternion::identity();
+        let mut f = ExtendedFilter::new(&cfg).unwrap();
+        let (mut before, mut checked) = (None, false);
+        for g in 0..=480 {
+            let t = 0.25 * g as f64;
+            let w = if g == 100 {
+                Vector3::new(0.1, 0.0, 0.0)
+            } else {
+                Vector3::zeros()
+            };
+            f.feed_gyro(t, &w).unwrap();
+            if g % 2 == 0 {
+                if f.reinitialisations() == 0 {
+                    before = Some(*f.covariance());
+                }
+                f.feed_tracker(t, 0, &q).unwrap();
+                if f.reinitialisations() == 1 && f.last_reinitialisation_s() == t {
+                    let p = f.covariance();
+                    let b = before.unwrap();
+                    assert_eq!(p[(0, 0)], cfg.initial_covariance()[(0, 0)]);
+                    assert!((3..N).all(|j| p[(0, j)] == 0.0 && p[(j, 0)] == 0.0));
+                    assert_eq!(p[(8, 8)], b[(8, 8)]);
+                    assert_eq!(p[(4, 10)], b[(4, 10)]);
+                    checked = true;
+                }
+            }
+            f.advance(t).unwrap();
+        }
+        assert!(checked);
+        assert_eq!(f.reinitialisations(), 1);
+        assert!(f.attitude().angle() < arcsec_to_rad(10.0));
     }
 
     #[test]

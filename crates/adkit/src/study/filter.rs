@@ -3,7 +3,16 @@
 //!
 //! The filter is configured from the scenario's first covariance case
 //! (gyro noise, channels, update interval, window policy, initial attitude
-//! σ) with the scenario's innovation gate. Gyro and tracker rows are merged
+//! σ) with the scenario's innovation gate. When `[filter.estimate]`
+//! carries a calibration source (gyro scale factor, misalignment, tracker
+//! bias; estimate or consider) the replay flies the extended MEKF
+//! ([`crate::filter::extended::ExtendedFilter`], the Monte Carlo's and the
+//! covariance engine's states and choices) and each row also holds every
+//! carried state's estimate and 1σ ([`EstimateRow::carried`]); otherwise
+//! the six-state [`Filter`]. Both have the same start-up from the first
+//! tracker sample, innovation gate and re-initialisation after
+//! [`crate::filter::REINIT_AFTER_WINDOWS`] locked-out windows. Gyro and
+//! tracker rows are merged
 //! by time (gyro first on equal times); tracker rows before the first gyro
 //! row are not used. The rows come from any iterator, such as the readers of
 //! [`crate::io::measurements`]; memory does not grow with their number.
@@ -59,6 +68,10 @@
 //! assert!(f.covariance()[(0, 0)] < f.prior_covariance()[(0, 0)]);
 //! ```
 
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::covariance::{CarriedState, StateChoice};
+use crate::filter::extended::{ExtendedConfig, ExtendedFilter};
 use crate::filter::{normalise, Filter, FilterConfig, FilterError, UpdateReport};
 use crate::io::measurements::{GyroRow, MeasurementError, TrackerRow};
 use crate::scenario::{format_number, MeasurementMode, Scenario};
@@ -72,12 +85,14 @@ pub enum ReplayError {
     /// The scenario has no covariance case to build the filter from.
     #[error("the scenario has no [[covariance.cases]]: the filter is built from case 0")]
     NoCovarianceCase,
-    /// `[filter.estimate]` carries a calibration source, which the flight
-    /// MEKF (six states) cannot.
+    /// `[filter.estimate]` carries a calibration source, which the
+    /// sample-by-sample six-state filter ([`Filter`], from
+    /// [`FilterReplay::config`]) cannot; [`FilterReplay::run`] flies the
+    /// extended filter instead.
     #[error(
-        "filter.estimate: the flight filter estimates attitude and gyro bias only; set every \
-         filter.estimate source to \"ignore\" to replay measurements (the covariance analysis \
-         supports \"estimate\" and \"consider\")"
+        "filter.estimate: the sample-by-sample filter estimates attitude and gyro bias only; set \
+         every filter.estimate source to \"ignore\", or replay whole data sets (adkit filter), \
+         which fly the extended filter with the carried states"
     )]
     CarriedStates,
     /// The filter refused the scenario's configuration.
@@ -212,6 +227,19 @@ pub struct EstimateRow {
     pub channels_used: Vec<String>,
     /// Tracker samples of the window rejected by the innovation gate.
     pub rejected_samples: u32,
+    /// Each carried state's estimate and 1σ after the update, in the order
+    /// of [`FilterRun::carried_states`], SI (a ratio or rad): empty when
+    /// nothing is carried.
+    pub carried: Vec<CarriedEstimate>,
+}
+
+/// One carried calibration state's estimate and 1σ at an update epoch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CarriedEstimate {
+    /// The estimate (zero for a considered state), SI.
+    pub estimate: f64,
+    /// Its 1σ from the filter's covariance, SI.
+    pub sigma: f64,
 }
 
 /// The tracker samples the innovation gate rejected over a run.
@@ -243,12 +271,20 @@ pub struct FilterRun {
     pub ignored_early: usize,
     /// Time of the first gyro row, s (NaN: none).
     pub first_gyro_s: f64,
+    /// The carried calibration states of [`EstimateRow::carried`], in
+    /// order (names, choice, unit, prior): empty for the six-state filter.
+    pub carried_states: Vec<CarriedState>,
 }
 
 /// The filter of a scenario, ready to replay recorded samples.
 #[derive(Debug, Clone)]
 pub struct FilterReplay {
     config: FilterConfig,
+    /// The extended filter's configuration when a source is carried.
+    extended: Option<ExtendedConfig>,
+    /// The carried states shown (estimate or consider) and their filter
+    /// state indices.
+    carried: Vec<(CarriedState, usize)>,
     names: Vec<String>,
     mode: MeasurementMode,
     gyro_period_s: f64,
@@ -271,13 +307,29 @@ impl FilterReplay {
             return Err(ReplayError::NoCovarianceCase);
         }
         let setup = super::covariance::setup(sc, 0);
-        if !setup.estimate.all_ignored() {
-            return Err(ReplayError::CarriedStates);
-        }
         let mut config = FilterConfig::from_setup(&setup);
         config.innovation_gate_sigma = Some(sc.covariance.innovation_gate_sigma);
+        let (extended, carried) = if setup.estimate.all_ignored() {
+            (None, Vec::new())
+        } else {
+            let mut ext = ExtendedConfig::from_setup(&setup);
+            ext.base = config.clone();
+            ExtendedFilter::new(&ext).map_err(ReplayError::Config)?;
+            // An ignored half of the gyro block (zero prior) is not shown.
+            let carried = ext
+                .layout
+                .states
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.choice != StateChoice::Ignore)
+                .map(|(i, s)| (s.clone(), 6 + i))
+                .collect();
+            (Some(ext), carried)
+        };
         Ok(Self {
             config,
+            extended,
+            carried,
             names: setup.channels.iter().map(|c| c.name.clone()).collect(),
             mode: sc.covariance.measurement,
             gyro_period_s: sc.covariance.gyro.sample_period_s,
@@ -285,9 +337,32 @@ impl FilterReplay {
         })
     }
 
-    /// The filter's configuration.
+    /// The filter's configuration (the six-state part when states are
+    /// carried).
     pub fn config(&self) -> &FilterConfig {
         &self.config
+    }
+
+    /// The extended filter's configuration, when `[filter.estimate]`
+    /// carries a source (the replay then flies [`ExtendedFilter`]).
+    pub fn extended_config(&self) -> Option<&ExtendedConfig> {
+        self.extended.as_ref()
+    }
+
+    /// The six-state filter's configuration for sample-by-sample use;
+    /// [`ReplayError::CarriedStates`] when the scenario carries a source
+    /// (use [`FilterReplay::extended_config`] or [`FilterReplay::run`]).
+    pub fn six_state_config(&self) -> Result<&FilterConfig, ReplayError> {
+        match self.extended {
+            None => Ok(&self.config),
+            Some(_) => Err(ReplayError::CarriedStates),
+        }
+    }
+
+    /// The carried calibration states a run reports (estimate or
+    /// consider), in the order of [`EstimateRow::carried`].
+    pub fn carried_states(&self) -> Vec<CarriedState> {
+        self.carried.iter().map(|(s, _)| s.clone()).collect()
     }
 
     /// The channel names a tracker row may give, in channel order.
@@ -322,13 +397,50 @@ impl FilterReplay {
         G: IntoIterator<Item = Result<GyroRow, MeasurementError>>,
         T: IntoIterator<Item = Result<TrackerRow, MeasurementError>>,
     {
+        match &self.extended {
+            None => {
+                let f = Filter::new(&self.config).map_err(ReplayError::Config)?;
+                self.run_with(f, gyro, tracker, gyro_source, tracker_source)
+            }
+            Some(cfg) => {
+                let f = ExtendedFilter::new(cfg).map_err(ReplayError::Config)?;
+                self.run_with(f, gyro, tracker, gyro_source, tracker_source)
+            }
+        }
+    }
+
+    fn run_with<F, G, T>(
+        &self,
+        filter: F,
+        gyro: G,
+        tracker: T,
+        gyro_source: &str,
+        tracker_source: &str,
+    ) -> Result<FilterRun, ReplayError>
+    where
+        F: ReplayFilter,
+        G: IntoIterator<Item = Result<GyroRow, MeasurementError>>,
+        T: IntoIterator<Item = Result<TrackerRow, MeasurementError>>,
+    {
         let (mut gyro, mut tracker) = (gyro.into_iter(), tracker.into_iter());
         let mut g_next = gyro.next().transpose()?;
         let first_gyro_s = g_next.map_or(f64::NAN, |g| g.t_s);
         let mut t_next = tracker.next().transpose()?;
         let first_tracker_s = t_next.as_ref().map_or(f64::NAN, |t| t.t_s);
         let period = self.gyro_period_s;
-        let mut runner = Runner::new(&self.config, &self.names, gyro_source, tracker_source)?;
+        let mut runner = Runner {
+            f: filter,
+            names: &self.names,
+            carried: &self.carried,
+            tol: self.config.time_tolerance_s,
+            interval: self.config.update_interval_s,
+            gyro_source,
+            tracker_source,
+            rows: Vec::new(),
+            rejected_lines: Vec::new(),
+            reinit_lines: Vec::new(),
+            last_t: None,
+        };
         let mut last_gyro: Option<GyroRow> = None;
         let mut ignored_early = 0usize;
         loop {
@@ -415,9 +527,93 @@ impl FilterReplay {
             },
             ignored_early,
             first_gyro_s,
+            carried_states: self.carried_states(),
         })
     }
 }
+
+/// What the replay needs of a filter: the six-state [`Filter`] and the
+/// [`ExtendedFilter`] (the same calls, see [`Filter`]).
+trait ReplayFilter {
+    fn is_initialised(&self) -> bool;
+    fn window_end(&self) -> f64;
+    fn feed_gyro(&mut self, t: f64, w: &Vector3<f64>) -> Result<Option<UpdateReport>, FilterError>;
+    fn feed_tracker(
+        &mut self,
+        t: f64,
+        channel: usize,
+        q: &UnitQuaternion<f64>,
+    ) -> Result<Option<UpdateReport>, FilterError>;
+    fn advance(&mut self, t: f64) -> Result<Option<UpdateReport>, FilterError>;
+    fn attitude(&self) -> UnitQuaternion<f64>;
+    fn bias(&self) -> Vector3<f64>;
+    /// The covariance entry `(i, j)`.
+    fn p(&self, i: usize, j: usize) -> f64;
+    /// The estimate of state `i` beyond the six.
+    fn calibration(&self, i: usize) -> f64;
+    fn rejected_samples(&self) -> u64;
+    fn reinitialisations(&self) -> u64;
+}
+
+macro_rules! replay_filter {
+    ($t:ty, $p:expr, $cal:expr) => {
+        impl ReplayFilter for $t {
+            fn is_initialised(&self) -> bool {
+                <$t>::is_initialised(self)
+            }
+            fn window_end(&self) -> f64 {
+                <$t>::window_end(self)
+            }
+            fn feed_gyro(
+                &mut self,
+                t: f64,
+                w: &Vector3<f64>,
+            ) -> Result<Option<UpdateReport>, FilterError> {
+                <$t>::feed_gyro(self, t, w)
+            }
+            fn feed_tracker(
+                &mut self,
+                t: f64,
+                channel: usize,
+                q: &UnitQuaternion<f64>,
+            ) -> Result<Option<UpdateReport>, FilterError> {
+                <$t>::feed_tracker(self, t, channel, q)
+            }
+            fn advance(&mut self, t: f64) -> Result<Option<UpdateReport>, FilterError> {
+                <$t>::advance(self, t)
+            }
+            fn attitude(&self) -> UnitQuaternion<f64> {
+                <$t>::attitude(self)
+            }
+            fn bias(&self) -> Vector3<f64> {
+                <$t>::bias(self)
+            }
+            fn p(&self, i: usize, j: usize) -> f64 {
+                $p(self, i, j)
+            }
+            fn calibration(&self, i: usize) -> f64 {
+                $cal(self, i)
+            }
+            fn rejected_samples(&self) -> u64 {
+                <$t>::rejected_samples(self)
+            }
+            fn reinitialisations(&self) -> u64 {
+                <$t>::reinitialisations(self)
+            }
+        }
+    };
+}
+
+replay_filter!(
+    Filter,
+    |f: &Filter, i, j| f.covariance()[(i, j)],
+    |_: &Filter, _| 0.0
+);
+replay_filter!(
+    ExtendedFilter,
+    |f: &ExtendedFilter, i, j| f.covariance()[(i, j)],
+    |f: &ExtendedFilter, i| f.calibration()[i]
+);
 
 /// One sample of the merged stream.
 enum Sample {
@@ -440,20 +636,31 @@ impl Sample {
 }
 
 /// The estimate right after an update, from the filter's state.
-fn row_from_state(f: &Filter, r: &UpdateReport, names: &[String]) -> EstimateRow {
+fn row_from_state<F: ReplayFilter>(
+    f: &F,
+    r: &UpdateReport,
+    names: &[String],
+    carried: &[(CarriedState, usize)],
+) -> EstimateRow {
     let q = f.attitude();
     let b = f.bias();
-    row(r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names)
+    row(r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names, carried)
 }
 
-fn row(r: &UpdateReport, q: [f64; 4], b: [f64; 3], f: &Filter, names: &[String]) -> EstimateRow {
-    let p = f.covariance();
+fn row<F: ReplayFilter>(
+    r: &UpdateReport,
+    q: [f64; 4],
+    b: [f64; 3],
+    f: &F,
+    names: &[String],
+    carried: &[(CarriedState, usize)],
+) -> EstimateRow {
     EstimateRow {
         t_s: r.t_s,
         q_eci_from_body: q,
         bias_rad_per_s: b,
-        attitude_sigma_rad: std::array::from_fn(|i| p[(i, i)].max(0.0).sqrt()),
-        bias_sigma_rad_per_s: std::array::from_fn(|i| p[(i + 3, i + 3)].max(0.0).sqrt()),
+        attitude_sigma_rad: std::array::from_fn(|i| f.p(i, i).max(0.0).sqrt()),
+        bias_sigma_rad_per_s: std::array::from_fn(|i| f.p(i + 3, i + 3).max(0.0).sqrt()),
         channels_used: names
             .iter()
             .zip(r.used.iter())
@@ -461,6 +668,13 @@ fn row(r: &UpdateReport, q: [f64; 4], b: [f64; 3], f: &Filter, names: &[String])
             .map(|(n, _)| n.clone())
             .collect(),
         rejected_samples: r.rejected.iter().sum(),
+        carried: carried
+            .iter()
+            .map(|&(_, i)| CarriedEstimate {
+                estimate: f.calibration(i),
+                sigma: f.p(i, i).max(0.0).sqrt(),
+            })
+            .collect(),
     }
 }
 
@@ -481,9 +695,10 @@ fn row(r: &UpdateReport, q: [f64; 4], b: [f64; 3], f: &Filter, names: &[String])
 /// the posterior at the epoch. Windows that end before a tracker sample
 /// past the last gyro sample, and all but the last window of a gap in the
 /// gyro data, are closed with [`Filter::advance`] at their end.
-struct Runner<'a> {
-    f: Filter,
+struct Runner<'a, F> {
+    f: F,
     names: &'a [String],
+    carried: &'a [(CarriedState, usize)],
     tol: f64,
     interval: f64,
     gyro_source: &'a str,
@@ -494,27 +709,7 @@ struct Runner<'a> {
     last_t: Option<f64>,
 }
 
-impl<'a> Runner<'a> {
-    fn new(
-        config: &FilterConfig,
-        names: &'a [String],
-        gyro_source: &'a str,
-        tracker_source: &'a str,
-    ) -> Result<Self, ReplayError> {
-        Ok(Self {
-            f: Filter::new(config).map_err(ReplayError::Config)?,
-            names,
-            tol: config.time_tolerance_s,
-            interval: config.update_interval_s,
-            gyro_source,
-            tracker_source,
-            rows: Vec::new(),
-            rejected_lines: Vec::new(),
-            reinit_lines: Vec::new(),
-            last_t: None,
-        })
-    }
-
+impl<F: ReplayFilter> Runner<'_, F> {
     /// Feeds one sample; `next` is, for a tracker sample, the gyro sample
     /// whose period holds it (none after the last one).
     fn feed(&mut self, s: &Sample, next: Option<&GyroRow>) -> Result<(), ReplayError> {
@@ -525,7 +720,7 @@ impl<'a> Runner<'a> {
             Sample::Tracker { line, .. } => (self.tracker_source, *line),
         };
         let at = |e: FilterError| sample_error(e, format!("{source}:{line}: at t = {t} s"));
-        let (f, names, interval) = (&mut self.f, self.names, self.interval);
+        let (f, names, interval, carried) = (&mut self.f, self.names, self.interval, self.carried);
         // The rate that holds up to `t`: this gyro sample's, or for a
         // tracker sample the next gyro sample's (none after the last one).
         let rate = match s {
@@ -540,7 +735,7 @@ impl<'a> Runner<'a> {
             {
                 let we = f.window_end();
                 if let Some(r) = f.advance(we).map_err(at)? {
-                    self.rows.push(row_from_state(f, &r, names));
+                    self.rows.push(row_from_state(f, &r, names, carried));
                 }
             }
             if let Some(w) = rate {
@@ -549,7 +744,7 @@ impl<'a> Runner<'a> {
                     // the update's posterior.
                     let (q, b) = (r.attitude_posterior, r.bias_posterior);
                     self.rows
-                        .push(row(&r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names));
+                        .push(row(&r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names, carried));
                 }
             }
         } else if let Sample::Gyro(g) = s {
@@ -567,7 +762,7 @@ impl<'a> Runner<'a> {
             let reinits = f.reinitialisations();
             if let Some(r) = f.feed_tracker(t, *channel, &q).map_err(at)? {
                 // Not reached: the windows before `t` are closed above.
-                self.rows.push(row_from_state(f, &r, names));
+                self.rows.push(row_from_state(f, &r, names, carried));
             }
             if f.rejected_samples() > before && self.rejected_lines.len() < REJECTED_LINES_SHOWN {
                 self.rejected_lines.push(line);
@@ -588,7 +783,7 @@ impl<'a> Runner<'a> {
                 .advance(last)
                 .map_err(|e| sample_error(e, format!("at t = {last} s")))?
             {
-                self.rows.push(row_from_state(&self.f, &r, self.names));
+                self.rows.push(row_from_state(&self.f, &r, self.names, self.carried));
             }
         }
         Ok((

@@ -18,7 +18,7 @@ use crate::filter::two_tracker_setup;
 
 /// Slews about each body axis in turn (0.01 rad/s, 60 s out and back)
 /// between 200 s holds at the setup's rate, on a 10 s grid.
-fn slews(hold: Vector3<f64>, duration_s: f64) -> BodyRate {
+pub(crate) fn slews(hold: Vector3<f64>, duration_s: f64) -> BodyRate {
     let mut rates = Vec::new();
     let total = (duration_s / 10.0).round() as usize;
     let axes = [Vector3::x(), Vector3::y(), Vector3::z()];

@@ -10,6 +10,7 @@ mod estimate;
 mod estimate_per_head;
 mod extended_filter;
 mod filter;
+mod filter_replay;
 mod keepout;
 mod mission;
 mod mission_along;

@@ -224,9 +224,13 @@ mod tests {
         let stats = crate::study::montecarlo::run(&l.scenario, 2, 1, (0, 1), None).unwrap();
         assert_eq!(stats.calibration_states.len(), 9);
         assert!(stats.failures.is_empty());
-        // The measurement replay's 6-state filter refuses it.
+        // The measurement replay flies the extended filter with them; its
+        // sample-by-sample six-state configuration is refused.
+        let replay = crate::study::filter::FilterReplay::new(&l.scenario).unwrap();
+        assert!(replay.extended_config().is_some());
+        assert_eq!(replay.carried_states().len(), 9);
         assert!(matches!(
-            crate::study::filter::FilterReplay::new(&l.scenario),
+            replay.six_state_config(),
             Err(crate::study::filter::ReplayError::CarriedStates)
         ));
     }
