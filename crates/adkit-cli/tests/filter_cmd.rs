@@ -580,3 +580,109 @@ fn overlong_gyro_line_names_the_line() {
         &["gyro.csv:5:", "line longer than 4096 bytes"],
     );
 }
+
+#[test]
+fn carried_states_fly_the_extended_filter_with_their_columns_and_the_gate() {
+    // A gyro scale factor estimated and the fused channel's tracker bias
+    // considered: the extended filter flies, estimate.csv gains an estimate
+    // and a 3σ column per carried state (ppm or arcsec), and the gate still
+    // rejects the flipped sample on line 12. At rest the scale factors see
+    // no rate (D(ω) = 0), so their 3σ stays at the 300 ppm prior and their
+    // estimate at zero; a considered bias is never corrected and, constant,
+    // keeps its 10″ prior 3σ (closed forms).
+    let t = with_line(&tracker_text(), 12, "5.5,fused,0.0,0.6,0.0,0.8");
+    let tmp = tempfile::tempdir().unwrap();
+    let (gp, tp) = (tmp.path().join("g.csv"), tmp.path().join("t.csv"));
+    std::fs::write(&gp, gyro_text()).unwrap();
+    std::fs::write(&tp, &t).unwrap();
+    let (gs, ts) = (gp.display().to_string(), tp.display().to_string());
+    let out = tmp.path().join("out");
+    let out_s = out.display().to_string();
+    let sets = [
+        "--set",
+        "gyro.scale_factor_ppm_3sigma=300",
+        "--set",
+        "filter.estimate.gyro_scale_factor=\"estimate\"",
+        "--set",
+        "filter.estimate.tracker_bias=\"consider\"",
+    ];
+    let mut args = vec!["filter", "--gyro", &gs, "--tracker", &ts, "--out", &out_s];
+    args.extend(sets);
+    let o = adkit(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        summary.contains("6 calibration states in the extended filter (3 estimated, 3 considered")
+            && summary.contains(
+                "1 tracker sample rejected by the 8-sigma innovation gate (tracker file line 12)"
+            ),
+        "{summary}"
+    );
+    let (header, rows) = csv(&std::fs::read_to_string(out.join("estimate.csv")).unwrap());
+    let mut expected = HEADER.to_string();
+    for (state, unit) in [
+        ("tracker_bias_fused_x", "arcsec"),
+        ("tracker_bias_fused_y", "arcsec"),
+        ("tracker_bias_fused_z", "arcsec"),
+        ("gyro_scale_factor_x", "ppm"),
+        ("gyro_scale_factor_y", "ppm"),
+        ("gyro_scale_factor_z", "ppm"),
+    ] {
+        expected.push_str(&format!(",{state}_{unit},{state}_3sigma_{unit}"));
+    }
+    assert_eq!(header, expected);
+    assert_eq!(rows.len(), 1);
+    let r = &rows[0];
+    // One cell per column, every one but channels_used a number.
+    assert_eq!(r.len(), header.split(',').count());
+    // The rejected sample leaves the window partial: skipped, as the
+    // six-state filter skips it.
+    assert_eq!((r[14].as_str(), r[15].as_str()), ("none", "1"));
+    // Stdout: the same CSV.
+    let mut args = vec!["filter", "--gyro", &gs, "--tracker", &ts];
+    args.extend(sets);
+    let o = adkit(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        String::from_utf8(o.stdout).unwrap(),
+        std::fs::read_to_string(out.join("estimate.csv")).unwrap()
+    );
+    // Clean data: the window updates, and the carried states keep their
+    // closed-form values.
+    std::fs::write(&tp, tracker_text()).unwrap();
+    let o = adkit(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (h, rows) = csv(&String::from_utf8(o.stdout).unwrap());
+    assert_eq!(h, header);
+    let r = &rows[0];
+    assert_eq!((r[14].as_str(), r[15].as_str()), ("fused", "0"));
+    let cal = nums(r, 16..28);
+    for k in 0..3 {
+        let (est, s3) = (cal[2 * k], cal[2 * k + 1]);
+        assert_eq!(est, 0.0, "tracker bias {k}");
+        assert!((s3 - 10.0).abs() < 1e-4, "tracker bias {k}: {s3}″");
+        let (est, s3) = (cal[6 + 2 * k], cal[6 + 2 * k + 1]);
+        assert!(est.abs() < 1e-6, "scale factor {k}: {est} ppm");
+        assert!((s3 - 300.0).abs() < 1e-4, "scale factor {k}: {s3} ppm");
+    }
+    // The attitude did update: its 3σ is below the 100″-class prior.
+    assert!(nums(r, 8..11).iter().all(|a| *a < 10.0), "{r:?}");
+}
+
+#[test]
+fn a_carried_source_the_truth_lacks_is_refused_by_name() {
+    // Estimating the gyro misalignment with no misalignment in the truth.
+    bad(
+        Some(&gyro_text()),
+        Some(&tracker_text()),
+        &["--set", "filter.estimate.gyro_misalignment=\"estimate\""],
+        &["filter.estimate.gyro_misalignment", "no misalignment"],
+    );
+    // A per-head choice in fused mode.
+    bad(
+        Some(&gyro_text()),
+        Some(&tracker_text()),
+        &["--set", "trackers.ST1.estimate_bias=\"estimate\""],
+        &["trackers.ST1.estimate_bias", "per-tracker"],
+    );
+}

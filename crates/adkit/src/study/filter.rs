@@ -743,8 +743,14 @@ impl<F: ReplayFilter> Runner<'_, F> {
                     // The filter has moved on to `t`: the epoch's state is
                     // the update's posterior.
                     let (q, b) = (r.attitude_posterior, r.bias_posterior);
-                    self.rows
-                        .push(row(&r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names, carried));
+                    self.rows.push(row(
+                        &r,
+                        [q.w, q.i, q.j, q.k],
+                        [b.x, b.y, b.z],
+                        f,
+                        names,
+                        carried,
+                    ));
                 }
             }
         } else if let Sample::Gyro(g) = s {
@@ -783,7 +789,8 @@ impl<F: ReplayFilter> Runner<'_, F> {
                 .advance(last)
                 .map_err(|e| sample_error(e, format!("at t = {last} s")))?
             {
-                self.rows.push(row_from_state(&self.f, &r, self.names, self.carried));
+                self.rows
+                    .push(row_from_state(&self.f, &r, self.names, self.carried));
             }
         }
         Ok((

@@ -11,7 +11,7 @@ use adkit::filter::rotation_step;
 use adkit::io::measurements::{GyroRow, TrackerRow};
 use adkit::montecarlo::{GyroSim, TrackerSim};
 use adkit::scenario::{load_scenario, Scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
-use adkit::study::filter::{FilterRun, FilterReplay};
+use adkit::study::filter::{FilterReplay, FilterRun};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use rand::SeedableRng;
 
@@ -49,7 +49,11 @@ fn slewing_setup(sc: &Scenario, duration_s: f64) -> CovarianceSetup {
 /// covariance engine starts.
 fn rows(
     s: &CovarianceSetup,
-    mut truth: Option<(&mut GyroSim, &mut [TrackerSim], &mut rand_xoshiro::Xoshiro256PlusPlus)>,
+    mut truth: Option<(
+        &mut GyroSim,
+        &mut [TrackerSim],
+        &mut rand_xoshiro::Xoshiro256PlusPlus,
+    )>,
     names: &[String],
 ) -> (Vec<GyroRow>, Vec<TrackerRow>, UnitQuaternion<f64>) {
     let dt = s.gyro.sample_period_s;
@@ -113,8 +117,13 @@ fn rows(
 }
 
 fn replay(r: &FilterReplay, g: Vec<GyroRow>, t: Vec<TrackerRow>) -> FilterRun {
-    r.run(g.into_iter().map(Ok), t.into_iter().map(Ok), "gyro", "tracker")
-        .unwrap()
+    r.run(
+        g.into_iter().map(Ok),
+        t.into_iter().map(Ok),
+        "gyro",
+        "tracker",
+    )
+    .unwrap()
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -154,7 +163,11 @@ fn val_extended_replay_covariance_equals_the_covariance_engine() {
                 let a = rel(row.attitude_sigma_rad[i].powi(2), e.filter_post[i]);
                 let b = rel(row.bias_sigma_rad_per_s[i].powi(2), e.filter_post[i + 3]);
                 worst = worst.max(a).max(b);
-                assert!(a < 1e-9 && b < 1e-9, "{sf} {mis} {tb} t {} state {i}", e.t_s);
+                assert!(
+                    a < 1e-9 && b < 1e-9,
+                    "{sf} {mis} {tb} t {} state {i}",
+                    e.t_s
+                );
             }
             assert!(row.carried.iter().all(|c| c.estimate.abs() < 1e-12));
         }
@@ -172,7 +185,13 @@ fn val_extended_replay_covariance_equals_the_covariance_engine() {
             assert_eq!((&st.name, st.choice), (&e.name, e.choice));
             let d = rel(c.sigma, e.filter_sigma);
             worst = worst.max(d);
-            assert!(d < 1e-9, "{}: {} against {}", st.name, c.sigma, e.filter_sigma);
+            assert!(
+                d < 1e-9,
+                "{}: {} against {}",
+                st.name,
+                c.sigma,
+                e.filter_sigma
+            );
         }
     }
     eprintln!("extended replay against the covariance engine: worst {worst:e}");
@@ -236,7 +255,13 @@ fn val_extended_replay_estimates_converge_to_the_truth_within_3_sigma() {
     for ((st, c), x) in run.carried_states.iter().zip(&last.carried).zip(&truth) {
         let z = (c.estimate - x) / c.sigma;
         worst = worst.max(z.abs());
-        assert!(z.abs() < 3.0, "{}: {} against {x} (σ {})", st.name, c.estimate, c.sigma);
+        assert!(
+            z.abs() < 3.0,
+            "{}: {} against {x} (σ {})",
+            st.name,
+            c.estimate,
+            c.sigma
+        );
         if st.name.starts_with("gyro_") {
             assert!(
                 c.sigma < 0.25 * st.prior_variance.sqrt(),
