@@ -913,7 +913,7 @@ pub fn run_with_snapshot(
     }
     if !setup.estimate.all_ignored() {
         // Extra filter states: the general (dense) path.
-        return estimate::run(setup);
+        return estimate::run(setup, snapshot_at_s);
     }
     let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
     let (filter, truth) = models(setup);

@@ -69,7 +69,9 @@ use rayon::prelude::*;
 
 use crate::attitude::AttitudeProfile;
 use crate::covariance::{BodyRate, CovarianceSetup, CovarianceSnapshot, RateHistory, TruthLayout};
-use crate::filter::extended::{nees_extended, ExtendedConfig, ExtendedFilter, ExtendedVector};
+use crate::filter::extended::{
+    nees_extended, ExtendedConfig, ExtendedFilter, ExtendedMatrix, ExtendedVector,
+};
 use crate::filter::{
     renormalise_product, rotation_step, small_angle_vector, small_rotation, Filter, FilterConfig,
     FilterError, UpdateReport, MAX_CHANNELS,
@@ -320,6 +322,9 @@ struct LateStart {
     q_true0: UnitQuaternion<f64>,
     /// The filter's covariance at `t0`.
     filter_p: Matrix6<f64>,
+    /// The extended filter's whole covariance at `t0` (the six and the
+    /// carried states), when the runs fly it.
+    extended_p: Option<ExtendedMatrix>,
     /// `L` with `L Lᵀ = Z(t0)` ([`psd_factor`]).
     factor: DMatrix<f64>,
     layout: TruthLayout,
@@ -575,9 +580,13 @@ impl RunPlan {
     /// ([`crate::covariance::run_with_snapshot`]) from its state there:
     /// each run draws its filter error and truth constants jointly from
     /// `N(0, Z(t0))` and its filter starts with `P(t0)`. Exact in
-    /// distribution for the linear model (see `docs/montecarlo.md`). Refused
-    /// when a head has harmonics (the error then has a mean the snapshot
-    /// does not carry) or the snapshot is not of this setup's grid.
+    /// distribution for the linear model (see `docs/montecarlo.md`). With
+    /// carried calibration states the runs fly the [`ExtendedFilter`] from
+    /// the snapshot's whole filter covariance, and the joint draw holds the
+    /// carried states' errors (their truth is the drawn error, their
+    /// estimate zero). Refused when a head has harmonics (the error then
+    /// has a mean the snapshot does not carry) or the snapshot is not of
+    /// this setup's grid or states.
     pub fn starting_at(
         setup: &CovarianceSetup,
         q0_eci_from_body: UnitQuaternion<f64>,
@@ -588,13 +597,24 @@ impl RunPlan {
         if setup.channels.iter().any(|c| c.errors.has_harmonics()) {
             return bad("a late start needs zero-mean errors: a head has harmonics".into());
         }
-        if plan.extended.is_some() {
-            return bad(
-                "a late start with carried calibration states (the covariance snapshot \
-                 holds the six-state filter's state only)"
-                    .into(),
-            );
-        }
+        let extended_p = match &plan.extended {
+            None => None,
+            Some(cfg) => {
+                let nf = cfg.layout.n_states;
+                let full = &snapshot.filter_covariance_full;
+                if full.shape() != (nf, nf) || snapshot.layout.n < nf {
+                    return bad(format!(
+                        "the covariance snapshot at {} s holds {} filter states, the setup \
+                         carries {nf}",
+                        snapshot.t_s,
+                        full.nrows()
+                    ));
+                }
+                let mut p = ExtendedMatrix::zeros();
+                p.view_mut((0, 0), (nf, nf)).copy_from(full);
+                Some(p)
+            }
+        };
         let w0 = snapshot.epoch + 1;
         let t0 = snapshot.t_s;
         if w0 >= plan.n_windows
@@ -624,12 +644,22 @@ impl RunPlan {
                 plan.fingerprint, snapshot.filter_covariance, snapshot.true_covariance
             ))
         );
+        if extended_p.is_some() {
+            plan.fingerprint = format!(
+                "{:016x}",
+                fnv1a(&format!(
+                    "{}|full={:?}",
+                    plan.fingerprint, snapshot.filter_covariance_full
+                ))
+            );
+        }
         plan.start = Some(LateStart {
             t0_s: t0,
             g0,
             w0,
             q_true0: q,
             filter_p: snapshot.filter_covariance,
+            extended_p,
             factor,
             layout: snapshot.layout.clone(),
         });
@@ -786,8 +816,50 @@ impl RunPlan {
         (gyro, trackers, self.q0 * small_rotation(&a))
     }
 
-    /// [`RunPlan::simulate`] with the [`ExtendedFilter`] (runs from t = 0
-    /// only, the same draws; a plan without carried states fails at 0).
+    /// A late-start run's truth and the filter's start (see
+    /// [`RunPlan::simulate`]): the gyro, the trackers, `q̂(t0)` and `b̂(t0)`.
+    fn draw_late_start<R: Rng + ?Sized>(
+        &self,
+        st: &LateStart,
+        rng: &mut R,
+    ) -> (
+        GyroSim,
+        [Option<TrackerSim>; MAX_CHANNELS],
+        UnitQuaternion<f64>,
+        Vector3<f64>,
+    ) {
+        let s = &self.setup;
+        let x = st.draw(rng);
+        // The truth's random-walk bias at t0 is 0 (only the error b − b̂
+        // matters), so b̂ = −Δb; q̂ = q_true ⊗ δq(φ)⁻¹. A carried
+        // calibration state's truth is its drawn error, its estimate zero
+        // (the filter starts with zero calibration estimates).
+        let gyro = GyroSim::with_state(
+            &s.gyro,
+            &self.omega,
+            Vector3::zeros(),
+            x.scale_misalignment,
+            Some(x.gauss_markov),
+        );
+        let trackers: [Option<TrackerSim>; MAX_CHANNELS] = std::array::from_fn(|k| {
+            s.channels.get(k).map(|c| {
+                TrackerSim::with_state(
+                    &c.dcm_body_from_sensor,
+                    &c.noise,
+                    &c.errors,
+                    x.tracker_constant[k],
+                    Some(x.fov[k]),
+                    st.t0_s,
+                )
+            })
+        });
+        let q_hat0 = st.q_true0 * small_rotation(&(-x.attitude_error));
+        (gyro, trackers, q_hat0, -x.bias_error)
+    }
+
+    /// [`RunPlan::simulate`] with the [`ExtendedFilter`] (the same draws,
+    /// from t = 0 or a late start with the snapshot's whole filter
+    /// covariance; a plan without carried states fails at 0).
     pub fn simulate_extended(
         &self,
         seed: u64,
@@ -801,10 +873,34 @@ impl RunPlan {
             };
         };
         let mut rng = rng::run_rng(seed, run_index);
-        let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
-        match ExtendedFilter::with_state(cfg, 0.0, q_hat0, Vector3::zeros()) {
+        let (gyro, trackers, filter) = match &self.start {
+            None => {
+                let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
+                (
+                    gyro,
+                    trackers,
+                    ExtendedFilter::with_state(cfg, 0.0, q_hat0, Vector3::zeros()),
+                )
+            }
+            Some(st) => {
+                let (gyro, trackers, q_hat0, b_hat0) = self.draw_late_start(st, &mut rng);
+                let filter = match &st.extended_p {
+                    Some(p) => {
+                        ExtendedFilter::with_state_covariance(cfg, st.t0_s, q_hat0, b_hat0, p)
+                    }
+                    None => Err(FilterError::Config(
+                        "the late start has no extended covariance".into(),
+                    )),
+                };
+                (gyro, trackers, filter)
+            }
+        };
+        match filter {
             Ok(filter) => self.fly(rng, gyro, trackers, filter, observer),
-            Err(error) => RunOutcome::Failed { t_s: 0.0, error },
+            Err(error) => RunOutcome::Failed {
+                t_s: self.start_s(),
+                error,
+            },
         }
     }
 
@@ -817,7 +913,6 @@ impl RunPlan {
         observer: &mut dyn FnMut(&EpochSample<'_>),
     ) -> RunOutcome {
         let mut rng = rng::run_rng(seed, run_index);
-        let s = &self.setup;
         let (gyro, trackers, filter) = match &self.start {
             None => {
                 let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
@@ -829,34 +924,12 @@ impl RunPlan {
                 (gyro, trackers, filter)
             }
             Some(st) => {
-                let x = st.draw(&mut rng);
-                // The truth's random-walk bias at t0 is 0 (only the error
-                // b − b̂ matters), so b̂ = −Δb; q̂ = q_true ⊗ δq(φ)⁻¹.
-                let gyro = GyroSim::with_state(
-                    &s.gyro,
-                    &self.omega,
-                    Vector3::zeros(),
-                    x.scale_misalignment,
-                    Some(x.gauss_markov),
-                );
-                let trackers: [Option<TrackerSim>; MAX_CHANNELS] = std::array::from_fn(|k| {
-                    s.channels.get(k).map(|c| {
-                        TrackerSim::with_state(
-                            &c.dcm_body_from_sensor,
-                            &c.noise,
-                            &c.errors,
-                            x.tracker_constant[k],
-                            Some(x.fov[k]),
-                            st.t0_s,
-                        )
-                    })
-                });
-                let q_hat0 = st.q_true0 * small_rotation(&(-x.attitude_error));
+                let (gyro, trackers, q_hat0, b_hat0) = self.draw_late_start(st, &mut rng);
                 let filter = match Filter::with_state_covariance(
                     &self.filter_config,
                     st.t0_s,
                     q_hat0,
-                    -x.bias_error,
+                    b_hat0,
                     &st.filter_p,
                 ) {
                     Ok(f) => f,

@@ -349,9 +349,12 @@ fn filter_step(
     Ok((prior, gain))
 }
 
-/// [`super::run`] with the carried states (called by it when some source
-/// is not ignored).
-pub(super) fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, CovarianceError> {
+/// [`super::run_with_snapshot`] with the carried states (called by it when
+/// some source is not ignored).
+pub(super) fn run(
+    setup: &CovarianceSetup,
+    snapshot_at_s: Option<f64>,
+) -> Result<CovarianceResult, CovarianceError> {
     check_carried(setup)?;
     let t_up = setup.update_interval_s;
     let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
@@ -379,6 +382,7 @@ pub(super) fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, Covarianc
     let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
     let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
     let mut epochs = Vec::with_capacity(n_windows.min(setup.max_stored_epochs + n_peak));
+    let mut snapshot = None;
     for w in 0..n_windows {
         let t0 = w as f64 * t_up;
         let idx = sched.window(&filter, &truth, setup, t0);
@@ -389,6 +393,17 @@ pub(super) fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, Covarianc
             gain.as_ref(),
             t0 + t_up,
         )?;
+        if snapshot_at_s.is_some_and(|ts| (t0 + t_up - ts).abs() < 1e-6) {
+            // The filter's whole covariance, and the truth's joint one whose
+            // first `nf` rows are the filter's errors.
+            snapshot = Some(super::CovarianceSnapshot::take(
+                t0 + t_up,
+                w,
+                &p,
+                &passes[0].z,
+                &truth,
+            ));
+        }
         let keep = w % stride == 0 || w + n_peak >= n_windows;
         if let Some(mp) = mean.as_mut() {
             let in_peak = t0 + t_up > peak_window_start_s;
@@ -434,9 +449,8 @@ pub(super) fn run(setup: &CovarianceSetup) -> Result<CovarianceResult, Covarianc
         final_true_covariance: final_true,
         peak_window_start_s,
         mean_error: mean.map(mean::MeanPass::finish),
-        // (The late-start Monte Carlo refuses carried states, and the
-        // jump is for the 6-state filter only.)
-        snapshot: None,
+        // (The jump is for the 6-state filter only.)
+        snapshot,
         windows_jumped: 0,
         estimated,
     })

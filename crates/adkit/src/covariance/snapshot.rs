@@ -11,6 +11,11 @@
 //! through that state, so a run started at `t0` from `N(0, Z(t0))` has, from
 //! `t0` on, exactly the distribution of a run started at 0.
 //!
+//! With carried calibration states (`[filter.estimate]`) the filter's error
+//! `x` holds them too (the error of each: truth minus estimate), in the
+//! joint state's first rows as in the filter's, and `P(t0)` is the whole
+//! filter covariance ([`CovarianceSnapshot::filter_covariance_full`]).
+//!
 //! `Z` is the total truth pass's matrix: every source in one propagation
 //! (the budget's per-source passes sum to it, given the gains).
 
@@ -58,8 +63,12 @@ pub struct CovarianceSnapshot {
     pub t_s: f64,
     /// Index of the epoch (0-based: epoch i is at (i + 1)·T_update).
     pub epoch: usize,
-    /// The filter's a-posteriori covariance `P(t0)`.
+    /// The filter's a-posteriori covariance `P(t0)` of the six states.
     pub filter_covariance: Matrix6<f64>,
+    /// The filter's whole a-posteriori covariance, the six and the carried
+    /// calibration states in [`super::CarriedLayout`] order (6 × 6, equal
+    /// to `filter_covariance`, without carried states).
+    pub filter_covariance_full: DMatrix<f64>,
     /// The joint a-posteriori true-error covariance `Z(t0)` of `[x,
     /// truth-only states]` ([`TruthLayout`]).
     pub true_covariance: DMatrix<f64>,
@@ -79,6 +88,7 @@ impl CovarianceSnapshot {
             t_s,
             epoch,
             filter_covariance: Matrix6::from_fn(|i, j| p[(i, j)]),
+            filter_covariance_full: p.clone(),
             true_covariance: z.clone(),
             layout: TruthLayout::of(truth),
         }

@@ -279,6 +279,33 @@ impl ExtendedFilter {
         Ok(f)
     }
 
+    /// [`ExtendedFilter::with_state`] with the covariance `p` (finite; the
+    /// states from `layout.n_states` on must be zero) instead of the
+    /// configuration's `P0`, e.g. a covariance analysis's whole `P(t0)`
+    /// for a run that starts at `t0_s` (a later re-initialisation still
+    /// uses `P0`). The calibration estimates start at zero.
+    pub fn with_state_covariance(
+        config: &ExtendedConfig,
+        t0_s: f64,
+        q0: UnitQuaternion<f64>,
+        b0: Vector3<f64>,
+        p: &ExtendedMatrix,
+    ) -> Result<Self, FilterError> {
+        let mut f = Self::with_state(config, t0_s, q0, b0)?;
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(FilterError::NonFinite { t_s: t0_s });
+        }
+        let n = f.n_states;
+        if (0..N).any(|i| (n..N).any(|j| p[(i, j)] != 0.0 || p[(j, i)] != 0.0)) {
+            return Err(FilterError::Config(format!(
+                "a covariance with entries beyond the {n} filter states"
+            )));
+        }
+        f.p = *p;
+        f.p_prior = *p;
+        Ok(f)
+    }
+
     /// A filter that initialises itself from the first tracker sample
     /// (`q̂ = q_meas ⊗ q_body_from_tracker*`, `b̂ =
     /// initial_bias_rad_per_s`, calibration estimates zero, `P = P0`), as

@@ -422,8 +422,10 @@ pub fn mission_start_s(sc: &Scenario, setup: &CovarianceSetup) -> Option<f64> {
 /// ([`mission_start_s`], `montecarlo.mission_lead_orbits` before the peak
 /// window), each from a joint draw of its filter error and truth constants
 /// from the covariance analysis's state there
-/// ([`crate::montecarlo::RunPlan::starting_at`]), not through the whole
-/// lead; without a snapshot, from the window's start.
+/// ([`crate::montecarlo::RunPlan::starting_at`]; with carried calibration
+/// states, their errors drawn jointly too and the extended filter started
+/// with the whole filter covariance), not through the whole lead; without
+/// a snapshot, from the window's start.
 ///
 /// ```
 /// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
@@ -441,8 +443,8 @@ pub fn through_mission_window(
     runs: u64,
     progress: Option<&(dyn Fn(usize) + Sync)>,
 ) -> Result<MonteCarloStats, MonteCarloError> {
-    // (With carried calibration states the covariance keeps no snapshot,
-    // so the runs fly the whole window with the extended filter.)
+    // (With carried calibration states the snapshot holds them too: the
+    // runs start late with the extended filter.)
     let start = st.covariance_real.result.snapshot.as_ref();
     if sc.mission.as_ref().is_some_and(|m| m.schedule.is_some()) {
         return super::mission::with_window_profile(sc, st.covariance_window, |p| {
@@ -579,6 +581,33 @@ mod tests {
                 !(lo..=hi).contains(&(ss / var))
             })
             .count()
+    }
+
+    #[test]
+    fn a_mission_with_carried_states_starts_late_with_the_extended_filter() {
+        // The mission's covariance keeps the extended snapshot, and the
+        // runs start there flying the extended filter (the scale factors
+        // recorded), not from the window's start.
+        let sets: Vec<String> = [
+            "mission.duration_days=1",
+            "covariance.orbits=2",
+            "gyro.scale_factor_ppm_3sigma=300",
+            "filter.estimate.gyro_scale_factor=\"estimate\"",
+        ]
+        .map(String::from)
+        .into();
+        let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets)
+            .unwrap()
+            .scenario;
+        let st = crate::study::mission::analyse(&sc).unwrap();
+        let t0 = super::mission_start_s(&sc, &st.window_setup).unwrap();
+        let snap = st.covariance_real.result.snapshot.as_ref().unwrap();
+        assert_eq!(snap.t_s, t0);
+        assert_eq!(snap.filter_covariance_full.nrows(), 6 + 9);
+        let stats = super::through_mission_window(&sc, &st, 2, None).unwrap();
+        assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+        assert_eq!(stats.start_s, t0);
+        assert_eq!(stats.calibration_states.len(), 3);
     }
 
     #[test]

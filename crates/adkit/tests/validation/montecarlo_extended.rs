@@ -215,3 +215,124 @@ fn val_montecarlo_with_considered_misalignment_matches_the_covariance() {
         assert!((0.7..1.4).contains(r), "{vs_prior:?}");
     }
 }
+
+#[test]
+fn val_late_start_with_carried_states_matches_the_covariance() {
+    // The runs of the slews case start at t0 = 1500 s from the covariance
+    // analysis's state there: each draws its filter error (attitude, bias
+    // and the nine gyro calibration states, estimated scale factor and
+    // considered misalignment) and truth constants jointly from Z(t0), and
+    // the extended filter starts with the whole P(t0). From t0 on the MC
+    // mean squares must be the engine's true-error variances: the six
+    // states prior and posterior and the nine posterior at the first
+    // epochs after t0 (where a wrong start shows most), the ends of holds
+    // and slews and the end, 150 runs, χ²(150)/150 at z = 3.9 (two-sided
+    // 9.6e-5; Bonferroni over ≤ 210 checks: family-wise < 2.1 %); the
+    // mean NEES of all 15 states in χ²(15·150)/150. Power: a start with
+    // the filter error independent of the truth constants is rejected.
+    let (s, profile) = setup(StateChoice::Estimate, StateChoice::Consider);
+    let t0 = 1500.0;
+    let cov = covariance::run_with_snapshot(&s, Some(t0)).unwrap();
+    let snap = cov.snapshot.clone().expect("t0 is an update epoch");
+    assert_eq!(snap.filter_covariance_full.nrows(), 15);
+    assert_eq!(snap.layout.gyro_scale_misalignment, Some(6));
+    let mut wrong = snap.clone();
+    let n_joint = wrong.layout.n;
+    for i in 0..6 {
+        for j in 6..n_joint {
+            wrong.true_covariance[(i, j)] = 0.0;
+            wrong.true_covariance[(j, i)] = 0.0;
+        }
+    }
+    let seed = 20261218;
+    let run = |start| montecarlo::run_from(&s, &profile, Some(start), RUNS, seed, None).unwrap();
+    let (stats, stats_wrong) = (run(&snap), run(&wrong));
+    assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+    assert_eq!((stats.clipped, stats.start_s), (0, t0));
+    assert_eq!(stats.calibration_states.len(), 9);
+    let t_up = s.update_interval_s;
+    let n = RUNS as f64;
+    let z = 3.9;
+    let (lo, hi) = (
+        chi_square_quantile(n, -z) / n,
+        chi_square_quantile(n, z) / n,
+    );
+    let sq =
+        |m: &adkit::montecarlo::stats::Moments, i: usize| m.sum_sq[i].to_f64(SQUARE_SCALE_LOG2) / n;
+    let sqc = |m: &adkit::montecarlo::stats::StateMoments, i: usize| {
+        m.sum_sq[i].to_f64(SQUARE_SCALE_LOG2) / n
+    };
+    let checks = [
+        t0 + t_up,
+        t0 + 2.0 * t_up,
+        t0 + 5.0 * t_up,
+        1840.0,
+        2040.0,
+        2320.0,
+        2520.0,
+        2800.0,
+        3040.0,
+        DURATION_S,
+    ];
+    let (mut ratios, mut rejected_wrong) = (Vec::new(), 0);
+    for &t in &checks {
+        let k = ((t - t0) / t_up).round() as usize - 1;
+        assert!((stats.epoch_time_s(k) - t).abs() < 1e-9);
+        let (e, ew) = (&stats.epochs[k], &stats_wrong.epochs[k]);
+        assert_eq!(e.count, RUNS);
+        let mut short = s.clone();
+        short.duration_s = t;
+        let z_post = covariance::run(&short).unwrap().final_true_covariance;
+        let ce = cov
+            .epochs
+            .iter()
+            .find(|c| (c.t_s - t).abs() < 1e-6)
+            .unwrap();
+        let mut push = |ms: f64, mw: f64, var: f64| {
+            ratios.push(ms / var);
+            if !(lo..=hi).contains(&(mw / var)) {
+                rejected_wrong += 1;
+            }
+        };
+        for i in 0..6 {
+            push(sq(&e.prior, i), sq(&ew.prior, i), ce.true_prior[i]);
+            push(sq(&e.post, i), sq(&ew.post, i), ce.true_post[i]);
+        }
+        let (c, cw) = (
+            e.calibration.as_ref().unwrap(),
+            ew.calibration.as_ref().unwrap(),
+        );
+        for j in 0..9 {
+            push(sqc(&c.post, j), sqc(&cw.post, j), z_post[(6 + j, 6 + j)]);
+        }
+        let dof = 15.0 * n;
+        let (nlo, nhi) = (
+            chi_square_quantile(dof, -z) / n,
+            chi_square_quantile(dof, z) / n,
+        );
+        for m in [&c.prior, &c.post] {
+            let mean = m.nees.to_f64(NEES_SCALE_LOG2) / n;
+            assert!(
+                (nlo..=nhi).contains(&mean),
+                "t {t}: NEES {mean:.2} outside [{nlo:.2}, {nhi:.2}]"
+            );
+        }
+    }
+    let (rlo, rhi) = ratios
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), r| (a.min(*r), b.max(*r)));
+    eprintln!(
+        "late start with carried states: {} ratios in [{rlo:.3}, {rhi:.3}] (interval [{lo:.3}, {hi:.3}]); wrong start rejected {rejected_wrong} times",
+        ratios.len()
+    );
+    for (i, r) in ratios.iter().enumerate() {
+        assert!(
+            (lo..=hi).contains(r),
+            "check {i}: ratio {r:.3} outside [{lo:.3}, {hi:.3}]"
+        );
+    }
+    assert!(
+        rejected_wrong >= 3,
+        "the wrong start was rejected only {rejected_wrong} times"
+    );
+}
