@@ -161,7 +161,10 @@ first covariance case: gyro noise and initial bias sigma ([gyro]), update
 interval, window policy, measurement mode and initial attitude sigma
 ([filter]), and the tracker noise ([fused_measurement], or each tracker's
 noise keys and mounting in per-tracker mode). It initialises from the first
-tracker sample with a zero bias estimate. Gyro and tracker rows are merged by
+tracker sample with a zero bias estimate. When [filter.estimate] estimates or
+considers a calibration source (gyro scale factor, misalignment, tracker
+bias), it flies the extended MEKF of the Monte Carlo with those states, with
+the same start-up, gate and re-initialisation. Gyro and tracker rows are merged by
 time (gyro first on equal times). Tracker rows before the first gyro sample
 are not used.
 
@@ -201,6 +204,10 @@ rejected_samples counts the window's tracker samples the gate rejected:
   attitude_yaw_3sigma_arcsec,bias_x_3sigma_deg_per_hr,
   bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,channels_used,
   rejected_samples
+
+then, per carried calibration state, its estimate and 3-sigma in ppm (scale
+factors) or arcsec (misalignments, tracker biases), e.g.
+gyro_scale_factor_x_ppm,gyro_scale_factor_x_3sigma_ppm.
 
 Without --out the CSV goes to stdout; with --out DIR it is written to
 DIR/estimate.csv and a one-line summary of the final estimate and the
