@@ -12,9 +12,8 @@
 //! the six-state [`Filter`]. Both have the same start-up from the first
 //! tracker sample, innovation gate and re-initialisation after
 //! [`crate::filter::REINIT_AFTER_WINDOWS`] locked-out windows. Gyro and
-//! tracker rows are merged
-//! by time (gyro first on equal times); tracker rows before the first gyro
-//! row are not used. The rows come from any iterator, such as the readers of
+//! tracker rows are merged by time (gyro first on equal times); tracker
+//! rows before the first gyro row are not used. The rows come from any iterator, such as the readers of
 //! [`crate::io::measurements`]; memory does not grow with their number.
 //!
 //! ```
