@@ -477,6 +477,193 @@ impl RunGrid {
     }
 }
 
+impl RunGrid {
+    /// The tracker channels' gyro periods per sample and merged outages.
+    pub(crate) fn tracker_schedule(
+        &self,
+        setup: &CovarianceSetup,
+    ) -> Result<(Vec<u64>, Vec<Vec<Interval>>), MonteCarloError> {
+        let ratio = setup
+            .channels
+            .iter()
+            .map(|c| self.sample_ratio(&c.name, c.noise.sample_period_s))
+            .collect::<Result<Vec<_>, _>>()?;
+        let outages = setup
+            .channels
+            .iter()
+            .map(|c| interval::union(c.outages.clone()))
+            .collect();
+        Ok((ratio, outages))
+    }
+}
+
+/// Along a history, the rate and truth step of every gyro period from tick
+/// `g_first + 1` to `g_end`, as the run loop would compute them (empty
+/// without a history, or for more than [`MAX_PRECOMPUTED_STEPS`]).
+pub(crate) fn precomputed_steps(
+    history: Option<&RateHistory>,
+    g_first: u64,
+    g_end: u64,
+    dt: f64,
+) -> Vec<(Vector3<f64>, UnitQuaternion<f64>)> {
+    let n = g_end.saturating_sub(g_first);
+    let Some(h) = history else {
+        return Vec::new();
+    };
+    if n > MAX_PRECOMPUTED_STEPS {
+        return Vec::new();
+    }
+    (g_first + 1..=g_end)
+        .map(|g| {
+            let t = g as f64 * dt;
+            let w = h.over_step(t - dt, t);
+            (w, rotation_step(&w, dt))
+        })
+        .collect()
+}
+
+/// The body's true motion per gyro period (module notes): one constant
+/// step, or a history's pieces (precomputed from tick `g0 + 1`, else per
+/// tick).
+pub(crate) struct Motion<'a> {
+    pub truth_step: &'a UnitQuaternion<f64>,
+    pub history: Option<&'a RateHistory>,
+    pub steps: &'a [(Vector3<f64>, UnitQuaternion<f64>)],
+    pub dt: f64,
+}
+
+impl Motion<'_> {
+    /// Steps `q_true` over gyro period `g` (ending at `g·T_g`; the steps
+    /// were precomputed from tick `g0 + 1`) and samples the gyro over it.
+    #[inline]
+    pub(crate) fn tick<R: Rng>(
+        &self,
+        q_true: &mut UnitQuaternion<f64>,
+        g: u64,
+        g0: u64,
+        gyro: &mut GyroSim,
+        rng: &mut R,
+    ) -> Vector3<f64> {
+        match self.history {
+            None => {
+                *q_true = renormalise_product(q_true.quaternion() * self.truth_step.quaternion());
+                gyro.sample(rng)
+            }
+            Some(h) => {
+                let (w, step) = match self.steps.get((g - g0 - 1) as usize) {
+                    Some(&(w, step)) => (w, step),
+                    None => {
+                        let t = g as f64 * self.dt;
+                        let w = h.over_step(t - self.dt, t);
+                        (w, rotation_step(&w, self.dt))
+                    }
+                };
+                *q_true = renormalise_product(q_true.quaternion() * step.quaternion());
+                gyro.sample_at(&w, rng)
+            }
+        }
+    }
+}
+
+/// Which channels sample at a gyro tick: channel k at the ticks that are
+/// multiples of its ratio, outside its (sorted, merged) outages; time only
+/// grows, so an outage cursor per channel suffices.
+pub(crate) struct SampleClock<const N: usize> {
+    countdown: [u64; N],
+    cursor: [usize; N],
+}
+
+impl<const N: usize> SampleClock<N> {
+    /// The clock of channels with `ratio` gyro periods per sample, from
+    /// tick `g0`.
+    pub(crate) fn new(ratio: &[u64], g0: u64) -> Self {
+        let mut countdown = [u64::MAX; N];
+        for (c, r) in countdown.iter_mut().zip(ratio) {
+            *c = r - g0 % r;
+        }
+        Self {
+            countdown,
+            cursor: [0; N],
+        }
+    }
+
+    /// Whether channel `k` (of `ratio` periods per sample, outages `out`)
+    /// samples at this tick, time `t_s` (call once per channel and tick).
+    #[inline]
+    pub(crate) fn due(&mut self, k: usize, ratio: u64, out: &[Interval], t_s: f64) -> bool {
+        self.countdown[k] -= 1;
+        if self.countdown[k] != 0 {
+            return false;
+        }
+        self.countdown[k] = ratio;
+        let c = &mut self.cursor[k];
+        while *c < out.len() && out[*c].end_s <= t_s {
+            *c += 1;
+        }
+        !(*c < out.len() && out[*c].contains(t_s))
+    }
+}
+
+/// The tracker samples of one gyro tick at `t_s`, in channel order: each
+/// due channel's truth error stepped and its measurement of `q_true`
+/// given to `feed(k, q_meas)`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn tracker_samples<R: Rng>(
+    clock: &mut SampleClock<MAX_CHANNELS>,
+    trackers: &mut [Option<TrackerSim>],
+    ratio: &[u64],
+    outages: &[Vec<Interval>],
+    t_s: f64,
+    q_true: &UnitQuaternion<f64>,
+    rng: &mut R,
+    mut feed: impl FnMut(usize, &UnitQuaternion<f64>) -> Result<(), FilterError>,
+) -> Result<(), FilterError> {
+    for (k, tracker) in trackers.iter_mut().enumerate() {
+        if !clock.due(k, ratio[k], &outages[k], t_s) {
+            continue;
+        }
+        let Some(tr) = tracker else { continue };
+        tr.advance(t_s, rng);
+        let qm = tr.measure(q_true, rng);
+        feed(k, &qm)?;
+    }
+    Ok(())
+}
+
+/// Each tracker channel's truth for a run from t = 0 (the module notes'
+/// draws, in channel order).
+pub(crate) fn draw_trackers<R: Rng + ?Sized>(
+    s: &CovarianceSetup,
+    rng: &mut R,
+) -> [Option<TrackerSim>; MAX_CHANNELS] {
+    std::array::from_fn(|k| {
+        s.channels.get(k).map(|c| {
+            TrackerSim::with_errors(
+                &c.dcm_body_from_sensor,
+                &c.noise,
+                &c.errors,
+                s.truth_has_tracker_bias,
+                rng,
+            )
+        })
+    })
+}
+
+/// The filter's initial attitude `q0 ⊗ δq(a)`, `a ~ N(0, σ_att0²)` (3 draws).
+pub(crate) fn draw_initial_estimate<R: Rng + ?Sized>(
+    s: &CovarianceSetup,
+    q0: &UnitQuaternion<f64>,
+    rng: &mut R,
+) -> UnitQuaternion<f64> {
+    let a = Vector3::new(
+        rng.sample::<f64, _>(StandardNormal),
+        rng.sample::<f64, _>(StandardNormal),
+        rng.sample::<f64, _>(StandardNormal),
+    ) * s.initial_attitude_sigma_rad;
+    q0 * small_rotation(&a)
+}
+
 /// FNV-1a 64.
 fn fnv1a(text: &str) -> u64 {
     text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
@@ -499,18 +686,7 @@ impl RunPlan {
     /// tick `g_first` (when there are at most [`MAX_PRECOMPUTED_STEPS`]).
     fn precompute_steps(&mut self, g_first: u64) {
         let g_end = self.n_windows as u64 * self.steps_per_window;
-        let n = g_end.saturating_sub(g_first);
-        let Some(h) = &self.history else { return };
-        if n > MAX_PRECOMPUTED_STEPS {
-            return;
-        }
-        self.steps = (g_first + 1..=g_end)
-            .map(|g| {
-                let t = g as f64 * self.gyro_dt;
-                let w = h.over_step(t - self.gyro_dt, t);
-                (w, rotation_step(&w, self.gyro_dt))
-            })
-            .collect();
+        self.steps = precomputed_steps(self.history.as_ref(), g_first, g_end, self.gyro_dt);
     }
 
     fn unprepared(
@@ -530,11 +706,7 @@ impl RunPlan {
             ExtendedFilter::with_state(&cfg, 0.0, q0_eci_from_body, Vector3::zeros())?;
             Some(cfg)
         };
-        let tracker_ratio = setup
-            .channels
-            .iter()
-            .map(|c| grid.sample_ratio(&c.name, c.noise.sample_period_s))
-            .collect::<Result<Vec<_>, _>>()?;
+        let (tracker_ratio, outages) = grid.tracker_schedule(setup)?;
         let RunGrid {
             steps_per_window,
             n_windows,
@@ -542,11 +714,6 @@ impl RunPlan {
             history,
             ..
         } = grid;
-        let outages = setup
-            .channels
-            .iter()
-            .map(|c| interval::union(c.outages.clone()))
-            .collect();
         let fingerprint = format!(
             "{:016x}",
             fnv1a(&format!("adkit-mc-v1|{setup:?}|{q0_eci_from_body:?}"))
@@ -653,6 +820,16 @@ impl RunPlan {
     pub fn start_state(&self, seed: u64, run_index: u64) -> Option<StartState> {
         let mut rng = rng::run_rng(seed, run_index);
         self.start.as_ref().map(|s| s.draw(&mut rng))
+    }
+
+    /// The body's motion as the runs step it.
+    fn motion(&self) -> Motion<'_> {
+        Motion {
+            truth_step: &self.truth_step,
+            history: self.history.as_ref(),
+            steps: &self.steps,
+            dt: self.gyro_dt,
+        }
     }
 
     /// The truth stepped over gyro period `g` (ending at `g·T_g`), as
@@ -767,23 +944,8 @@ impl RunPlan {
     ) {
         let s = &self.setup;
         let gyro = GyroSim::new(&s.gyro, &self.omega, rng);
-        let trackers: [Option<TrackerSim>; MAX_CHANNELS] = std::array::from_fn(|k| {
-            s.channels.get(k).map(|c| {
-                TrackerSim::with_errors(
-                    &c.dcm_body_from_sensor,
-                    &c.noise,
-                    &c.errors,
-                    s.truth_has_tracker_bias,
-                    rng,
-                )
-            })
-        });
-        let a = Vector3::new(
-            rng.sample::<f64, _>(StandardNormal),
-            rng.sample::<f64, _>(StandardNormal),
-            rng.sample::<f64, _>(StandardNormal),
-        ) * s.initial_attitude_sigma_rad;
-        (gyro, trackers, self.q0 * small_rotation(&a))
+        let trackers = draw_trackers(s, rng);
+        (gyro, trackers, draw_initial_estimate(s, &self.q0, rng))
     }
 
     /// [`RunPlan::simulate`] with the [`ExtendedFilter`] (runs from t = 0
@@ -884,17 +1046,12 @@ impl RunPlan {
     ) -> RunOutcome {
         let s = &self.setup;
         let nch = s.channels.len().min(MAX_CHANNELS);
-        let mut cursor = [0usize; MAX_CHANNELS];
-        // Gyro ticks to each channel's next sample.
         let (g0, w0, q_start) = self
             .start
             .as_ref()
             .map_or((0, 0, self.q0), |st| (st.g0, st.w0, st.q_true0));
-        // Channel k samples at the ticks that are multiples of its ratio.
-        let mut countdown = [u64::MAX; MAX_CHANNELS];
-        for (c, r) in countdown.iter_mut().zip(&self.tracker_ratio[..nch]) {
-            *c = r - g0 % r;
-        }
+        let mut clock = SampleClock::<MAX_CHANNELS>::new(&self.tracker_ratio[..nch], g0);
+        let motion = self.motion();
         // The truth, stepped exactly: q(t + T_g) = q(t) ⊗ exp(½ω T_g).
         let mut q_true = q_start;
         let mut g: u64 = g0;
@@ -902,47 +1059,21 @@ impl RunPlan {
             for _ in 0..self.steps_per_window {
                 g += 1;
                 let t = g as f64 * self.gyro_dt;
-                let wm = match &self.history {
-                    None => {
-                        q_true =
-                            renormalise_product(q_true.quaternion() * self.truth_step.quaternion());
-                        gyro.sample(&mut rng)
-                    }
-                    Some(h) => {
-                        let (w, step) = match self.steps.get((g - g0 - 1) as usize) {
-                            Some(&(w, step)) => (w, step),
-                            None => {
-                                let w = h.over_step(t - self.gyro_dt, t);
-                                (w, rotation_step(&w, self.gyro_dt))
-                            }
-                        };
-                        q_true = renormalise_product(q_true.quaternion() * step.quaternion());
-                        gyro.sample_at(&w, &mut rng)
-                    }
-                };
+                let wm = motion.tick(&mut q_true, g, g0, &mut gyro, &mut rng);
                 if let Err(error) = filter.feed_gyro(t, &wm) {
                     return RunOutcome::Failed { t_s: t, error };
                 }
-                for k in 0..nch {
-                    countdown[k] -= 1;
-                    if countdown[k] != 0 {
-                        continue;
-                    }
-                    countdown[k] = self.tracker_ratio[k];
-                    // Outages are sorted and merged; time only grows.
-                    let out = &self.outages[k];
-                    while cursor[k] < out.len() && out[cursor[k]].end_s <= t {
-                        cursor[k] += 1;
-                    }
-                    if cursor[k] < out.len() && out[cursor[k]].contains(t) {
-                        continue;
-                    }
-                    let Some(tr) = &mut trackers[k] else { continue };
-                    tr.advance(t, &mut rng);
-                    let qm = tr.measure(&q_true, &mut rng);
-                    if let Err(error) = filter.feed_tracker(t, k, &qm) {
-                        return RunOutcome::Failed { t_s: t, error };
-                    }
+                if let Err(error) = tracker_samples(
+                    &mut clock,
+                    &mut trackers[..nch],
+                    &self.tracker_ratio,
+                    &self.outages,
+                    t,
+                    &q_true,
+                    &mut rng,
+                    |k, qm| filter.feed_tracker(t, k, qm).map(|_| ()),
+                ) {
+                    return RunOutcome::Failed { t_s: t, error };
                 }
             }
             let t = g as f64 * self.gyro_dt;
@@ -1113,23 +1244,39 @@ pub fn run_plan_shard(
         |acc, i| {
             let mut clipped = 0;
             let outcome = plan.simulate(seed, i, &mut |e| {
-                let sums = &mut acc.epochs[e.epoch];
-                sums.count += 1;
-                sums.updated += u64::from(e.report.updated());
-                let pe = e.prior_errors();
-                clipped += sums.prior.add(&pe, nees(&pe, e.filter.prior_covariance()));
-                let qe = e.post_errors();
-                clipped += sums.post.add(&qe, nees(&qe, e.filter.covariance()));
+                clipped += record_epoch(
+                    &mut acc.epochs[e.epoch],
+                    e.report.updated(),
+                    (&e.prior_errors(), e.filter.prior_covariance()),
+                    (&e.post_errors(), e.filter.covariance()),
+                );
             });
             (outcome, clipped)
         },
     ))
 }
 
+/// One epoch of a six-state run into its sums: the update flag, and the
+/// errors and NEES before (`prior`: errors, a-priori covariance) and after
+/// the update. Returns the values clipped.
+#[inline]
+pub(crate) fn record_epoch(
+    sums: &mut stats::EpochSums,
+    updated: bool,
+    prior: (&[f64; 6], &Matrix6<f64>),
+    post: (&[f64; 6], &Matrix6<f64>),
+) -> u64 {
+    sums.count += 1;
+    sums.updated += u64::from(updated);
+    let mut clipped = sums.prior.add(prior.0, nees(prior.0, prior.1));
+    clipped += sums.post.add(post.0, nees(post.0, post.1));
+    clipped
+}
+
 /// The runs `i < runs` of shard `shard_k` of `shard_n` in parallel: `one`
 /// simulates run `i` into the statistics (returning its outcome and the
 /// values it clipped), the failures and progress are recorded here.
-fn fold_runs(
+pub(crate) fn fold_runs(
     runs: u64,
     shard_k: u64,
     shard_n: u64,

@@ -1,19 +1,30 @@
-//! The flight MEKF with two-axis direction sensors (Earth horizon sensors
-//! and fine sun sensors, the KOMPSAT baseline) instead of star trackers:
-//! the same 6-state error `x = [φ, Δb]`, gyro propagation, window grid and
-//! update as [`super::Filter`], with 2-row measurements whose sensitivity
-//! changes from sample to sample. It is the filter the covariance engine's
-//! two-axis channels describe ([`crate::covariance::two_axis`]).
+//! The flight MEKF with channel kinds: star trackers and two-axis direction
+//! sensors (Earth horizon sensors and fine sun sensors, the KOMPSAT
+//! baseline) in one filter, on the same 6-state error `x = [φ, Δb]`, gyro
+//! propagation, window grid and update as [`super::Filter`]. It is the
+//! filter the covariance engine's mixed setups describe
+//! ([`crate::covariance::two_axis`]: `TwoAxisSetup.base.channels` are its
+//! tracker channels, `TwoAxisSetup.channels` its two-axis ones).
+//! [`super::Filter`] stays the tracker-only fast path with the real-data
+//! features (initialisation from a sample, innovation gate,
+//! re-initialisation); with tracker channels only, this filter gives its
+//! numbers to rounding.
 //!
-//! # Measurement
+//! # Measurements
 //!
-//! Channel k is a [`TwoAxisSensor`] (mounting `C_bs`, field of view) that
-//! reports the tangent angles `z = [α, β]` of a reference direction (the
-//! Sun, or the nadir for an Earth sensor whose output is roll and pitch)
-//! in its own axes. The caller gives the reference direction in the
-//! filter's inertial frame, `v_eci` (from the ephemeris or the orbit). The
-//! filter predicts `v̂_body = R(q̂)ᵀ v_eci` and `ẑ = tangent_angles(C_bsᵀ
-//! v̂_body)`; the residual is
+//! A **tracker** channel k (mounting `C_bt`, noise `R` in tracker axes)
+//! reports `q_meas = q_eci_from_tracker`; its 3-row residual is formed as
+//! [`super::Filter::feed_tracker`] forms it, `r = 2·vec(q̂* ⊗ q_meas ⊗
+//! q_body_from_tracker*) ≈ φ + C_bt(β + ν)`, `H = [I 0]`, `R_k = C R Cᵀ`
+//! in body axes.
+//!
+//! A **two-axis** channel k is a [`TwoAxisSensor`] (mounting `C_bs`, field
+//! of view) that reports the tangent angles `z = [α, β]` of a reference
+//! direction (the Sun, or the nadir for an Earth sensor whose output is
+//! roll and pitch) in its own axes. The caller gives the reference
+//! direction in the filter's inertial frame, `v_eci` (from the ephemeris or
+//! the orbit). The filter predicts `v̂_body = R(q̂)ᵀ v_eci` and `ẑ =
+//! tangent_angles(C_bsᵀ v̂_body)`; the residual is
 //!
 //! ```text
 //! r = z − ẑ ≈ H φ + ν,   H = J C_sb [v̂_body×]   (sensors::two_axis)
@@ -25,45 +36,55 @@
 //!
 //! # Window and update
 //!
-//! As the tracker filter's, with 2-row blocks: residuals are summed per
-//! channel over the update window, with the exact augmented covariance of
-//! `[x; s]` (at a sample of channel k, `P_ss,kk += H P_xs,k + (H P_xs,k)ᵀ +
-//! H P_φφ Hᵀ + R`, `P_ss,kj += H P_xs,j`, `P_xs,k += P_x,φ Hᵀ`; between
-//! samples `P ← ΦPΦᵀ + Qd`, `P_xs ← ΦP_xs` at the mean `ω̂`), and at the
-//! window end over the channels that qualify (at least one sample; under
-//! [`PartialWindowPolicy::Skip`] every sample of a full window, the count
-//! compared with `round(T_update / T_sample)`): `K = P_xs P_ss⁻¹`, `δx =
-//! K s`, `P ← [I −K] Y [I −K]ᵀ` (the Joseph-equivalent form, symmetrised,
-//! checked by Cholesky), then the reset of [`super::Filter`]. A window
-//! closes when a later gyro or direction sample arrives or at
-//! [`TwoAxisFilter::advance`]. A channel without samples (eclipse, the
-//! reference outside the field of view) simply has none: the filter is
-//! told nothing about it.
+//! As the tracker filter's, with 3-row (tracker) and 2-row (two-axis)
+//! blocks: residuals are summed per channel over the update window, with
+//! the exact augmented covariance of `[x; s]` (at a sample of channel k,
+//! `P_ss,kk += H P_xs,k + (H P_xs,k)ᵀ + H P_φφ Hᵀ + R`, `P_ss,kj += H
+//! P_xs,j` for every other channel j with samples, of either kind, `P_xs,k
+//! += P_x,φ Hᵀ`; between samples `P ← ΦPΦᵀ + Qd`, `P_xs ← ΦP_xs` at the
+//! mean `ω̂`), and at the window end over the channels that qualify (at
+//! least one sample; under [`PartialWindowPolicy::Skip`] every sample of a
+//! full window, the count compared with `round(T_update / T_sample)`): `K =
+//! P_xs P_ss⁻¹`, `δx = K s`, `P ← [I −K] Y [I −K]ᵀ` (the Joseph-equivalent
+//! form, symmetrised, checked by Cholesky), then the reset of
+//! [`super::Filter`]. A window closes when a later gyro or measurement
+//! sample arrives or at [`TwoAxisFilter::advance`]. A channel without
+//! samples (an outage, eclipse, the reference outside the field of view)
+//! simply has none: the filter is told nothing about it.
 //!
-//! A sample whose predicted direction lies behind the sensor (`ẑ`
-//! undefined) is not used and is counted
+//! A two-axis sample whose predicted direction lies behind the sensor
+//! (`ẑ` undefined) is not used and is counted
 //! ([`TwoAxisFilter::discarded_samples`]). No innovation gate.
 //!
-//! Fixed-size arrays for up to [`MAX_TWO_AXIS_CHANNELS`] channels; no
-//! allocation after construction.
+//! The stacked residual has the two-axis rows first (`2k`), then the
+//! trackers' (`8 + 3k`); without trackers the gain is formed on the eight
+//! two-axis rows alone. Fixed-size arrays for up to [`MAX_CHANNELS`]
+//! trackers and [`MAX_TWO_AXIS_CHANNELS`] two-axis channels; no allocation
+//! after construction.
 
 use nalgebra::{
-    Matrix2, Matrix2x6, Matrix6, Matrix6x2, SMatrix, SVector, UnitQuaternion, Vector2, Vector3,
-    Vector6,
+    Matrix2, Matrix2x6, Matrix3, Matrix6, Matrix6x2, Rotation3, SMatrix, SVector, UnitQuaternion,
+    Vector2, Vector3, Vector6,
 };
 
-use super::{propagate_attitude, reset, FilterError};
+use super::{
+    check_time, checked_measurement, propagate_attitude, reset, small_angle_vector, FilterError,
+    MAX_CHANNELS,
+};
 use crate::covariance::discrete::{process_noise, transition};
 use crate::covariance::two_axis::TwoAxisSetup;
 use crate::covariance::PartialWindowPolicy;
 use crate::sensors::two_axis::{tangent_angles, TwoAxisSensor};
-use crate::sensors::GyroModel;
+use crate::sensors::{GyroModel, TrackerNoise};
 
 /// The largest number of two-axis channels a [`TwoAxisFilter`] takes.
 pub const MAX_TWO_AXIS_CHANNELS: usize = 4;
 
-/// Rows of the stacked window residual.
+/// Rows of the two-axis part of the stacked window residual.
 const M: usize = 2 * MAX_TWO_AXIS_CHANNELS;
+
+/// Rows of the whole stacked residual: two-axis rows, then tracker rows.
+const MT: usize = M + 3 * MAX_CHANNELS;
 
 /// One two-axis channel of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,12 +97,15 @@ pub struct TwoAxisFilterChannel {
     pub sample_period_s: f64,
 }
 
-/// Configuration of a [`TwoAxisFilter`] (SI, 1σ).
+/// Configuration of a [`ChannelFilter`] (SI, 1σ).
 #[derive(Debug, Clone, PartialEq)]
-pub struct TwoAxisFilterConfig {
+pub struct ChannelFilterConfig {
     /// Gyro model (the filter's ARW/RRW and initial bias σ are used).
     pub gyro: GyroModel,
-    /// The channels.
+    /// Tracker channels: mounting (tracker axes to body axes) and noise,
+    /// as [`super::FilterConfig::channels`] (the bias is not estimated).
+    pub trackers: Vec<(Matrix3<f64>, TrackerNoise)>,
+    /// The two-axis channels.
     pub channels: Vec<TwoAxisFilterChannel>,
     /// Update interval, s.
     pub update_interval_s: f64,
@@ -89,18 +113,29 @@ pub struct TwoAxisFilterConfig {
     pub partial_windows: PartialWindowPolicy,
     /// Initial attitude σ per axis, rad.
     pub initial_attitude_sigma_rad: f64,
+    /// Allowed `| |q| − 1 |` of a tracker quaternion (it is then renormalised).
+    pub quaternion_norm_tolerance: f64,
     /// Times closer than this are the same instant, s.
     pub time_tolerance_s: f64,
 }
 
-impl TwoAxisFilterConfig {
-    /// The filter of a covariance case with two-axis channels: its gyro,
-    /// channels, update interval, window policy and initial attitude σ
-    /// (the setup's trackers, if any, are not part of it).
+/// The configuration's former name (two-axis channels only, before the
+/// trackers joined).
+pub type TwoAxisFilterConfig = ChannelFilterConfig;
+
+impl ChannelFilterConfig {
+    /// The filter of a covariance case: its gyro, tracker channels
+    /// (`setup.base.channels`), two-axis channels, update interval, window
+    /// policy and initial attitude σ.
     pub fn from_setup(setup: &TwoAxisSetup) -> Self {
         let base = &setup.base;
         Self {
             gyro: base.gyro,
+            trackers: base
+                .channels
+                .iter()
+                .map(|c| (c.dcm_body_from_sensor, c.noise))
+                .collect(),
             channels: setup
                 .channels
                 .iter()
@@ -113,6 +148,7 @@ impl TwoAxisFilterConfig {
             update_interval_s: base.update_interval_s,
             partial_windows: base.partial_windows,
             initial_attitude_sigma_rad: base.initial_attitude_sigma_rad,
+            quaternion_norm_tolerance: 1e-6,
             time_tolerance_s: 1e-6,
         }
     }
@@ -125,15 +161,19 @@ impl TwoAxisFilterConfig {
     }
 }
 
-/// What one update of a [`TwoAxisFilter`] did.
+/// What one update of a [`ChannelFilter`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoAxisUpdate {
     /// The window end (update epoch), s.
     pub t_s: f64,
-    /// Channels used in the update.
+    /// Two-axis channels used in the update.
     pub used: [bool; MAX_TWO_AXIS_CHANNELS],
-    /// Samples received per channel in the window.
+    /// Samples received per two-axis channel in the window.
     pub samples: [u32; MAX_TWO_AXIS_CHANNELS],
+    /// Tracker channels used in the update.
+    pub tracker_used: [bool; MAX_CHANNELS],
+    /// Samples received per tracker channel in the window.
+    pub tracker_samples: [u32; MAX_CHANNELS],
     /// The correction `δx = [δφ, δb]` folded into the state (zero if none).
     pub correction: Vector6<f64>,
     /// Attitude before the update.
@@ -143,19 +183,45 @@ pub struct TwoAxisUpdate {
 }
 
 impl TwoAxisUpdate {
-    /// True when at least one channel was used.
+    /// True when at least one channel (of either kind) was used.
     pub fn updated(&self) -> bool {
-        self.used.iter().any(|u| *u)
+        self.used.iter().chain(&self.tracker_used).any(|u| *u)
     }
 }
 
-/// The MEKF on gyros and two-axis direction sensors (module docs).
+/// Where a channel's rows sit in the stacked residual.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    /// Two-axis channel `k`: rows `2k..2k+2`.
+    TwoAxis(usize),
+    /// Tracker channel `k`: rows `8+3k..8+3k+3`.
+    Tracker(usize),
+}
+
+impl Kind {
+    #[inline]
+    fn offset(self) -> usize {
+        match self {
+            Kind::TwoAxis(k) => 2 * k,
+            Kind::Tracker(k) => M + 3 * k,
+        }
+    }
+}
+
+/// The MEKF on gyros, star trackers and two-axis direction sensors
+/// (module docs).
 #[derive(Debug, Clone)]
-pub struct TwoAxisFilter {
+pub struct ChannelFilter {
     n: usize,
     sensors: [Option<TwoAxisSensor>; MAX_TWO_AXIS_CHANNELS],
     r: [Matrix2<f64>; MAX_TWO_AXIS_CHANNELS],
     expected: [u32; MAX_TWO_AXIS_CHANNELS],
+    n_trackers: usize,
+    q_body_from_tracker: [UnitQuaternion<f64>; MAX_CHANNELS],
+    identity_mount: [bool; MAX_CHANNELS],
+    r_body: [Matrix3<f64>; MAX_CHANNELS],
+    tracker_expected: [u32; MAX_CHANNELS],
+    q_tol: f64,
     update_interval_s: f64,
     policy: PartialWindowPolicy,
     arw: f64,
@@ -172,27 +238,36 @@ pub struct TwoAxisFilter {
     grid_t0: f64,
     window_index: u64,
     window_end: f64,
-    pxs: [Matrix6x2<f64>; MAX_TWO_AXIS_CHANNELS],
-    pss: [[Matrix2<f64>; MAX_TWO_AXIS_CHANNELS]; MAX_TWO_AXIS_CHANNELS],
-    s: [Vector2<f64>; MAX_TWO_AXIS_CHANNELS],
+    /// `P_xs` of the stacked residual (two-axis columns, then trackers').
+    pxs: SMatrix<f64, 6, MT>,
+    /// `P_ss` of the stacked residual.
+    pss: SMatrix<f64, MT, MT>,
+    s: SVector<f64, MT>,
     count: [u32; MAX_TWO_AXIS_CHANNELS],
+    tracker_count: [u32; MAX_CHANNELS],
     discarded: u64,
 }
 
-impl TwoAxisFilter {
+/// The filter's former name (two-axis channels only, before the trackers
+/// joined).
+pub type TwoAxisFilter = ChannelFilter;
+
+impl ChannelFilter {
     /// A filter initialised at `t0_s` with attitude `q0`, bias `b0` and the
     /// configuration's `P0`; its window grid starts at `t0_s`.
     pub fn with_state(
-        config: &TwoAxisFilterConfig,
+        config: &ChannelFilterConfig,
         t0_s: f64,
         q0: UnitQuaternion<f64>,
         b0: Vector3<f64>,
     ) -> Result<Self, FilterError> {
         let n = config.channels.len();
+        let nt = config.trackers.len();
         let bad = |m: String| Err(FilterError::Config(m));
-        if n == 0 || n > MAX_TWO_AXIS_CHANNELS {
+        if n > MAX_TWO_AXIS_CHANNELS || nt > MAX_CHANNELS || n + nt == 0 {
             return bad(format!(
-                "{n} two-axis channels (1 to {MAX_TWO_AXIS_CHANNELS} allowed)"
+                "{nt} tracker and {n} two-axis channels (1 to {MAX_CHANNELS} trackers and \
+                 up to {MAX_TWO_AXIS_CHANNELS} two-axis channels, at least one channel)"
             ));
         }
         let t_up = config.update_interval_s;
@@ -211,6 +286,10 @@ impl TwoAxisFilter {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("{name} {v} (must be positive)"));
             }
+        }
+        let q_tol = config.quaternion_norm_tolerance;
+        if !(q_tol.is_finite() && q_tol >= 0.0) {
+            return bad(format!("quaternion norm tolerance {q_tol}"));
         }
         if !(t0_s.is_finite() && b0.iter().all(|v| v.is_finite())) {
             return Err(FilterError::NonFinite { t_s: t0_s });
@@ -235,12 +314,42 @@ impl TwoAxisFilter {
             r[k] = Matrix2::new(sa * sa, 0.0, 0.0, sb * sb);
             expected[k] = (t_up / per).round() as u32;
         }
+        let mut q_bt = [UnitQuaternion::identity(); MAX_CHANNELS];
+        let mut r_body = [Matrix3::zeros(); MAX_CHANNELS];
+        let mut tracker_expected = [0u32; MAX_CHANNELS];
+        for (k, (c, noise)) in config.trackers.iter().enumerate() {
+            let orth = (c.transpose() * c - Matrix3::identity()).abs().max();
+            if !(orth < 1e-9 && c.determinant() > 0.0) {
+                return bad(format!("tracker channel {k}: mounting is not a rotation"));
+            }
+            let per = noise.sample_period_s;
+            if !(per.is_finite() && per > 0.0 && per <= t_up * (1.0 + 1e-9)) {
+                return bad(format!(
+                    "tracker channel {k}: sample period {per} s (must be in (0, {t_up}] s)"
+                ));
+            }
+            let rt = noise.noise_covariance_tracker();
+            if !rt.iter().all(|v| v.is_finite()) {
+                return bad(format!("tracker channel {k}: noise is not finite"));
+            }
+            q_bt[k] = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
+            r_body[k] = c * rt * c.transpose();
+            tracker_expected[k] = (t_up / per).round() as u32;
+        }
         let p0 = config.initial_covariance();
         Ok(Self {
             n,
             sensors,
             r,
             expected,
+            n_trackers: nt,
+            q_body_from_tracker: q_bt,
+            identity_mount: std::array::from_fn(|k| {
+                k < nt && config.trackers[k].0 == Matrix3::identity()
+            }),
+            r_body,
+            tracker_expected,
+            q_tol,
             update_interval_s: t_up,
             policy: config.partial_windows,
             arw,
@@ -257,17 +366,18 @@ impl TwoAxisFilter {
             grid_t0: t0_s,
             window_index: 0,
             window_end: t0_s + t_up,
-            pxs: [Matrix6x2::zeros(); MAX_TWO_AXIS_CHANNELS],
-            pss: [[Matrix2::zeros(); MAX_TWO_AXIS_CHANNELS]; MAX_TWO_AXIS_CHANNELS],
-            s: [Vector2::zeros(); MAX_TWO_AXIS_CHANNELS],
+            pxs: SMatrix::zeros(),
+            pss: SMatrix::zeros(),
+            s: SVector::zeros(),
             count: [0; MAX_TWO_AXIS_CHANNELS],
+            tracker_count: [0; MAX_CHANNELS],
             discarded: 0,
         })
     }
 
-    /// [`TwoAxisFilter::with_state`] with the covariance `p` instead of `P0`.
+    /// [`ChannelFilter::with_state`] with the covariance `p` instead of `P0`.
     pub fn with_state_covariance(
-        config: &TwoAxisFilterConfig,
+        config: &ChannelFilterConfig,
         t0_s: f64,
         q0: UnitQuaternion<f64>,
         b0: Vector3<f64>,
@@ -282,7 +392,7 @@ impl TwoAxisFilter {
         Ok(f)
     }
 
-    /// Attitude estimate `q̂ = q_eci_from_body` at [`TwoAxisFilter::time`].
+    /// Attitude estimate `q̂ = q_eci_from_body` at [`ChannelFilter::time`].
     pub fn attitude(&self) -> UnitQuaternion<f64> {
         self.q
     }
@@ -306,6 +416,14 @@ impl TwoAxisFilter {
     pub fn window_end(&self) -> f64 {
         self.window_end
     }
+    /// Number of tracker channels.
+    pub fn n_trackers(&self) -> usize {
+        self.n_trackers
+    }
+    /// Number of two-axis channels.
+    pub fn n_two_axis(&self) -> usize {
+        self.n
+    }
     /// Samples not used because the predicted direction was behind the sensor.
     pub fn discarded_samples(&self) -> u64 {
         self.discarded
@@ -322,6 +440,14 @@ impl TwoAxisFilter {
         }
     }
 
+    /// The stacked columns in use: two-axis then tracker blocks.
+    #[inline]
+    fn blocks(&self) -> impl Iterator<Item = (Kind, usize)> {
+        (0..self.n)
+            .map(|k| (Kind::TwoAxis(k), 2))
+            .chain((0..self.n_trackers).map(|k| (Kind::Tracker(k), 3)))
+    }
+
     #[inline]
     fn propagate_covariance(&mut self) {
         let dt = self.t - self.t_cov;
@@ -330,25 +456,18 @@ impl TwoAxisFilter {
             let phi = transition(&w, dt);
             let p = phi * self.p * phi.transpose() + process_noise(&w, dt, self.arw, self.rrw);
             self.p = 0.5 * (p + p.transpose());
-            for x in self.pxs.iter_mut().take(self.n) {
-                *x = phi * *x;
+            for k in 0..self.n {
+                let x = phi * self.pxs.fixed_view::<6, 2>(0, 2 * k);
+                self.pxs.fixed_view_mut::<6, 2>(0, 2 * k).copy_from(&x);
+            }
+            for k in 0..self.n_trackers {
+                let o = M + 3 * k;
+                let x = phi * self.pxs.fixed_view::<6, 3>(0, o);
+                self.pxs.fixed_view_mut::<6, 3>(0, o).copy_from(&x);
             }
             self.t_cov = self.t;
             self.omega_int = Vector3::zeros();
         }
-    }
-
-    fn check_time(&self, t_s: f64) -> Result<(), FilterError> {
-        if !t_s.is_finite() {
-            return Err(FilterError::NonFinite { t_s });
-        }
-        if t_s < self.t - self.t_tol {
-            return Err(FilterError::TimeWentBackwards {
-                t_s,
-                current_s: self.t,
-            });
-        }
-        Ok(())
     }
 
     fn close_windows_before(
@@ -365,6 +484,17 @@ impl TwoAxisFilter {
         Ok(report)
     }
 
+    /// Brings the attitude to a measurement at `t_s` (closing the windows
+    /// before it) and the covariance with it.
+    fn to_sample(&mut self, t_s: f64) -> Result<Option<TwoAxisUpdate>, FilterError> {
+        check_time(self.t, self.t_tol, t_s)?;
+        let w = self.omega_meas_last;
+        let report = self.close_windows_before(t_s, &w)?;
+        self.advance_attitude(t_s, &w);
+        self.propagate_covariance();
+        Ok(report)
+    }
+
     /// A gyro sample: the average measured rate over the period ending at
     /// `t_s`, body axes, rad/s. Returns the update it closed, if any.
     pub fn feed_gyro(
@@ -375,7 +505,7 @@ impl TwoAxisFilter {
         if !omega_meas_body.iter().all(|v| v.is_finite()) {
             return Err(FilterError::NonFinite { t_s });
         }
-        self.check_time(t_s)?;
+        check_time(self.t, self.t_tol, t_s)?;
         let report = self.close_windows_before(t_s, omega_meas_body)?;
         self.advance_attitude(t_s, omega_meas_body);
         if !self.q.w.is_finite() {
@@ -385,9 +515,37 @@ impl TwoAxisFilter {
         Ok(report)
     }
 
-    /// A sample of channel `channel` at `t_s`: the measured tangent angles
-    /// `[α, β]` (rad) of the reference direction whose inertial direction
-    /// is `ref_eci` (need not be unit). Returns the update it closed, if any.
+    /// A sample of tracker channel `channel`: `q_meas = q_eci_from_tracker`
+    /// (checked and renormalised as [`super::Filter::feed_tracker`] does).
+    /// Returns the update it closed, if any.
+    pub fn feed_tracker(
+        &mut self,
+        t_s: f64,
+        channel: usize,
+        q_meas: &UnitQuaternion<f64>,
+    ) -> Result<Option<TwoAxisUpdate>, FilterError> {
+        if channel >= self.n_trackers {
+            return Err(FilterError::UnknownChannel {
+                channel,
+                n: self.n_trackers,
+            });
+        }
+        let qm = checked_measurement(t_s, q_meas, self.q_tol)?;
+        let report = self.to_sample(t_s)?;
+        let dq = if self.identity_mount[channel] {
+            self.q.inverse() * qm
+        } else {
+            self.q.inverse() * qm * self.q_body_from_tracker[channel].inverse()
+        };
+        let r = small_angle_vector(&dq);
+        self.accumulate_tracker(channel, &r);
+        Ok(report)
+    }
+
+    /// A sample of two-axis channel `channel` at `t_s`: the measured tangent
+    /// angles `[α, β]` (rad) of the reference direction whose inertial
+    /// direction is `ref_eci` (need not be unit). Returns the update it
+    /// closed, if any.
     pub fn feed_direction(
         &mut self,
         t_s: f64,
@@ -405,11 +563,7 @@ impl TwoAxisFilter {
         {
             return Err(FilterError::NonFinite { t_s });
         }
-        self.check_time(t_s)?;
-        let w = self.omega_meas_last;
-        let report = self.close_windows_before(t_s, &w)?;
-        self.advance_attitude(t_s, &w);
-        self.propagate_covariance();
+        let report = self.to_sample(t_s)?;
         let v_body = self.q.inverse() * ref_eci.normalize();
         let v_sensor = sensor.to_sensor(&v_body);
         if v_sensor.z <= 0.0 {
@@ -425,27 +579,101 @@ impl TwoAxisFilter {
         Ok(report)
     }
 
+    /// Whether block `kind` has samples in the open window.
+    #[inline]
+    fn has_samples(&self, kind: Kind) -> bool {
+        match kind {
+            Kind::TwoAxis(j) => self.count[j] > 0,
+            Kind::Tracker(j) => self.tracker_count[j] > 0,
+        }
+    }
+
+    /// A two-axis sample of channel `k` with the 2×6 sensitivity `h`.
     #[inline]
     fn accumulate(&mut self, k: usize, h: &Matrix2x6<f64>, r: &Vector2<f64>) {
-        for j in 0..self.n {
-            if j != k && self.count[j] > 0 {
-                self.pss[k][j] += h * self.pxs[j];
-                self.pss[j][k] = self.pss[k][j].transpose();
+        let ok = 2 * k;
+        for (kind, rows) in self.blocks() {
+            let oj = kind.offset();
+            if oj == ok || !self.has_samples(kind) {
+                continue;
+            }
+            // P_ss,kj += H P_xs,j (and its mirror).
+            if rows == 2 {
+                let c = h * self.pxs.fixed_view::<6, 2>(0, oj);
+                let mut blk = self.pss.fixed_view_mut::<2, 2>(ok, oj);
+                blk += c;
+                let kj = blk.into_owned();
+                self.pss
+                    .fixed_view_mut::<2, 2>(oj, ok)
+                    .copy_from(&kj.transpose());
+            } else {
+                let c = h * self.pxs.fixed_view::<6, 3>(0, oj);
+                let mut blk = self.pss.fixed_view_mut::<2, 3>(ok, oj);
+                blk += c;
+                let kj = blk.into_owned();
+                self.pss
+                    .fixed_view_mut::<3, 2>(oj, ok)
+                    .copy_from(&kj.transpose());
             }
         }
-        let hk = h * self.pxs[k];
+        let hk = h * self.pxs.fixed_view::<6, 2>(0, ok);
         let ph: Matrix6x2<f64> = self.p * h.transpose();
-        let kk = self.pss[k][k] + hk + hk.transpose() + h * ph + self.r[k];
-        self.pss[k][k] = 0.5 * (kk + kk.transpose());
-        self.pxs[k] += ph;
-        self.s[k] += r;
+        let kk = self.pss.fixed_view::<2, 2>(ok, ok) + hk + hk.transpose() + h * ph + self.r[k];
+        self.pss
+            .fixed_view_mut::<2, 2>(ok, ok)
+            .copy_from(&(0.5 * (kk + kk.transpose())));
+        let mut x = self.pxs.fixed_view_mut::<6, 2>(0, ok);
+        x += ph;
+        let mut sk = self.s.fixed_rows_mut::<2>(ok);
+        sk += r;
         self.count[k] += 1;
+    }
+
+    /// A tracker sample of channel `k` (`H = [I 0]`), as
+    /// [`super::Filter`]'s accumulation.
+    #[inline]
+    fn accumulate_tracker(&mut self, k: usize, r: &Vector3<f64>) {
+        let ok = M + 3 * k;
+        for (kind, rows) in self.blocks() {
+            let oj = kind.offset();
+            if oj == ok || !self.has_samples(kind) {
+                continue;
+            }
+            if rows == 2 {
+                let c = self.pxs.fixed_view::<3, 2>(0, oj).into_owned();
+                let mut blk = self.pss.fixed_view_mut::<3, 2>(ok, oj);
+                blk += c;
+                let kj = blk.into_owned();
+                self.pss
+                    .fixed_view_mut::<2, 3>(oj, ok)
+                    .copy_from(&kj.transpose());
+            } else {
+                let c = self.pxs.fixed_view::<3, 3>(0, oj).into_owned();
+                let mut blk = self.pss.fixed_view_mut::<3, 3>(ok, oj);
+                blk += c;
+                let kj = blk.into_owned();
+                self.pss
+                    .fixed_view_mut::<3, 3>(oj, ok)
+                    .copy_from(&kj.transpose());
+            }
+        }
+        let hk: Matrix3<f64> = self.pxs.fixed_view::<3, 3>(0, ok).into_owned();
+        let pff: Matrix3<f64> = self.p.fixed_view::<3, 3>(0, 0).into_owned();
+        let kk = self.pss.fixed_view::<3, 3>(ok, ok) + hk + hk.transpose() + pff + self.r_body[k];
+        self.pss
+            .fixed_view_mut::<3, 3>(ok, ok)
+            .copy_from(&(0.5 * (kk + kk.transpose())));
+        let mut x = self.pxs.fixed_view_mut::<6, 3>(0, ok);
+        x += self.p.fixed_view::<6, 3>(0, 0);
+        let mut sk = self.s.fixed_rows_mut::<3>(ok);
+        sk += r;
+        self.tracker_count[k] += 1;
     }
 
     /// Advances to `t_s`, closing every window that ends at or before it;
     /// returns the last update, if any.
     pub fn advance(&mut self, t_s: f64) -> Result<Option<TwoAxisUpdate>, FilterError> {
-        self.check_time(t_s)?;
+        check_time(self.t, self.t_tol, t_s)?;
         let w = self.omega_meas_last;
         let mut report = None;
         while self.window_end <= t_s + self.t_tol {
@@ -460,20 +688,28 @@ impl TwoAxisFilter {
     fn close_window(&mut self) -> Result<TwoAxisUpdate, FilterError> {
         let t_we = self.window_end;
         self.propagate_covariance();
+        let qualifies = |c: u32, e: u32, policy: PartialWindowPolicy| {
+            c > 0 && (policy == PartialWindowPolicy::UseValidSamples || c >= e)
+        };
         let mut used = [false; MAX_TWO_AXIS_CHANNELS];
         for (k, u) in used.iter_mut().enumerate().take(self.n) {
-            let c = self.count[k];
-            *u = c > 0
-                && (self.policy == PartialWindowPolicy::UseValidSamples || c >= self.expected[k]);
+            *u = qualifies(self.count[k], self.expected[k], self.policy);
+        }
+        let mut tracker_used = [false; MAX_CHANNELS];
+        for (k, u) in tracker_used.iter_mut().enumerate().take(self.n_trackers) {
+            *u = qualifies(self.tracker_count[k], self.tracker_expected[k], self.policy);
         }
         let attitude_prior = self.q;
         let bias_prior = self.b;
         self.p_prior = self.p;
         let mut correction = Vector6::zeros();
-        if used.iter().any(|u| *u) {
-            let (p, dx) = self
-                .gain_update(&used)
-                .ok_or(FilterError::NotPositiveDefinite { t_s: t_we })?;
+        if used.iter().chain(&tracker_used).any(|u| *u) {
+            let step = if self.n_trackers == 0 {
+                self.gain_update::<M>(&used, &tracker_used)
+            } else {
+                self.gain_update::<MT>(&used, &tracker_used)
+            };
+            let (p, dx) = step.ok_or(FilterError::NotPositiveDefinite { t_s: t_we })?;
             self.p = p;
             correction = dx;
             reset::fold(&mut self.q, &mut self.b, &dx);
@@ -485,14 +721,17 @@ impl TwoAxisFilter {
             t_s: t_we,
             used,
             samples: self.count,
+            tracker_used,
+            tracker_samples: self.tracker_count,
             correction,
             attitude_prior,
             bias_prior,
         };
-        self.pxs = [Matrix6x2::zeros(); MAX_TWO_AXIS_CHANNELS];
-        self.pss = [[Matrix2::zeros(); MAX_TWO_AXIS_CHANNELS]; MAX_TWO_AXIS_CHANNELS];
-        self.s = [Vector2::zeros(); MAX_TWO_AXIS_CHANNELS];
+        self.pxs = SMatrix::zeros();
+        self.pss = SMatrix::zeros();
+        self.s = SVector::zeros();
         self.count = [0; MAX_TWO_AXIS_CHANNELS];
+        self.tracker_count = [0; MAX_CHANNELS];
         self.window_index += 1;
         self.window_end = self.grid_t0 + (self.window_index + 1) as f64 * self.update_interval_s;
         Ok(report)
@@ -500,30 +739,42 @@ impl TwoAxisFilter {
 
     /// `K = P_xs P_ss⁻¹` over the used channels (the others' blocks are the
     /// identity and their rows zero), `δx = K s`, `P − K P_xsᵀ − P_xs Kᵀ +
-    /// K P_ss Kᵀ`.
-    fn gain_update(
+    /// K P_ss Kᵀ`, on the first `R` stacked rows (`R = 8`: the two-axis
+    /// rows alone, when there is no tracker).
+    fn gain_update<const R: usize>(
         &self,
         used: &[bool; MAX_TWO_AXIS_CHANNELS],
+        tracker_used: &[bool; MAX_CHANNELS],
     ) -> Option<(Matrix6<f64>, Vector6<f64>)> {
-        let mut xs = SMatrix::<f64, 6, M>::zeros();
-        let mut ss = SMatrix::<f64, M, M>::zeros();
-        let mut sv = SVector::<f64, M>::zeros();
-        for a in 0..MAX_TWO_AXIS_CHANNELS {
-            if used[a] {
-                xs.fixed_view_mut::<6, 2>(0, 2 * a).copy_from(&self.pxs[a]);
-                sv.fixed_rows_mut::<2>(2 * a).copy_from(&self.s[a]);
-                for (b, &ub) in used.iter().enumerate() {
+        // Every block slot of the first R rows: (offset, rows, used).
+        let mut slots = [(0usize, 0usize, false); MAX_TWO_AXIS_CHANNELS + MAX_CHANNELS];
+        for (a, u) in used.iter().enumerate() {
+            slots[a] = (2 * a, 2, *u);
+        }
+        for (k, u) in tracker_used.iter().enumerate() {
+            slots[MAX_TWO_AXIS_CHANNELS + k] = (M + 3 * k, 3, *u);
+        }
+        let slots = slots.iter().filter(|(o, n, _)| o + n <= R);
+        let mut xs = SMatrix::<f64, 6, R>::zeros();
+        let mut ss = SMatrix::<f64, R, R>::zeros();
+        let mut sv = SVector::<f64, R>::zeros();
+        for &(oa, na, ua) in slots.clone() {
+            if ua {
+                xs.view_mut((0, oa), (6, na))
+                    .copy_from(&self.pxs.view((0, oa), (6, na)));
+                sv.rows_mut(oa, na).copy_from(&self.s.rows(oa, na));
+                for &(ob, nb, ub) in slots.clone() {
                     if ub {
-                        ss.fixed_view_mut::<2, 2>(2 * a, 2 * b)
-                            .copy_from(&self.pss[a][b]);
+                        ss.view_mut((oa, ob), (na, nb))
+                            .copy_from(&self.pss.view((oa, ob), (na, nb)));
                     }
                 }
             } else {
-                ss.fixed_view_mut::<2, 2>(2 * a, 2 * a).fill_with_identity();
+                ss.view_mut((oa, oa), (na, na)).fill_with_identity();
             }
         }
         let chol = ss.cholesky()?;
-        let k: SMatrix<f64, 6, M> = chol.solve(&xs.transpose()).transpose();
+        let k: SMatrix<f64, 6, R> = chol.solve(&xs.transpose()).transpose();
         let dx = k * sv;
         let kx = k * xs.transpose();
         let mut p = self.p - kx - kx.transpose() + (k * ss) * k.transpose();
@@ -541,6 +792,7 @@ mod tests {
     fn config() -> TwoAxisFilterConfig {
         TwoAxisFilterConfig {
             gyro: GyroModel::farrenkopf(1e-6, 1e-8, 1e-5, 0.25),
+            trackers: vec![],
             channels: vec![TwoAxisFilterChannel {
                 sensor: TwoAxisSensor {
                     dcm_body_from_sensor: Rotation3::identity(),
@@ -554,6 +806,7 @@ mod tests {
             update_interval_s: 10.0,
             partial_windows: PartialWindowPolicy::Skip,
             initial_attitude_sigma_rad: 1e-2,
+            quaternion_norm_tolerance: 1e-6,
             time_tolerance_s: 1e-6,
         }
     }

@@ -43,22 +43,23 @@
 //! the tracker path's fixed-point sums, so results do not depend on the
 //! thread count or the sharding.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
-use rayon::prelude::*;
 
-use super::stats::{self, shard_runs, MonteCarloStats, MAX_RUNS};
-use super::{estimate_errors, fnv1a, nees, rng, GyroSim, MonteCarloError, RunGrid, RunOutcome};
+use super::stats::{MonteCarloStats, MAX_RUNS};
+use super::{
+    draw_initial_estimate, draw_trackers, estimate_errors, fnv1a, fold_runs, precomputed_steps,
+    record_epoch, rng, tracker_samples, GyroSim, MonteCarloError, Motion, RunGrid, RunOutcome,
+    SampleClock,
+};
 use crate::attitude::AttitudeProfile;
 use crate::covariance::two_axis::{RadianceError, TwoAxisSetup};
 use crate::covariance::{BodyRate, RateHistory};
 use crate::filter::two_axis::{
     TwoAxisFilter, TwoAxisFilterConfig, TwoAxisUpdate, MAX_TWO_AXIS_CHANNELS,
 };
-use crate::filter::{renormalise_product, rotation_step, small_rotation, FilterError};
+use crate::filter::{rotation_step, FilterError, MAX_CHANNELS};
 use crate::interval::{self, Interval};
 use crate::sensors::two_axis::tangent_angles;
 
@@ -153,18 +154,27 @@ pub struct TwoAxisPlan {
     truth_step: UnitQuaternion<f64>,
     omega: Vector3<f64>,
     history: Option<RateHistory>,
+    /// Along a history, each gyro period's rate and truth step
+    /// ([`super::precomputed_steps`]; empty: computed per tick).
+    steps: Vec<(Vector3<f64>, UnitQuaternion<f64>)>,
     gyro_dt: f64,
     steps_per_window: u64,
     n_windows: usize,
     ratio: Vec<u64>,
     outages: Vec<Vec<Interval>>,
+    /// The tracker channels' (`setup.base.channels`) periods per sample
+    /// and outages.
+    tracker_ratio: Vec<u64>,
+    tracker_outages: Vec<Vec<Interval>>,
     fingerprint: String,
 }
 
 impl TwoAxisPlan {
     /// Checks the setup and prepares the runs from `q0_eci_from_body` at
-    /// t = 0. Refused: trackers in the same setup, carried calibration
-    /// states, sample periods and an update interval that are not whole
+    /// t = 0. The tracker channels of `setup.base` fly beside the two-axis
+    /// ones. Refused: carried calibration states, more than
+    /// [`MAX_CHANNELS`] trackers or [`MAX_TWO_AXIS_CHANNELS`] two-axis
+    /// channels, sample periods and an update interval that are not whole
     /// numbers of gyro periods.
     pub fn new(
         setup: &TwoAxisSetup,
@@ -172,15 +182,19 @@ impl TwoAxisPlan {
     ) -> Result<Self, MonteCarloError> {
         let bad = |m: String| Err(MonteCarloError::Setup(m));
         let base = &setup.base;
-        if !base.channels.is_empty() {
+        if !base.estimate.all_ignored() {
             return bad(
-                "star trackers together with Earth or sun sensors are not in the Monte Carlo \
-                 (the covariance analysis supports them)"
+                "carried calibration states (filter.estimate) with Earth or sun sensors: \
+                 the Monte Carlo's filter with Earth and sun sensors estimates the attitude \
+                 and gyro bias only"
                     .into(),
             );
         }
-        if !base.estimate.all_ignored() {
-            return bad("carried calibration states with Earth or sun sensors".into());
+        if base.channels.len() > MAX_CHANNELS {
+            return bad(format!(
+                "{} star trackers (at most {MAX_CHANNELS})",
+                base.channels.len()
+            ));
         }
         if setup.channels.len() > MAX_TWO_AXIS_CHANNELS {
             return bad(format!(
@@ -206,6 +220,7 @@ impl TwoAxisPlan {
         }) {
             return bad(format!("slow error {r:?}"));
         }
+        let (tracker_ratio, tracker_outages) = grid.tracker_schedule(base)?;
         let RunGrid {
             steps_per_window,
             n_windows,
@@ -213,6 +228,7 @@ impl TwoAxisPlan {
             history,
             ..
         } = grid;
+        let steps = precomputed_steps(history.as_ref(), 0, n_windows as u64 * steps_per_window, dt);
         let outages = setup
             .channels
             .iter()
@@ -231,11 +247,14 @@ impl TwoAxisPlan {
             truth_step: rotation_step(&omega, dt),
             omega,
             history,
+            steps,
             gyro_dt: dt,
             steps_per_window,
             n_windows,
             ratio,
             outages,
+            tracker_ratio,
+            tracker_outages,
             fingerprint,
         })
     }
@@ -267,68 +286,53 @@ impl TwoAxisPlan {
         let mut rng = rng::run_rng(seed, run_index);
         let s = &self.setup;
         let mut gyro = GyroSim::new(&s.base.gyro, &self.omega, &mut rng);
+        let mut trackers = draw_trackers(&s.base, &mut rng);
         let mut slow: Vec<RadianceSim> = s
             .radiance
             .iter()
             .map(|r| RadianceSim::new(r, 0.0, &mut rng))
             .collect();
-        let a = Vector3::new(
-            rng.sample::<f64, _>(StandardNormal),
-            rng.sample::<f64, _>(StandardNormal),
-            rng.sample::<f64, _>(StandardNormal),
-        ) * s.base.initial_attitude_sigma_rad;
-        let mut filter = match TwoAxisFilter::with_state(
-            &self.config,
-            0.0,
-            self.q0 * small_rotation(&a),
-            Vector3::zeros(),
-        ) {
-            Ok(f) => f,
-            Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
+        let q_hat0 = draw_initial_estimate(&s.base, &self.q0, &mut rng);
+        let mut filter =
+            match TwoAxisFilter::with_state(&self.config, 0.0, q_hat0, Vector3::zeros()) {
+                Ok(f) => f,
+                Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
+            };
+        let nt = self.tracker_ratio.len();
+        let mut tracker_clock = SampleClock::<MAX_CHANNELS>::new(&self.tracker_ratio, 0);
+        let mut clock = SampleClock::<MAX_TWO_AXIS_CHANNELS>::new(&self.ratio, 0);
+        let motion = Motion {
+            truth_step: &self.truth_step,
+            history: self.history.as_ref(),
+            steps: &self.steps,
+            dt: self.gyro_dt,
         };
-        let nch = s.channels.len();
-        let mut cursor = [0usize; MAX_TWO_AXIS_CHANNELS];
-        let mut countdown = [u64::MAX; MAX_TWO_AXIS_CHANNELS];
-        for (c, r) in countdown.iter_mut().zip(&self.ratio) {
-            *c = *r;
-        }
         let mut q_true = self.q0;
         let mut g: u64 = 0;
         for w in 0..self.n_windows {
             for _ in 0..self.steps_per_window {
                 g += 1;
                 let t = g as f64 * self.gyro_dt;
-                let wm = match &self.history {
-                    None => {
-                        q_true =
-                            renormalise_product(q_true.quaternion() * self.truth_step.quaternion());
-                        gyro.sample(&mut rng)
-                    }
-                    Some(h) => {
-                        let w = h.over_step(t - self.gyro_dt, t);
-                        q_true = renormalise_product(
-                            q_true.quaternion() * rotation_step(&w, self.gyro_dt).quaternion(),
-                        );
-                        gyro.sample_at(&w, &mut rng)
-                    }
-                };
+                let wm = motion.tick(&mut q_true, g, 0, &mut gyro, &mut rng);
                 if let Err(error) = filter.feed_gyro(t, &wm) {
                     return RunOutcome::Failed { t_s: t, error };
                 }
-                for k in 0..nch {
-                    countdown[k] -= 1;
-                    if countdown[k] != 0 {
+                if let Err(error) = tracker_samples(
+                    &mut tracker_clock,
+                    &mut trackers[..nt],
+                    &self.tracker_ratio,
+                    &self.tracker_outages,
+                    t,
+                    &q_true,
+                    &mut rng,
+                    |k, qm| filter.feed_tracker(t, k, qm).map(|_| ()),
+                ) {
+                    return RunOutcome::Failed { t_s: t, error };
+                }
+                for (k, ch) in s.channels.iter().enumerate() {
+                    if !clock.due(k, self.ratio[k], &self.outages[k], t) {
                         continue;
                     }
-                    countdown[k] = self.ratio[k];
-                    let out = &self.outages[k];
-                    while cursor[k] < out.len() && out[cursor[k]].end_s <= t {
-                        cursor[k] += 1;
-                    }
-                    if cursor[k] < out.len() && out[cursor[k]].contains(t) {
-                        continue;
-                    }
-                    let ch = &s.channels[k];
                     let v_body = ch.line_of_sight.at(t);
                     let v_sensor = ch.sensor.to_sensor(&v_body);
                     if !ch.sensor.fov.contains(&v_sensor) {
@@ -436,46 +440,31 @@ pub fn run_plan_shard(
             (shard_k, shard_n),
         )
     };
-    let done = AtomicUsize::new(0);
-    let stats = (0..shard_runs(runs, shard_k, shard_n))
-        .into_par_iter()
-        .map(|j| shard_k + j * shard_n)
-        .fold(empty, |mut acc, i| {
+    Ok(fold_runs(
+        runs,
+        shard_k,
+        shard_n,
+        progress,
+        empty,
+        |acc, i| {
             let mut clipped = 0;
             let outcome = plan.simulate(seed, i, &mut |e| {
-                let sums = &mut acc.epochs[e.epoch];
-                sums.count += 1;
-                sums.updated += u64::from(e.report.updated());
-                let pe = e.prior_errors();
-                clipped += sums.prior.add(&pe, nees(&pe, e.filter.prior_covariance()));
-                let qe = e.post_errors();
-                clipped += sums.post.add(&qe, nees(&qe, e.filter.covariance()));
+                clipped += record_epoch(
+                    &mut acc.epochs[e.epoch],
+                    e.report.updated(),
+                    (&e.prior_errors(), e.filter.prior_covariance()),
+                    (&e.post_errors(), e.filter.covariance()),
+                );
             });
-            acc.clipped += clipped;
-            acc.runs += 1;
-            if let RunOutcome::Failed { t_s, error } = outcome {
-                acc.failures.push(stats::RunFailure {
-                    run: i,
-                    t_s,
-                    error: error.to_string(),
-                });
-            }
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if let Some(p) = progress {
-                p(n);
-            }
-            acc
-        })
-        .reduce(empty, |mut a, b| {
-            a.absorb(b);
-            a
-        });
-    Ok(stats)
+            (outcome, clipped)
+        },
+    ))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::montecarlo::stats;
 
     #[test]
     fn radiance_is_stationary_with_the_exponential_autocorrelation() {

@@ -93,18 +93,17 @@ pub fn setup(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
 /// carried source makes the runs fly the extended flight MEKF
 /// ([`crate::filter::extended`]).
 pub fn check_filter_states(sc: &Scenario) -> Result<(), MonteCarloError> {
-    if sc.two_axis.any() && !sc.trackers.is_empty() {
-        let ta = &sc.two_axis;
+    let setup = super::covariance::setup(sc, sc.montecarlo.case);
+    if sc.two_axis.any() && !setup.estimate.all_ignored() {
         return Err(MonteCarloError::Setup(format!(
-            "trackers, earth_sensors, sun_sensors: the Monte Carlo flies either star trackers \
-             or Earth and sun sensors, not both; this scenario has {} tracker(s) and {} Earth \
-             and {} sun sensor(s) (`adkit covariance` supports the mix)",
-            sc.trackers.len(),
-            ta.earth.len(),
-            ta.sun.len()
+            "filter.estimate: the Monte Carlo with Earth and sun sensors ({} Earth and {} sun \
+             sensor(s)) flies the six-state filter; carried calibration states are supported \
+             with star trackers alone (`adkit covariance` supports the mix)",
+            sc.two_axis.earth.len(),
+            sc.two_axis.sun.len()
         )));
     }
-    crate::covariance::estimate::check_carried(&super::covariance::setup(sc, sc.montecarlo.case))
+    crate::covariance::estimate::check_carried(&setup)
         .map_err(|e| MonteCarloError::Setup(format!("filter.estimate: {e}")))
 }
 
