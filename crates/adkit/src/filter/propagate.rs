@@ -75,6 +75,23 @@ pub(crate) fn propagate_covariance(
     arw: f64,
     rrw: f64,
 ) {
+    let (f11, f12) = propagate_state_covariance(p, omega_hat, dt, arw, rrw);
+    for x in pxs.iter_mut() {
+        let top = f11 * x.fixed_view::<3, 3>(0, 0) + f12 * x.fixed_view::<3, 3>(3, 0);
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&top);
+    }
+}
+
+/// The `P ← ΦPΦᵀ + Qd` part of [`propagate_covariance`]; returns Φ's
+/// attitude rows `(F11, F12)` for the caller's `P_xs` blocks (their
+/// attitude rows become `F11 X_top + F12 X_bottom`, the others stay).
+pub(crate) fn propagate_state_covariance(
+    p: &mut Matrix6<f64>,
+    omega_hat: &Vector3<f64>,
+    dt: f64,
+    arw: f64,
+    rrw: f64,
+) -> (Matrix3<f64>, Matrix3<f64>) {
     let phi = transition(omega_hat, dt);
     let qd = process_noise(omega_hat, dt, arw, rrw);
     let f11: Matrix3<f64> = phi.fixed_view::<3, 3>(0, 0).into_owned();
@@ -95,10 +112,7 @@ pub(crate) fn propagate_covariance(
     p.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
     p.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
     p.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
-    for x in pxs.iter_mut() {
-        let top = f11 * x.fixed_view::<3, 3>(0, 0) + f12 * x.fixed_view::<3, 3>(3, 0);
-        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&top);
-    }
+    (f11, f12)
 }
 
 #[cfg(test)]

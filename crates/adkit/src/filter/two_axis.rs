@@ -57,8 +57,10 @@
 //! ([`TwoAxisFilter::discarded_samples`]). No innovation gate.
 //!
 //! The stacked residual has the two-axis rows first (`2k`), then the
-//! trackers' (`8 + 3k`); without trackers the gain is formed on the eight
-//! two-axis rows alone. Fixed-size arrays for up to [`MAX_CHANNELS`]
+//! trackers' (`8 + 3k`). With a tracker the covariance is propagated with
+//! [`super::Filter`]'s block-structured step; without one, with the full
+//! products `ΦPΦᵀ` and the gain on the eight two-axis rows alone (the
+//! two-axis filter's numbers before the trackers joined, bit for bit). Fixed-size arrays for up to [`MAX_CHANNELS`]
 //! trackers and [`MAX_TWO_AXIS_CHANNELS`] two-axis channels; no allocation
 //! after construction.
 
@@ -67,6 +69,7 @@ use nalgebra::{
     Vector2, Vector3, Vector6,
 };
 
+use super::propagate::propagate_state_covariance;
 use super::{
     check_time, checked_measurement, propagate_attitude, reset, small_angle_vector, FilterError,
     MAX_CHANNELS,
@@ -453,17 +456,32 @@ impl ChannelFilter {
         let dt = self.t - self.t_cov;
         if dt > 0.0 {
             let w = self.omega_int / dt;
-            let phi = transition(&w, dt);
-            let p = phi * self.p * phi.transpose() + process_noise(&w, dt, self.arw, self.rrw);
-            self.p = 0.5 * (p + p.transpose());
-            for k in 0..self.n {
-                let x = phi * self.pxs.fixed_view::<6, 2>(0, 2 * k);
-                self.pxs.fixed_view_mut::<6, 2>(0, 2 * k).copy_from(&x);
-            }
-            for k in 0..self.n_trackers {
-                let o = M + 3 * k;
-                let x = phi * self.pxs.fixed_view::<6, 3>(0, o);
-                self.pxs.fixed_view_mut::<6, 3>(0, o).copy_from(&x);
+            if self.n_trackers == 0 {
+                // The full products (the numbers of the two-axis filter
+                // before the trackers joined).
+                let phi = transition(&w, dt);
+                let p = phi * self.p * phi.transpose() + process_noise(&w, dt, self.arw, self.rrw);
+                self.p = 0.5 * (p + p.transpose());
+                for k in 0..self.n {
+                    let x = phi * self.pxs.fixed_view::<6, 2>(0, 2 * k);
+                    self.pxs.fixed_view_mut::<6, 2>(0, 2 * k).copy_from(&x);
+                }
+            } else {
+                // The tracker filter's block-structured step.
+                let (f11, f12) =
+                    propagate_state_covariance(&mut self.p, &w, dt, self.arw, self.rrw);
+                for k in 0..self.n {
+                    let o = 2 * k;
+                    let top = f11 * self.pxs.fixed_view::<3, 2>(0, o)
+                        + f12 * self.pxs.fixed_view::<3, 2>(3, o);
+                    self.pxs.fixed_view_mut::<3, 2>(0, o).copy_from(&top);
+                }
+                for k in 0..self.n_trackers {
+                    let o = M + 3 * k;
+                    let top = f11 * self.pxs.fixed_view::<3, 3>(0, o)
+                        + f12 * self.pxs.fixed_view::<3, 3>(3, o);
+                    self.pxs.fixed_view_mut::<3, 3>(0, o).copy_from(&top);
+                }
             }
             self.t_cov = self.t;
             self.omega_int = Vector3::zeros();

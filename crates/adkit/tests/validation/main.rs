@@ -13,6 +13,7 @@ mod filter;
 mod keepout;
 mod mission;
 mod mission_along;
+mod mixed_mc;
 mod montecarlo;
 mod montecarlo_extended;
 mod orbit;

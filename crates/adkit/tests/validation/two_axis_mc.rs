@@ -36,7 +36,7 @@ fn kompsat_mc(sets: &[&str]) -> (TwoAxisSetup, LvlhHold) {
 
 /// The last eclipse that ends inside the run (the sun sensors' common
 /// outage).
-fn last_eclipse(s: &TwoAxisSetup) -> Interval {
+pub(super) fn last_eclipse(s: &TwoAxisSetup) -> Interval {
     s.channels
         .iter()
         .flat_map(|c| c.outages.iter().copied())
@@ -128,18 +128,23 @@ fn val_two_axis_filter_covariance_is_the_engines_filter_covariance() {
 }
 
 /// Runs of a Monte Carlo case, shared by the tests below.
-const RUNS: u64 = 200;
+pub(super) const RUNS: u64 = 200;
 
-struct Case {
-    setup: TwoAxisSetup,
-    stats: MonteCarloStats,
-    cov: CovarianceResult,
+pub(super) struct Case {
+    pub setup: TwoAxisSetup,
+    pub stats: MonteCarloStats,
+    pub cov: CovarianceResult,
 }
 
 fn case(sets: &[&str], seed: u64) -> Case {
-    let (mut setup, profile) = kompsat_mc(sets);
+    let (setup, profile) = kompsat_mc(sets);
+    case_of(setup, &profile, seed)
+}
+
+/// [`RUNS`] runs of `setup` (no budget) and its covariance prediction.
+pub(super) fn case_of(mut setup: TwoAxisSetup, profile: &LvlhHold, seed: u64) -> Case {
     setup.base.compute_budget = false;
-    let stats = mc::run(&setup, &profile, RUNS, seed, None).unwrap();
+    let stats = mc::run(&setup, profile, RUNS, seed, None).unwrap();
     let cov = covariance_run(&setup).unwrap();
     Case { setup, stats, cov }
 }
@@ -171,7 +176,7 @@ fn without_radiance() -> &'static Case {
 /// The epochs checked: the last before the eclipse, a quarter, half and
 /// three quarters into it, the first after it, then every 600 s to the
 /// end, and the end.
-fn checked_epochs(c: &Case) -> Vec<usize> {
+pub(super) fn checked_epochs(c: &Case) -> Vec<usize> {
     let ecl = last_eclipse(&c.setup);
     let t: Vec<f64> = (0..c.stats.epochs.len())
         .map(|i| c.stats.epoch_time_s(i))
@@ -196,12 +201,12 @@ fn checked_epochs(c: &Case) -> Vec<usize> {
 
 /// Mean square of state `i` at an epoch (about zero: every error source
 /// is zero-mean).
-fn ms(m: &Moments, n: u64, i: usize) -> f64 {
+pub(super) fn ms(m: &Moments, n: u64, i: usize) -> f64 {
     m.sum_sq[i].to_f64(SQUARE_SCALE_LOG2) / n as f64
 }
 
 /// The engine's epoch at time `t_s`.
-fn cov_epoch(cov: &CovarianceResult, t_s: f64) -> &EpochVariances {
+pub(super) fn cov_epoch(cov: &CovarianceResult, t_s: f64) -> &EpochVariances {
     cov.epochs
         .iter()
         .find(|e| (e.t_s - t_s).abs() < 1e-6)
@@ -212,9 +217,9 @@ fn cov_epoch(cov: &CovarianceResult, t_s: f64) -> &EpochVariances {
 /// and state (after the update, and before it at the end), with the
 /// Bonferroni χ²(N)/N interval for family-wise false-alarm 1 %.
 /// (epoch, state (6..12: before the update), ratio) per check.
-type Checks = Vec<(usize, usize, f64)>;
+pub(super) type Checks = Vec<(usize, usize, f64)>;
 
-fn ratios(c: &Case, predicted: &CovarianceResult) -> (Checks, (f64, f64)) {
+pub(super) fn ratios(c: &Case, predicted: &CovarianceResult) -> (Checks, (f64, f64)) {
     let ep = checked_epochs(c);
     let mut out = Vec::new();
     for &k in &ep {
@@ -275,7 +280,7 @@ fn normal_quantile_matches_tables() {
     assert!((normal_upper_quantile(0.01 / 96.0) - 3.708_691).abs() < 1e-4);
 }
 
-fn assert_within(c: &Case, what: &str) {
+pub(super) fn assert_within(c: &Case, what: &str) {
     assert!(c.stats.failures.is_empty(), "{:?}", c.stats.failures);
     assert_eq!(c.stats.clipped, 0);
     let (r, (lo, hi)) = ratios(c, &c.cov);
