@@ -872,7 +872,7 @@ fn kompsat_covariance_runs_and_tracker_commands_refuse_it() {
 }
 
 #[test]
-fn kompsat_montecarlo_runs_and_a_mixed_scenario_is_refused() {
+fn kompsat_montecarlo_runs_and_carried_states_with_earth_sensors_are_refused() {
     // Gyros, Earth and sun sensors only: the Monte Carlo runs, checks the
     // two-axis covariance and names the unmodelled radiance error; shards
     // merge into the same statistics.
@@ -926,16 +926,94 @@ fn kompsat_montecarlo_runs_and_a_mixed_scenario_is_refused() {
         serde_json::from_str(&std::fs::read_to_string(merged.join("stats.json")).unwrap()).unwrap();
     let w: serde_json::Value = serde_json::from_str(&whole).unwrap();
     assert_eq!(m["epochs"], w["epochs"]);
-    // Trackers and Earth sensors together: refused, naming both keys.
-    let mixed = format!(
-        "{}\n[[earth_sensors]]\nname = \"ES1\"\nsample_period_s = 1.0\nfov_half_angle_deg = 20.0\nnoise_roll_deg_3sigma = 0.04\nnoise_pitch_deg_3sigma = 0.03\n",
-        std::fs::read_to_string(root.join("examples/paper/scenario.toml")).unwrap()
-    );
-    let f = write(d.path(), "mixed.toml", &mixed);
+    // Trackers with Earth and sun sensors and carried calibration states:
+    // refused, naming the key.
+    let mixed = root.join("examples/kompsat-tracker/scenario.toml");
     expect_input_error(
-        &["montecarlo", "--scenario", &f, "--runs", "3"],
-        &["trackers", "earth_sensors", "adkit covariance"],
+        &[
+            "montecarlo",
+            "--scenario",
+            mixed.to_str().unwrap(),
+            "--runs",
+            "3",
+            "--set",
+            "trackers.ST1.bias_arcsec_3sigma=10",
+            "--set",
+            "trackers.ST2.bias_arcsec_3sigma=10",
+            "--set",
+            "filter.estimate.tracker_bias=estimate",
+        ],
+        &[
+            "filter.estimate.tracker_bias",
+            "Earth or sun sensors",
+            "six-state",
+        ],
     );
+}
+
+#[test]
+fn mixed_montecarlo_runs_and_agrees_with_the_covariance() {
+    // Two star trackers with two Earth and two sun sensors in one filter
+    // (examples/kompsat-tracker), 1.3 orbits: `adkit montecarlo` exits 0,
+    // its prediction is `adkit covariance`'s end-of-run true error over
+    // the same run, and each state's sample 3σ over it lies in the MC's
+    // own stated 99 % interval for the ratio.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let p = root.join("examples/kompsat-tracker/scenario.toml");
+    let p = p.to_str().unwrap();
+    let o = adkit(&[
+        "montecarlo",
+        "--scenario",
+        p,
+        "--runs",
+        "20",
+        "--set",
+        "montecarlo.orbits=1.3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let o = adkit(&[
+        "covariance",
+        "--scenario",
+        p,
+        "--set",
+        "covariance.orbits=1.3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cov: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (m, c) = (&mc["cases"][0], &cov["cases"][0]);
+    assert_eq!(m["failures"], 0);
+    let lo = m["sigma_ratio_99_interval"][0].as_f64().unwrap();
+    let hi = m["sigma_ratio_99_interval"][1].as_f64().unwrap();
+    for (mc_key, pred_key, cov_key) in [
+        (
+            "attitude_3sigma_arcsec",
+            "predicted_attitude_3sigma_arcsec",
+            "attitude_3sigma_arcsec",
+        ),
+        (
+            "drift_3sigma_deg_per_hr",
+            "predicted_drift_3sigma_deg_per_hr",
+            "drift_3sigma_deg_per_hr",
+        ),
+    ] {
+        for i in 0..3 {
+            let sample = m[mc_key][i].as_f64().unwrap();
+            let predicted = m[pred_key][i].as_f64().unwrap();
+            let covariance = c[cov_key][i].as_f64().unwrap();
+            assert!(
+                (predicted / covariance - 1.0).abs() < 1e-9,
+                "{pred_key}[{i}]: {predicted} vs adkit covariance {covariance}"
+            );
+            let r = sample / covariance;
+            assert!(
+                (lo..=hi).contains(&r),
+                "{mc_key}[{i}]: ratio {r} outside [{lo}, {hi}]"
+            );
+        }
+    }
 }
 
 // ---- Output folders: staging, manifest, --force, checks before computing.

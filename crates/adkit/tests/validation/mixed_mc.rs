@@ -139,7 +139,10 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
             checked += 1;
         }
     }
-    eprintln!("{checked} epochs, {} channel mixes: worst relative {worst:e}", mixes.len());
+    eprintln!(
+        "{checked} epochs, {} channel mixes: worst relative {worst:e}",
+        mixes.len()
+    );
     assert_eq!(checked, epochs.len());
     // Both trackers with both sensors, the sun sensor out, and ST2 out.
     for want in [
