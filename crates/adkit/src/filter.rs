@@ -151,6 +151,36 @@ fn check_time(t_now: f64, t_tol: f64, t_s: f64) -> Result<(), FilterError> {
     Ok(())
 }
 
+/// A tracker channel's mounting `c` (tracker to body axes) and noise
+/// checked against the update interval `t_up`: its `q_body_from_tracker`,
+/// noise covariance in body axes `C R Cᵀ` and samples per full window
+/// (both filters; `what k` names it in the error).
+fn tracker_channel(
+    what: &str,
+    k: usize,
+    c: &Matrix3<f64>,
+    noise: &TrackerNoise,
+    t_up: f64,
+) -> Result<(UnitQuaternion<f64>, Matrix3<f64>, u32), FilterError> {
+    let bad = |m: String| Err(FilterError::Config(m));
+    let orth = (c.transpose() * c - Matrix3::identity()).abs().max();
+    if !(orth < 1e-9 && c.determinant() > 0.0) {
+        return bad(format!("{what} {k}: mounting is not a rotation"));
+    }
+    let per = noise.sample_period_s;
+    if !(per.is_finite() && per > 0.0 && per <= t_up * (1.0 + 1e-9)) {
+        return bad(format!(
+            "{what} {k}: sample period {per} s (must be in (0, {t_up}] s)"
+        ));
+    }
+    let r = noise.noise_covariance_tracker();
+    if !r.iter().all(|v| v.is_finite()) {
+        return bad(format!("{what} {k}: noise is not finite"));
+    }
+    let q_bt = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
+    Ok((q_bt, c * r * c.transpose(), (t_up / per).round() as u32))
+}
+
 /// The channels a window's update uses: those with samples and, under
 /// [`PartialWindowPolicy::Skip`], none missing (both filters).
 fn channels_used(
@@ -405,29 +435,13 @@ impl Filter {
         let mut r_body = [Matrix3::zeros(); MAX_CHANNELS];
         let mut expected = [0u32; MAX_CHANNELS];
         for (k, (c, noise)) in config.channels.iter().enumerate() {
-            let orth = (c.transpose() * c - Matrix3::identity()).abs().max();
-            if !(orth < 1e-9 && c.determinant() > 0.0) {
-                return bad(format!("channel {k}: mounting is not a rotation"));
-            }
-            let per = noise.sample_period_s;
-            if !(per.is_finite() && per > 0.0 && per <= t_up * (1.0 + 1e-9)) {
-                return bad(format!(
-                    "channel {k}: sample period {per} s (must be in (0, {t_up}] s)"
-                ));
-            }
-            let r = noise.noise_covariance_tracker();
-            if !r.iter().all(|v| v.is_finite()) {
-                return bad(format!("channel {k}: noise is not finite"));
-            }
-            q_bt[k] = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
-            r_body[k] = c * r * c.transpose();
+            (q_bt[k], r_body[k], expected[k]) = tracker_channel("channel", k, c, noise, t_up)?;
             r_gate[k] = if noise.bias_about_boresight_rad == noise.bias_rad {
                 r_body[k] + Matrix3::identity() * noise.bias_rad.powi(2)
             } else {
                 // An anisotropic bias, through the mounting.
                 r_body[k] + c * noise.bias_covariance_tracker() * c.transpose()
             };
-            expected[k] = (t_up / per).round() as u32;
         }
         Ok(Self {
             n_channels: n,

@@ -1235,48 +1235,65 @@ pub fn run_plan_shard(
             plan, cfg, runs, seed, shard_k, shard_n, progress, empty,
         ));
     }
-    Ok(fold_runs(
+    Ok(fold_six_state(
         runs,
         shard_k,
         shard_n,
         progress,
         empty,
-        |acc, i| {
-            let mut clipped = 0;
-            let outcome = plan.simulate(seed, i, &mut |e| {
-                clipped += record_epoch(
-                    &mut acc.epochs[e.epoch],
-                    e.report.updated(),
-                    (&e.prior_errors(), e.filter.prior_covariance()),
-                    (&e.post_errors(), e.filter.covariance()),
-                );
-            });
-            (outcome, clipped)
-        },
+        |i, record| plan.simulate(seed, i, &mut |e| record(e.six_state())),
     ))
 }
 
-/// One epoch of a six-state run into its sums: the update flag, and the
-/// errors and NEES before (`prior`: errors, a-priori covariance) and after
-/// the update. Returns the values clipped.
-#[inline]
-pub(crate) fn record_epoch(
-    sums: &mut stats::EpochSums,
-    updated: bool,
-    prior: (&[f64; 6], &Matrix6<f64>),
-    post: (&[f64; 6], &Matrix6<f64>),
-) -> u64 {
-    sums.count += 1;
-    sums.updated += u64::from(updated);
-    let mut clipped = sums.prior.add(prior.0, nees(prior.0, prior.1));
-    clipped += sums.post.add(post.0, nees(post.0, post.1));
-    clipped
+/// One epoch of a six-state run as the statistics take it: the update
+/// flag, and the errors with the filter's covariance before (a-priori) and
+/// after the update.
+pub(crate) struct SixStateEpoch<'a> {
+    pub epoch: usize,
+    pub updated: bool,
+    pub prior: ([f64; 6], &'a Matrix6<f64>),
+    pub post: ([f64; 6], &'a Matrix6<f64>),
+}
+
+impl EpochSample<'_, Filter> {
+    /// The epoch as the six-state statistics take it.
+    pub(crate) fn six_state(&self) -> SixStateEpoch<'_> {
+        SixStateEpoch {
+            epoch: self.epoch,
+            updated: self.report.updated(),
+            prior: (self.prior_errors(), self.filter.prior_covariance()),
+            post: (self.post_errors(), self.filter.covariance()),
+        }
+    }
+}
+
+/// [`fold_runs`] of six-state runs: `simulate(i, record)` flies run `i`,
+/// giving `record` each epoch; its errors and NEES go into the sums.
+pub(crate) fn fold_six_state(
+    runs: u64,
+    shard_k: u64,
+    shard_n: u64,
+    progress: Option<&(dyn Fn(usize) + Sync)>,
+    empty: impl Fn() -> MonteCarloStats + Sync + Send,
+    simulate: impl Fn(u64, &mut dyn FnMut(SixStateEpoch<'_>)) -> RunOutcome + Sync + Send,
+) -> MonteCarloStats {
+    fold_runs(runs, shard_k, shard_n, progress, empty, |acc, i| {
+        let mut clipped = 0;
+        let outcome = simulate(i, &mut |e| {
+            let sums = &mut acc.epochs[e.epoch];
+            sums.count += 1;
+            sums.updated += u64::from(e.updated);
+            clipped += sums.prior.add(&e.prior.0, nees(&e.prior.0, e.prior.1));
+            clipped += sums.post.add(&e.post.0, nees(&e.post.0, e.post.1));
+        });
+        (outcome, clipped)
+    })
 }
 
 /// The runs `i < runs` of shard `shard_k` of `shard_n` in parallel: `one`
 /// simulates run `i` into the statistics (returning its outcome and the
 /// values it clipped), the failures and progress are recorded here.
-pub(crate) fn fold_runs(
+fn fold_runs(
     runs: u64,
     shard_k: u64,
     shard_n: u64,

@@ -65,14 +65,14 @@
 //! after construction.
 
 use nalgebra::{
-    Matrix2, Matrix2x6, Matrix3, Matrix6, Matrix6x2, Rotation3, SMatrix, SVector, UnitQuaternion,
-    Vector2, Vector3, Vector6,
+    Matrix2, Matrix2x6, Matrix3, Matrix6, Matrix6x2, SMatrix, SVector, UnitQuaternion, Vector2,
+    Vector3, Vector6,
 };
 
 use super::propagate::propagate_state_covariance;
 use super::{
-    check_time, checked_measurement, propagate_attitude, reset, small_angle_vector, FilterError,
-    MAX_CHANNELS,
+    check_time, checked_measurement, propagate_attitude, reset, small_angle_vector,
+    tracker_channel, FilterError, MAX_CHANNELS,
 };
 use crate::covariance::discrete::{process_noise, transition};
 use crate::covariance::two_axis::TwoAxisSetup;
@@ -321,23 +321,8 @@ impl ChannelFilter {
         let mut r_body = [Matrix3::zeros(); MAX_CHANNELS];
         let mut tracker_expected = [0u32; MAX_CHANNELS];
         for (k, (c, noise)) in config.trackers.iter().enumerate() {
-            let orth = (c.transpose() * c - Matrix3::identity()).abs().max();
-            if !(orth < 1e-9 && c.determinant() > 0.0) {
-                return bad(format!("tracker channel {k}: mounting is not a rotation"));
-            }
-            let per = noise.sample_period_s;
-            if !(per.is_finite() && per > 0.0 && per <= t_up * (1.0 + 1e-9)) {
-                return bad(format!(
-                    "tracker channel {k}: sample period {per} s (must be in (0, {t_up}] s)"
-                ));
-            }
-            let rt = noise.noise_covariance_tracker();
-            if !rt.iter().all(|v| v.is_finite()) {
-                return bad(format!("tracker channel {k}: noise is not finite"));
-            }
-            q_bt[k] = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*c));
-            r_body[k] = c * rt * c.transpose();
-            tracker_expected[k] = (t_up / per).round() as u32;
+            (q_bt[k], r_body[k], tracker_expected[k]) =
+                tracker_channel("tracker channel", k, c, noise, t_up)?;
         }
         let p0 = config.initial_covariance();
         Ok(Self {

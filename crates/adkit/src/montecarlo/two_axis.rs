@@ -49,9 +49,9 @@ use rand_distr::StandardNormal;
 
 use super::stats::{MonteCarloStats, MAX_RUNS};
 use super::{
-    draw_initial_estimate, draw_trackers, estimate_errors, fnv1a, fold_runs, precomputed_steps,
-    record_epoch, rng, tracker_samples, GyroSim, MonteCarloError, Motion, RunGrid, RunOutcome,
-    SampleClock,
+    draw_initial_estimate, draw_trackers, estimate_errors, fnv1a, fold_six_state,
+    precomputed_steps, rng, tracker_samples, GyroSim, MonteCarloError, Motion, RunGrid, RunOutcome,
+    SampleClock, SixStateEpoch,
 };
 use crate::attitude::AttitudeProfile;
 use crate::covariance::two_axis::{RadianceError, TwoAxisSetup};
@@ -142,6 +142,15 @@ impl TwoAxisEpoch<'_> {
             &self.truth_attitude,
             &self.truth_bias,
         )
+    }
+    /// The epoch as the six-state statistics take it.
+    pub(crate) fn six_state(&self) -> SixStateEpoch<'_> {
+        SixStateEpoch {
+            epoch: self.epoch,
+            updated: self.report.updated(),
+            prior: (self.prior_errors(), self.filter.prior_covariance()),
+            post: (self.post_errors(), self.filter.covariance()),
+        }
     }
 }
 
@@ -440,24 +449,13 @@ pub fn run_plan_shard(
             (shard_k, shard_n),
         )
     };
-    Ok(fold_runs(
+    Ok(fold_six_state(
         runs,
         shard_k,
         shard_n,
         progress,
         empty,
-        |acc, i| {
-            let mut clipped = 0;
-            let outcome = plan.simulate(seed, i, &mut |e| {
-                clipped += record_epoch(
-                    &mut acc.epochs[e.epoch],
-                    e.report.updated(),
-                    (&e.prior_errors(), e.filter.prior_covariance()),
-                    (&e.post_errors(), e.filter.covariance()),
-                );
-            });
-            (outcome, clipped)
-        },
+        |i, record| plan.simulate(seed, i, &mut |e| record(e.six_state())),
     ))
 }
 
