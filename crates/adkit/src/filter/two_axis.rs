@@ -489,7 +489,7 @@ impl ChannelFilter {
 
     /// Brings the attitude to a measurement at `t_s` (closing the windows
     /// before it) and the covariance with it.
-    fn to_sample(&mut self, t_s: f64) -> Result<Option<TwoAxisUpdate>, FilterError> {
+    fn advance_to_sample(&mut self, t_s: f64) -> Result<Option<TwoAxisUpdate>, FilterError> {
         check_time(self.t, self.t_tol, t_s)?;
         let w = self.omega_meas_last;
         let report = self.close_windows_before(t_s, &w)?;
@@ -534,7 +534,7 @@ impl ChannelFilter {
             });
         }
         let qm = checked_measurement(t_s, q_meas, self.q_tol)?;
-        let report = self.to_sample(t_s)?;
+        let report = self.advance_to_sample(t_s)?;
         let dq = if self.identity_mount[channel] {
             self.q.inverse() * qm
         } else {
@@ -566,7 +566,7 @@ impl ChannelFilter {
         {
             return Err(FilterError::NonFinite { t_s });
         }
-        let report = self.to_sample(t_s)?;
+        let report = self.advance_to_sample(t_s)?;
         let v_body = self.q.inverse() * ref_eci.normalize();
         let v_sensor = sensor.to_sensor(&v_body);
         if v_sensor.z <= 0.0 {
@@ -856,6 +856,42 @@ mod tests {
         assert!((post[(1, 1)] / (p * ra / (p + ra)) - 1.0).abs() < 1e-9);
         assert!((post[(0, 0)] / (p * rb / (p + rb)) - 1.0).abs() < 1e-9);
         assert!((post[(2, 2)] - p).abs() < 1e-15);
+    }
+
+    #[test]
+    fn tracker_channels_are_checked_and_indexed_apart() {
+        // A tracker beside the two-axis channel: its index space is its
+        // own, a bad mounting is refused, and the first tracker sample at
+        // the truth leaves the state there (zero residual).
+        let mut c = config();
+        let noise = TrackerNoise {
+            sample_period_s: 0.5,
+            nea_cross_rad: 1e-5,
+            nea_about_boresight_rad: 1e-4,
+            bias_rad: 0.0,
+            bias_about_boresight_rad: 0.0,
+        };
+        c.trackers.push((Matrix3::identity(), noise));
+        let q = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3);
+        let mut f = ChannelFilter::with_state(&c, 0.0, q, Vector3::zeros()).unwrap();
+        assert_eq!((f.n_trackers(), f.n_two_axis()), (1, 1));
+        assert!(matches!(
+            f.feed_tracker(0.5, 1, &q),
+            Err(FilterError::UnknownChannel { channel: 1, n: 1 })
+        ));
+        f.feed_tracker(0.5, 0, &q).unwrap();
+        assert!(f.attitude().angle_to(&q) < 1e-15);
+        let mut bent = c.clone();
+        bent.trackers[0].0 = Matrix3::identity() * 2.0;
+        assert!(matches!(
+            ChannelFilter::with_state(&bent, 0.0, q, Vector3::zeros()),
+            Err(FilterError::Config(m)) if m.contains("tracker channel 0")
+        ));
+        // Trackers alone are a filter; no channel at all is not.
+        c.channels.clear();
+        assert!(ChannelFilter::with_state(&c, 0.0, q, Vector3::zeros()).is_ok());
+        c.trackers.clear();
+        assert!(ChannelFilter::with_state(&c, 0.0, q, Vector3::zeros()).is_err());
     }
 
     #[test]
