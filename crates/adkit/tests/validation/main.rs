@@ -14,6 +14,7 @@ mod filter_replay;
 mod keepout;
 mod mission;
 mod mission_along;
+mod mixed_mc;
 mod montecarlo;
 mod montecarlo_extended;
 mod orbit;
