@@ -102,13 +102,15 @@ The spec is a [sweep] table, in SPEC.toml or in the scenario:
 Keys are scenario key paths exactly as --set takes them; each design is the
 scenario with the command line's --set and then the design's values applied,
 checked as --set is (a bad value makes a row with the same message). At most
-100000 designs.
+100000 designs. A scenario without star trackers (gyros with Earth horizon and
+fine sun sensors, as examples/kompsat) is swept through the two-axis
+covariance: its rows have no keep-out margins or keep-out verdicts.
 
 Output: a text table (worst peaks, keep-out margins, requirements met), or
 with --json a list of rows: the swept keys as written with their values,
 then the metrics under stable names (CASE.AXIS.attitude_3sigma_arcsec,
 ..._drift_3sigma_deg_per_hr, peak_..., filter_..., filter_peak_...;
-keepout.BODY.min_margin_deg; req.KIND.SUBJECT.pass and .margin_UNIT;
+keepout.BODY.min_margin_deg with trackers; req.KIND.SUBJECT.pass and .margin_UNIT;
 req.all_pass), and an error field in a failed design's row. --out DIR writes
 sweep.csv (header first, units in the names), sweep.json and figures: for one
 key (or zip) a line plot per metric with the requirement, for a two-key grid
@@ -697,16 +699,14 @@ pub fn run(cli: Cli) -> Result<()> {
                     files.extend(staged("figures", || {
                         adkit_report::mission::dated_files(sc, &st.timeline, &st.dated)
                     })?);
-                    // The covariance through the worst real outage: its CSV
-                    // and Figures 4-5 (its numbers are in mission.json).
-                    files.extend(
-                        adkit_report::covariance::covariance_files(
-                            sc,
-                            std::slice::from_ref(&st.covariance_real),
-                        )?
-                        .into_iter()
-                        .filter(|f| f.name != "covariance.json"),
-                    );
+                    // The covariance through the worst real outage: its CSV,
+                    // Figures 4-5 and covariance.json (the schema of
+                    // `adkit covariance --out`, with the final run's error
+                    // budget; its peaks are mission.json's `real_outages`).
+                    files.extend(adkit_report::covariance::covariance_files(
+                        sc,
+                        std::slice::from_ref(&st.covariance_real),
+                    )?);
                     // The flown truth attitude (docs/aem.md).
                     files.push(adkit_report::OutputFile::text(
                         "attitude.aem",

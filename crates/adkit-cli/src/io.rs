@@ -74,7 +74,7 @@ pub fn load_with_trackers(
         return Err(InputError(format!(
             "{}: trackers: `adkit {command}` needs at least one [[trackers]] entry; this \
              scenario has Earth and sun sensors only, which `adkit covariance`, `adkit montecarlo`, `adkit \
-             scenario` and `adkit gyro` support",
+             sweep`, `adkit design`, `adkit scenario` and `adkit gyro` support",
             path.map_or_else(|| EMBEDDED_ORIGIN.to_string(), |p| p.display().to_string())
         ))
         .into());

@@ -72,7 +72,9 @@ pub fn sweep_command(
     force: bool,
     quiet: bool,
 ) -> Result<()> {
-    let loaded = crate::io::load_with_trackers(scenario, sets, "sweep")?;
+    // Trackers or not: a scenario with Earth and sun sensors only sweeps
+    // through the covariance engine's two-axis path (no keep-out columns).
+    let loaded = crate::io::load(scenario, sets)?;
     let spec = spec(spec_file, loaded.scenario.sweep.as_ref())?;
     let (origin, text) = read_scenario(scenario)?;
     let source = ScenarioSource::parse(&origin, &text)?;
@@ -97,7 +99,9 @@ pub fn design_command(
     json: bool,
     quiet: bool,
 ) -> Result<()> {
-    crate::io::load_with_trackers(scenario, sets, "design")?;
+    // The inverse design searches the knowledge requirements only, so a
+    // scenario with Earth and sun sensors only is searched too.
+    crate::io::load(scenario, sets)?;
     let (origin, text) = read_scenario(scenario)?;
     let source = ScenarioSource::parse(&origin, &text)?;
     for p in params {

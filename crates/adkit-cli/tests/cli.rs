@@ -3748,3 +3748,227 @@ fn scenario_show_round_trips_a_per_head_tracker_bias_choice() {
     assert_eq!(names.len(), 3, "{names:?}");
     assert!(names.iter().all(|n| n.contains("ST2")), "{names:?}");
 }
+
+#[test]
+fn mission_out_writes_the_final_runs_covariance_json() {
+    // `adkit mission --out` writes covariance.json of the final run through
+    // the worst real outage: the schema `adkit covariance --out` writes,
+    // listed in the manifest, with the peaks `mission --json` reports and
+    // an error budget whose shares add up to the run's final variance.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("m");
+    let sets = [
+        "--set",
+        "mission.duration_days=1",
+        "--set",
+        "covariance.orbits=2",
+    ];
+    let mut a = vec!["mission", "--out", out.to_str().unwrap()];
+    a.extend_from_slice(&sets);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("covariance.json")).unwrap())
+            .unwrap();
+    let manifest = std::fs::read_to_string(out.join(".adkit-manifest.json")).unwrap();
+    assert!(manifest.contains("\"covariance.json\""), "{manifest}");
+    let mut a = vec!["mission", "--json"];
+    a.extend_from_slice(&sets);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mj: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let case = &cov["cases"][0];
+    assert_eq!(cov["cases"].as_array().unwrap().len(), 1);
+    for (c, m) in [
+        ("peak_attitude_3sigma_arcsec", "peak_attitude_3sigma_arcsec"),
+        (
+            "peak_drift_3sigma_deg_per_hr",
+            "peak_drift_3sigma_deg_per_hr",
+        ),
+    ] {
+        assert_eq!(case[c], mj["real_outages"][m], "{c}");
+    }
+    // Its epochs are the mission window's update epochs.
+    let w = &mj["covariance_window"];
+    let span = w["end_s"].as_f64().unwrap() - w["start_s"].as_f64().unwrap();
+    let epochs = case["epochs"].as_u64().unwrap() as f64;
+    assert!((epochs - span / 10.0).abs() <= 1.0, "{epochs} for {span} s");
+    // The budget: independent sources, so their variances add up to the
+    // final true variance.
+    let budget = case["budget"].as_object().unwrap();
+    assert!(budget.contains_key("tracker_noise") && budget.contains_key("angle_random_walk"));
+    for (key, sum_key) in [
+        ("attitude_3sigma_arcsec", "attitude_3sigma_arcsec"),
+        ("drift_3sigma_deg_per_hr", "drift_3sigma_deg_per_hr"),
+    ] {
+        for i in 0..3 {
+            let rss = budget
+                .values()
+                .map(|v| v[key][i].as_f64().unwrap().powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let total = case[sum_key][i].as_f64().unwrap();
+            assert!(
+                (rss / total - 1.0).abs() < 1e-9,
+                "{key}[{i}]: {rss} vs {total}"
+            );
+        }
+    }
+    // The same keys as `adkit covariance --out`'s covariance.json.
+    let cov_out = d.path().join("c");
+    let o = adkit(&[
+        "covariance",
+        "--out",
+        cov_out.to_str().unwrap(),
+        "--set",
+        "covariance.orbits=2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plain: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cov_out.join("covariance.json")).unwrap())
+            .unwrap();
+    let keys =
+        |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    assert_eq!(keys(&cov), keys(&plain));
+    assert_eq!(keys(case), keys(&plain["cases"][0]));
+}
+
+#[test]
+fn kompsat_sweeps_and_designs_and_bad_sweep_keys_exit_2() {
+    // No star trackers: the sweep runs the two-axis covariance (CSV, JSON,
+    // figures; no keep-out columns), and its rows are the covariance
+    // command's numbers with the same `--set`s.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let p = root.join("examples/kompsat/scenario.toml");
+    let p = p.to_str().unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(
+        d.path(),
+        "spec.toml",
+        "[sweep]\nmode = \"zip\"\n[sweep.keys]\n\"earth_sensors.ES1.noise_roll_deg_3sigma\" = [0.02, 0.08]\n\"earth_sensors.ES2.noise_roll_deg_3sigma\" = [0.02, 0.08]\n",
+    );
+    let out = d.path().join("sw");
+    let o = adkit(&[
+        "sweep",
+        &spec,
+        "--scenario",
+        p,
+        "--set",
+        "covariance.orbits=1.2",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for f in [
+        "sweep.csv",
+        "sweep.json",
+        "sweep_attitude.svg",
+        "sweep_drift.png",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert!(!out.join("sweep_keepout.svg").exists());
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.contains("baseline.roll.peak_attitude_3sigma_arcsec")
+            && header.contains("req.attitude_knowledge.roll.margin_arcsec")
+            && !header.contains("keepout."),
+        "{header}"
+    );
+    for (row, noise) in rows.iter().zip(["0.02", "0.08"]) {
+        assert!(row.get("error").is_none(), "{row}");
+        let o = adkit(&[
+            "covariance",
+            "--scenario",
+            p,
+            "--set",
+            "covariance.orbits=1.2",
+            "--set",
+            &format!("earth_sensors.ES1.noise_roll_deg_3sigma={noise}"),
+            "--set",
+            &format!("earth_sensors.ES2.noise_roll_deg_3sigma={noise}"),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let c = &c["cases"][0];
+        for (i, ax) in ["roll", "pitch", "yaw"].iter().enumerate() {
+            for f in [
+                "peak_attitude_3sigma_arcsec",
+                "filter_drift_3sigma_deg_per_hr",
+            ] {
+                let a = row[format!("baseline.{ax}.{f}")].as_f64().unwrap();
+                let b = c[f][i].as_f64().unwrap();
+                assert!((a - b).abs() <= 1e-12 * b.abs(), "{ax} {f}: {a} vs {b}");
+            }
+        }
+    }
+    // Text: no keep-out columns, and why.
+    let o = adkit(&[
+        "sweep",
+        &spec,
+        "--scenario",
+        p,
+        "--set",
+        "covariance.orbits=1.2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("no star trackers") && !text.contains("Sun margin"),
+        "{text}"
+    );
+    // Bad keys: named, exit 2, nothing written.
+    for (key, needles) in [
+        (
+            "trackers.ST1.nea_arcsec_3sigma",
+            &["sweep.keys", "no [[trackers]] entries"][..],
+        ),
+        (
+            "earth_sensors.ES3.noise_roll_deg_3sigma",
+            &["sweep.keys", "ES3", "ES1, ES2"][..],
+        ),
+    ] {
+        let bad = write(
+            d.path(),
+            "bad.toml",
+            &format!("[sweep]\n[sweep.keys]\n\"{key}\" = [0.05]\n"),
+        );
+        let o = adkit(&[
+            "sweep",
+            &bad,
+            "--scenario",
+            p,
+            "--out",
+            d.path().join("bad").to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{key}: {}", stderr(&o));
+        for n in needles {
+            assert!(stderr(&o).contains(n), "{key}: {n} in {}", stderr(&o));
+        }
+        assert!(!d.path().join("bad").exists());
+    }
+    // The inverse design: a key that is not a number is refused (exit 2);
+    // the placement search stays refused (it places star trackers).
+    expect_input_error(
+        &[
+            "design",
+            "--param",
+            "earth_sensors.ES1.name",
+            "--scenario",
+            p,
+        ],
+        &["--param earth_sensors.ES1.name"],
+    );
+    expect_input_error(
+        &["placement", "--scenario", p],
+        &["trackers", "adkit placement"],
+    );
+}

@@ -34,7 +34,8 @@ pub fn design_label(case: &str) -> String {
 
 /// The section's table: per axis, the baseline and each covariance case of
 /// the design, knowledge and drift 3σ (the largest a-priori true error over
-/// the last orbit), and the baseline-over-design ratios.
+/// the last orbit), and the baseline-over-design ratios (blank on the
+/// baseline's own rows: a ratio of the baseline to itself says nothing).
 pub fn baseline_table(c: &BaselineComparison) -> Table {
     let mut t = Table::new(
         format!(
@@ -59,8 +60,8 @@ pub fn baseline_table(c: &BaselineComparison) -> Table {
             format!("{:.2}", rad_to_arcsec(3.0 * b.attitude_rad[i])),
             format!("{:.4}", rad_to_deg(3.0 * b.attitude_rad[i])),
             format!("{:.4}", rad_per_s_to_deg_per_hr(3.0 * b.bias_rad_per_s[i])),
-            "1".into(),
-            "1".into(),
+            String::new(),
+            String::new(),
         ]);
         for d in &c.designs {
             t.row(vec![
@@ -120,7 +121,8 @@ pub fn baseline_sentences(c: &BaselineComparison) -> Vec<String> {
 }
 
 /// The `results.json` object (`baseline_comparison`): numbers as numbers,
-/// units in the key names.
+/// units in the key names. The ratios are given per design only; the
+/// baseline's own figures carry none.
 pub fn baseline_json(c: &BaselineComparison) -> Value {
     let att = |s: &adkit::covariance::StateSigma| s.attitude_rad.map(|x| rad_to_arcsec(3.0 * x));
     let drift = |s: &adkit::covariance::StateSigma| {

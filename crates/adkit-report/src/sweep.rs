@@ -8,7 +8,8 @@
 //!   `drift_3sigma_deg_per_hr`, `peak_...`, `filter_...`,
 //!   `filter_peak_...`);
 //! - `keepout.BODY.min_margin_deg` (worst over trackers, attitudes and
-//!   seasons; BODY is `sun`, `earth_limb`, `moon`);
+//!   seasons; BODY is `sun`, `earth_limb`, `moon`), absent for a scenario
+//!   without star trackers (Earth and sun sensors only: no keep-outs);
 //! - per requirement `req.KIND.SUBJECT.pass` (boolean) and
 //!   `req.KIND.SUBJECT.margin_UNIT` (positive: met), and `req.all_pass`;
 //! - `error`: the message of a design that failed (empty otherwise).
@@ -138,20 +139,21 @@ pub fn metric_cells(m: &DesignMetrics) -> Vec<(String, Cell)> {
             }
         }
     }
-    let k = &m.keepout;
-    out.push((
-        "keepout.sun.min_margin_deg".into(),
-        Cell::Number(rad_to_deg(k.sun_rad)),
-    ));
-    out.push((
-        "keepout.earth_limb.min_margin_deg".into(),
-        Cell::Number(rad_to_deg(k.earth_limb_rad)),
-    ));
-    if let Some(moon) = k.moon_rad {
+    if let Some(k) = &m.keepout {
         out.push((
-            "keepout.moon.min_margin_deg".into(),
-            Cell::Number(rad_to_deg(moon)),
+            "keepout.sun.min_margin_deg".into(),
+            Cell::Number(rad_to_deg(k.sun_rad)),
         ));
+        out.push((
+            "keepout.earth_limb.min_margin_deg".into(),
+            Cell::Number(rad_to_deg(k.earth_limb_rad)),
+        ));
+        if let Some(moon) = k.moon_rad {
+            out.push((
+                "keepout.moon.min_margin_deg".into(),
+                Cell::Number(rad_to_deg(moon)),
+            ));
+        }
     }
     for v in &m.verdicts {
         let base = format!("req.{}.{}", kind_name(v.kind), v.subject);
@@ -316,26 +318,31 @@ fn worst_peaks(m: &DesignMetrics) -> (f64, f64) {
 }
 
 /// The text table of `adkit sweep`: the swept values, the worst peak
-/// attitude and drift 3σ, the worst keep-out margins and the count of
-/// requirements met (or the design's error).
+/// attitude and drift 3σ, the worst keep-out margins (not for a scenario
+/// without star trackers) and the count of requirements met (or the
+/// design's error).
 pub fn sweep_text_table(r: &SweepResult) -> Table {
+    let with_keepout = has_keepout(r);
     let mut headers: Vec<String> = r.spec.keys.iter().map(|k| k.path.clone()).collect();
-    for h in [
-        "peak attitude [arcsec]",
-        "peak drift [deg/h]",
-        "Sun margin [deg]",
-        "limb margin [deg]",
-        "requirements met",
-    ] {
-        headers.push(h.into());
+    headers.push("peak attitude [arcsec]".into());
+    headers.push("peak drift [deg/h]".into());
+    if with_keepout {
+        headers.push("Sun margin [deg]".into());
+        headers.push("limb margin [deg]".into());
     }
+    headers.push("requirements met".into());
     let mut t = Table {
         title: format!(
-            "Sweep: {} design(s), mode {} (peaks: largest a-priori true 3-sigma over the last orbit, worst case and axis; margins: worst tracker, attitude and season)",
+            "Sweep: {} design(s), mode {} (peaks: largest a-priori true 3-sigma over the last orbit, worst case and axis{})",
             r.rows.len(),
             match r.spec.mode {
                 SweepMode::Grid => "grid",
                 SweepMode::Zip => "zip",
+            },
+            if with_keepout {
+                "; margins: worst tracker, attitude and season"
+            } else {
+                "; no star trackers, so no keep-out margins"
             }
         ),
         headers,
@@ -358,8 +365,14 @@ pub fn sweep_text_table(r: &SweepResult) -> Table {
                 let met = m.verdicts.iter().filter(|v| v.passed).count();
                 cells.push(format!("{a:.2}"));
                 cells.push(format!("{d:.4}"));
-                cells.push(format!("{:+.1}", rad_to_deg(m.keepout.sun_rad)));
-                cells.push(format!("{:+.1}", rad_to_deg(m.keepout.earth_limb_rad)));
+                if with_keepout {
+                    for x in m
+                        .keepout
+                        .map_or([f64::NAN; 2], |k| [k.sun_rad, k.earth_limb_rad])
+                    {
+                        cells.push(format!("{:+.1}", rad_to_deg(x)));
+                    }
+                }
                 cells.push(format!("{met} of {}", m.verdicts.len()));
             }
             Err(e) => {
@@ -369,6 +382,14 @@ pub fn sweep_text_table(r: &SweepResult) -> Table {
         t.row(cells);
     }
     t
+}
+
+/// Whether some design of the sweep has keep-out margins (its scenario
+/// has star trackers; every design of one sweep has the same trackers).
+fn has_keepout(r: &SweepResult) -> bool {
+    r.rows
+        .iter()
+        .any(|row| row.outcome.as_ref().is_ok_and(|m| m.keepout.is_some()))
 }
 
 /// The whole text output of `adkit sweep`.
@@ -488,6 +509,10 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
         }
         out.push((format!("sweep_{what}"), SweepFigure::Line(plot)));
     }
+    if !has_keepout(r) {
+        // No star trackers: no keep-out figure.
+        return out;
+    }
     let mut plot = LinePlot::new(
         "Worst keep-out margin over trackers, attitudes and seasons",
         key.clone(),
@@ -502,22 +527,22 @@ pub fn sweep_figures(r: &SweepResult) -> Vec<(String, SweepFigure)> {
     plot.push_series(Series::new(
         "Sun",
         xs.clone(),
-        body(&|m| Some(m.keepout.sun_rad)),
+        body(&|m| m.keepout.map(|k| k.sun_rad)),
     ));
     plot.push_series(Series::new(
         "Earth limb",
         xs.clone(),
-        body(&|m| Some(m.keepout.earth_limb_rad)),
+        body(&|m| m.keepout.map(|k| k.earth_limb_rad)),
     ));
     if metrics
         .iter()
         .flatten()
-        .any(|m| m.keepout.moon_rad.is_some())
+        .any(|m| m.keepout.is_some_and(|k| k.moon_rad.is_some()))
     {
         plot.push_series(Series::new(
             "Moon",
             xs.clone(),
-            body(&|m| m.keepout.moon_rad),
+            body(&|m| m.keepout.and_then(|k| k.moon_rad)),
         ));
     }
     plot.push_hline(HLine::new(0.0, "keep-out"));

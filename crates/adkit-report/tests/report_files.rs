@@ -435,12 +435,48 @@ fn check_baseline_section(
                 let want = b.baseline_sigma.bias_rad_per_s[axis] / s.bias_rad_per_s[axis];
                 close(&row[6], want, 1);
                 assert!(row[1].contains(&d.case));
+            } else {
+                // The baseline's own row: no ratio against itself.
+                assert_eq!((row[5].as_str(), row[6].as_str()), ("", ""), "{row:?}");
             }
         }
     }
+    // The Markdown table too: each baseline row ends in two empty cells,
+    // each design row in two numbers.
+    let md = text(files, "report.md");
+    let section = &md[md
+        .find("## Star trackers against the conventional baseline")
+        .unwrap()..];
+    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |k| k + 3)];
+    let is_design = |cell: &str| cell.starts_with("star trackers, case");
+    let md_rows: Vec<Vec<&str>> = section
+        .lines()
+        .filter(|l| l.starts_with("| roll") || l.starts_with("| pitch") || l.starts_with("| yaw"))
+        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(md_rows.len(), 3 * per_axis, "{section}");
+    for r in &md_rows {
+        assert_eq!(r.len(), 7, "{r:?}");
+        if !is_design(r[1]) {
+            assert_eq!((r[5], r[6]), ("", ""), "{r:?}");
+        } else {
+            assert!(
+                r[5].parse::<f64>().is_ok() && r[6].parse::<f64>().is_ok(),
+                "{r:?}"
+            );
+        }
+    }
+    assert_eq!(
+        md_rows.iter().filter(|r| !is_design(r[1])).count(),
+        3,
+        "one baseline row per axis"
+    );
     let v: serde_json::Value = serde_json::from_str(&text(files, "results.json")).unwrap();
     let j = &v["baseline_comparison"];
     assert_eq!(j["baseline"], "kompsat");
+    // No ratio of the baseline against itself in the JSON either.
+    let keys: Vec<&String> = j["baseline_figures"].as_object().unwrap().keys().collect();
+    assert!(keys.iter().all(|k| !k.contains("ratio")), "{keys:?}");
     let base = |k: &str, i: usize| j["baseline_figures"][k][i].as_f64().unwrap();
     for d in j["designs"].as_array().unwrap() {
         for i in 0..3 {

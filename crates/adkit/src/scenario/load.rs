@@ -204,6 +204,19 @@ impl ScenarioSource {
         apply_override(&mut doc, &spec).map_err(|e| e.to_string())?;
         match deserialize::<RawScenario>(&self.origin, &doc, &doc.to_string()) {
             Err(e @ ScenarioError::UnknownKey { .. }) => Err(e.without_position().detail()),
+            // An entry of a list of tables the scenario does not have
+            // (`trackers.ST1.…` on a scenario of Earth and sun sensors
+            // only): the override made a table where the schema wants a
+            // list.
+            Err(ScenarioError::Schema {
+                key_path, message, ..
+            }) if key.starts_with(&format!("{key_path}."))
+                && message.contains("expected a sequence") =>
+            {
+                Err(format!(
+                    "the scenario has no [[{key_path}]] entries, so `{key}` names none"
+                ))
+            }
             _ => Ok(()),
         }
     }

@@ -108,6 +108,12 @@ pub struct ResourceEstimate {
     pub montecarlo_gyro_steps: f64,
     /// Peak memory of the Monte Carlo study, bytes.
     pub montecarlo_bytes: f64,
+    /// Earth- and sun-sensor samples the two-axis covariance builds its
+    /// window maps from, over all covariance cases (0 without them).
+    pub two_axis_map_samples: f64,
+    /// Earth- and sun-sensor samples simulated over all Monte Carlo runs
+    /// (0 without them).
+    pub montecarlo_two_axis_samples: f64,
 }
 
 impl Scenario {
@@ -160,6 +166,7 @@ impl Scenario {
         let montecarlo_epochs = (mc.duration_s / cv.update_interval_s).floor();
         let montecarlo_gyro_steps = f64::from(mc.runs) * mc.duration_s / cv.gyro.sample_period_s;
         let montecarlo_bytes = montecarlo_epochs * MONTECARLO_BYTES_PER_EPOCH;
+        let two_axis_rate_per_s = self.two_axis_samples_per_s();
         ResourceEstimate {
             keepout_samples,
             keepout_bytes,
@@ -170,7 +177,23 @@ impl Scenario {
             montecarlo_epochs,
             montecarlo_gyro_steps,
             montecarlo_bytes,
+            two_axis_map_samples: n_cases * cv.duration_s * two_axis_rate_per_s,
+            montecarlo_two_axis_samples: f64::from(mc.runs) * mc.duration_s * two_axis_rate_per_s,
         }
+    }
+}
+
+impl Scenario {
+    /// Earth- and sun-sensor samples per second over every channel (0
+    /// without them).
+    fn two_axis_samples_per_s(&self) -> f64 {
+        let ta = &self.two_axis;
+        ta.earth
+            .iter()
+            .map(|e| e.sample_period_s)
+            .chain(ta.sun.iter().map(|s| s.sample_period_s))
+            .map(|p| 1.0 / p)
+            .sum()
     }
 }
 
@@ -397,46 +420,98 @@ impl Check<'_> {
     }
 }
 
-/// With Earth or sun sensors, at most this many update windows per case:
-/// every window's map is built when met (about 0.7 ms each for two Earth
-/// and two sun sensors, so about 12 CPU-minutes per case at the bound).
+/// With Earth or sun sensors, at most this many update windows over all
+/// covariance cases (and over the Monte Carlo's own prediction run): every
+/// window's map is built when met (about 0.7 ms each for two Earth and two
+/// sun sensors, so about 12 CPU-minutes at the bound).
 pub const MAX_TWO_AXIS_WINDOWS: f64 = 1.0e6;
 
-/// At most this many sampled Sun directions (24 bytes each) per case.
+/// At most this many Earth- and sun-sensor samples from which the two-axis
+/// covariance builds its window maps, over all covariance cases (and over
+/// the Monte Carlo's prediction run): each window's map is built sample by
+/// sample, about 17 µs a sample (0.7 ms for the 40 samples of a 10 s window
+/// of `examples/kompsat`), so about 12 CPU-minutes at the bound.
+pub const MAX_TWO_AXIS_MAP_SAMPLES: f64 = 4.0e7;
+
+/// At most this many Earth- and sun-sensor samples simulated over all
+/// Monte Carlo runs (each with its filter update; about 3 million per
+/// second per core with the gyro steps between them, measured on
+/// `examples/kompsat`: some 9 core-hours).
+pub const MAX_MONTECARLO_TWO_AXIS_SAMPLES: f64 = 1.0e11;
+
+/// At most this many sampled Sun directions (24 bytes each) per run.
 pub const MAX_SUN_DIRECTION_SAMPLES: f64 = 2.0e7;
 
 impl Check<'_> {
-    /// The two-axis sensors' bounds: windows stepped one map each, the
-    /// sampled Sun, and samples per window.
+    /// The two-axis sensors' bounds: windows stepped one map each and the
+    /// samples the maps are built from (the covariance cases, and the
+    /// Monte Carlo's prediction over its own span), the sampled Sun,
+    /// samples per window, and the Monte Carlo's simulated samples.
     fn two_axis_resources(&self, sc: &Scenario) -> Result<(), ScenarioError> {
         let ta = &sc.two_axis;
         if !ta.any() {
             return Ok(());
         }
+        let e = sc.resource_estimate();
         let cv = &sc.covariance;
-        let windows = cv.duration_s / cv.update_interval_s;
-        if windows > MAX_TWO_AXIS_WINDOWS {
-            return Err(self.invalid(
+        let mc = &sc.montecarlo;
+        let n_cases = cv.cases.len();
+        let sensors = "earth_sensors.*.sample_period_s, sun_sensors.*.sample_period_s";
+        // The covariance cases, then the Monte Carlo's prediction (one
+        // case over the Monte Carlo's span).
+        for (keys, duration_s, cases, what) in [
+            (
                 "covariance.orbits, filter.update_interval_s",
-                format!(
-                    "{} orbits at {} s",
-                    orbits(cv.duration_s, sc.orbit.period_s()),
-                    cv.update_interval_s
-                ),
-                format!(
-                    "with Earth or sun sensors every update window is built on its own: {windows:.3e} windows per case (at most {MAX_TWO_AXIS_WINDOWS:.0e}): use fewer orbits or a longer update interval"
-                ),
-            ));
-        }
-        let sun = cv.duration_s / crate::covariance::two_axis::SUN_SAMPLE_STEP_S;
-        if !ta.sun.is_empty() && sun > MAX_SUN_DIRECTION_SAMPLES {
-            return Err(self.invalid(
-                "covariance.orbits",
-                orbits(cv.duration_s, sc.orbit.period_s()),
-                format!(
-                    "the sun sensors' Sun direction would take {sun:.3e} samples (at most {MAX_SUN_DIRECTION_SAMPLES:.0e}): use fewer orbits"
-                ),
-            ));
+                cv.duration_s,
+                n_cases,
+                format!("over {n_cases} covariance case(s)"),
+            ),
+            (
+                "montecarlo.orbits, filter.update_interval_s",
+                mc.duration_s,
+                1,
+                "in the Monte Carlo's prediction".to_string(),
+            ),
+        ] {
+            let windows = cases as f64 * (duration_s / cv.update_interval_s);
+            if windows > MAX_TWO_AXIS_WINDOWS {
+                return Err(self.invalid(
+                    keys,
+                    format!(
+                        "{} orbits at {} s",
+                        orbits(duration_s, sc.orbit.period_s()),
+                        cv.update_interval_s
+                    ),
+                    format!(
+                        "with Earth or sun sensors every update window is built on its own: {windows:.3e} windows {what} (at most {MAX_TWO_AXIS_WINDOWS:.0e}): use fewer orbits or a longer update interval"
+                    ),
+                ));
+            }
+            let rate_per_s = sc.two_axis_samples_per_s();
+            let samples = cases as f64 * duration_s * rate_per_s;
+            if samples > MAX_TWO_AXIS_MAP_SAMPLES {
+                return Err(self.invalid(
+                    format!("{}, {sensors}", orbits_key_of(keys)),
+                    format!(
+                        "{} orbits, {} samples per second",
+                        orbits(duration_s, sc.orbit.period_s()),
+                        rate_per_s
+                    ),
+                    format!(
+                        "the two-axis covariance would build its window maps from {samples:.3e} Earth- and sun-sensor samples {what} (at most {MAX_TWO_AXIS_MAP_SAMPLES:.0e}, about 12 CPU-minutes): use fewer orbits or cases, or longer sample periods"
+                    ),
+                ));
+            }
+            let sun = duration_s / crate::covariance::two_axis::SUN_SAMPLE_STEP_S;
+            if !ta.sun.is_empty() && sun > MAX_SUN_DIRECTION_SAMPLES {
+                return Err(self.invalid(
+                    orbits_key_of(keys),
+                    orbits(duration_s, sc.orbit.period_s()),
+                    format!(
+                        "the sun sensors' Sun direction would take {sun:.3e} samples (at most {MAX_SUN_DIRECTION_SAMPLES:.0e}): use fewer orbits"
+                    ),
+                ));
+            }
         }
         let per_window: f64 = ta
             .earth
@@ -454,6 +529,27 @@ impl Check<'_> {
                 ),
             ));
         }
+        if e.montecarlo_two_axis_samples > MAX_MONTECARLO_TWO_AXIS_SAMPLES {
+            return Err(self.invalid(
+                format!("montecarlo.runs, montecarlo.orbits, {sensors}"),
+                format!(
+                    "{} runs of {} orbits",
+                    mc.runs,
+                    orbits(mc.duration_s, sc.orbit.period_s()),
+                ),
+                format!(
+                    "the Monte Carlo would simulate {:.3e} Earth- and sun-sensor samples (at most {MAX_MONTECARLO_TWO_AXIS_SAMPLES:.0e}, about {:.0} core-hours): use fewer runs or orbits, or longer sample periods",
+                    e.montecarlo_two_axis_samples,
+                    e.montecarlo_two_axis_samples / 3.0e6 / crate::units::S_PER_HOUR
+                ),
+            ));
+        }
         Ok(())
     }
+}
+
+/// The orbits key of a pair of keys (`covariance.orbits` of
+/// `covariance.orbits, filter.update_interval_s`).
+fn orbits_key_of(keys: &str) -> &str {
+    keys.split(',').next().unwrap_or(keys)
 }

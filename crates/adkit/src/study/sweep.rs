@@ -5,7 +5,13 @@
 //!
 //! Keep-out results depend only on the geometry (orbit, keep-out scan,
 //! attitude cases, seasons, trackers), so the keep-out study runs once per
-//! distinct geometry, not once per design. A design that fails validation
+//! distinct geometry, not once per design. A scenario without star
+//! trackers (gyros with Earth horizon and fine sun sensors, as
+//! `examples/kompsat`) has no keep-outs: its designs run the covariance
+//! engine's two-axis path only ([`crate::covariance::two_axis::run`],
+//! through [`covariance_headline`]), and their metrics hold no keep-out
+//! margins (`DesignMetrics::keepout` is `None`) and only the knowledge
+//! verdicts. A design that fails validation
 //! or analysis becomes a row holding its error message; it does not stop
 //! the sweep. Rows come out in design order whatever the thread count.
 //!
@@ -102,8 +108,9 @@ pub struct KeepoutMargins {
 pub struct DesignMetrics {
     /// Every covariance case, in scenario order.
     pub cases: Vec<CaseHeadline>,
-    /// Worst keep-out margins.
-    pub keepout: KeepoutMargins,
+    /// Worst keep-out margins; `None` when the scenario has no star
+    /// trackers (Earth and sun sensors only: no keep-out study).
+    pub keepout: Option<KeepoutMargins>,
     /// Every requirement verdict (keep-outs per tracker, then knowledge per axis).
     pub verdicts: Vec<RequirementVerdict>,
 }
@@ -229,22 +236,23 @@ pub fn run(
     let seen: Mutex<(HashMap<String, usize>, Vec<usize>)> =
         Mutex::new((HashMap::new(), Vec::new()));
     type Covariance = Result<(Vec<CaseHeadline>, Vec<RequirementVerdict>), String>;
-    let evaluated: Vec<Result<(usize, Covariance), String>> = (0..n)
+    let evaluated: Vec<Result<(Option<usize>, Covariance), String>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let out = source
                 .scenario(&sets(i))
                 .map_err(|e| e.to_string())
                 .map(|sc| {
-                    let key = geometry_key(&sc);
-                    let id = {
+                    // No trackers, no keep-out study (no geometry id).
+                    let id = (!sc.trackers.is_empty()).then(|| {
+                        let key = geometry_key(&sc);
                         let mut guard = seen.lock().unwrap_or_else(|p| p.into_inner());
                         let (ids, reps) = &mut *guard;
                         *ids.entry(key).or_insert_with(|| {
                             reps.push(i);
                             reps.len() - 1
                         })
-                    };
+                    });
                     (id, covariance_part(&sc))
                 });
             done();
@@ -264,15 +272,20 @@ pub fn run(
         .enumerate()
         .map(|(i, e)| {
             let outcome = e.and_then(|(id, cov)| {
-                let g = geometry[id]
-                    .as_ref()
-                    .ok_or_else(|| "internal: keep-out study missing".to_string())?;
+                let g = match id {
+                    Some(id) => Some(
+                        geometry[id]
+                            .as_ref()
+                            .ok_or_else(|| "internal: keep-out study missing".to_string())?,
+                    ),
+                    None => None,
+                };
                 let (cases, knowledge) = cov?;
-                let mut verdicts = g.verdicts.clone();
+                let mut verdicts = g.map_or_else(Vec::new, |g| g.verdicts.clone());
                 verdicts.extend(knowledge);
                 Ok(DesignMetrics {
                     cases,
-                    keepout: g.margins,
+                    keepout: g.map(|g| g.margins),
                     verdicts,
                 })
             });
@@ -290,15 +303,17 @@ pub fn run(
 }
 
 /// The metrics of one scenario, as a sweep row holds them: the covariance
-/// headlines, the keep-out margins and every verdict.
+/// headlines, the keep-out margins (none without star trackers) and every
+/// verdict.
 pub fn evaluate(sc: &Scenario) -> Result<DesignMetrics, String> {
-    let g = keepout_part(sc);
+    let g = (!sc.trackers.is_empty()).then(|| keepout_part(sc));
     let (cases, knowledge) = covariance_part(sc)?;
-    let mut verdicts = g.verdicts;
+    let keepout = g.as_ref().map(|g| g.margins);
+    let mut verdicts = g.map_or_else(Vec::new, |g| g.verdicts);
     verdicts.extend(knowledge);
     Ok(DesignMetrics {
         cases,
-        keepout: g.margins,
+        keepout,
         verdicts,
     })
 }
@@ -421,7 +436,7 @@ mod tests {
                     v.subject == "ST1" && v.kind == crate::requirements::RequirementKind::SunKeepout
                 })
                 .unwrap();
-            (v.margin, v.achieved, m.keepout.sun_rad)
+            (v.margin, v.achieved, m.keepout.unwrap().sun_rad)
         };
         assert_eq!(sun(0), sun(2));
         let d = sun(0).0 - sun(3).0;

@@ -165,3 +165,129 @@ fn default_and_long_legitimate_runs_pass() {
     load(&["montecarlo.orbits=1000"]).unwrap();
     load(&["keepout.orbits=1000", "keepout.step_s=10"]).unwrap();
 }
+
+fn kompsat(sets: &[&str]) -> Result<adkit::scenario::LoadedScenario, ScenarioError> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/kompsat/scenario.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    load_scenario("kompsat.toml", &text, &sets)
+}
+
+/// The two-axis estimates count what the engines do: every Earth- and
+/// sun-sensor sample the covariance builds its window maps from, and every
+/// sample the Monte Carlo simulates.
+#[test]
+fn two_axis_estimates_count_the_samples_the_engines_use() {
+    let sc = kompsat(&["covariance.orbits=1", "montecarlo.orbits=0.5"])
+        .unwrap()
+        .scenario;
+    let e = sc.resource_estimate();
+    // The covariance: each window's map is built from the samples of each
+    // channel inside it (2 Earth + 2 sun sensors at 1 Hz, 10 s windows);
+    // counted from the engine's own channels and run length.
+    let setup = adkit::study::covariance::setup(&sc, 0);
+    let two = adkit::study::two_axis::setup(&sc, setup.clone())
+        .unwrap()
+        .unwrap();
+    let per_window: f64 = two
+        .channels
+        .iter()
+        .map(|c| (setup.update_interval_s / c.sample_period_s).round())
+        .sum();
+    let windows = (setup.duration_s / setup.update_interval_s).floor();
+    assert_eq!(per_window, 40.0);
+    let counted = per_window * windows * sc.covariance.cases.len() as f64;
+    assert!(
+        e.two_axis_map_samples >= counted && e.two_axis_map_samples <= counted + per_window,
+        "{} vs {counted}",
+        e.two_axis_map_samples
+    );
+    // The Monte Carlo: runs × samples per run.
+    let mc = &sc.montecarlo;
+    let per_run: f64 = two
+        .channels
+        .iter()
+        .map(|c| (mc.duration_s / c.sample_period_s).floor())
+        .sum();
+    let counted = f64::from(mc.runs) * per_run;
+    assert!(
+        e.montecarlo_two_axis_samples >= counted
+            && e.montecarlo_two_axis_samples <= counted + 4.0 * f64::from(mc.runs),
+        "{} vs {counted}",
+        e.montecarlo_two_axis_samples
+    );
+}
+
+#[test]
+fn a_two_axis_scenario_asking_too_much_is_refused_naming_its_keys() {
+    kompsat(&[]).unwrap();
+    // Monte Carlo: 5000 runs of 300 orbits with four 4 Hz sensors: fewer
+    // gyro steps than their bound (4 Hz), but too many sensor samples.
+    let four_hz = [
+        "earth_sensors.ES1.sample_period_s=0.25",
+        "earth_sensors.ES2.sample_period_s=0.25",
+        "sun_sensors.FSS1.sample_period_s=0.25",
+        "sun_sensors.FSS2.sample_period_s=0.25",
+    ];
+    let sets = [
+        &four_hz[..],
+        &["montecarlo.runs=5000", "montecarlo.orbits=300"],
+    ]
+    .concat();
+    let sc = kompsat(&four_hz).unwrap().scenario;
+    let span_s = 5000.0 * 300.0 * sc.orbit.period_s();
+    assert!(span_s / sc.covariance.gyro.sample_period_s < 1.0e11);
+    let samples = format!("{:.3e} Earth- and sun-sensor samples", span_s * 16.0);
+    let m = kompsat(&sets)
+        .expect_err("too many Monte Carlo samples")
+        .to_string();
+    assert!(
+        m.contains(
+            "`montecarlo.runs, montecarlo.orbits, earth_sensors.*.sample_period_s, sun_sensors.*.sample_period_s` = 5000 runs of 300 orbits"
+        ),
+        "{m}"
+    );
+    assert!(m.contains(&samples), "{samples} in {m}");
+    // The covariance's window maps: 200 orbits with four 10 Hz sensors
+    // (fewer windows than the window bound, but too many samples).
+    let mut sets: Vec<String> = vec![
+        "covariance.orbits=200".into(),
+        "filter.update_interval_s=10".into(),
+    ];
+    for s in [
+        "earth_sensors.ES1",
+        "earth_sensors.ES2",
+        "sun_sensors.FSS1",
+        "sun_sensors.FSS2",
+    ] {
+        sets.push(format!("{s}.sample_period_s=0.1"));
+    }
+    let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let m = kompsat(&refs)
+        .expect_err("too many map samples")
+        .to_string();
+    assert!(
+        m.contains(
+            "`covariance.orbits, earth_sensors.*.sample_period_s, sun_sensors.*.sample_period_s` = 200 orbits, 40 samples per second"
+        ),
+        "{m}"
+    );
+    assert!(m.contains("window maps"), "{m}");
+    // The Monte Carlo's prediction over its own span.
+    let m = kompsat(&[
+        "montecarlo.orbits=1000",
+        "montecarlo.runs=3",
+        "filter.update_interval_s=5",
+    ])
+    .expect_err("too many prediction windows")
+    .to_string();
+    assert!(
+        m.contains("`montecarlo.orbits, filter.update_interval_s` = 1000 orbits at 5 s"),
+        "{m}"
+    );
+    assert!(m.contains("Monte Carlo's prediction"), "{m}");
+    // Legitimate: the example's own runs, and a long covariance run.
+    kompsat(&["covariance.orbits=100"]).unwrap();
+    kompsat(&["montecarlo.runs=1000"]).unwrap();
+}
