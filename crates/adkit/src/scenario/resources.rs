@@ -457,6 +457,23 @@ impl Check<'_> {
         let mc = &sc.montecarlo;
         let n_cases = cv.cases.len();
         let sensors = "earth_sensors.*.sample_period_s, sun_sensors.*.sample_period_s";
+        // Samples per window first: the most direct cause.
+        let per_window: f64 = ta
+            .earth
+            .iter()
+            .map(|e| e.sample_period_s)
+            .chain(ta.sun.iter().map(|s| s.sample_period_s))
+            .map(|p| cv.update_interval_s / p)
+            .sum();
+        if per_window > MAX_SAMPLES_PER_WINDOW {
+            return Err(self.invalid(
+                "filter.update_interval_s",
+                cv.update_interval_s,
+                format!(
+                    "{per_window:.0} Earth- and sun-sensor samples per update window (at most {MAX_SAMPLES_PER_WINDOW}): use a shorter update interval or longer sample periods"
+                ),
+            ));
+        }
         // The covariance cases, then the Monte Carlo's prediction (one
         // case over the Monte Carlo's span).
         for (keys, duration_s, cases, what) in [
@@ -512,22 +529,6 @@ impl Check<'_> {
                     ),
                 ));
             }
-        }
-        let per_window: f64 = ta
-            .earth
-            .iter()
-            .map(|e| e.sample_period_s)
-            .chain(ta.sun.iter().map(|s| s.sample_period_s))
-            .map(|p| cv.update_interval_s / p)
-            .sum();
-        if per_window > MAX_SAMPLES_PER_WINDOW {
-            return Err(self.invalid(
-                "filter.update_interval_s",
-                cv.update_interval_s,
-                format!(
-                    "{per_window:.0} Earth- and sun-sensor samples per update window (at most {MAX_SAMPLES_PER_WINDOW}): use a shorter update interval or longer sample periods"
-                ),
-            ));
         }
         if e.montecarlo_two_axis_samples > MAX_MONTECARLO_TWO_AXIS_SAMPLES {
             return Err(self.invalid(
