@@ -2461,6 +2461,7 @@ fn dated_out_folders_hold_csv_figures_and_json() {
         "mission.json",
         "outages.csv",
         "outages.csv.json",
+        "covariance.json",
         "covariance_real-outages.csv",
         "covariance_real-outages.csv.json",
         "fig4_attitude_real-outages.svg",
