@@ -98,7 +98,7 @@ pub fn check_filter_states(sc: &Scenario) -> Result<(), MonteCarloError> {
         return Err(MonteCarloError::Setup(format!(
             "filter.estimate: the Monte Carlo with Earth and sun sensors ({} Earth and {} sun \
              sensor(s)) flies the six-state filter; carried calibration states are supported \
-             with star trackers alone (`adkit covariance` supports the mix)",
+             with star trackers alone (the covariance analysis refuses them there too)",
             sc.two_axis.earth.len(),
             sc.two_axis.sun.len()
         )));
