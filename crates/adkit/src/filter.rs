@@ -290,10 +290,19 @@ impl FilterConfig {
 
     /// The initial covariance `diag(σ_att², σ_att², σ_att², σ_b0², σ_b0², σ_b0²)`.
     pub fn initial_covariance(&self) -> Matrix6<f64> {
-        let a = self.initial_attitude_sigma_rad.powi(2);
-        let b = self.gyro.initial_bias_sigma_rad_per_s.powi(2);
-        Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b))
+        six_state_initial_covariance(self.initial_attitude_sigma_rad, &self.gyro)
     }
+}
+
+/// The six-state initial covariance `diag(σ_att², σ_att², σ_att², σ_b0²,
+/// σ_b0², σ_b0²)` of every six-state flight filter.
+pub(crate) fn six_state_initial_covariance(
+    initial_attitude_sigma_rad: f64,
+    gyro: &GyroModel,
+) -> Matrix6<f64> {
+    let a = initial_attitude_sigma_rad.powi(2);
+    let b = gyro.initial_bias_sigma_rad_per_s.powi(2);
+    Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b))
 }
 
 /// What one update did (returned by the feed call that closed the window).

@@ -1150,15 +1150,9 @@ impl RunPlan {
                 }
             }
             let t = g as f64 * self.gyro_dt;
-            let report = match filter.advance(t) {
-                Ok(Some(r)) => r,
-                Ok(None) => {
-                    return RunOutcome::Failed {
-                        t_s: t,
-                        error: FilterError::Config("window did not close at its end".into()),
-                    }
-                }
-                Err(error) => return RunOutcome::Failed { t_s: t, error },
+            let report = match window_report(filter.advance(t), t) {
+                Ok(r) => r,
+                Err(failed) => return failed,
             };
             observer(&EpochSample {
                 epoch: w - w0,
@@ -1176,6 +1170,22 @@ impl RunPlan {
             });
         }
         RunOutcome::Completed
+    }
+}
+
+/// The update a run loop's `advance` at the window end `t_s` must have
+/// made; a window left open there, or a filter error, ends the run.
+pub(crate) fn window_report<R>(
+    closed: Result<Option<R>, FilterError>,
+    t_s: f64,
+) -> Result<R, RunOutcome> {
+    match closed {
+        Ok(Some(r)) => Ok(r),
+        Ok(None) => Err(RunOutcome::Failed {
+            t_s,
+            error: FilterError::Config("window did not close at its end".into()),
+        }),
+        Err(error) => Err(RunOutcome::Failed { t_s, error }),
     }
 }
 

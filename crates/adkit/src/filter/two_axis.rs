@@ -158,9 +158,7 @@ impl ChannelFilterConfig {
 
     /// The initial covariance `diag(σ_att², σ_att², σ_att², σ_b0², σ_b0², σ_b0²)`.
     pub fn initial_covariance(&self) -> Matrix6<f64> {
-        let a = self.initial_attitude_sigma_rad.powi(2);
-        let b = self.gyro.initial_bias_sigma_rad_per_s.powi(2);
-        Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b))
+        super::six_state_initial_covariance(self.initial_attitude_sigma_rad, &self.gyro)
     }
 }
 

@@ -50,8 +50,8 @@ use rand_distr::StandardNormal;
 use super::stats::{MonteCarloStats, MAX_RUNS};
 use super::{
     draw_initial_estimate, draw_trackers, estimate_errors, fnv1a, fold_six_state,
-    precomputed_steps, rng, tracker_samples, GyroSim, MonteCarloError, Motion, RunGrid, RunOutcome,
-    SampleClock, SixStateEpoch,
+    precomputed_steps, rng, tracker_samples, window_report, GyroSim, MonteCarloError, Motion,
+    RunGrid, RunOutcome, SampleClock, SixStateEpoch,
 };
 use crate::attitude::AttitudeProfile;
 use crate::covariance::two_axis::{RadianceError, TwoAxisSetup};
@@ -59,7 +59,7 @@ use crate::covariance::{BodyRate, RateHistory};
 use crate::filter::two_axis::{
     TwoAxisFilter, TwoAxisFilterConfig, TwoAxisUpdate, MAX_TWO_AXIS_CHANNELS,
 };
-use crate::filter::{rotation_step, FilterError, MAX_CHANNELS};
+use crate::filter::{rotation_step, MAX_CHANNELS};
 use crate::interval::{self, Interval};
 use crate::sensors::two_axis::tangent_angles;
 
@@ -361,15 +361,9 @@ impl TwoAxisPlan {
                 }
             }
             let t = g as f64 * self.gyro_dt;
-            let report = match filter.advance(t) {
-                Ok(Some(r)) => r,
-                Ok(None) => {
-                    return RunOutcome::Failed {
-                        t_s: t,
-                        error: FilterError::Config("window did not close at its end".into()),
-                    }
-                }
-                Err(error) => return RunOutcome::Failed { t_s: t, error },
+            let report = match window_report(filter.advance(t), t) {
+                Ok(r) => r,
+                Err(failed) => return failed,
             };
             observer(&TwoAxisEpoch {
                 epoch: w,
