@@ -101,8 +101,10 @@ The spec is a [sweep] table, in SPEC.toml or in the scenario:
 
 Keys are scenario key paths exactly as --set takes them; each design is the
 scenario with the command line's --set and then the design's values applied,
-checked as --set is (a bad value makes a row with the same message). At most
-100000 designs. A scenario without star trackers (gyros with Earth horizon and
+checked as --set is (a bad value makes a row with the same message). Two
+keys that set one scenario value (trackers.ST1.x and trackers.0.x, or the
+_1sigma and _3sigma forms of one key), or a key a --set also gives, are
+refused, naming both. At most 100000 designs. A scenario without star trackers (gyros with Earth horizon and
 fine sun sensors, as examples/kompsat) is swept through the two-axis
 covariance: its rows have no keep-out margins or keep-out verdicts.
 
@@ -350,9 +352,10 @@ struct EphemArgs {
     /// Epoch, ISO 8601: 2026-03-20T12:00:00 UTC, 2026-03-20T12:00:00Z or 2026-03-20.
     #[arg(long)]
     epoch: String,
-    /// Step between samples: seconds, or with a unit: 90s, 10min, 6h, 1d.
-    #[arg(long, default_value = "1h")]
-    step: String,
+    /// Step between samples: seconds, or with a unit: 90s, 10min, 6h, 1d
+    /// (default 1h; only with --count above 1).
+    #[arg(long)]
+    step: Option<String>,
     /// Number of samples.
     #[arg(long, default_value_t = 1)]
     count: usize,
@@ -464,7 +467,7 @@ struct KeepoutArgs {
     /// End of the dated scan (with --start).
     #[arg(long, value_name = "EPOCH", requires = "start")]
     end: Option<String>,
-    /// Longest event-search step of the dated scan, s (sets mission.step_s; steps are bounded by the angles' rates).
+    /// Longest event-search step of the dated scan, s (sets mission.step_s; steps are bounded by the angles' rates). Only with --start/--end.
     #[arg(long, value_name = "S")]
     step: Option<f64>,
 }
@@ -477,8 +480,16 @@ pub fn run(cli: Cli) -> Result<()> {
             print_stdout(&loaded.document)
         }
         Command::Scenario(ScenarioCommand::Check { file, set }) => {
-            let loaded = load(Some(&file), &set)?;
+            let loaded = crate::io::load_as("adkit scenario check FILE", Some(&file), &set)?;
             let s = &loaded.scenario;
+            // The [sweep]'s keys are resolved against the scenario here, as
+            // `adkit sweep` and `adkit report` resolve them before any work.
+            if let Some(spec) = &s.sweep {
+                let (origin, text) =
+                    crate::io::read_scenario_as("adkit scenario check FILE", Some(&file))?;
+                let source = adkit::scenario::ScenarioSource::parse(&origin, &text)?;
+                adkit::study::sweep::check_keys(&source, &set, spec)?;
+            }
             // A schedule is built here too, so that the errors found only
             // when it is flown (a slew that does not fit its gap, a target
             // below the horizon, an unreadable AEM file) show at check time.
@@ -730,6 +741,13 @@ pub fn run(cli: Cli) -> Result<()> {
             )
         }
         Command::Keepout(a) => {
+            if let Some(step) = a.step {
+                return Err(InputError(format!(
+                    "--step {}: applies only to the dated scan, with --start and --end",
+                    adkit::scenario::format_number(step)
+                ))
+                .into());
+            }
             let loaded = crate::io::load_with_trackers(
                 a.scenario.scenario.as_deref(),
                 &a.scenario.set,
@@ -765,10 +783,17 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.count == 0 {
                 return Err(InputError("--count 0: must be at least 1".into()).into());
             }
-            let step = if a.count > 1 {
-                parse_duration_s(&a.step)?
-            } else {
-                0.0
+            let step = match (&a.step, a.count > 1) {
+                (Some(s), true) => parse_duration_s(s)?,
+                (None, true) => adkit::units::S_PER_HOUR,
+                (Some(s), false) => {
+                    return Err(InputError(format!(
+                        "--step {}: applies only with --count above 1 (one sample has no step)",
+                        adkit::message::show_unquoted(s, 40)
+                    ))
+                    .into())
+                }
+                (None, false) => 0.0,
             };
             let epochs: Vec<hifitime::Epoch> = (0..a.count)
                 .map(|k| epoch + hifitime::Duration::from_seconds(k as f64 * step))

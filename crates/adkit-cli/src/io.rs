@@ -1,10 +1,9 @@
 //! File input, and the atomic output folders of `adkit-outdir`.
 
-use std::fs;
 use std::path::Path;
 
 use adkit::scenario::{
-    load_scenario, LoadedScenario, ScenarioError, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN,
+    LoadedScenario, ScenarioError, ScenarioSource, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN,
 };
 use adkit_report::OutputFile;
 use anyhow::Result;
@@ -36,14 +35,22 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
 }
 
 /// The scenario file's name for messages and its text (or the embedded
-/// default's).
+/// default's), read from `--scenario FILE`.
 pub fn read_scenario(path: Option<&Path>) -> Result<(String, String)> {
+    read_scenario_as("--scenario", path)
+}
+
+/// [`read_scenario`], naming the option or argument `label` that gave the
+/// file in an error: a file that is not regular (a FIFO, `/dev/zero`) or
+/// larger than [`adkit::io::input::MAX_SCENARIO_BYTES`] is refused before it
+/// is read.
+pub fn read_scenario_as(label: &str, path: Option<&Path>) -> Result<(String, String)> {
+    use adkit::io::input::{read_text, MAX_SCENARIO_BYTES};
     Ok(match path {
         Some(p) => {
-            let text = fs::read_to_string(p).map_err(|e| {
-                InputError(format!("cannot read scenario file {}: {e}", p.display()))
-            })?;
-            (p.display().to_string(), text)
+            let text = read_text(p, MAX_SCENARIO_BYTES, "scenario file")
+                .map_err(|e| InputError(format!("{label}: {e}")))?;
+            (adkit::message::show_path(p), text)
         }
         None => (
             EMBEDDED_ORIGIN.to_string(),
@@ -54,10 +61,20 @@ pub fn read_scenario(path: Option<&Path>) -> Result<(String, String)> {
 
 /// Loads the scenario file (or the embedded default) with overrides.
 pub fn load(path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
-    let (origin, text) = read_scenario(path)?;
-    let loaded = load_scenario(&origin, &text, sets)?;
+    load_as("--scenario", path, sets)
+}
+
+/// [`load`], naming `label` (the option or argument that gave the file) in
+/// an error reading it.
+pub fn load_as(label: &str, path: Option<&Path>, sets: &[String]) -> Result<LoadedScenario> {
+    let (origin, text) = read_scenario_as(label, path)?;
+    let source = ScenarioSource::parse(&origin, &text)?;
+    // Two --sets of one value (`trackers.ST1.x` and `trackers.0.x`) are
+    // refused, naming both, rather than the later silently winning.
+    source.check_distinct_keys(sets)?;
+    let loaded = source.load(sets)?;
     for w in &loaded.warnings {
-        eprintln!("adkit: warning: {w}");
+        eprintln!("adkit: warning: {}", adkit::message::one_line(w));
     }
     Ok(loaded)
 }

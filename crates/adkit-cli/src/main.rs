@@ -24,7 +24,10 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("adkit: error: {e:#}");
+            eprintln!(
+                "adkit: error: {}",
+                adkit::message::one_line(&format!("{e:#}"))
+            );
             ExitCode::from(if io::is_input_error(&e) { 2 } else { 1 })
         }
     }
@@ -44,7 +47,10 @@ fn usage_error(e: &clap::Error) -> ExitCode {
         return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
     }
     let args: Vec<String> = std::env::args().collect();
-    eprintln!("adkit: error: {}", one_line(&e.render().to_string(), &args));
+    eprintln!(
+        "adkit: error: {}",
+        adkit::message::one_line(&one_line(&e.render().to_string(), &args))
+    );
     ExitCode::from(2)
 }
 

@@ -188,6 +188,12 @@ pub fn run_command(
     if shard.1 > 1 && out.is_none() {
         return Err(InputError("--shard needs --out DIR for the shard's statistics".into()).into());
     }
+    if shard.1 > 1 && json_out {
+        return Err(InputError(
+            "--json with --shard: a shard writes statistics to merge and prints no summary; --json applies to a whole run or to `adkit montecarlo merge`".into(),
+        )
+        .into());
+    }
     crate::cli::check_out(out, force)?;
     study::check_filter_states(sc).map_err(|e| InputError(e.to_string()))?;
     let stats = run_stats(sc, runs, seed, shard, quiet)?;
@@ -248,8 +254,16 @@ pub fn merge_command(
     let mut merged: Option<(MonteCarloStats, String)> = None;
     let mut scenario: Option<Scenario> = None;
     for d in dirs {
+        // Every file of a shard is read as a regular file of bounded size
+        // (a FIFO or /dev/zero planted in a shard is refused, not read).
         let read = |f: &str| {
-            std::fs::read_to_string(d.join(f)).map_err(|e| InputError(format!("{}: cannot read {f}: {e} (is it a shard folder of `adkit montecarlo --shard K/N --out DIR`?)", d.display())))
+            adkit::io::input::read_text(&d.join(f), adkit::io::input::MAX_SHARD_STATS_BYTES, f)
+                .map_err(|e| {
+                    InputError(format!(
+                        "{}: {e} (is it a shard folder of `adkit montecarlo --shard K/N --out DIR`?)",
+                        adkit::message::show_path(d)
+                    ))
+                })
         };
         let stats_text = read("stats.json")?;
         let stats: MonteCarloStats = serde_json::from_str(&stats_text).map_err(|e| {

@@ -36,6 +36,17 @@ pub fn run(
     let loaded = crate::io::load_with_trackers(scenario, sets, "report")?;
     let sc = &loaded.scenario;
     check_out_dir(out, force)?;
+    // The [sweep]'s keys are resolved against the scenario before any
+    // work, so a misspelt key fails at once, not after the studies.
+    let sweep_source = match &sc.sweep {
+        Some(spec) => {
+            let (origin, text) = crate::io::read_scenario(scenario)?;
+            let source = adkit::scenario::ScenarioSource::parse(&origin, &text)?;
+            adkit::study::sweep::check_keys(&source, sets, spec)?;
+            Some((source, spec))
+        }
+        None => None,
+    };
     let pb = stage(quiet, "keep-out study");
     let keepout = adkit::study::keepout::analyse(sc);
     pb.finish_and_clear();
@@ -49,12 +60,8 @@ pub fn run(
     let baseline = adkit::study::baseline::compare(sc, &covariance)?;
     pb.finish_and_clear();
     let montecarlo = crate::mc::report_section(sc, runs, quiet)?;
-    let sweep = match &sc.sweep {
-        Some(spec) => {
-            let (origin, text) = crate::io::read_scenario(scenario)?;
-            let source = adkit::scenario::ScenarioSource::parse(&origin, &text)?;
-            Some(crate::sweep_cmd::run_sweep(&source, sets, spec, quiet)?)
-        }
+    let sweep = match &sweep_source {
+        Some((source, spec)) => Some(crate::sweep_cmd::run_sweep(source, sets, spec, quiet)?),
         None => None,
     };
     let mission = match sc.mission {

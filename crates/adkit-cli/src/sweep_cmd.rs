@@ -30,10 +30,11 @@ fn progress_bar(quiet: bool, designs: u64) -> ProgressBar {
 fn spec(spec_file: Option<&Path>, from_scenario: Option<&SweepSpec>) -> Result<SweepSpec> {
     match spec_file {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| InputError(format!("cannot read sweep spec {}: {e}", p.display())))?;
+            use adkit::io::input::{read_text, MAX_SWEEP_SPEC_BYTES};
+            let text = read_text(p, MAX_SWEEP_SPEC_BYTES, "sweep spec")
+                .map_err(|e| InputError(e.to_string()))?;
             Ok(adkit::scenario::load_sweep_spec(
-                &p.display().to_string(),
+                &adkit::message::show_path(p),
                 &text,
             )?)
         }

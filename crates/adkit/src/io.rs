@@ -6,4 +6,5 @@
 //! ([`measurements::MeasurementError`]) that a front end reports.
 
 pub mod aem;
+pub mod input;
 pub mod measurements;

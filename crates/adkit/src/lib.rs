@@ -60,6 +60,7 @@ pub mod frame;
 pub mod interval;
 pub mod io;
 pub mod keepout;
+pub mod message;
 pub mod mission;
 pub mod montecarlo;
 pub mod numeric;

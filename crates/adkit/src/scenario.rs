@@ -30,6 +30,7 @@ mod resources;
 mod validate;
 
 pub use error::{format_number, show_text, ScenarioError};
+pub(crate) use load::same_value;
 pub use load::{
     load_scenario, load_sweep_spec, LoadedScenario, ScenarioSource, DEFAULT_SCENARIO_TOML,
     EMBEDDED_ORIGIN,

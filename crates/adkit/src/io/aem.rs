@@ -70,7 +70,6 @@
 //! ```
 
 use std::fmt::Write as _;
-use std::io::Read;
 use std::path::Path;
 
 use hifitime::{Duration, Epoch, TimeScale};
@@ -251,6 +250,13 @@ pub enum AemIssue {
     /// Metadata that contradict each other or the previous block.
     #[error("{0}")]
     Inconsistent(String),
+    /// The first non-blank line is not `CCSDS_AEM_VERS = ...`: the file is
+    /// not an AEM (its content is not echoed: it may be any file).
+    #[error("the file does not start like a CCSDS AEM: its first non-blank line must be CCSDS_AEM_VERS = 1.0 or 2.0")]
+    NotAnAem,
+    /// A `COMMENT` line after a block's first data line.
+    #[error("COMMENT line inside the data: comments are allowed only at the start of a data section, before its first attitude line")]
+    CommentInData,
     /// More data lines than [`MAX_AEM_RECORDS`].
     #[error("more than {max} data lines")]
     TooManyRecords {
@@ -512,25 +518,29 @@ pub fn q_a_from_b(q1: f64, q2: f64, q3: f64, qc: f64, dir: AttitudeDir) -> Quate
     }
 }
 
-/// Reads an AEM file of at most [`MAX_AEM_BYTES`] and parses it.
+/// Reads an AEM file of at most [`MAX_AEM_BYTES`] and parses it. Only a
+/// regular file is read ([`crate::io::input::open_regular`]: a FIFO or a
+/// device is refused before a byte is read).
 pub fn read_aem(path: &Path) -> Result<Aem, AemError> {
-    let read_err = |e: std::io::Error| AemError::Read {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    };
-    let file = std::fs::File::open(path).map_err(read_err)?;
-    let mut bytes = Vec::new();
-    file.take(MAX_AEM_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(read_err)?;
-    if bytes.len() as u64 > MAX_AEM_BYTES {
-        return Err(AemError::TooLarge {
-            bytes: bytes.len() as u64,
-            max: MAX_AEM_BYTES,
-        });
-    }
+    use crate::io::input::{read_bytes, InputFileError};
+    let shown = || crate::message::show_path(path);
+    let bytes = read_bytes(path, MAX_AEM_BYTES, "AEM file").map_err(|e| match e {
+        InputFileError::TooLarge { bytes, max, .. } => AemError::TooLarge { bytes, max },
+        InputFileError::Read { reason, .. } => AemError::Read {
+            path: shown(),
+            reason,
+        },
+        InputFileError::NotRegular { kind, .. } => AemError::Read {
+            path: shown(),
+            reason: format!("it is {kind}, not a regular file"),
+        },
+        other => AemError::Read {
+            path: shown(),
+            reason: other.to_string(),
+        },
+    })?;
     let text = String::from_utf8(bytes).map_err(|e| AemError::Read {
-        path: path.display().to_string(),
+        path: shown(),
         reason: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
     })?;
     parse_aem(&text)
@@ -579,8 +589,85 @@ fn shorten(s: &str) -> String {
     }
 }
 
+/// The error at `line`, with every user value in `issue` shortened and its
+/// control characters escaped (a 10 MB keyword value, or a file with
+/// CR-only line endings read as one line, stays a one-line message).
 fn at(line: usize, issue: AemIssue) -> AemError {
-    AemError::Line { line, issue }
+    AemError::Line {
+        line,
+        issue: issue.shortened(),
+    }
+}
+
+impl AemIssue {
+    /// The issue with its user text cut to 60 characters, control
+    /// characters escaped.
+    fn shortened(self) -> Self {
+        let s = |v: String| crate::message::show_unquoted(&v, 60);
+        match self {
+            AemIssue::DuplicateKey { key, section } => AemIssue::DuplicateKey {
+                key: s(key),
+                section,
+            },
+            AemIssue::UnknownKey {
+                key,
+                section,
+                allowed,
+            } => AemIssue::UnknownKey {
+                key: s(key),
+                section,
+                allowed,
+            },
+            AemIssue::Unexpected { found, expected } => AemIssue::Unexpected {
+                found: s(found),
+                expected,
+            },
+            AemIssue::BadValue {
+                key,
+                value,
+                allowed,
+            } => AemIssue::BadValue {
+                key,
+                value: s(value),
+                allowed,
+            },
+            AemIssue::Unsupported {
+                key,
+                value,
+                supported,
+            } => AemIssue::Unsupported {
+                key,
+                value: s(value),
+                supported,
+            },
+            AemIssue::BadEpoch { value, reason } => AemIssue::BadEpoch {
+                value: s(value),
+                reason,
+            },
+            AemIssue::BadNumber { field, value } => AemIssue::BadNumber {
+                field,
+                value: s(value),
+            },
+            AemIssue::NonIncreasingTime {
+                epoch,
+                previous,
+                previous_line,
+            } => AemIssue::NonIncreasingTime {
+                epoch: s(epoch),
+                previous: s(previous),
+                previous_line,
+            },
+            AemIssue::OutsideSpan { epoch, start, stop } => AemIssue::OutsideSpan {
+                epoch: s(epoch),
+                start,
+                stop,
+            },
+            AemIssue::Inconsistent(m) => {
+                AemIssue::Inconsistent(crate::message::show_unquoted(&m, 300))
+            }
+            other => other,
+        }
+    }
 }
 
 /// Parses the KVN text of an AEM (see the module docs for what is
@@ -597,6 +684,9 @@ fn parse_limited(text: &str, max_bytes: u64, max_records: usize) -> Result<Aem, 
             max: max_bytes,
         });
     }
+    // A UTF-8 byte-order mark before the first line is accepted, as the
+    // scenario and CSV readers accept one.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l)).peekable();
     let mut last_line = 0usize;
 
@@ -630,15 +720,7 @@ fn parse_limited(text: &str, max_bytes: u64, max_records: usize) -> Result<Aem, 
                     }
                 };
             }
-            _ => {
-                return Err(at(
-                    n,
-                    AemIssue::Unexpected {
-                        found: shorten(l),
-                        expected: "CCSDS_AEM_VERS = 1.0 or 2.0 as the first line",
-                    },
-                ))
-            }
+            _ => return Err(at(n, AemIssue::NotAnAem)),
         }
     };
     let mut header_comments = Vec::new();
@@ -845,11 +927,12 @@ fn parse_limited(text: &str, max_bytes: u64, max_records: usize) -> Result<Aem, 
             if t == "DATA_STOP" {
                 break;
             }
-            if records.is_empty() {
-                if let Kvn::Comment(c) = split_kvn(l) {
-                    data_comments.push(c.to_string());
-                    continue;
+            if let Kvn::Comment(c) = split_kvn(l) {
+                if !records.is_empty() {
+                    return Err(at(n, AemIssue::CommentInData));
                 }
+                data_comments.push(c.to_string());
+                continue;
             }
             let fields: Vec<&str> = t.split_whitespace().collect();
             if fields.len() != 5 {

@@ -254,7 +254,7 @@ impl<R: BufRead> CsvLines<R> {
         reader: R,
     ) -> Result<Self, MeasurementError> {
         let mut s = Self {
-            path: path.display().to_string(),
+            path: crate::message::show_path(path),
             kind,
             header,
             n_cols: header.split(',').count(),
@@ -270,9 +270,11 @@ impl<R: BufRead> CsvLines<R> {
             });
         }
         let h = s.buf.trim();
-        if h.replace(' ', "") != header {
+        // Blanks around the names (spaces or tabs) are not part of them.
+        let names: String = h.chars().filter(|c| !c.is_whitespace()).collect();
+        if names != header {
             return Err(MeasurementError::Header {
-                found: h.to_string(),
+                found: crate::message::show_unquoted(h, 120),
                 path: s.path,
                 line: s.line,
                 header,
@@ -372,14 +374,14 @@ fn num(path: &str, line: usize, column: &'static str, s: &str) -> Result<f64, Me
         path: path.to_string(),
         line,
         column,
-        text: s.to_string(),
+        text: crate::message::show_unquoted(s, 60),
     })?;
     if !v.is_finite() {
         return Err(MeasurementError::NotFinite {
             path: path.to_string(),
             line,
             column,
-            text: s.to_string(),
+            text: crate::message::show_unquoted(s, 60),
         });
     }
     Ok(v)
@@ -405,14 +407,29 @@ fn check_time(
     Ok(())
 }
 
+/// Opens a measurement file: a regular file only (a FIFO or a device is
+/// refused before a byte is read) of at most
+/// [`super::input::MAX_MEASUREMENT_BYTES`].
 fn open(path: &Path, kind: &'static str) -> Result<BufReader<File>, MeasurementError> {
-    File::open(path)
-        .map(|f| BufReader::with_capacity(64 * 1024, f))
-        .map_err(|e| MeasurementError::Read {
-            kind,
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })
+    use super::input::{open_regular, InputFileError, MAX_MEASUREMENT_BYTES};
+    let read = |reason: String| MeasurementError::Read {
+        kind,
+        path: crate::message::show_path(path),
+        reason,
+    };
+    let (file, len) = open_regular(path, kind).map_err(|e| match e {
+        InputFileError::Read { reason, .. } => read(reason),
+        InputFileError::NotRegular { kind, .. } => {
+            read(format!("it is {kind}, not a regular file"))
+        }
+        other => read(other.to_string()),
+    })?;
+    if len > MAX_MEASUREMENT_BYTES {
+        return Err(read(format!(
+            "it holds {len} bytes, more than the {MAX_MEASUREMENT_BYTES} allowed for a measurement file"
+        )));
+    }
+    Ok(BufReader::with_capacity(64 * 1024, file))
 }
 
 /// A gyro CSV, row by row: an iterator of [`GyroRow`]s that ends after

@@ -18,7 +18,7 @@ pub enum ScenarioError {
         message: String,
     },
     /// A key the schema does not have.
-    #[error("{origin}{at}: unknown key `{key_path}`{hint}")]
+    #[error("{origin}{at}: unknown key `{}`{hint}", cut(key_path))]
     UnknownKey {
         /// File name.
         origin: String,
@@ -30,7 +30,7 @@ pub enum ScenarioError {
         hint: String,
     },
     /// A key with the wrong type, or a required key that is missing.
-    #[error("{origin}{at}: `{key_path}`: {message}")]
+    #[error("{origin}{at}: `{}`: {}", cut(key_path), cut_message(message))]
     Schema {
         /// File name.
         origin: String,
@@ -42,7 +42,7 @@ pub enum ScenarioError {
         message: String,
     },
     /// A required key that is absent.
-    #[error("{origin}{at}: `{key_path}` is missing: {why}")]
+    #[error("{origin}{at}: `{}` is missing: {why}", cut(key_path))]
     Missing {
         /// File name.
         origin: String,
@@ -54,7 +54,7 @@ pub enum ScenarioError {
         why: String,
     },
     /// A value outside what is allowed.
-    #[error("{origin}: `{key_path}` = {value}: {allowed}")]
+    #[error("{origin}: `{}` = {}: {allowed}", cut(key_path), cut(value))]
     Invalid {
         /// File name.
         origin: String,
@@ -65,8 +65,12 @@ pub enum ScenarioError {
         /// What is allowed.
         allowed: String,
     },
+    /// The input cannot be read or is too large to parse (a file that is
+    /// not regular, over its size cap, or with too many tables).
+    #[error("{0}")]
+    Input(#[from] crate::io::input::InputFileError),
     /// A `--set key.path=value` that cannot be applied.
-    #[error("--set {spec}: {message}")]
+    #[error("--set {}: {}", cut(spec), cut_message(message))]
     Override {
         /// The override as given.
         spec: String,
@@ -102,6 +106,7 @@ impl ScenarioError {
                 ..
             } => format!("`{key_path}` = {value}: {allowed}"),
             ScenarioError::Override { spec, message } => format!("--set {spec}: {message}"),
+            ScenarioError::Input(e) => e.to_string(),
         }
     }
 
@@ -159,14 +164,16 @@ impl<T: Echo + ?Sized> Echo for &T {
     }
 }
 
-/// A user string shown in a one-line message: quoted, control characters
-/// escaped, cut after 40 characters.
-pub fn show_text(s: &str) -> String {
-    let n = s.chars().count();
-    if n > 40 {
-        let head: String = s.chars().take(40).collect();
-        format!("{head:?}... ({n} characters)")
-    } else {
-        format!("{s:?}")
-    }
+pub use crate::message::show_text;
+
+/// A key path, value or `--set` as a message shows it: control characters
+/// escaped and cut after 200 characters (the helpers that build the values
+/// cut them shorter; this is the guard for every field).
+fn cut(s: &str) -> String {
+    crate::message::show_unquoted(s, 200)
+}
+
+/// A message part built from several values, cut after 600 characters.
+fn cut_message(s: &str) -> String {
+    crate::message::show_unquoted(s, 600)
 }

@@ -142,7 +142,22 @@ pub struct ScenarioSource {
 
 impl ScenarioSource {
     /// Parses `text` (from `origin`); a TOML syntax error names its line.
+    ///
+    /// A text larger than [`crate::io::input::MAX_SCENARIO_BYTES`] or with
+    /// more than [`crate::io::input::MAX_TOML_TABLES`] tables is refused
+    /// before it is parsed, so parsing takes bounded memory.
     pub fn parse(origin: &str, text: &str) -> Result<Self, ScenarioError> {
+        use crate::io::input::{check_toml_shape, InputFileError, MAX_SCENARIO_BYTES};
+        if text.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(InputFileError::TooLarge {
+                what: "scenario or sweep spec".into(),
+                path: origin.to_string(),
+                bytes: text.len() as u64,
+                max: MAX_SCENARIO_BYTES,
+            }
+            .into());
+        }
+        check_toml_shape(origin, text)?;
         let file: DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
             let message = e.message().trim().replace('\n', "; ");
@@ -221,6 +236,45 @@ impl ScenarioSource {
         }
     }
 
+    /// Refuses a list of `--set`s in which two set the same scenario value
+    /// under different spellings or twice (`trackers.ST1.x` and
+    /// `trackers.0.x`, a `_1sigma` and a `_3sigma` form of one noise key,
+    /// or one key and a table holding it): the error names both.
+    pub fn check_distinct_keys(&self, overrides: &[String]) -> Result<(), ScenarioError> {
+        let mut doc = self.file.clone();
+        let mut seen: Vec<(String, &str)> = Vec::with_capacity(overrides.len());
+        for spec in overrides {
+            if let Some((path, _)) = spec.split_once('=') {
+                let canon = canonical_key(&doc, path.trim());
+                if let Some((_, first)) = seen.iter().find(|(c, _)| same_value(c, &canon)) {
+                    return Err(ScenarioError::Override {
+                        spec: crate::message::show_unquoted(spec, 80),
+                        message: format!(
+                            "sets the same scenario value as --set {}; give each value once",
+                            crate::message::show_unquoted(first, 80)
+                        ),
+                    });
+                }
+                seen.push((canon, spec));
+            }
+            apply_override(&mut doc, spec)?;
+        }
+        Ok(())
+    }
+
+    /// The scenario value `key` (a path as `--set` takes it) names after
+    /// `overrides`, spelled one way only ([`canonical_key`]), so that two
+    /// spellings of one value compare equal.
+    pub fn canonical_key_path(&self, overrides: &[String], key: &str) -> String {
+        let mut doc = self.file.clone();
+        for spec in overrides {
+            if apply_override(&mut doc, spec).is_err() {
+                break;
+            }
+        }
+        canonical_key(&doc, key.trim())
+    }
+
     /// The number at `key` (a path as `--set` takes it) in the resolved
     /// scenario with `overrides` (defaults filled in), in the key's own units.
     pub fn number_at(&self, overrides: &[String], key: &str) -> Result<f64, ScenarioError> {
@@ -262,6 +316,66 @@ impl ScenarioSource {
             Err(e) => Err(blame(origin, &self.file, overrides, e)),
         }
     }
+}
+
+/// True when canonical key paths `a` and `b` set the same value: equal, or
+/// one names a table that holds the other.
+pub(crate) fn same_value(a: &str, b: &str) -> bool {
+    a == b || b.starts_with(&format!("{a}.")) || a.starts_with(&format!("{b}."))
+}
+
+/// `key` spelled one way: entries of arrays of tables by their index
+/// (`trackers.[0].sun_keepout_deg` for `trackers.ST1.…` and
+/// `trackers.0.…`), and a last segment's `_1sigma`/`_3sigma` as `_Nsigma`
+/// (the two forms set one value). Segments past what the document holds
+/// stay as written.
+fn canonical_key(doc: &DocumentMut, key: &str) -> String {
+    let segments: Vec<&str> = key.split('.').map(str::trim).collect();
+    let mut out = Vec::with_capacity(segments.len());
+    canonical_segments(Some(doc.as_item()), &segments, &mut out);
+    out.join(".")
+}
+
+/// [`canonical_key`] of `segments` below `item` (None: past the document).
+fn canonical_segments(item: Option<&Item>, segments: &[&str], out: &mut Vec<String>) {
+    let Some((seg, rest)) = segments.split_first() else {
+        return;
+    };
+    if let Some(Item::ArrayOfTables(a)) = item {
+        let idx = a
+            .iter()
+            .position(|t| t.get("name").and_then(Item::as_str) == Some(seg))
+            .or_else(|| seg.parse::<usize>().ok().filter(|&k| k < a.len()));
+        if let Some(k) = idx {
+            out.push(format!("[{k}]"));
+            // The entry's own keys.
+            if let Some((key, below)) = rest.split_first() {
+                out.push(if below.is_empty() {
+                    sigma_form(key)
+                } else {
+                    key.to_string()
+                });
+                canonical_segments(a.get(k).and_then(|t| t.get(key)), below, out);
+            }
+            return;
+        }
+    }
+    out.push(if rest.is_empty() {
+        sigma_form(seg)
+    } else {
+        seg.to_string()
+    });
+    canonical_segments(item.and_then(|it| it.get(seg)), rest, out);
+}
+
+/// A key's last segment with its sigma form written as `_Nsigma`.
+fn sigma_form(seg: &str) -> String {
+    for form in ["_1sigma", "_3sigma"] {
+        if let Some(stem) = seg.strip_suffix(form) {
+            return format!("{stem}_Nsigma");
+        }
+    }
+    seg.to_string()
 }
 
 /// The number at `segments` under `item`: tables by key, arrays of tables

@@ -605,6 +605,9 @@ pub struct SweepKey {
 /// value, and at most [`super::resources::MAX_SWEEP_DESIGNS`] designs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepSpec {
+    /// The file the spec was read from (a spec file, or the scenario whose
+    /// `[sweep]` it is), named in messages about its keys.
+    pub origin: String,
     /// Grid or zip.
     pub mode: SweepMode,
     /// The keys.

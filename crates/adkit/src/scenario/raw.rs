@@ -448,6 +448,42 @@ fn default_mission_step() -> f64 {
     600.0
 }
 
+/// A campaign seed: a TOML integer from 0, or a string of decimal digits
+/// for the seeds above TOML's integer range (2⁶³ − 1) that `--seed`
+/// accepts (`--set montecarlo.seed=18446744073709551615` gives one).
+fn seed_de<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+    struct Seed;
+    const EXPECTED: &str =
+        "a whole number from 0 to 18446744073709551615 (above 9223372036854775807 as a string of digits)";
+    impl serde::de::Visitor<'_> for Seed {
+        type Value = u64;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str(EXPECTED)
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v)
+                .map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &EXPECTED))
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<u64, E> {
+            v.trim()
+                .parse()
+                .map_err(|_| E::invalid_value(serde::de::Unexpected::Str(v), &EXPECTED))
+        }
+    }
+    d.deserialize_any(Seed)
+}
+
+/// Writes a seed as [`seed_de`] reads it: an integer where TOML has one.
+fn seed_ser<S: serde::Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+    match i64::try_from(*seed) {
+        Ok(v) => s.serialize_i64(v),
+        Err(_) => s.serialize_str(&seed.to_string()),
+    }
+}
+
 fn default_outage_candidates() -> u32 {
     8
 }
@@ -458,7 +494,9 @@ fn default_outage_candidates() -> u32 {
 pub struct RawMonteCarlo {
     /// Number of runs.
     pub runs: u32,
-    /// Seed of the whole campaign.
+    /// Seed of the whole campaign (0 to 2⁶⁴ − 1, as `--seed`; above TOML's
+    /// integer range, 2⁶³ − 1, written as a string of digits).
+    #[serde(deserialize_with = "seed_de", serialize_with = "seed_ser")]
     pub seed: u64,
     /// Run length, orbits.
     pub orbits: f64,

@@ -54,16 +54,7 @@ pub fn allan_variance_rrw(k: f64, t: f64) -> f64 {
 /// for small `a` (the closed form cancels there).
 fn gm_shape(a: f64) -> f64 {
     if a < 0.5 {
-        let mut sum = 0.0;
-        let mut term = a * a / 2.0; // aⁿ/n! at n = 2
-        let mut two_n = 4.0;
-        for n in 3..30 {
-            term *= a / n as f64;
-            two_n *= 2.0;
-            let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
-            sum += sign * (4.0 - two_n) * term;
-        }
-        sum
+        a * a * gm_series_over_a2(a)
     } else {
         2.0 * a - 3.0 + 4.0 * (-a).exp() - (-2.0 * a).exp()
     }
@@ -79,7 +70,37 @@ pub fn allan_variance_gauss_markov(sigma: f64, tau: f64, t: f64) -> f64 {
         return 0.0;
     }
     let a = t / tau;
-    sigma * sigma * gm_shape(a) / (a * a)
+    sigma * sigma * gm_shape_over_a2(a)
+}
+
+/// `Σ_{n≥3} (−1)ⁿ (4 − 2ⁿ) aⁿ⁻²/n!`: the series of [`gm_shape`] divided
+/// by `a²`, for `a < 0.5` (30 terms reach rounding there).
+fn gm_series_over_a2(a: f64) -> f64 {
+    let mut sum = 0.0;
+    let mut term = 0.5; // aⁿ⁻²/n! at n = 2
+    let mut two_n = 4.0;
+    for n in 3..30 {
+        term *= a / n as f64;
+        two_n *= 2.0;
+        let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+        sum += sign * (4.0 - two_n) * term;
+    }
+    sum
+}
+
+/// `gm_shape(a)/a²`, finite for every `a ≥ 0`: for small `a` summed as a
+/// series in `a` itself (`2a/3 − a²/2 + …`), so that `a²` never
+/// underflows to a `0/0` (a correlation time of 1e300 s); for large `a`
+/// as `(2a − 3 + …)/a²` with `a²` only where it stays finite.
+fn gm_shape_over_a2(a: f64) -> f64 {
+    if a < 0.5 {
+        gm_series_over_a2(a)
+    } else if a < 1e150 {
+        gm_shape(a) / (a * a)
+    } else {
+        // 2/a to within 3/a², which no f64 resolves here.
+        2.0 / a
+    }
 }
 
 pub use crate::numeric::golden_section_min;
@@ -473,6 +494,42 @@ pub struct AllanStudy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gm_allan_variance_is_finite_for_every_correlation_time() {
+        // Against the closed form where it is well conditioned, and the
+        // limits 2σ²a/3 (T ≪ τ: a random walk of the bias) and 2σ²/a
+        // (T ≫ τ: white noise) at the extremes, where a² under- or
+        // overflows.
+        let sigma = 1e-6;
+        for (tau, t) in [
+            (1e300, 1.0),
+            (1e300, 1e6),
+            (1e-300, 1e3),
+            (1.0, 1e200),
+            (100.0, 30.0),
+        ] {
+            let v = allan_variance_gauss_markov(sigma, tau, t);
+            assert!(v.is_finite() && v >= 0.0, "tau {tau} t {t}: {v}");
+            let a = t / tau;
+            let want = if a < 1e-3 {
+                sigma * sigma * 2.0 * a / 3.0
+            } else if a > 1e3 {
+                sigma * sigma * 2.0 / a
+            } else {
+                sigma * sigma * (2.0 * a - 3.0 + 4.0 * (-a).exp() - (-2.0 * a).exp()) / (a * a)
+            };
+            assert!(
+                (v - want).abs() <= 1e-3 * want,
+                "tau {tau} t {t}: {v:e} vs {want:e}"
+            );
+        }
+        // The series and the closed form agree where they meet.
+        for a in [0.499f64, 0.5] {
+            let closed = (2.0 * a - 3.0 + 4.0 * (-a).exp() - (-2.0 * a).exp()) / (a * a);
+            assert!((gm_shape_over_a2(a) - closed).abs() < 1e-12 * closed, "{a}");
+        }
+    }
 
     #[test]
     fn gm_series_joins_the_closed_form() {

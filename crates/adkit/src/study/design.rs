@@ -368,7 +368,16 @@ pub fn run(
         .cloned()
         .collect();
     let mut out = Vec::new();
+    // A key given twice (or under two spellings of one value,
+    // `trackers.ST1.x` and `trackers.0.x`) is searched once, at its first
+    // place.
+    let mut searched: Vec<String> = Vec::with_capacity(keys.len());
     for key in keys {
+        let canonical = source.canonical_key_path(base, key);
+        if searched.contains(&canonical) {
+            continue;
+        }
+        searched.push(canonical);
         let current = current_value(source, base, key)?;
         // Margins of every knowledge requirement at a value, memoised.
         type Margins = Result<Option<Vec<f64>>, String>;

@@ -133,7 +133,8 @@ pub enum ReplayError {
     },
     /// A tracker row names no channel of the filter.
     #[error(
-        "{tracker_source}:{line}: tracker \"{name}\" is not a channel of the filter; expected {}",
+        "{tracker_source}:{line}: tracker {} is not a channel of the filter; expected {}",
+        crate::message::show_text(.name),
         expected_channels(*.mode, .channels)
     )]
     UnknownChannel {

@@ -292,20 +292,90 @@ pub type ProfileLoader<'a> = dyn Fn(&std::path::Path, f64, f64) -> Result<Arc<dy
 /// ```
 pub fn attitude_law(sc: &Scenario) -> Result<Box<dyn AttitudeLaw>, MissionError> {
     let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
-    let epoch = m.start;
-    attitude_law_with(sc, &|p, t0, t1| {
-        load_aem_profile(p, epoch, t0, t1).map(|s| Arc::new(s) as Arc<_>)
-    })
+    let files = AemFiles::new(m.start);
+    attitude_law_with(sc, &|p, t0, t1| files.load(p, t0, t1))
 }
 
 /// The mission's attitude schedule as built for [`attitude_law`] (with its
 /// `aem` segments read), or `None` when the mission has no schedule.
 pub fn attitude_schedule(sc: &Scenario) -> Result<Option<AttitudeSchedule>, MissionError> {
     let m = sc.mission.as_ref().ok_or(MissionError::NoMission)?;
-    let epoch = m.start;
-    attitude_schedule_with(sc, &|p, t0, t1| {
-        load_aem_profile(p, epoch, t0, t1).map(|s| Arc::new(s) as Arc<_>)
-    })
+    let files = AemFiles::new(m.start);
+    attitude_schedule_with(sc, &|p, t0, t1| files.load(p, t0, t1))
+}
+
+/// Most AEM attitude records a schedule may hold over all its distinct
+/// files (each at most [`crate::io::aem::MAX_AEM_RECORDS`]): 8 million
+/// records, about 500 MB.
+pub const MAX_SCHEDULE_AEM_RECORDS: usize = 8_000_000;
+
+/// The `aem` segments' files, each read once per path and shared by every
+/// segment that names it, with the records of all files counted against
+/// a limit ([`MAX_SCHEDULE_AEM_RECORDS`]). [`AemFiles::load`] is the
+/// loader [`attitude_law`] and [`attitude_schedule`] use.
+pub struct AemFiles {
+    epoch: hifitime::Epoch,
+    max_records: usize,
+    files: std::cell::RefCell<(Vec<(std::path::PathBuf, Arc<SampledAttitude>)>, usize)>,
+}
+
+impl AemFiles {
+    /// No file read yet; the mission starts at `epoch`.
+    pub fn new(epoch: hifitime::Epoch) -> Self {
+        Self::with_record_limit(epoch, MAX_SCHEDULE_AEM_RECORDS)
+    }
+
+    /// [`AemFiles::new`] with another limit on the records of all files.
+    pub fn with_record_limit(epoch: hifitime::Epoch, max_records: usize) -> Self {
+        Self {
+            epoch,
+            max_records,
+            files: Default::default(),
+        }
+    }
+
+    /// How many distinct files have been read.
+    pub fn files_read(&self) -> usize {
+        self.files.borrow().0.len()
+    }
+
+    /// The profile of the file at `path` (read on its first use), checked
+    /// to cover `[t0_s, t1_s]`.
+    pub fn load(
+        &self,
+        path: &std::path::Path,
+        t0_s: f64,
+        t1_s: f64,
+    ) -> Result<Arc<dyn AttitudeProfile + Send + Sync>, String> {
+        let known = self
+            .files
+            .borrow()
+            .0
+            .iter()
+            .find(|(p, _)| p == path)
+            .map(|(_, s)| s.clone());
+        let profile = match known {
+            Some(s) => s,
+            None => {
+                let s = Arc::new(read_aem_profile(path, self.epoch)?);
+                let records: usize = s.segments().iter().map(|g| g.times_s().len()).sum();
+                let mut files = self.files.borrow_mut();
+                files.1 += records;
+                if files.1 > self.max_records {
+                    return Err(format!(
+                        "{}: the schedule's AEM files hold {} attitude records or more together, more than the {} allowed over all aem segments (resample the files, or name one file from several segments: it is read once)",
+                        crate::message::show_path(path),
+                        files.1,
+                        self.max_records
+                    ));
+                }
+                files.0.push((path.to_path_buf(), s.clone()));
+                s
+            }
+        };
+        check_profile_covers(path, &profile, t0_s, t1_s)?;
+        Ok(profile as Arc<dyn AttitudeProfile + Send + Sync>)
+    }
 }
 
 /// Reads the CCSDS AEM at `path` ([`crate::io::aem::read_aem`]) as a
@@ -320,19 +390,40 @@ pub fn load_aem_profile(
     t0_s: f64,
     t1_s: f64,
 ) -> Result<SampledAttitude, String> {
-    let in_file = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let profile = read_aem_profile(path, epoch)?;
+    check_profile_covers(path, &profile, t0_s, t1_s)?;
+    Ok(profile)
+}
+
+/// The AEM at `path` as a profile on the mission's time axis (the first
+/// half of [`load_aem_profile`]).
+fn read_aem_profile(
+    path: &std::path::Path,
+    epoch: hifitime::Epoch,
+) -> Result<SampledAttitude, String> {
+    let in_file = |e: &dyn std::fmt::Display| format!("{}: {e}", crate::message::show_path(path));
     let aem = crate::io::aem::read_aem(path).map_err(|e| match e {
         // Already names the file.
         crate::io::aem::AemError::Read { .. } => e.to_string(),
         other => in_file(&other),
     })?;
-    let profile = aem.to_sampled(epoch).map_err(|e| in_file(&e))?;
+    aem.to_sampled(epoch).map_err(|e| in_file(&e))
+}
+
+/// The second half of [`load_aem_profile`]: the profile covers the
+/// segment's span.
+fn check_profile_covers(
+    path: &std::path::Path,
+    profile: &SampledAttitude,
+    t0_s: f64,
+    t1_s: f64,
+) -> Result<(), String> {
     profile.check_covers(t0_s, t1_s).map_err(|e| {
-        in_file(&format!(
-            "{e} (the segment flies it from {t0_s} s to {t1_s} s after the mission start)"
-        ))
-    })?;
-    Ok(profile)
+        format!(
+            "{}: {e} (the segment flies it from {t0_s} s to {t1_s} s after the mission start)",
+            crate::message::show_path(path)
+        )
+    })
 }
 
 /// [`attitude_law`] with `load` reading the profiles of `aem` segments.

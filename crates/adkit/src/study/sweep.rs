@@ -144,16 +144,44 @@ pub fn check_keys(
     base: &[String],
     spec: &SweepSpec,
 ) -> Result<(), ScenarioError> {
+    let mut canonical: Vec<(String, &str)> = Vec::with_capacity(spec.keys.len());
     for k in &spec.keys {
         let first = k.values[0].toml_text();
+        let invalid = |allowed: String| ScenarioError::Invalid {
+            origin: spec.origin.clone(),
+            key_path: sweep_key_path(&k.path),
+            value: crate::scenario::show_text(&k.path),
+            allowed,
+        };
         source
             .check_key_path(base, &k.path, &first)
-            .map_err(|message| ScenarioError::Invalid {
-                origin: source.origin().into(),
-                key_path: sweep_key_path(&k.path),
-                value: format!("{:?}", k.path),
-                allowed: format!("not a scenario key path: {message}"),
-            })?;
+            .map_err(|message| invalid(format!("not a scenario key path: {message}")))?;
+        // Two spellings of one value (`trackers.ST1.x` and `trackers.0.x`,
+        // `_1sigma` and `_3sigma`): every row would show both values but
+        // the design flies only one.
+        let c = source.canonical_key_path(base, &k.path);
+        if let Some((_, other)) = canonical
+            .iter()
+            .find(|(o, _)| crate::scenario::same_value(o, &c))
+        {
+            return Err(invalid(format!(
+                "sets the same scenario value as the sweep key {}: each value may be swept by one key only",
+                crate::scenario::show_text(other)
+            )));
+        }
+        // A swept key that a --set also gives: the sweep would silently
+        // replace the --set's value.
+        for b in base {
+            if let Some((path, _)) = b.split_once('=') {
+                if crate::scenario::same_value(&source.canonical_key_path(&[], path), &c) {
+                    return Err(invalid(format!(
+                        "sets the same scenario value as --set {}, which the sweep would replace: drop one of them",
+                        crate::message::show_unquoted(b, 80)
+                    )));
+                }
+            }
+        }
+        canonical.push((c, &k.path));
     }
     Ok(())
 }

@@ -230,3 +230,85 @@ fn val_the_imaging_day_example_flies() {
     assert_eq!((images, downlinks, sun_cals), (12, 2, 1));
     assert!(law.breakpoints_s().len() >= 2 * segs.len());
 }
+
+/// A spin about the mean-of-date z axis, for AEM files.
+struct Spin;
+
+impl adkit::attitude::AttitudeProfile for Spin {
+    fn dcm_eci_from_body(&self, t_s: f64) -> nalgebra::Rotation3<f64> {
+        nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 0.01 * t_s)
+    }
+    fn body_rate_body(&self, _t_s: f64) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, 0.01)
+    }
+}
+
+/// Two `aem` segments naming one file and a third naming another: each
+/// file is read once (not once per segment), and the records of all files
+/// count against one limit, refused naming the segment's key.
+#[test]
+fn aem_files_are_read_once_per_path_and_their_records_bounded_together() {
+    let d = tempfile::tempdir().unwrap();
+    let epoch = adkit::time::parse_epoch("2026-01-01T00:00:00 UTC").unwrap();
+    let times: Vec<f64> = (0..=40).map(|k| 2950.0 + 50.0 * k as f64).collect();
+    let opts = adkit::io::aem::AemWriteOptions::new("SAT", "2026-001A", "ADKIT-TEST", epoch);
+    let text = adkit::io::aem::write_aem(
+        &Spin,
+        adkit::frame::InertialFrame::MeanOfDate,
+        epoch,
+        &times,
+        &opts,
+    )
+    .unwrap();
+    std::fs::write(d.path().join("a.aem"), &text).unwrap();
+    std::fs::write(d.path().join("b.aem"), &text).unwrap();
+    let seg = |name: &str, start: f64, file: &str| {
+        format!("[[mission.attitude_schedule]]\nname = \"{name}\"\nstart_offset_s = {start}\nduration_s = 200.0\nmode = \"aem\"\nfile = \"{file}\"\n")
+    };
+    let extra = format!(
+        "[mission.slew]\nrate_max_deg_per_s = 5.0\n\n{}{}{}",
+        seg("one", 3000.0, "a.aem"),
+        seg("two", 3600.0, "a.aem"),
+        seg("three", 4200.0, "b.aem")
+    );
+    let origin = d.path().join("s.toml");
+    let text = format!("{DEFAULT_SCENARIO_TOML}\n{extra}");
+    let sc = load_scenario(
+        origin.to_str().unwrap(),
+        &text,
+        &["mission.duration_days=1".to_string()],
+    )
+    .unwrap()
+    .scenario;
+    let files = adkit::study::mission::AemFiles::new(epoch);
+    let schedule =
+        adkit::study::mission::attitude_schedule_with(&sc, &|p, t0, t1| files.load(p, t0, t1))
+            .unwrap()
+            .unwrap();
+    assert_eq!(schedule.segment_names().len(), 3);
+    assert_eq!(files.files_read(), 2);
+    // The public entry points share the files the same way and fly them.
+    assert!(adkit::study::mission::attitude_schedule(&sc)
+        .unwrap()
+        .is_some());
+    // 41 records a file: two files pass a limit of 100 only when the
+    // shared one is counted once.
+    let files = adkit::study::mission::AemFiles::with_record_limit(epoch, 100);
+    assert!(
+        adkit::study::mission::attitude_schedule_with(&sc, &|p, t0, t1| files.load(p, t0, t1))
+            .is_ok()
+    );
+    let files = adkit::study::mission::AemFiles::with_record_limit(epoch, 60);
+    let e = adkit::study::mission::attitude_schedule_with(&sc, &|p, t0, t1| files.load(p, t0, t1))
+        .unwrap_err();
+    assert!(matches!(e, MissionError::Input(_)), "{e}");
+    let msg = e.to_string();
+    for w in [
+        "mission.attitude_schedule[2].file",
+        "b.aem",
+        "82 attitude records",
+        "more than the 60 allowed",
+    ] {
+        assert!(msg.contains(w), "{msg:?} lacks {w:?}");
+    }
+}

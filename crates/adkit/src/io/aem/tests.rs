@@ -246,7 +246,8 @@ fn bad_input_names_the_line() {
         (good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = QUATERNION/DERIVATIVE"), 13, "ATTITUDE_TYPE = QUATERNION/DERIVATIVE is not supported; supported: QUATERNION"),
         (good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = MATRIX"), 13, "ATTITUDE_TYPE = MATRIX is not allowed"),
         (good.replace("CCSDS_AEM_VERS = 1.0", "CCSDS_AEM_VERS = 3.0"), 1, "CCSDS_AEM_VERS = 3.0 is not allowed"),
-        (good.replace("CCSDS_AEM_VERS = 1.0\n", ""), 1, "expected CCSDS_AEM_VERS"),
+        (good.replace("CCSDS_AEM_VERS = 1.0\n", ""), 1, "does not start like a CCSDS AEM: its first non-blank line must be CCSDS_AEM_VERS = 1.0 or 2.0"),
+        (good.replace("0 0 0.7071068 0.7071068\n", "0 0 0.7071068 0.7071068\nCOMMENT late\n"), 19, "COMMENT line inside the data: comments are allowed only at the start of a data section"),
         (good.replace("OBJECT_NAME = SAT", "OBJECT_NAME = SAT\nOBJECT_NAME = SAT2"), 6, "OBJECT_NAME given twice"),
         (good.replace("OBJECT_NAME = SAT", "OBJECT_COLOUR = RED"), 5, "unknown keyword OBJECT_COLOUR in the metadata"),
         (good.replace("0 0 0 1\n", "0 0 1\n"), 17, "data line has 4 fields; ATTITUDE_TYPE = QUATERNION needs 5 (epoch, Q1, Q2, Q3, QC)"),
@@ -296,6 +297,42 @@ fn bad_input_names_the_line() {
     let tai = later.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TAI");
     let e = parse_aem(&format!("{good}META_START\n{tai}")).unwrap_err();
     assert!(e.to_string().contains("TIME_SYSTEM TAI differs"), "{e}");
+}
+
+#[test]
+fn a_byte_order_mark_is_accepted_and_foreign_files_are_not_echoed() {
+    let good_data = "2026-03-20T12:00:00 0 0 0 1\n";
+    let good = small("EME2000", "A2B", "LAST", good_data);
+    let with_bom = format!("\u{feff}{good}");
+    assert_eq!(parse_aem(&with_bom).unwrap(), parse_aem(&good).unwrap());
+    // A file that is not an AEM: said so, nothing of it quoted.
+    let e = parse_aem("password = hunter2\nmore\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("does not start like a CCSDS AEM") && !e.contains("hunter2"),
+        "{e}"
+    );
+    // A CR-only file is one line: its message stays short.
+    let cr = good.replace('\n', "\r");
+    let e = parse_aem(&cr.repeat(1000)).unwrap_err().to_string();
+    assert!(e.len() < 300 && !e.contains('\r'), "{e}");
+    // A 10 MB keyword value is cut.
+    let huge = good.replace(
+        "ATTITUDE_DIR = A2B",
+        &format!("ATTITUDE_DIR = {}", "x".repeat(10_000_000)),
+    );
+    let e = parse_aem(&huge).unwrap_err().to_string();
+    assert!(
+        e.contains("ATTITUDE_DIR = xxxx") && e.contains("(10000000 characters)") && e.len() < 300,
+        "{e}"
+    );
+    let huge = good.replace(
+        "TIME_SYSTEM = UTC",
+        &format!("TIME_SYSTEM = {}", "\u{1}".repeat(100_000)),
+    );
+    let e = parse_aem(&huge).unwrap_err().to_string();
+    assert!(e.contains("TIME_SYSTEM = \\u{1}") && e.len() < 700, "{e}");
 }
 
 #[test]

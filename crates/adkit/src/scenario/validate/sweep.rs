@@ -60,6 +60,7 @@ impl Check<'_> {
             }
         }
         let spec = SweepSpec {
+            origin: self.origin.to_string(),
             mode: raw.mode,
             keys,
         };
@@ -223,8 +224,12 @@ pub fn range_values(a: f64, b: f64, n: usize, log: bool) -> Vec<f64> {
                 let f = i as f64 / last;
                 let v = if log {
                     (a.ln() + (b.ln() - a.ln()) * f).exp()
-                } else {
+                } else if (b - a).is_finite() {
                     a + (b - a) * f
+                } else {
+                    // `b - a` overflows (ends near ±f64::MAX): the same
+                    // point as a weighted mean, which cannot.
+                    a * (1.0 - f) + b * f
                 };
                 format!("{v:.11e}").parse().unwrap_or(v)
             }
