@@ -30,7 +30,7 @@ from __future__ import annotations
 import copy
 import json
 import os
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
 
 import numpy as np
 
@@ -125,7 +125,7 @@ class _Result:
         data = self.__dict__.get("_data")
         if data is not None and name in data:
             return copy.deepcopy(data[name])
-        raise AttributeError(f"{type(self).__name__} has no field {name!r}; fields: {', '.join(data or [])}")
+        raise AttributeError(f"{type(self).__name__} has no field {_clean(repr(name))}; fields: {', '.join(data or [])}")
 
     def __dir__(self):
         return sorted(set(super().__dir__()) | set(self.__dict__.get("_data", {})))
@@ -189,7 +189,7 @@ class KeepoutResult(_Result):
         for i, c in enumerate(self._data["cases"]):
             if (c["tracker"], c["attitude"], c["season"]) == (tracker, attitude, season):
                 return i
-        raise KeyError(f"no keep-out case ({tracker!r}, {attitude!r}, {season!r})")
+        raise KeyError(f"no keep-out case {_clean(repr((tracker, attitude, season)))}")
 
     def case(self, tracker: str, attitude: str, season: str) -> Dict[str, Any]:
         """One case: its JSON fields plus its 1-D series (``time_s``,
@@ -246,7 +246,7 @@ class CovarianceResult(_Result):
         try:
             return self._arrays[name]
         except KeyError:
-            raise KeyError(f"no covariance case {name!r}; cases: {', '.join(self.case_names)}") from None
+            raise KeyError(f"no covariance case {_clean(repr(name))}; cases: {', '.join(self.case_names)}") from None
 
     def case(self, name: str) -> Dict[str, Any]:
         """Case ``name``: its JSON fields plus its time series."""
@@ -255,7 +255,7 @@ class CovarianceResult(_Result):
                 out = copy.deepcopy(c)
                 out.update(self.series(name))
                 return out
-        raise KeyError(f"no covariance case {name!r}; cases: {', '.join(self.case_names)}")
+        raise KeyError(f"no covariance case {_clean(repr(name))}; cases: {', '.join(self.case_names)}")
 
     def to_pandas(self):
         """Every case's time series in long form: columns case, time_s,
@@ -436,7 +436,7 @@ class FilterRun:
         arrays = self.__dict__.get("_arrays")
         if arrays is not None and name in arrays:
             return arrays[name]
-        raise AttributeError(f"FilterRun has no field {name!r}")
+        raise AttributeError(f"FilterRun has no field {_clean(repr(name))}")
 
     def __dir__(self):
         return sorted(set(super().__dir__()) | set(self.__dict__.get("_arrays", {})))
@@ -479,11 +479,21 @@ class FilterRun:
         return f"<adkit FilterRun: {len(self)} update epochs, {self._arrays['rejected_total']} rejected samples>"
 
 
-def _float_array(name: str, a: Any) -> np.ndarray:
+def _clean(s: str) -> str:
+    """A user string as a one-line message shows it: control characters
+    escaped, cut after 200 characters (the native module's ``clean``)."""
+    return _adkit._clean(s)
+
+
+def _float_array(name: str, what: str, a: Any) -> np.ndarray:
+    """``a`` as a float64 array, without a copy when it is one already
+    (whatever its strides: the native side reads any layout)."""
+    if a is None:
+        raise ValueError(f"{name}: expected an {what}, got None")
     try:
-        return np.ascontiguousarray(a, dtype=np.float64)
+        return np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: not a numeric array ({e})") from None
+        raise ValueError(f"{name}: not a numeric array ({_clean(str(e))})") from None
 
 
 class Mekf(_adkit.Mekf):
@@ -503,38 +513,44 @@ class Mekf(_adkit.Mekf):
     Fed one by one, a tracker sample between two gyro samples is propagated
     to with the last gyro rate; ``run`` (like ``adkit filter``) uses the
     rate of the gyro sample that covers it.
+
+    Fed one by one, as ``adkit filter`` refuses them, a gap in the gyro
+    data raises ``ValueError`` (a gyro sample more than 2.5 gyro periods
+    after the previous one, or, for the first one once a tracker sample has
+    initialised the filter, after the filter's time): it would be
+    integrated as one constant-rate step. The refused sample changes
+    nothing, and later samples are measured from the same previous one:
+    start a new ``Mekf`` after an outage. One ``gyro``, ``tracker`` or
+    ``advance`` call closes at most ``Mekf.MAX_WINDOWS_PER_CALL`` (100000)
+    update windows (about 0.05 s of work); a time further on raises
+    ``ValueError`` saying how far one call may go: advance in steps.
     """
 
-    def run(self, gyro: Any, tracker: Any, channels: Optional[Sequence[Union[str, int]]] = None) -> FilterRun:
+    def run(self, gyro: Any, tracker: Any, channels: Optional[Iterable[Union[str, int]]] = None) -> FilterRun:
         """Replays recorded samples through a fresh filter of this scenario
         (the library's filter replay, as ``adkit filter``; the state of the
         samples fed one by one is not touched).
 
         ``gyro``: N x 4 ``[t, wx, wy, wz]`` (s, rad/s: the average body rate
-        over the gyro period that ends at t). ``tracker``: M x 5 ``[t, qw,
-        qx, qy, qz]`` (q_eci_from_tracker; for ``fused`` the body attitude),
-        unit within 1e-3. ``channels``: M channel names or indices (default:
-        every row on the first channel). Times must increase strictly.
-        Bad arrays raise ``ValueError`` naming the argument and the
-        (0-based) row, e.g. ``gyro row 12: time_s = 3 is not after ...``.
+        over the gyro period that ends at t), N >= 1 with no gap (more than
+        2.5 gyro periods between rows). ``tracker``: M x 5 ``[t, qw, qx,
+        qy, qz]`` (q_eci_from_tracker; for ``fused`` the body attitude),
+        unit within 1e-3, M >= 1. ``channels``: M channel names or indices
+        (default: every row on the first channel). Times must increase
+        strictly. Bad arrays raise ``ValueError`` naming the argument and
+        the (0-based) row, e.g. ``gyro row 12: time_s = 3 is not after
+        ...``.
+
+        Memory: the arrays are checked and copied once into one buffer
+        each (as large as the array; a float64 array is not converted
+        first), from which the replay streams its rows; ``MemoryError``
+        when that copy cannot be allocated.
         """
-        g = _float_array("gyro", gyro)
-        t = _float_array("tracker", tracker)
-        names = None
-        if channels is not None:
-            chan = list(channels)
-            known = self.channels
-            names = []
-            for i, c in enumerate(chan):
-                if isinstance(c, (int, np.integer)) and not isinstance(c, bool):
-                    if not 0 <= int(c) < len(known):
-                        raise ValueError(f"channels row {i}: channel {int(c)}: the filter has {len(known)} channel(s) {known}")
-                    names.append(known[int(c)])
-                elif isinstance(c, str):
-                    names.append(c)
-                else:
-                    raise ValueError(f"channels row {i}: {c!r} is not a channel name or index")
-        arrays, rows = self._run(g, t, names)
+        g = _float_array("gyro", "N×4 float array [t, wx, wy, wz]", gyro)
+        t = _float_array("tracker", "N×5 float array [t, qw, qx, qy, qz]", tracker)
+        if channels is not None and not hasattr(channels, "__len__"):
+            channels = list(channels)
+        arrays, rows = self._run(g, t, channels)
         return FilterRun(arrays, rows)
 
 

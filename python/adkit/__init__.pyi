@@ -2,7 +2,7 @@
 and of the native classes for the full descriptions)."""
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -175,22 +175,33 @@ _Estimate = Dict[str, Any]
 class Mekf:
     """The flight-style MEKF of a scenario."""
 
+    MAX_WINDOWS_PER_CALL: int
+    """The most update windows one ``gyro``, ``tracker`` or ``advance``
+    call may close (100000): a later ``t`` raises ``ValueError``."""
+
     def __init__(self, scenario: Scenario) -> None: ...
     def gyro(self, t: float, omega: Union[Sequence[float], _F64]) -> Optional[_Estimate]:
-        """One gyro sample (rad/s, the average over the period ending at t)."""
+        """One gyro sample (rad/s, the average over the period ending at t).
+        A gap (more than 2.5 gyro periods after the previous gyro sample, or
+        after the filter's time for the first one once initialised) raises
+        ``ValueError``, as ``adkit filter`` refuses it."""
     def tracker(
         self, t: float, q: Union[Sequence[float], _F64], channel: Union[str, int, None] = None
     ) -> Optional[_Estimate]:
-        """One tracker sample q_eci_from_tracker [w, x, y, z]."""
+        """One tracker sample q_eci_from_tracker [w, x, y, z]; at most
+        ``MAX_WINDOWS_PER_CALL`` windows closed."""
     def advance(self, t: float) -> Optional[_Estimate]:
-        """Closes the windows that end at or before t."""
+        """Closes the windows that end at or before t (at most
+        ``MAX_WINDOWS_PER_CALL``; advance in steps)."""
     def run(
         self,
         gyro: npt.ArrayLike,
         tracker: npt.ArrayLike,
-        channels: Optional[Sequence[Union[str, int]]] = None,
+        channels: Optional[Iterable[Union[str, int]]] = None,
     ) -> FilterRun:
-        """Replays N x 4 gyro and M x 5 tracker arrays as ``adkit filter``."""
+        """Replays N x 4 gyro and M x 5 tracker arrays (N, M >= 1) as
+        ``adkit filter``. Each array is copied once (as large as the
+        array); ``MemoryError`` when that copy cannot be allocated."""
     @property
     def attitude(self) -> _F64:
         """q_eci_from_body [w, x, y, z]."""

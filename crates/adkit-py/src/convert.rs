@@ -91,10 +91,36 @@ pub fn set_value_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
         return Ok(if bare {
             s.to_string()
         } else {
-            toml_edit::Value::from(s).to_string()
+            toml_string(s).to_string()
         });
     }
     Ok(toml_value(v)?.to_string())
+}
+
+/// A string as a TOML value that is written on one line: with control
+/// characters, a basic string with escapes (`"a\nb"`), where `toml_edit`
+/// would write a multi-line string (so the `--set` text, and the messages
+/// that echo it, stay one line).
+fn toml_string(s: &str) -> toml_edit::Value {
+    if !s.chars().any(char::is_control) {
+        return s.into();
+    }
+    let mut t = String::with_capacity(s.len() + 2);
+    t.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => t.push_str("\\\""),
+            '\\' => t.push_str("\\\\"),
+            '\n' => t.push_str("\\n"),
+            '\r' => t.push_str("\\r"),
+            '\t' => t.push_str("\\t"),
+            // Control characters are all below U+00A0: four hex digits.
+            c if c.is_control() => t.push_str(&format!("\\u{:04X}", c as u32)),
+            c => t.push(c),
+        }
+    }
+    t.push('"');
+    t.parse().unwrap_or_else(|_| s.into())
 }
 
 /// A Python value as a TOML value.
@@ -119,7 +145,7 @@ fn toml_value(v: &Bound<'_, PyAny>) -> PyResult<toml_edit::Value> {
         return Ok(f.value().into());
     }
     if v.is_instance_of::<PyString>() {
-        return Ok(v.extract::<String>()?.into());
+        return Ok(toml_string(&v.extract::<String>()?));
     }
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let mut a = toml_edit::Array::new();
@@ -153,6 +179,6 @@ fn toml_value(v: &Bound<'_, PyAny>) -> PyResult<toml_edit::Value> {
     }
     Err(PyTypeError::new_err(format!(
         "cannot write a {} as a scenario value (use bool, int, float, str, list or dict)",
-        v.get_type().name()?
+        crate::errors::clean(&v.get_type().name()?.to_string())
     )))
 }

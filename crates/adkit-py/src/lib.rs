@@ -31,5 +31,6 @@ fn _adkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(studies::placement, m)?)?;
     m.add_function(wrap_pyfunction!(studies::report, m)?)?;
     m.add_function(wrap_pyfunction!(studies::_library_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::_clean, m)?)?;
     Ok(())
 }

@@ -4,16 +4,17 @@
 
 use adkit::filter::{normalise, Filter, FilterError, UpdateReport};
 use adkit::io::measurements::{GyroRow, MeasurementError, TrackerRow};
+use adkit::scenario::format_number;
 use adkit::study::filter::{EstimateRow, FilterReplay, ReplayError};
 use nalgebra::Vector3;
-use numpy::ndarray::Array2;
+use numpy::ndarray::{Array2, ArrayView2, Ix2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
 
 use crate::convert::{array1, array2};
-use crate::errors::analysis_error;
+use crate::errors::{analysis_error, clean, clean_message};
 use crate::run::detached;
 use crate::scenario::PyScenario;
 
@@ -32,8 +33,40 @@ fn rows_named(message: &str) -> String {
         .replace(TRACKER_SOURCE, "tracker")
 }
 
-fn replay_error(e: ReplayError) -> PyErr {
-    let message = rows_named(&e.to_string());
+/// The most update windows one `gyro`, `tracker` or `advance` call may
+/// close (`Mekf.MAX_WINDOWS_PER_CALL`; about 0.05 s of work): a time far
+/// past the open window is refused instead of ground through window by
+/// window with the GIL held.
+const MAX_WINDOWS_PER_CALL: u64 = 100_000;
+
+/// How far apart two gyro samples may be, in gyro periods: the replay's
+/// rule (`adkit filter` refuses a larger gap as [`ReplayError::GyroGap`]).
+const GYRO_GAP_PERIODS: f64 = 2.5;
+
+/// A time (or a count) in a message: as Rust writes it below 1e9 (so
+/// 2000000.5 reads so), else as `format_number` (1e15, not 16 digits).
+fn time_text(t: f64) -> String {
+    if t.abs() < 1e9 {
+        t.to_string()
+    } else {
+        format_number(t)
+    }
+}
+
+/// A whole count in a message: all its digits below 1e15, else as
+/// `format_number`.
+fn count_text(n: f64) -> String {
+    if n < 1e15 {
+        format!("{n:.0}")
+    } else {
+        format_number(n)
+    }
+}
+
+/// A replay error as Python sees it; `user` are the user strings it may
+/// quote (a channel name), shown cleaned.
+fn replay_error(e: ReplayError, user: &[&str]) -> PyErr {
+    let message = clean_message(&rows_named(&e.to_string()), user);
     if e.is_numerical_failure() {
         analysis_error(message)
     } else {
@@ -61,6 +94,10 @@ pub struct PyMekf {
     replay: FilterReplay,
     filter: Filter,
     max_rate_rad_per_s: f64,
+    /// `gyro.sample_period_s`, s.
+    gyro_period_s: f64,
+    /// Time of the last gyro sample taken, s.
+    last_gyro_s: Option<f64>,
 }
 
 /// The estimate after an update as a dict (SI, 1σ).
@@ -96,11 +133,13 @@ fn estimate_dict<'py>(
 }
 
 /// Checks a quaternion as the tracker CSV reader does (finite, unit norm
-/// within 1e-3) and normalises it; `at` names it in messages.
-fn unit_quaternion(at: &str, q: [f64; 4]) -> PyResult<[f64; 4]> {
+/// within 1e-3) and normalises it; `at` names it in messages (made only
+/// for one).
+fn unit_quaternion(at: &dyn Fn() -> String, q: [f64; 4]) -> PyResult<[f64; 4]> {
     if let Some(i) = q.iter().position(|v| !v.is_finite()) {
         return Err(PyValueError::new_err(format!(
-            "{at}: {} = {} is not finite",
+            "{}: {} = {} is not finite",
+            at(),
             ["qw", "qx", "qy", "qz"][i],
             q[i]
         )));
@@ -108,30 +147,66 @@ fn unit_quaternion(at: &str, q: [f64; 4]) -> PyResult<[f64; 4]> {
     let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
     if (n - 1.0).abs() > 1e-3 {
         return Err(PyValueError::new_err(format!(
-            "{at}: quaternion norm {n:.6} is not 1 (tolerance 1e-3)"
+            "{}: quaternion norm {n:.6} is not 1 (tolerance 1e-3)",
+            at()
         )));
     }
     Ok(q.map(|x| x / n))
 }
 
-/// A 2-D float64 array with `cols` columns, as rows; `name` and `layout`
-/// describe it in messages.
-fn rows_of(
+/// A 2-D float64 array with `cols` columns, checked and viewed (not
+/// copied); `name` and `layout` describe it in messages, `needs` says
+/// what an empty array lacks.
+fn table_of<'a>(
     name: &str,
     layout: &str,
-    a: &PyReadonlyArrayDyn<'_, f64>,
+    a: &'a PyReadonlyArrayDyn<'_, f64>,
     cols: usize,
-) -> PyResult<Vec<Vec<f64>>> {
+    needs: &str,
+) -> PyResult<ArrayView2<'a, f64>> {
     let shape = a.shape();
+    if a.len() == 0 && (shape == [0] || (shape.len() == 2 && shape[1] == cols)) {
+        // As `adkit filter` refuses a file with a header and no rows.
+        return Err(PyValueError::new_err(format!(
+            "{name}: no samples (the array is empty); {needs}"
+        )));
+    }
     if shape.len() != 2 || shape[1] != cols {
         return Err(PyValueError::new_err(format!(
             "{name}: expected an N×{cols} array {layout}; got shape {shape:?}"
         )));
     }
-    let v = a.as_array();
-    Ok(v.outer_iter()
-        .map(|r| r.iter().copied().collect())
-        .collect())
+    a.as_array()
+        .into_dimensionality::<Ix2>()
+        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
+}
+
+/// An empty vector with room for exactly `n` values, or `MemoryError`
+/// (never an abort) when that much memory cannot be had.
+fn buffer<T>(name: &str, n: usize, rows: usize) -> PyResult<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        PyMemoryError::new_err(format!(
+            "{name}: cannot allocate {:.1} MB to copy the array's {rows} rows for the replay",
+            (n as f64) * (std::mem::size_of::<T>() as f64) / 1e6
+        ))
+    })?;
+    Ok(v)
+}
+
+/// `rows × cols`, or `MemoryError` when it does not fit in memory's range.
+fn values(name: &str, rows: usize, cols: usize) -> PyResult<usize> {
+    rows.checked_mul(cols)
+        .ok_or_else(|| PyMemoryError::new_err(format!("{name}: {rows} rows are too many")))
+}
+
+/// The channel of every tracker row of a replay, as an index into
+/// `table`: the filter's channels, then the first name given that is none
+/// of them (the replay refuses it at its row, with the library's message).
+struct RowChannels {
+    table: Vec<String>,
+    /// One index per tracker row; none: every row on the first channel.
+    index: Option<Vec<u8>>,
 }
 
 impl PyMekf {
@@ -146,7 +221,8 @@ impl PyMekf {
             let s = s.as_str();
             return names.iter().position(|n| n == s).ok_or_else(|| {
                 PyValueError::new_err(format!(
-                    "channel {s:?} is not a channel of the filter; expected one of {names:?}"
+                    "channel \"{}\" is not a channel of the filter; expected one of {names:?}",
+                    clean(s)
                 ))
             });
         }
@@ -161,6 +237,236 @@ impl PyMekf {
         }
         Ok(i)
     }
+
+    /// Refuses a time `t` that would close more than
+    /// [`MAX_WINDOWS_PER_CALL`] update windows in one call.
+    fn check_windows(&self, at: &str, t: f64) -> PyResult<()> {
+        if !self.filter.is_initialised() {
+            return Ok(());
+        }
+        let end = self.filter.window_end();
+        let dt = self.replay.config().update_interval_s;
+        let max = MAX_WINDOWS_PER_CALL as f64;
+        let n = if t < end {
+            0.0
+        } else {
+            ((t - end) / dt).floor() + 1.0
+        };
+        if n > max {
+            return Err(PyValueError::new_err(format!(
+                "{at}: t = {} s would close {} update windows (the open window ends at {} s, every {} s); \
+                 one call closes at most Mekf.MAX_WINDOWS_PER_CALL = {MAX_WINDOWS_PER_CALL}, so t must be \
+                 below {} s: advance in steps",
+                time_text(t),
+                count_text(n),
+                time_text(end),
+                time_text(dt),
+                time_text(end + max * dt)
+            )));
+        }
+        Ok(())
+    }
+
+    /// Refuses a gap in the gyro data before a gyro sample at `t`, as the
+    /// replay (`adkit filter`) does: more than 2.5 gyro periods after the
+    /// previous gyro sample, or, for the first gyro sample after the
+    /// filter initialised, after the filter's time.
+    fn check_gyro_gap(&self, at: &str, t: f64) -> PyResult<()> {
+        let limit = GYRO_GAP_PERIODS * self.gyro_period_s;
+        if let Some(p) = self.last_gyro_s {
+            if t - p > limit {
+                // The library's message, with this call in place of the row.
+                let e = ReplayError::GyroGap {
+                    gyro_source: String::new(),
+                    line: 0,
+                    gap_s: t - p,
+                    after_s: p,
+                    period_s: self.gyro_period_s,
+                };
+                let m = e.to_string();
+                let m = m.strip_prefix(":0: ").unwrap_or(&m);
+                return Err(PyValueError::new_err(format!(
+                    "{at}: {m}; a gap cannot be filled in afterwards: start a new Mekf"
+                )));
+            }
+        } else if self.filter.is_initialised() && t - self.filter.time() > limit {
+            let ft = self.filter.time();
+            return Err(PyValueError::new_err(format!(
+                "{at}: gap of {:.3} s in the gyro data after the filter's time {} s (initialised without a gyro sample; gyro.sample_period_s is {} s); the filter needs every gyro sample",
+                t - ft,
+                time_text(ft),
+                time_text(self.gyro_period_s)
+            )));
+        }
+        Ok(())
+    }
+
+    /// The channel of every tracker row from `channels` (a sequence of
+    /// names or indices, one per row; None: the first channel).
+    fn row_channels(
+        &self,
+        py: Python<'_>,
+        channels: Option<&Bound<'_, PyAny>>,
+        rows: usize,
+    ) -> PyResult<RowChannels> {
+        let names = self.replay.channel_names();
+        let mut table = names.to_vec();
+        let Some(c) = channels.filter(|c| !c.is_none()) else {
+            return Ok(RowChannels { table, index: None });
+        };
+        let n = c.len().map_err(|_| {
+            PyTypeError::new_err(
+                "channels: expected a sequence of channel names or indices, one per tracker row",
+            )
+        })?;
+        if n != rows {
+            return Err(PyValueError::new_err(format!(
+                "channels: {n} names for {rows} tracker rows"
+            )));
+        }
+        let known: Vec<Bound<'_, PyString>> = names.iter().map(|n| PyString::new(py, n)).collect();
+        let shown = PyList::new(py, names)?.repr()?.to_string();
+        // The filter has at most a few channels; one more for a name that
+        // is none of them.
+        let unknown = u8::try_from(names.len())
+            .map_err(|_| PyValueError::new_err("the filter has too many channels"))?;
+        let mut index = buffer::<u8>("channels", rows, rows)?;
+        // The row before's object and index: rows usually repeat a name.
+        let mut last: Option<(Bound<'_, PyAny>, u8)> = None;
+        for (i, item) in c.try_iter()?.enumerate() {
+            let item = item?;
+            if index.len() == rows {
+                return Err(PyValueError::new_err(format!(
+                    "channels: more names than the {rows} tracker rows"
+                )));
+            }
+            if let Some((o, k)) = &last {
+                if o.is(&item) {
+                    index.push(*k);
+                    continue;
+                }
+            }
+            let k = if item.is_instance_of::<PyString>() {
+                let mut k = None;
+                for (j, name) in known.iter().enumerate() {
+                    if item.eq(name)? {
+                        k = Some(j as u8);
+                        break;
+                    }
+                }
+                match k {
+                    Some(k) => k,
+                    None => {
+                        if table.len() == names.len() {
+                            table.push(item.cast::<PyString>()?.to_cow()?.into_owned());
+                        }
+                        unknown
+                    }
+                }
+            } else if item.is_instance_of::<PyBool>() || item.is_instance_of::<PyFloat>() {
+                return Err(not_a_channel(i, &item));
+            } else {
+                let Ok(k) = item.extract::<i64>() else {
+                    return Err(not_a_channel(i, &item));
+                };
+                if k < 0 || k >= i64::from(unknown) {
+                    return Err(PyValueError::new_err(format!(
+                        "channels row {i}: channel {k}: the filter has {} channel(s) {shown}",
+                        names.len()
+                    )));
+                }
+                k as u8
+            };
+            index.push(k);
+            last = Some((item, k));
+        }
+        if index.len() != rows {
+            return Err(PyValueError::new_err(format!(
+                "channels: {} names for {rows} tracker rows",
+                index.len()
+            )));
+        }
+        Ok(RowChannels {
+            table,
+            index: Some(index),
+        })
+    }
+
+    /// The gyro rows checked as the gyro CSV reader checks them (finite,
+    /// increasing times, plausible rates) and copied once into one
+    /// contiguous buffer, 4 values a row.
+    fn gyro_buffer(&self, g: ArrayView2<'_, f64>) -> PyResult<Vec<f64>> {
+        let rows = g.nrows();
+        let mut buf = buffer::<f64>("gyro", values("gyro", rows, 4)?, rows)?;
+        let mut prev: Option<f64> = None;
+        for (i, r) in g.rows().into_iter().enumerate() {
+            let r = [r[0], r[1], r[2], r[3]];
+            let at = || format!("gyro row {i}");
+            for (j, col) in ["time_s", "wx_rad_per_s", "wy_rad_per_s", "wz_rad_per_s"]
+                .iter()
+                .enumerate()
+            {
+                if !r[j].is_finite() {
+                    return Err(PyValueError::new_err(format!(
+                        "{}: {col} = {} is not finite",
+                        at(),
+                        r[j]
+                    )));
+                }
+            }
+            check_increasing(&at, r[0], &mut prev)?;
+            let w = [r[1], r[2], r[3]];
+            let rate = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if rate > self.max_rate_rad_per_s {
+                let e = MeasurementError::ImplausibleRate {
+                    path: GYRO_SOURCE.into(),
+                    line: i,
+                    rate_rad_per_s: rate,
+                    fields: w.map(|x| x.to_string()),
+                    max_rad_per_s: self.max_rate_rad_per_s,
+                };
+                return Err(PyValueError::new_err(rows_named(&e.to_string())));
+            }
+            buf.extend_from_slice(&r);
+        }
+        Ok(buf)
+    }
+}
+
+/// The message of a `channels` entry that is neither a name nor an index.
+fn not_a_channel(i: usize, item: &Bound<'_, PyAny>) -> PyErr {
+    let shown = item
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "the value".into());
+    PyValueError::new_err(format!(
+        "channels row {i}: {} is not a channel name or index",
+        clean(&shown)
+    ))
+}
+
+/// The tracker rows checked as the tracker CSV reader checks them (finite,
+/// increasing times, unit quaternions, then normalised) and copied once
+/// into one contiguous buffer, 5 values a row.
+fn tracker_buffer(t: ArrayView2<'_, f64>) -> PyResult<Vec<f64>> {
+    let rows = t.nrows();
+    let mut buf = buffer::<f64>("tracker", values("tracker", rows, 5)?, rows)?;
+    let mut prev: Option<f64> = None;
+    for (i, r) in t.rows().into_iter().enumerate() {
+        let at = || format!("tracker row {i}");
+        if !r[0].is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "{}: time_s = {} is not finite",
+                at(),
+                r[0]
+            )));
+        }
+        check_increasing(&at, r[0], &mut prev)?;
+        let q = unit_quaternion(&at, [r[1], r[2], r[3], r[4]])?;
+        buf.push(r[0]);
+        buf.extend_from_slice(&q);
+    }
+    Ok(buf)
 }
 
 #[pymethods]
@@ -168,28 +474,39 @@ impl PyMekf {
     #[new]
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let sc = scenario.get().scenario();
-        let replay = FilterReplay::new(sc).map_err(replay_error)?;
+        let replay = FilterReplay::new(sc).map_err(|e| replay_error(e, &[]))?;
         // The sample-by-sample object is the six-state filter: a scenario
         // that carries calibration states is refused here (`_run` too).
-        let config = replay.six_state_config().map_err(replay_error)?;
+        let config = replay
+            .six_state_config()
+            .map_err(|e| replay_error(e, &[]))?;
         let filter = Filter::new(config).map_err(|e| filter_error(e, "scenario"))?;
         Ok(Self {
             replay,
             filter,
             max_rate_rad_per_s: sc.covariance.max_rate_rad_per_s,
+            gyro_period_s: sc.covariance.gyro.sample_period_s,
+            last_gyro_s: None,
         })
     }
+
+    /// The most update windows one `gyro`, `tracker` or `advance` call
+    /// may close.
+    #[classattr]
+    const MAX_WINDOWS_PER_CALL: u64 = MAX_WINDOWS_PER_CALL;
 
     /// Feeds one gyro sample: `omega` (rad/s, body axes) is the average
     /// body rate over the gyro period that ends at `t` (s). Returns the
     /// estimate (a dict) when the sample closed an update window, else None.
+    /// A gap in the gyro data (more than 2.5 gyro periods after the
+    /// previous gyro sample) is refused, as `adkit filter` refuses it.
     fn gyro<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
         omega: [f64; 3],
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let at = format!("gyro at t = {t}");
+        let at = format!("gyro at t = {}", time_text(t));
         if !t.is_finite() || omega.iter().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err(format!(
                 "{at}: time and rate must be finite"
@@ -203,10 +520,13 @@ impl PyMekf {
                 self.max_rate_rad_per_s.to_degrees()
             )));
         }
+        self.check_gyro_gap(&at, t)?;
+        self.check_windows(&at, t)?;
         let r = self
             .filter
             .feed_gyro(t, &Vector3::from(omega))
             .map_err(|e| filter_error(e, &at))?;
+        self.last_gyro_s = Some(t);
         r.map(|r| estimate_dict(py, &self.filter, &r, self.replay.channel_names()))
             .transpose()
     }
@@ -225,12 +545,13 @@ impl PyMekf {
         q: [f64; 4],
         channel: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let at = format!("tracker at t = {t}");
+        let at = format!("tracker at t = {}", time_text(t));
         if !t.is_finite() {
             return Err(PyValueError::new_err(format!("{at}: time must be finite")));
         }
         let k = self.channel_index(channel)?;
-        let [w, x, y, z] = unit_quaternion(&at, q)?;
+        let [w, x, y, z] = unit_quaternion(&|| at.clone(), q)?;
+        self.check_windows(&at, t)?;
         let qn = normalise([x, y, z, w].into());
         let r = self
             .filter
@@ -242,12 +563,14 @@ impl PyMekf {
 
     /// Closes every update window that ends at or before `t` and
     /// extrapolates the attitude to `t` with the last rate. Returns the
-    /// last estimate when a window closed.
+    /// last estimate when a window closed. At most `MAX_WINDOWS_PER_CALL`
+    /// windows a call.
     fn advance<'py>(&mut self, py: Python<'py>, t: f64) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let at = format!("advance to t = {t}");
+        let at = format!("advance to t = {}", time_text(t));
         if !t.is_finite() {
             return Err(PyValueError::new_err(format!("{at}: time must be finite")));
         }
+        self.check_windows(&at, t)?;
         let r = self.filter.advance(t).map_err(|e| filter_error(e, &at))?;
         r.map(|r| estimate_dict(py, &self.filter, &r, self.replay.channel_names()))
             .transpose()
@@ -307,94 +630,61 @@ impl PyMekf {
     }
 
     /// Replays whole arrays with the library's filter replay, exactly as
-    /// `adkit filter`; independent of the samples fed one by one.
+    /// `adkit filter`; independent of the samples fed one by one. The
+    /// arrays are checked and copied once (one buffer each, the size of
+    /// the array; `MemoryError` when that cannot be had), and the replay
+    /// streams its rows from the copies, off the GIL.
     #[pyo3(signature = (gyro, tracker, channels = None))]
     fn _run<'py>(
         &self,
         py: Python<'py>,
         gyro: PyReadonlyArrayDyn<'py, f64>,
         tracker: PyReadonlyArrayDyn<'py, f64>,
-        channels: Option<Vec<String>>,
+        channels: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyDict>, FilterRunRows)> {
-        let g = rows_of("gyro", "[t, wx, wy, wz]", &gyro, 4)?;
-        let t = rows_of("tracker", "[t, qw, qx, qy, qz]", &tracker, 5)?;
-        let names = self.replay.channel_names();
-        if let Some(c) = &channels {
-            if c.len() != t.len() {
-                return Err(PyValueError::new_err(format!(
-                    "channels: {} names for {} tracker rows",
-                    c.len(),
-                    t.len()
-                )));
-            }
-        }
-        let mut gyro_rows = Vec::with_capacity(g.len());
-        let mut prev: Option<f64> = None;
-        for (i, r) in g.iter().enumerate() {
-            let at = format!("gyro row {i}");
-            for (j, col) in ["time_s", "wx_rad_per_s", "wy_rad_per_s", "wz_rad_per_s"]
-                .iter()
-                .enumerate()
-            {
-                if !r[j].is_finite() {
-                    return Err(PyValueError::new_err(format!(
-                        "{at}: {col} = {} is not finite",
-                        r[j]
-                    )));
-                }
-            }
-            check_increasing(&at, r[0], &mut prev)?;
-            let w = [r[1], r[2], r[3]];
-            let rate = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if rate > self.max_rate_rad_per_s {
-                let e = MeasurementError::ImplausibleRate {
-                    path: GYRO_SOURCE.into(),
-                    line: i,
-                    rate_rad_per_s: rate,
-                    fields: w.map(|x| x.to_string()),
-                    max_rad_per_s: self.max_rate_rad_per_s,
-                };
-                return Err(PyValueError::new_err(rows_named(&e.to_string())));
-            }
-            gyro_rows.push(GyroRow {
-                line: i,
-                t_s: r[0],
-                omega_body: w,
-            });
-        }
-        let mut tracker_rows = Vec::with_capacity(t.len());
-        let mut prev: Option<f64> = None;
-        for (i, r) in t.iter().enumerate() {
-            let at = format!("tracker row {i}");
-            if !r[0].is_finite() {
-                return Err(PyValueError::new_err(format!(
-                    "{at}: time_s = {} is not finite",
-                    r[0]
-                )));
-            }
-            check_increasing(&at, r[0], &mut prev)?;
-            let q = unit_quaternion(&at, [r[1], r[2], r[3], r[4]])?;
-            let name = match &channels {
-                Some(c) => c[i].clone(),
-                None => names[0].clone(),
-            };
-            tracker_rows.push(TrackerRow {
-                line: i,
-                t_s: r[0],
-                tracker: name,
-                q,
-            });
-        }
+        let gv = table_of(
+            "gyro",
+            "[t, wx, wy, wz]",
+            &gyro,
+            4,
+            "the filter needs gyro samples over the whole span of the tracker data",
+        )?;
+        let tv = table_of(
+            "tracker",
+            "[t, qw, qx, qy, qz]",
+            &tracker,
+            5,
+            "the filter needs at least one tracker sample to initialise",
+        )?;
+        let RowChannels { table, index } = self.row_channels(py, channels.as_ref(), tv.nrows())?;
+        let g = self.gyro_buffer(gv)?;
+        let t = tracker_buffer(tv)?;
+        // A name that is no channel, as the replay's message quotes it.
+        let unknown = table.get(self.replay.channel_names().len()).cloned();
         let replay = self.replay.clone();
         let run = detached(py, move |_| {
-            replay.run(
-                gyro_rows.into_iter().map(Ok),
-                tracker_rows.into_iter().map(Ok),
-                GYRO_SOURCE,
-                TRACKER_SOURCE,
-            )
+            let gyro = g.chunks_exact(4).enumerate().map(|(i, r)| {
+                Ok::<_, MeasurementError>(GyroRow {
+                    line: i,
+                    t_s: r[0],
+                    omega_body: [r[1], r[2], r[3]],
+                })
+            });
+            let tracker = t.chunks_exact(5).enumerate().map(|(i, r)| {
+                let k = index
+                    .as_ref()
+                    .and_then(|c| c.get(i))
+                    .map_or(0, |&k| usize::from(k));
+                Ok::<_, MeasurementError>(TrackerRow {
+                    line: i,
+                    t_s: r[0],
+                    tracker: table.get(k).cloned().unwrap_or_default(),
+                    q: [r[1], r[2], r[3], r[4]],
+                })
+            });
+            replay.run(gyro, tracker, GYRO_SOURCE, TRACKER_SOURCE)
         })?
-        .map_err(replay_error)?;
+        .map_err(|e| replay_error(e, &unknown.as_deref().into_iter().collect::<Vec<_>>()))?;
         let rows = &run.rows;
         let d = PyDict::new(py);
         d.set_item("time_s", array1(py, rows.iter().map(|r| r.t_s).collect()))?;
@@ -469,11 +759,12 @@ impl PyMekf {
     }
 }
 
-fn check_increasing(at: &str, t: f64, prev: &mut Option<f64>) -> PyResult<()> {
+fn check_increasing(at: &dyn Fn() -> String, t: f64, prev: &mut Option<f64>) -> PyResult<()> {
     if let Some(p) = *prev {
         if t <= p {
             return Err(PyValueError::new_err(format!(
-                "{at}: time_s = {} is not after the previous row ({}); timestamps must increase",
+                "{}: time_s = {} is not after the previous row ({}); timestamps must increase",
+                at(),
                 adkit::scenario::format_number(t),
                 adkit::scenario::format_number(p)
             )));

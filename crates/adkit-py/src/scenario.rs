@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::set_value_text;
-use crate::errors::scenario_error;
+use crate::errors::{clean, scenario_error, ScenarioError};
 
 /// The source of a scenario: its origin (file name in messages), its text
 /// and the `--set` overrides applied to it, in order.
@@ -32,8 +32,18 @@ pub struct PyScenario {
 
 impl PyScenario {
     fn build(py: Python<'_>, source: Source) -> PyResult<Self> {
-        let loaded = load_scenario(&source.origin, &source.text, &source.sets)
-            .map_err(|e| scenario_error(py, &e))?;
+        let loaded = load_scenario(&source.origin, &source.text, &source.sets).map_err(|e| {
+            // The user strings a message may quote: the origin, and every
+            // override with its key and value.
+            let mut user = vec![source.origin.as_str()];
+            for spec in &source.sets {
+                user.push(spec);
+                if let Some((k, v)) = spec.split_once('=') {
+                    user.extend([k, k.trim(), v, v.trim()]);
+                }
+            }
+            scenario_error(py, &e, &user)
+        })?;
         if !loaded.warnings.is_empty() {
             let warnings = py.import("warnings")?;
             let category = py.import("adkit")?.getattr("ScenarioWarning")?;
@@ -51,6 +61,22 @@ impl PyScenario {
     pub fn scenario(&self) -> &adkit::scenario::Scenario {
         &self.loaded.scenario
     }
+}
+
+/// Refuses an override key that can name no scenario key: one holding a
+/// control character (a newline would also split the `--set` line).
+fn check_key(py: Python<'_>, key: &str) -> PyResult<()> {
+    if key.chars().any(char::is_control) {
+        let err = ScenarioError::new_err(format!(
+            "with_: key \"{}\" holds a control character; a key path is dotted key names, e.g. orbit.altitude_km",
+            clean(key)
+        ));
+        let v = err.value(py);
+        let _ = v.setattr("key_path", key);
+        let _ = v.setattr("value", py.None());
+        return Err(err);
+    }
+    Ok(())
 }
 
 #[pymethods]
@@ -75,7 +101,10 @@ impl PyScenario {
     #[staticmethod]
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            PyOSError::new_err(format!("cannot read scenario file {}: {e}", path.display()))
+            PyOSError::new_err(format!(
+                "cannot read scenario file {}: {e}",
+                clean(&path.display().to_string())
+            ))
         })?;
         Self::build(
             py,
@@ -120,6 +149,7 @@ impl PyScenario {
                 let key: String = k
                     .extract()
                     .map_err(|_| PyTypeError::new_err("override keys must be str key paths"))?;
+                check_key(py, &key)?;
                 sets.push(format!("{key}={}", set_value_text(&v)?));
             }
         }

@@ -19,7 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::convert::{array1, array2, array2_flat, json_to_py};
-use crate::errors::{analysis_error, value_error};
+use crate::errors::{analysis_error, clean, clean_message, value_error};
 use crate::run::{detached, Cancel};
 use crate::scenario::PyScenario;
 
@@ -449,15 +449,19 @@ pub fn report(
             adkit::montecarlo::stats::MAX_RUNS
         )));
     }
+    // The folder as messages quote it: cleaned (control characters, length).
+    let shown = out_dir.display().to_string();
+    let os_error =
+        |e: adkit_outdir::OutDirError| PyOSError::new_err(clean_message(&e.0, &[&shown]));
     // Before any work, as the command line does.
-    adkit_outdir::check_out_dir(&out_dir, force).map_err(|e| PyOSError::new_err(e.0))?;
+    adkit_outdir::check_out_dir(&out_dir, force).map_err(os_error)?;
     let (files, warnings) =
         detached(py, move |cancel| report_files(&l, runs, &cancel))?.map_err(analysis_error)?;
     // Written here, after the worker returned: a cancelled report writes nothing.
     let dir = out_dir.clone();
     let files = py
         .detach(move || adkit_outdir::write_out_dir(&dir, &files, force).map(|()| files))
-        .map_err(|e| PyOSError::new_err(e.0))?;
+        .map_err(os_error)?;
     // Parsed by Python's json module (exact floats), as a reader of the
     // file would.
     let results = files
@@ -546,7 +550,8 @@ pub fn _library_seconds(
     let name = study_name.to_string();
     if !["keepout", "covariance"].contains(&name.as_str()) {
         return Err(value_error(format!(
-            "{name}: expected keepout or covariance"
+            "{}: expected keepout or covariance",
+            clean(&name)
         )));
     }
     py.detach(move || {
