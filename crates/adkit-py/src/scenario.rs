@@ -100,12 +100,14 @@ impl PyScenario {
     /// it cannot be read.
     #[staticmethod]
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            PyOSError::new_err(format!(
-                "cannot read scenario file {}: {e}",
-                clean(&path.display().to_string())
-            ))
-        })?;
+        // A regular file of at most 8 MiB, as the command line reads it (a
+        // FIFO or a device is refused, not waited on).
+        let text = adkit::io::input::read_text(
+            &path,
+            adkit::io::input::MAX_SCENARIO_BYTES,
+            "scenario file",
+        )
+        .map_err(|e| PyOSError::new_err(clean(&e.to_string())))?;
         Self::build(
             py,
             Source {
