@@ -244,6 +244,9 @@ pub fn merge_command(
     force: bool,
     quiet: bool,
 ) -> Result<()> {
+    if let Some(out) = out {
+        check_out_apart(out, dirs)?;
+    }
     crate::cli::check_out(out, force)?;
     let mut merged: Option<(MonteCarloStats, String)> = None;
     let mut scenario: Option<Scenario> = None;
@@ -306,6 +309,67 @@ pub fn merge_command(
     let sc = scenario.expect("loaded with the first folder");
     let files = stats_files(&stats, &doc)?;
     finish(&sc, &stats, files, out, force, json_out, quiet)
+}
+
+/// Refuses a merge's `--out` folder that is one of its input folders,
+/// holds one or lies inside one: writing it would replace or delete an
+/// input (even without `--force`, a shard folder is adkit's and would be
+/// replaced). Paths are compared with every link resolved ([`resolved`]).
+fn check_out_apart(out: &Path, dirs: &[PathBuf]) -> Result<(), InputError> {
+    let Some(o) = resolved(out) else {
+        return Ok(());
+    };
+    for d in dirs {
+        let Some(i) = resolved(d) else {
+            continue;
+        };
+        let how = if o == i {
+            "is"
+        } else if i.starts_with(&o) {
+            "contains"
+        } else if o.starts_with(&i) {
+            "lies inside"
+        } else {
+            continue;
+        };
+        return Err(InputError(format!(
+            "--out {}: refusing to write the merged results there: it {how} the input folder {}; give a folder apart from the shards",
+            out.display(),
+            d.display()
+        )));
+    }
+    Ok(())
+}
+
+/// `p` absolute with every link resolved: canonicalised, or when it does
+/// not exist (yet), its nearest existing ancestor canonicalised and the
+/// rest appended (`.` dropped, `..` taking off the last component: the
+/// components that do not exist are no links). None when not even the
+/// current folder can be read.
+fn resolved(p: &Path) -> Option<PathBuf> {
+    use std::path::Component;
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir().ok()?.join(p)
+    };
+    let parts: Vec<Component> = abs.components().collect();
+    for k in (1..=parts.len()).rev() {
+        let Ok(mut r) = std::fs::canonicalize(parts[..k].iter().collect::<PathBuf>()) else {
+            continue;
+        };
+        for c in &parts[k..] {
+            match c {
+                Component::ParentDir => {
+                    r.pop();
+                }
+                Component::Normal(n) => r.push(n),
+                Component::CurDir | Component::RootDir | Component::Prefix(_) => {}
+            }
+        }
+        return Some(r);
+    }
+    None
 }
 
 /// The report's Monte Carlo section and its verdict (none when `runs` is 0).
