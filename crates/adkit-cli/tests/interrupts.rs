@@ -1,5 +1,6 @@
 //! The real `adkit` binary when its `--out` folder is wrong: `montecarlo
-//! merge` refuses an `--out` that overlaps an input.
+//! merge` refuses an `--out` that overlaps an input; an unwritable folder
+//! is named (not adkit's probe).
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -101,4 +102,31 @@ fn merge_refuses_an_out_folder_that_overlaps_an_input() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(merged.join("stats.json").is_file());
+}
+
+#[test]
+fn an_unwritable_output_folder_is_named_not_the_probe() {
+    // Root writes through permission bits; sysfs refuses new folders even to
+    // root (EPERM). Skipped where /sys is absent or lets one be made.
+    let sys = Path::new("/sys");
+    let probe = sys.join("adkit-test-probe");
+    if !sys.is_dir() || std::fs::create_dir(&probe).is_ok() {
+        let _ = std::fs::remove_dir(&probe);
+        eprintln!("skipped: /sys is absent or writable here");
+        return;
+    }
+    for out in ["/sys/adkit-test-out", "/sys/adkit-test-out/deeper"] {
+        let o = adkit(&["keepout", "--out", out]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains(&format!(
+                "cannot write output folder {out}: cannot create a folder in /sys: "
+            )),
+            "{e}"
+        );
+        assert!(e.contains("os error"), "{e}");
+        assert!(!e.contains(".adkit-probe-"), "{e}");
+        assert!(o.stdout.is_empty());
+    }
 }

@@ -161,19 +161,40 @@ fn missing(e: &std::io::Error) -> bool {
     matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory)
 }
 
-/// Creates and removes an empty folder in `folder`.
+/// Creates and removes an empty folder in `folder`. The error names
+/// `folder` (where adkit could not create its staging folder) and the
+/// reason, not the randomly named probe.
 fn probe_writable(dir: &Path, folder: &Path) -> Result<(), OutDirError> {
     tempfile::Builder::new()
         .prefix(".adkit-probe-")
         .tempdir_in(folder)
         .map(drop)
-        .map_err(|e| {
-            OutDirError(format!(
-                "cannot write output folder {}: {}: {e}",
-                dir.display(),
-                folder.display()
-            ))
-        })
+        .map_err(|e| not_writable(dir, folder, &e))
+}
+
+/// "cannot write output folder DIR: cannot create a folder in FOLDER:
+/// REASON", for a folder in which adkit cannot create its staging folder.
+fn not_writable(dir: &Path, folder: &Path, e: &std::io::Error) -> OutDirError {
+    OutDirError(format!(
+        "cannot write output folder {}: cannot create a folder in {}: {}",
+        dir.display(),
+        folder.display(),
+        reason(e)
+    ))
+}
+
+/// The reason of an I/O error without the path `tempfile` appends to it
+/// (`... at path "DIR/.adkit-probe-XXXX"`: a random name that would mean
+/// nothing to the reader).
+fn reason(e: &std::io::Error) -> String {
+    if let Some(code) = e.raw_os_error() {
+        return std::io::Error::from_raw_os_error(code).to_string();
+    }
+    let s = e.to_string();
+    match s.split_once(" at path ") {
+        Some((r, _)) => r.to_string(),
+        None => s,
+    }
 }
 
 /// The files the manifest of `folder` lists: name to (size, SHA-256 hex).
@@ -321,7 +342,7 @@ pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()
     let tmp = tempfile::Builder::new()
         .prefix(&format!(".{}{STAGING_TAG}", t.name.to_string_lossy()))
         .tempdir_in(&t.parent)
-        .map_err(cant_write)?;
+        .map_err(|e| not_writable(dir, &t.parent, &e))?;
     let marker = format!(
         "adkit staging folder\npid={}\nhost={}\n",
         std::process::id(),
@@ -594,6 +615,22 @@ mod tests {
         assert!(!is_stale(std::process::id(), Some(&here), &m));
         set_age(25 * 3600);
         assert!(is_stale(dead, Some("another-host"), &m));
+    }
+
+    #[test]
+    fn an_unwritable_folder_is_named_not_the_probe() {
+        let d = tempfile::tempdir().unwrap();
+        // A plain file where the folder should be: nothing can be created in it.
+        let file = d.path().join("plain-file");
+        fs::write(&file, "x").unwrap();
+        let e = probe_writable(Path::new("out/rep"), &file).unwrap_err();
+        assert!(
+            e.0.starts_with("cannot write output folder out/rep: "),
+            "{e}"
+        );
+        assert!(e.0.contains(&format!("in {}: ", file.display())), "{e}");
+        assert!(!e.0.contains(".adkit-probe-"), "{e}");
+        assert!(e.0.contains("os error"), "{e}");
     }
 
     #[test]
