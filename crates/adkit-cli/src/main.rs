@@ -1,7 +1,8 @@
 //! `adkit`: the command-line tool. Thin: it parses arguments, reads and
 //! writes files, and maps errors to exit codes (0 success, 1 analysis
 //! failure, 2 bad input). Physics lives in the `adkit` crate, formatting in
-//! `adkit-report`.
+//! `adkit-report`. SIGINT and SIGTERM end it as those signals do (status
+//! 130 and 143 in a shell), after undoing an output folder being written.
 
 mod cli;
 mod filter_cmd;
@@ -17,6 +18,7 @@ use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser};
 
 fn main() -> ExitCode {
+    handle_interrupts();
     let args = match cli::Cli::try_parse() {
         Ok(args) => args,
         Err(e) => return usage_error(&e),
@@ -27,6 +29,67 @@ fn main() -> ExitCode {
             eprintln!("adkit: error: {e:#}");
             ExitCode::from(if io::is_input_error(&e) { 2 } else { 1 })
         }
+    }
+}
+
+/// On the first SIGINT or SIGTERM: undoes the output folder being written,
+/// if any (its staging folder removed, the folder it replaces put back:
+/// [`adkit_outdir::interrupt_cleanup`]), then ends the process by that
+/// signal with its default action, so that the parent sees death by the
+/// signal (a shell's status 130 or 143). The signals are received on a
+/// thread of their own, where taking locks and touching files is safe. A
+/// signal the parent left ignored (SIGINT for a script's background job)
+/// stays ignored.
+#[cfg(unix)]
+fn handle_interrupts() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let handled: Vec<i32> = [SIGINT, SIGTERM]
+        .into_iter()
+        .filter(|&s| !ignored(s))
+        .collect();
+    if handled.is_empty() {
+        return;
+    }
+    // Registered on the receiving thread, which main waits for: if either
+    // fails, the default actions stay (killed at once, no cleanup).
+    let (ready, registered) = std::sync::mpsc::channel();
+    let spawned = std::thread::Builder::new()
+        .name("adkit-signals".into())
+        .spawn(move || {
+            let signals = signal_hook::iterator::Signals::new(&handled);
+            let _ = ready.send(());
+            let Ok(mut signals) = signals else {
+                return;
+            };
+            if let Some(signal) = signals.forever().next() {
+                if let Err(e) = adkit_outdir::interrupt_cleanup() {
+                    // Not eprintln: a closed stderr must not stop the exit.
+                    use std::io::Write;
+                    let _ = writeln!(std::io::stderr(), "adkit: warning: {e}");
+                }
+                let _ = signal_hook::low_level::emulate_default_handler(signal);
+                // Not reached (the default action ends the process); the
+                // conventional status all the same.
+                std::process::exit(128 + signal);
+            }
+        });
+    if spawned.is_ok() {
+        let _ = registered.recv();
+    }
+}
+
+#[cfg(not(unix))]
+fn handle_interrupts() {}
+
+/// True when `signal` was left ignored by the parent process.
+#[cfg(unix)]
+fn ignored(signal: libc::c_int) -> bool {
+    // SAFETY: sigaction with no new action only reads the current one into
+    // `old`, a plain C struct for which all zeroes is a valid value.
+    unsafe {
+        let mut old: libc::sigaction = std::mem::zeroed();
+        libc::sigaction(signal, std::ptr::null(), &mut old) == 0
+            && old.sa_sigaction == libc::SIG_IGN
     }
 }
 

@@ -1,9 +1,18 @@
-//! The real `adkit` binary when its `--out` folder is wrong: `montecarlo
-//! merge` refuses an `--out` that overlaps an input; an unwritable folder
-//! is named (not adkit's probe).
+//! The real `adkit` binary when it is interrupted or its `--out` folder is
+//! wrong: SIGINT and SIGTERM undo the output folder being written and end
+//! the process by that signal; the next run removes a killed run's staging
+//! folder at once; `montecarlo merge` refuses an `--out` that overlaps an
+//! input; an unwritable folder is named (not adkit's probe).
+//!
+//! The write phase is held open with the testing hook
+//! `ADKIT_OUTDIR_TEST_PAUSE_MS` of `adkit-outdir` (a sleep after the
+//! staging folder is created and another after the replaced folder was
+//! moved into it).
 
-use std::path::Path;
-use std::process::{Command, Output};
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn adkit(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_adkit"))
@@ -14,6 +23,77 @@ fn adkit(args: &[&str]) -> Output {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `adkit ARGS` in the background, its write phase paused `pause_ms` at
+/// each of the hook's two points.
+fn spawn_paused(args: &[&str], pause_ms: u64) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_adkit"))
+        .args(args)
+        .env("ADKIT_OUTDIR_TEST_PAUSE_MS", pause_ms.to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run adkit")
+}
+
+/// Sends `signal` (`TERM`, `INT`, `KILL`) to `child` with /bin/kill.
+fn kill(child: &Child, signal: &str) {
+    let st = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(child.id().to_string())
+        .status()
+        .expect("run kill");
+    assert!(st.success(), "kill -{signal} {}", child.id());
+}
+
+/// Waits for `child` (at most 60 s: it is killed then) and its stderr.
+fn wait(mut child: Child) -> (ExitStatus, String) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            return (st, err);
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("adkit did not end within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// The staging folders `.NAME.adkit-tmp-*` in `parent`.
+fn staging_folders(parent: &Path, name: &str) -> Vec<PathBuf> {
+    let prefix = format!(".{name}.adkit-tmp-");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(parent)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Polls (at most 30 s) until `found` gives a path, and returns it.
+fn poll(what: &str, found: impl Fn() -> Option<PathBuf>) -> PathBuf {
+    let t0 = Instant::now();
+    loop {
+        if let Some(p) = found() {
+            return p;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "{what} did not appear within 30 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 /// Every file of `dir` (a flat folder) with its bytes.
@@ -30,6 +110,156 @@ fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .collect();
     v.sort();
     v
+}
+
+const SIGINT: i32 = 2;
+const SIGTERM: i32 = 15;
+
+/// `adkit keepout --out DIR` interrupted by `signal` while its staging
+/// folder exists (before anything was moved): the process dies by that
+/// signal and no staging folder remains.
+fn interrupt_while_staging(signal: &str, number: i32) {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ko");
+    let child = spawn_paused(&["keepout", "--out", out.to_str().unwrap()], 30_000);
+    let staging = poll("the staging folder", || {
+        staging_folders(d.path(), "ko").into_iter().next()
+    });
+    // The marker is written before the pause.
+    poll("the staging marker", || {
+        Some(staging.join(".adkit-staging")).filter(|m| m.is_file())
+    });
+    kill(&child, signal);
+    let (st, err) = wait(child);
+    assert_eq!(st.signal(), Some(number), "{st:?}: {err}");
+    assert!(
+        staging_folders(d.path(), "ko").is_empty(),
+        "{:?} left",
+        staging_folders(d.path(), "ko")
+    );
+    assert!(!out.exists(), "nothing was written");
+}
+
+#[test]
+fn sigterm_while_writing_removes_the_staging_folder_and_ends_by_sigterm() {
+    interrupt_while_staging("TERM", SIGTERM);
+}
+
+#[test]
+fn sigint_while_writing_removes_the_staging_folder_and_ends_by_sigint() {
+    interrupt_while_staging("INT", SIGINT);
+}
+
+#[test]
+fn a_signal_after_the_old_folder_was_moved_puts_it_back() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ko");
+    let o = adkit(&["keepout", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = contents(&out);
+    assert!(before.len() > 3);
+    // The first pause (after staging) is waited out; the second holds the
+    // write with the previous folder in STAGING/old.
+    let child = spawn_paused(&["keepout", "--out", out.to_str().unwrap()], 3_000);
+    let old = poll("the replaced folder in staging", || {
+        staging_folders(d.path(), "ko")
+            .into_iter()
+            .map(|s| s.join("old"))
+            .find(|o| o.is_dir())
+    });
+    assert!(!out.exists(), "the previous folder was moved away");
+    kill(&child, "TERM");
+    let (st, err) = wait(child);
+    assert_eq!(st.signal(), Some(SIGTERM), "{st:?}: {err}");
+    assert!(!old.exists());
+    assert!(staging_folders(d.path(), "ko").is_empty());
+    assert_eq!(
+        contents(&out),
+        before,
+        "the previous folder is back, intact"
+    );
+}
+
+#[test]
+fn a_signal_outside_the_write_phase_ends_the_process_promptly() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("mc");
+    for (signal, number) in [("TERM", SIGTERM), ("INT", SIGINT)] {
+        // Minutes of Monte Carlo: interrupted while it computes.
+        let child = spawn_paused(
+            &[
+                "montecarlo",
+                "--runs",
+                "100000",
+                "--quiet",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            30_000,
+        );
+        std::thread::sleep(Duration::from_millis(500));
+        let t0 = Instant::now();
+        kill(&child, signal);
+        let (st, err) = wait(child);
+        assert_eq!(st.signal(), Some(number), "{st:?}: {err}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "ended {:?} after the signal",
+            t0.elapsed()
+        );
+        assert!(!out.exists());
+        assert!(staging_folders(d.path(), "mc").is_empty());
+    }
+}
+
+#[test]
+fn a_sigint_the_parent_ignores_stays_ignored() {
+    // As a script's background job: SIGINT ignored (`trap '' INT`, kept
+    // across exec). adkit does not take it over; the write completes.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ko");
+    let child = Command::new("sh")
+        .arg("-c")
+        .arg("trap '' INT; exec \"$0\" keepout --out \"$1\"")
+        .arg(env!("CARGO_BIN_EXE_adkit"))
+        .arg(&out)
+        .env("ADKIT_OUTDIR_TEST_PAUSE_MS", "1000")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run sh");
+    poll("the staging folder", || {
+        staging_folders(d.path(), "ko").into_iter().next()
+    });
+    kill(&child, "INT");
+    let (st, err) = wait(child);
+    assert!(st.success(), "{st:?}: {err}");
+    assert!(out.join(".adkit-manifest.json").is_file());
+    assert!(staging_folders(d.path(), "ko").is_empty());
+}
+
+#[test]
+fn the_next_run_removes_a_killed_runs_staging_folder_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ko");
+    let child = spawn_paused(&["keepout", "--out", out.to_str().unwrap()], 30_000);
+    let staging = poll("the staging folder", || {
+        staging_folders(d.path(), "ko")
+            .into_iter()
+            .find(|s| s.join(".adkit-staging").is_file())
+    });
+    // SIGKILL: no cleanup, the staging folder stays.
+    kill(&child, "KILL");
+    let (st, _) = wait(child);
+    assert_eq!(st.signal(), Some(9));
+    assert!(staging.is_dir());
+    // Its owner is provably dead (no such process, or a reused PID with
+    // another start time): the next run removes it, not 10 minutes later.
+    let o = adkit(&["keepout", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!staging.exists(), "{} left", staging.display());
+    assert!(out.join(".adkit-manifest.json").is_file());
 }
 
 #[test]

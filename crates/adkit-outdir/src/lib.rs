@@ -9,6 +9,12 @@
 //! existing folder is replaced only when it is empty or holds nothing but
 //! unchanged files of its manifest, unless `force` is given. The target must
 //! not be a symbolic link.
+//!
+//! A process that ends on a signal can undo its write first: the write
+//! phase of every [`write_out_dir`] under way is kept in a registry, and
+//! [`interrupt_cleanup`] (called by the command line's SIGINT/SIGTERM
+//! handler; this library installs no handler) removes the staging folders
+//! and puts back a replaced folder that was already moved into one.
 #![warn(missing_docs)]
 
 use std::collections::HashMap;
@@ -16,6 +22,7 @@ use std::ffi::OsString;
 use std::fs;
 use std::io::{ErrorKind, Write};
 use std::path::{Component, Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, SystemTime};
 
 use adkit_report::OutputFile;
@@ -49,7 +56,8 @@ const LEGACY_OLD_TAG: &str = ".adkit-old-";
 /// (a run keeps its staging folder for the seconds its writing takes).
 const STALE_AGE: Duration = Duration::from_secs(24 * 3600);
 /// A staging folder of this host whose owner is dead is stale only after
-/// this long (a PID alone is not proof: the folder may be shared).
+/// this long when its marker does not record the owner's start time (older
+/// versions' markers: a PID alone is not proof, it may have been reused).
 const DEAD_OWNER_AGE: Duration = Duration::from_secs(10 * 60);
 /// File extensions older versions wrote into their staging and replaced
 /// folders (and the `.adkit-report` marker).
@@ -163,8 +171,10 @@ fn missing(e: &std::io::Error) -> bool {
 
 /// Creates and removes an empty folder in `folder`. The error names
 /// `folder` (where adkit could not create its staging folder) and the
-/// reason, not the randomly named probe.
+/// reason, not the randomly named probe. Under the registry's lock, so that
+/// [`interrupt_cleanup`] never leaves a probe behind.
 fn probe_writable(dir: &Path, folder: &Path) -> Result<(), OutDirError> {
+    let _reg = registry();
     tempfile::Builder::new()
         .prefix(".adkit-probe-")
         .tempdir_in(folder)
@@ -322,6 +332,10 @@ fn create_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// rename. An existing `dir` must pass [`check_out_dir`] (checked again
 /// here). Stale staging folders of killed runs in the parent are removed
 /// first.
+///
+/// Each step that creates or moves something is taken under the lock of
+/// the registry [`interrupt_cleanup`] reads, so that a signal handler
+/// calling it sees either the state before the step or the state after.
 pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<(), OutDirError> {
     let t = target(dir)?;
     for f in files {
@@ -339,27 +353,25 @@ pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()
     let cant_write = |e: std::io::Error| {
         OutDirError(format!("cannot write output folder {}: {e}", dir.display()))
     };
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{}{STAGING_TAG}", t.name.to_string_lossy()))
-        .tempdir_in(&t.parent)
-        .map_err(|e| not_writable(dir, &t.parent, &e))?;
-    let marker = format!(
-        "adkit staging folder\npid={}\nhost={}\n",
-        std::process::id(),
-        hostname()
-    );
-    create_new(&tmp.path().join(STAGING_MARKER), marker.as_bytes()).map_err(cant_write)?;
-    let new = tmp.path().join("new");
-    fs::create_dir(&new).map_err(cant_write)?;
+    let mut staging = Staging::create(&t).map_err(|e| not_writable(dir, &t.parent, &e))?;
+    let marker = marker_text(&Owner::this_process());
+    staging
+        .step(|p| create_new(&p.staging.join(STAGING_MARKER), marker.as_bytes()))
+        .map_err(cant_write)?;
+    test_pause();
+    let new = staging.path.join("new");
+    staging.step(|_| fs::create_dir(&new)).map_err(cant_write)?;
     let mut listed = Vec::with_capacity(files.len());
     for f in files {
-        create_new(&new.join(&f.name), &f.bytes).map_err(|e| {
-            OutDirError(format!(
-                "cannot write output folder {}: {}: {e}",
-                dir.display(),
-                f.name
-            ))
-        })?;
+        staging
+            .step(|_| create_new(&new.join(&f.name), &f.bytes))
+            .map_err(|e| {
+                OutDirError(format!(
+                    "cannot write output folder {}: {}: {e}",
+                    dir.display(),
+                    f.name
+                ))
+            })?;
         listed.push(serde_json::json!({
             "name": f.name,
             "bytes": f.bytes.len(),
@@ -370,44 +382,230 @@ pub fn write_out_dir(dir: &Path, files: &[OutputFile], force: bool) -> Result<()
         "written_by": concat!("adkit ", env!("CARGO_PKG_VERSION")),
         "files": listed,
     });
-    create_new(
-        &new.join(MANIFEST),
-        (serde_json::to_string_pretty(&manifest).map_err(|e| OutDirError(e.to_string()))? + "\n")
-            .as_bytes(),
-    )
-    .map_err(cant_write)?;
+    let manifest =
+        serde_json::to_string_pretty(&manifest).map_err(|e| OutDirError(e.to_string()))? + "\n";
+    staging
+        .step(|_| create_new(&new.join(MANIFEST), manifest.as_bytes()))
+        .map_err(cant_write)?;
     // Again: the folder may have changed while the results were computed.
     let exists = check_target(dir, &t, force)?;
-    let old = tmp.path().join("old");
     if exists {
-        fs::rename(&t.path, &old).map_err(|e| {
-            OutDirError(format!(
-                "cannot replace output folder {}: {e}",
-                dir.display()
-            ))
-        })?;
+        staging
+            .step(|p| {
+                fs::rename(&p.target, p.staging.join("old"))?;
+                p.state = WriteState::OldMoved;
+                Ok(())
+            })
+            .map_err(|e: std::io::Error| {
+                OutDirError(format!(
+                    "cannot replace output folder {}: {e}",
+                    dir.display()
+                ))
+            })?;
+        test_pause();
     }
-    if let Err(e) = fs::rename(&new, &t.path) {
-        if exists {
-            let _ = fs::rename(&old, &t.path);
-        }
+    let moved = staging.step(|p| {
+        fs::rename(&new, &p.target)?;
+        p.state = WriteState::Done;
+        Ok(())
+    });
+    if let Err(e) = moved {
+        // The replaced folder is moved back (or, when it cannot be, kept in
+        // the staging folder, which the message then names).
+        let kept = staging
+            .undo_now()
+            .err()
+            .map_or(String::new(), |k| format!("; {k}"));
         return Err(OutDirError(format!(
-            "cannot move the results into {}: {e}",
+            "cannot move the results into {}: {e}{kept}",
             dir.display()
         )));
     }
     // Dropping the staging folder removes the marker and the replaced folder.
-    drop(tmp);
+    drop(staging);
     Ok(())
+}
+
+/// Testing hook: when the environment variable `ADKIT_OUTDIR_TEST_PAUSE_MS`
+/// holds a number of milliseconds (at most 60 000), [`write_out_dir`] sleeps
+/// that long after the staging folder is created and again after the
+/// replaced folder was moved into it, so that a test can interrupt a write
+/// at those points. Not for any other use.
+fn test_pause() {
+    if let Some(ms) = std::env::var("ADKIT_OUTDIR_TEST_PAUSE_MS")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+    {
+        std::thread::sleep(Duration::from_millis(ms.min(60_000)));
+    }
+}
+
+/// How far a write has gone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WriteState {
+    /// The staging folder exists; the target is untouched.
+    Staged,
+    /// The target that existed was moved to `STAGING/old`.
+    OldMoved,
+    /// The new folder is in place; the staging folder holds the replaced one.
+    Done,
+}
+
+/// The write phase of one [`write_out_dir`] under way.
+#[derive(Debug)]
+struct Phase {
+    id: u64,
+    staging: PathBuf,
+    target: PathBuf,
+    state: WriteState,
+}
+
+/// Every write phase under way in this process.
+struct Registry {
+    next_id: u64,
+    phases: Vec<Phase>,
+}
+
+static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
+    next_id: 0,
+    phases: Vec::new(),
+});
+
+/// The registry, locked (a panic elsewhere while it was held leaves it
+/// usable: every step leaves it consistent).
+fn registry() -> MutexGuard<'static, Registry> {
+    REGISTRY.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Undoes a write phase: puts a replaced folder back where it was (when it
+/// was moved into the staging folder and the new one is not in place), then
+/// removes the staging folder. A replaced folder that cannot be put back
+/// (its place was taken, or the rename fails) is left in the staging folder,
+/// which is kept: the error names it.
+fn undo(p: &Phase) -> Result<(), OutDirError> {
+    if p.state == WriteState::OldMoved {
+        let old = p.staging.join("old");
+        let back = if fs::symlink_metadata(&p.target).is_ok() {
+            Err(format!("{} exists again", p.target.display()))
+        } else {
+            fs::rename(&old, &p.target).map_err(|e| e.to_string())
+        };
+        if let Err(why) = back {
+            return Err(OutDirError(format!(
+                "the previous output folder {} could not be put back ({why}); it is in {}",
+                p.target.display(),
+                old.display()
+            )));
+        }
+    }
+    match fs::remove_dir_all(&p.staging) {
+        Err(e) if !missing(&e) => Err(OutDirError(format!(
+            "cannot remove the staging folder {}: {e}",
+            p.staging.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// A staging folder registered in [`REGISTRY`]; dropping it undoes the
+/// write phase (all of it after an error, only the staging folder after
+/// success).
+struct Staging {
+    id: u64,
+    path: PathBuf,
+}
+
+impl Staging {
+    /// Creates `.NAME.adkit-tmp-XXXXXX` beside the target and registers it,
+    /// under the registry's lock.
+    fn create(t: &Target) -> std::io::Result<Staging> {
+        let mut reg = registry();
+        let path = tempfile::Builder::new()
+            .prefix(&format!(".{}{STAGING_TAG}", t.name.to_string_lossy()))
+            .tempdir_in(&t.parent)?
+            .keep();
+        reg.next_id += 1;
+        let id = reg.next_id;
+        reg.phases.push(Phase {
+            id,
+            staging: path.clone(),
+            target: t.path.clone(),
+            state: WriteState::Staged,
+        });
+        Ok(Staging { id, path })
+    }
+
+    /// Runs `f` on this write's phase under the registry's lock.
+    fn step<T>(&self, f: impl FnOnce(&mut Phase) -> std::io::Result<T>) -> std::io::Result<T> {
+        let mut reg = registry();
+        match reg.phases.iter_mut().find(|p| p.id == self.id) {
+            Some(p) => f(p),
+            None => Err(std::io::Error::other("the staging folder was removed")),
+        }
+    }
+
+    /// Undoes the write phase now ([`undo`]) and unregisters it.
+    fn undo_now(&mut self) -> Result<(), OutDirError> {
+        let mut reg = registry();
+        match reg.phases.iter().position(|p| p.id == self.id) {
+            Some(i) => undo(&reg.phases.swap_remove(i)),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        // A replaced folder that cannot be put back stays in the staging
+        // folder; the next run's `clean_stale` moves it back when it can.
+        let _ = self.undo_now();
+    }
+}
+
+/// For a signal handler that is about to end the process (SIGINT,
+/// SIGTERM): undoes every [`write_out_dir`] under way in this process,
+/// removing its staging folder and, when the folder it replaces was already
+/// moved into the staging folder, putting that back first. A write whose
+/// new folder is already in place keeps it (only its staging folder, with
+/// the replaced folder, is removed).
+///
+/// It waits for the step under way (a rename, a file created) to finish and
+/// then keeps the registry locked for good: a write still running in this
+/// process stops at its next step, waiting, and none can start. Call it
+/// only just before the process ends (re-raise the signal). It must not be
+/// called from inside a signal handler proper (it takes a lock and touches
+/// the file system): call it from a thread that receives the signals, such
+/// as `signal-hook`'s `Signals` iterator. This library installs no handler.
+///
+/// An error names a staging folder it had to keep, because the previous
+/// folder could not be put back (it is then inside it), or could not remove.
+pub fn interrupt_cleanup() -> Result<(), OutDirError> {
+    let mut reg = registry();
+    let errors: Vec<String> = reg
+        .phases
+        .drain(..)
+        .filter_map(|p| undo(&p).err().map(|e| e.0))
+        .collect();
+    // Held until the process ends: no write moves anything after this.
+    std::mem::forget(reg);
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(OutDirError(errors.join("; ")))
+    }
 }
 
 /// Removes the staging folders in `parent` that killed runs left behind,
 /// only those provably adkit's and stale:
-/// - `.NAME.adkit-tmp-*` holding this version's marker, either written on
-///   this host by a process that is dead, more than 10 minutes ago, or more
-///   than a day ago (the folder may be shared between hosts or containers,
-///   whose PIDs this host cannot see); a replaced folder found in it whose
-///   NAME is absent is moved back first;
+/// - `.NAME.adkit-tmp-*` holding this version's marker: at once when it
+///   was written on this host (same host name, boot and PID namespace) by a
+///   process now provably dead (no `/proc/PID`, or one with another start
+///   time: the PID was reused); when the marker records no start time
+///   (older versions), written on this host by a process that is dead more
+///   than 10 minutes ago; in any case more than a day ago (the folder may
+///   be shared between hosts or containers, whose PIDs this host cannot
+///   see). A replaced folder found in it whose NAME is absent is moved back
+///   first;
 /// - older versions' `.NAME.adkit-tmp-PID` and `.NAME.adkit-old-PID`
 ///   holding only regular files with names adkit writes, older than a day.
 ///
@@ -429,8 +627,8 @@ fn clean_stale(parent: &Path) {
         {
             continue;
         }
-        if let Some((pid, host)) = staging_owner(&path) {
-            if is_stale(pid, host.as_deref(), &path.join(STAGING_MARKER)) {
+        if let Some(owner) = staging_owner(&path) {
+            if is_stale(&owner, &path.join(STAGING_MARKER)) {
                 let target = name[1..]
                     .rsplit_once(STAGING_TAG)
                     .map(|(n, _)| parent.join(n));
@@ -458,9 +656,58 @@ fn clean_stale(parent: &Path) {
     }
 }
 
-/// The owner PID and host (None: not recorded) in the marker of a staging
-/// folder of this version.
-fn staging_owner(folder: &Path) -> Option<(u32, Option<String>)> {
+/// The process that owns a staging folder, as its marker records it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Owner {
+    pid: u32,
+    /// Its host name (None: not recorded).
+    host: Option<String>,
+    /// Its start time, field 22 of `/proc/PID/stat` (clock ticks after
+    /// boot); None in older versions' markers, or where it cannot be read.
+    start: Option<u64>,
+    /// The host's boot (`/proc/sys/kernel/random/boot_id`).
+    boot: Option<String>,
+    /// The owner's PID namespace (the link `/proc/self/ns/pid`): PIDs of
+    /// another namespace on the same host (a container) are not visible.
+    pidns: Option<String>,
+}
+
+impl Owner {
+    fn this_process() -> Owner {
+        let pid = std::process::id();
+        Owner {
+            pid,
+            host: Some(hostname()),
+            start: start_time(pid),
+            boot: boot_id(),
+            pidns: pid_namespace(),
+        }
+    }
+}
+
+/// The marker text: `adkit staging folder`, then `pid=` and `host=` lines
+/// (all that older versions wrote and read), then `start=`, `boot=` and
+/// `pidns=` lines for those known.
+fn marker_text(o: &Owner) -> String {
+    let mut s = format!("adkit staging folder\npid={}\n", o.pid);
+    if let Some(h) = &o.host {
+        s.push_str(&format!("host={h}\n"));
+    }
+    if let Some(t) = o.start {
+        s.push_str(&format!("start={t}\n"));
+    }
+    if let Some(b) = &o.boot {
+        s.push_str(&format!("boot={b}\n"));
+    }
+    if let Some(n) = &o.pidns {
+        s.push_str(&format!("pidns={n}\n"));
+    }
+    s
+}
+
+/// The owner in the marker of a staging folder of this version (older
+/// versions' markers give only PID and host).
+fn staging_owner(folder: &Path) -> Option<Owner> {
     let p = folder.join(STAGING_MARKER);
     let m = fs::symlink_metadata(&p).ok()?;
     if !m.is_file() || m.len() > 512 {
@@ -474,7 +721,50 @@ fn staging_owner(folder: &Path) -> Option<(u32, Option<String>)> {
         .next()
         .and_then(|l| l.strip_prefix("host="))
         .map(|h| h.trim_end().to_string());
-    Some((pid, host))
+    let mut owner = Owner {
+        pid,
+        host,
+        start: None,
+        boot: None,
+        pidns: None,
+    };
+    for l in lines {
+        let l = l.trim_end();
+        if let Some(v) = l.strip_prefix("start=") {
+            owner.start = v.parse().ok();
+        } else if let Some(v) = l.strip_prefix("boot=") {
+            owner.boot = Some(v.to_string());
+        } else if let Some(v) = l.strip_prefix("pidns=") {
+            owner.pidns = Some(v.to_string());
+        }
+    }
+    Some(owner)
+}
+
+/// The start time of process `pid`: field 22 of `/proc/PID/stat`, in clock
+/// ticks after boot (None when it cannot be read).
+fn start_time(pid: u32) -> Option<u64> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Field 2, the command name in parentheses, may hold spaces and ')'.
+    let (_, after) = stat.rsplit_once(')')?;
+    after.split_whitespace().nth(22 - 3)?.parse().ok()
+}
+
+/// A short single-line value read from a file or link (None otherwise).
+fn one_line(s: &str) -> Option<String> {
+    let s = s.trim();
+    (!s.is_empty() && s.len() <= 64 && !s.contains(['\n', '\r'])).then(|| s.to_string())
+}
+
+/// This host's boot ID (None when it cannot be read).
+fn boot_id() -> Option<String> {
+    one_line(&fs::read_to_string("/proc/sys/kernel/random/boot_id").ok()?)
+}
+
+/// This process's PID namespace, e.g. `pid:[4026531836]` (None when it
+/// cannot be read).
+fn pid_namespace() -> Option<String> {
+    one_line(fs::read_link("/proc/self/ns/pid").ok()?.to_str()?)
 }
 
 /// This host's name (`unknown` when it cannot be read), as recorded in a
@@ -517,10 +807,14 @@ fn legacy_owner(name: &str) -> Option<u32> {
     })
 }
 
-/// True when `path` was last modified more than [`STALE_AGE`] ago, or
-/// `host` is this host, `pid` (not this process) is shown dead there and
-/// `path` was last modified more than [`DEAD_OWNER_AGE`] ago.
-fn is_stale(pid: u32, host: Option<&str>, path: &Path) -> bool {
+/// True when `path` (the marker) was last modified more than
+/// [`STALE_AGE`] ago, or `owner` ran on this host and is provably dead:
+/// with a recorded start time, when the same boot and PID namespace are
+/// recorded (or none is) and `/proc/PID` is absent or is a process with
+/// another start time; without one (older versions), when `/proc/PID` is
+/// absent, PID is not this process and `path` was last modified more than
+/// [`DEAD_OWNER_AGE`] ago.
+fn is_stale(owner: &Owner, path: &Path) -> bool {
     let Some(age) = age(path) else {
         return false;
     };
@@ -528,11 +822,29 @@ fn is_stale(pid: u32, host: Option<&str>, path: &Path) -> bool {
         return true;
     }
     let here = hostname();
-    let same_host = here != "unknown" && host == Some(here.as_str());
-    let dead = pid != std::process::id()
-        && Path::new("/proc/self").is_dir()
-        && !Path::new(&format!("/proc/{pid}")).exists();
-    same_host && dead && age > DEAD_OWNER_AGE
+    let same_host = here != "unknown" && owner.host.as_deref() == Some(here.as_str());
+    if !same_host || !Path::new("/proc/self").is_dir() {
+        return false;
+    }
+    let proc_dir = PathBuf::from(format!("/proc/{}", owner.pid));
+    let Some(start) = owner.start else {
+        let dead = owner.pid != std::process::id() && !proc_dir.exists();
+        return dead && age > DEAD_OWNER_AGE;
+    };
+    // The same PIDs only in the same boot and PID namespace.
+    let same = |recorded: &Option<String>, ours: Option<String>| match recorded {
+        None => true,
+        Some(r) => ours.as_ref() == Some(r),
+    };
+    if !same(&owner.boot, boot_id()) || !same(&owner.pidns, pid_namespace()) {
+        return false;
+    }
+    match fs::symlink_metadata(&proc_dir) {
+        Err(e) if missing(&e) => true,
+        Err(_) => false,
+        // Alive unless its start time, read, differs (PID reuse).
+        Ok(_) => start_time(owner.pid).is_some_and(|t| t != start),
+    }
 }
 
 #[cfg(test)]
@@ -578,9 +890,16 @@ mod tests {
             "adkit staging folder\npid=12\nhost=node7\n",
         )
         .unwrap();
-        assert_eq!(staging_owner(f), Some((12, Some("node7".into()))));
+        let old_marker = |pid, host: Option<&str>| Owner {
+            pid,
+            host: host.map(str::to_string),
+            start: None,
+            boot: None,
+            pidns: None,
+        };
+        assert_eq!(staging_owner(f), Some(old_marker(12, Some("node7"))));
         fs::write(f.join(STAGING_MARKER), "adkit staging folder\npid=12\n").unwrap();
-        assert_eq!(staging_owner(f), Some((12, None)));
+        assert_eq!(staging_owner(f), Some(old_marker(12, None)));
         assert!(!hostname().is_empty() && !hostname().contains('\n'));
         for ok in [
             "index.html",
@@ -594,11 +913,13 @@ mod tests {
         for no in ["ch1.tex", "notes.txt", "csv", ".csv", "a.CSV"] {
             assert!(!legacy_file_name(no), "{no}");
         }
-        // A fresh marker of this host whose owner is dead is not yet stale;
-        // one of another host is not stale until it is a day old.
+        // An older version's fresh marker (no start time) of this host whose
+        // owner is dead is not yet stale; one of another host is not stale
+        // until it is a day old.
         let m = f.join(STAGING_MARKER);
         let dead = u32::MAX - 1;
         let here = hostname();
+        let is_stale = |pid, host: Option<&str>, m: &Path| is_stale(&old_marker(pid, host), m);
         assert!(!is_stale(dead, Some(&here), &m));
         let set_age = |secs: u64| {
             fs::File::options()
@@ -615,6 +936,158 @@ mod tests {
         assert!(!is_stale(std::process::id(), Some(&here), &m));
         set_age(25 * 3600);
         assert!(is_stale(dead, Some("another-host"), &m));
+    }
+
+    #[test]
+    fn a_provably_dead_owner_is_stale_at_once() {
+        let d = tempfile::tempdir().unwrap();
+        let m = d.path().join(STAGING_MARKER);
+        let me = Owner::this_process();
+        assert!(me.start.is_some(), "this host has /proc/PID/stat");
+        // The marker records all it reads back.
+        fs::write(&m, marker_text(&me)).unwrap();
+        assert_eq!(staging_owner(d.path()), Some(me.clone()));
+        let stale = |o: &Owner| {
+            fs::write(&m, marker_text(o)).unwrap();
+            is_stale(&staging_owner(d.path()).unwrap(), &m)
+        };
+        // A dead PID on this host: stale at once (the marker is fresh).
+        let dead = Owner {
+            pid: u32::MAX - 1,
+            ..me.clone()
+        };
+        assert!(stale(&dead));
+        // ... but not that of another host, boot or PID namespace.
+        for other in [
+            Owner {
+                host: Some("another-host".into()),
+                ..dead.clone()
+            },
+            Owner {
+                host: None,
+                ..dead.clone()
+            },
+            Owner {
+                boot: Some("another-boot".into()),
+                ..dead.clone()
+            },
+            Owner {
+                pidns: Some("pid:[1]".into()),
+                ..dead.clone()
+            },
+        ] {
+            assert!(!stale(&other), "{other:?}");
+        }
+        // A live process: not stale with its start time, stale with another
+        // (its PID was reused after the owner died).
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let live = Owner {
+            pid: child.id(),
+            start: start_time(child.id()),
+            ..me.clone()
+        };
+        let live_start = live.start.unwrap();
+        assert!(!stale(&live));
+        assert!(!stale(&me), "this process, alive");
+        assert!(stale(&Owner {
+            start: Some(live_start + 1),
+            ..live.clone()
+        }));
+        assert!(stale(&Owner {
+            start: Some(me.start.unwrap() + 1),
+            ..me.clone()
+        }));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        assert!(stale(&live), "its owner has ended");
+        // An older version's marker (no start time) keeps the 10-minute rule.
+        let old = Owner {
+            start: None,
+            boot: None,
+            pidns: None,
+            ..dead.clone()
+        };
+        assert!(!stale(&old));
+    }
+
+    #[test]
+    fn clean_stale_removes_a_dead_owners_folder_at_once_and_puts_back_the_old_one() {
+        let d = tempfile::tempdir().unwrap();
+        let rep = d.path().join("rep");
+        let dead = Owner {
+            pid: u32::MAX - 1,
+            ..Owner::this_process()
+        };
+        let staging = d.path().join(".rep.adkit-tmp-AbC123");
+        fs::create_dir_all(staging.join("old")).unwrap();
+        fs::create_dir_all(staging.join("new")).unwrap();
+        fs::write(staging.join("old/a.csv"), "previous").unwrap();
+        fs::write(staging.join(STAGING_MARKER), marker_text(&dead)).unwrap();
+        // A live owner's (this process's) is kept.
+        let live = d.path().join(".other.adkit-tmp-XyZ789");
+        fs::create_dir(&live).unwrap();
+        fs::write(
+            live.join(STAGING_MARKER),
+            marker_text(&Owner::this_process()),
+        )
+        .unwrap();
+        clean_stale(d.path());
+        assert!(!staging.exists());
+        assert_eq!(fs::read_to_string(rep.join("a.csv")).unwrap(), "previous");
+        assert!(live.is_dir());
+    }
+
+    #[test]
+    fn undo_puts_the_replaced_folder_back_and_removes_staging() {
+        let d = tempfile::tempdir().unwrap();
+        let rep = d.path().join("rep");
+        let staging = d.path().join(".rep.adkit-tmp-q1w2e3");
+        fs::create_dir_all(staging.join("old")).unwrap();
+        fs::create_dir_all(staging.join("new")).unwrap();
+        fs::write(staging.join("old/a.csv"), "previous").unwrap();
+        let mut p = Phase {
+            id: 0,
+            staging: staging.clone(),
+            target: rep.clone(),
+            state: WriteState::OldMoved,
+        };
+        // Its place taken: the previous folder stays in staging, named.
+        fs::create_dir(&rep).unwrap();
+        let e = undo(&p).unwrap_err();
+        assert!(e.0.contains("could not be put back"), "{e}");
+        assert!(e.0.contains(&staging.join("old").display().to_string()));
+        assert!(staging.join("old/a.csv").is_file());
+        fs::remove_dir(&rep).unwrap();
+        undo(&p).unwrap();
+        assert!(!staging.exists());
+        assert_eq!(fs::read_to_string(rep.join("a.csv")).unwrap(), "previous");
+        // Staged only, or done: the target is left as it is.
+        for state in [WriteState::Staged, WriteState::Done] {
+            fs::create_dir_all(staging.join("old")).unwrap();
+            p.state = state;
+            undo(&p).unwrap();
+            assert!(!staging.exists());
+            assert!(rep.join("a.csv").is_file());
+        }
+    }
+
+    #[test]
+    fn a_write_leaves_no_staging_folder_and_no_registered_phase() {
+        let d = tempfile::tempdir().unwrap();
+        let rep = d.path().join("rep");
+        for _ in 0..2 {
+            write_out_dir(&rep, &[OutputFile::text("a.csv", "1\n".into())], false).unwrap();
+        }
+        let names: Vec<_> = fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["rep"]);
+        let reg = registry();
+        assert!(!reg.phases.iter().any(|p| p.target == rep));
     }
 
     #[test]
