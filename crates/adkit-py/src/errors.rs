@@ -117,7 +117,7 @@ pub fn scenario_error(py: Python<'_>, e: &adkit::scenario::ScenarioError, user: 
             Some((k, v)) => (Some(k.trim().to_string()), Some(v.trim().to_string())),
             None => (None, None),
         },
-        E::Syntax { .. } => (None, None),
+        E::Syntax { .. } | E::Input(_) => (None, None),
     };
     let err = ScenarioError::new_err(clean_message(&e.to_string(), user));
     let v = err.value(py);

@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::set_value_text;
-use crate::errors::{clean, scenario_error, ScenarioError};
+use crate::errors::{clean, clean_message, scenario_error, ScenarioError};
 
 /// The source of a scenario: its origin (file name in messages), its text
 /// and the `--set` overrides applied to it, in order.
@@ -107,7 +107,7 @@ impl PyScenario {
             adkit::io::input::MAX_SCENARIO_BYTES,
             "scenario file",
         )
-        .map_err(|e| PyOSError::new_err(clean(&e.to_string())))?;
+        .map_err(|e| PyOSError::new_err(clean_message(&e.to_string(), &[])))?;
         Self::build(
             py,
             Source {
