@@ -271,7 +271,8 @@ def test_user_strings_in_scenario_messages_are_escaped_and_shortened(tmp_path):
     assert e.key_path == "orbit.alt\nitude_km"
     with pytest.raises(adkit.ScenarioError) as info:
         s.with_(**{"x" * 1000: 1})
-    assert len(str(info.value)) < 1000 and "x" * 200 + "… (802 more characters)" in str(info.value)
+    # The library cuts a --set after 200 characters, with its length.
+    assert len(str(info.value)) < 1000 and "x" * 200 + "... (1240 characters)" in str(info.value)
     with pytest.raises(adkit.ScenarioError) as info:
         s.with_(**{"filter.measurement": "y" * 300})
     assert str(info.value).count("… (") == 2 and len(str(info.value)) < 600

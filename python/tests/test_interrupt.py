@@ -21,7 +21,17 @@ except KeyboardInterrupt:
 
 
 def test_ctrl_c_stops_a_long_monte_carlo(tmp_path):
-    p = subprocess.Popen([sys.executable, "-c", SCRIPT], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a test runner started as a
+    # shell's background job has it ignored, and Python then installs no
+    # KeyboardInterrupt handler.
+    p = subprocess.Popen(
+        [sys.executable, "-c", SCRIPT],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     assert p.stdout.readline().strip() == "started"
     time.sleep(1.5)
     sent = time.perf_counter()

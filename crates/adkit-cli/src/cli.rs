@@ -103,8 +103,8 @@ Keys are scenario key paths exactly as --set takes them; each design is the
 scenario with the command line's --set and then the design's values applied,
 checked as --set is (a bad value makes a row with the same message). Two
 keys that set one scenario value (trackers.ST1.x and trackers.0.x, or the
-_1sigma and _3sigma forms of one key), or a key a --set also gives, are
-refused, naming both. At most 100000 designs. A scenario without star trackers (gyros with Earth horizon and
+_1sigma and _3sigma forms of one key) are refused, naming both; a swept
+key that a --set also gives takes the swept values. At most 100000 designs. A scenario without star trackers (gyros with Earth horizon and
 fine sun sensors, as examples/kompsat) is swept through the two-axis
 covariance: its rows have no keep-out margins or keep-out verdicts.
 

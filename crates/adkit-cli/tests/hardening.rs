@@ -232,25 +232,24 @@ fn a_sweep_may_not_set_one_value_under_two_spellings() {
         &adkit(&["sweep", &spec, "--quiet"]),
         &["arw_deg_per_sqrt_s_1sigma", "same scenario value"],
     );
-    // A swept key that a --set gives too.
+    // A swept key that a --set also gives is the sweep's to set: the rows
+    // show the values flown.
     let spec = write(
         d.path(),
         "spec3.toml",
         "[sweep]\n[sweep.keys]\n\"trackers.ST2.sun_keepout_deg\" = [25.0]\n",
     );
-    input_error(
-        &adkit(&[
-            "sweep",
-            &spec,
-            "--set",
-            "trackers.1.sun_keepout_deg=20",
-            "--quiet",
-        ]),
-        &[
-            "--set trackers.1.sun_keepout_deg=20",
-            "the sweep would replace",
-        ],
-    );
+    let mut a = vec![
+        "sweep",
+        spec.as_str(),
+        "--set",
+        "trackers.1.sun_keepout_deg=20",
+        "--json",
+        "--quiet",
+    ];
+    a.extend(QUICK);
+    let o = adkit(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
     // And a --set list.
     input_error(
         &adkit(&[

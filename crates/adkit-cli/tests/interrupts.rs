@@ -26,10 +26,22 @@ fn stderr(o: &Output) -> String {
 }
 
 /// `adkit ARGS` in the background, its write phase paused `pause_ms` at
-/// each of the hook's two points.
+/// each of the hook's two points. SIGINT is set back to its default action
+/// in the child: the test runner may itself run as a shell's background
+/// job, which starts with SIGINT ignored, and adkit keeps an ignored
+/// SIGINT ignored (`a_sigint_the_parent_ignores_stays_ignored`).
 fn spawn_paused(args: &[&str], pause_ms: u64) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_adkit"));
+    // SAFETY: between fork and exec only `signal`, which is
+    // async-signal-safe, is called.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    cmd.args(args)
         .env("ADKIT_OUTDIR_TEST_PAUSE_MS", pause_ms.to_string())
         .stdin(Stdio::null())
         .stdout(Stdio::null())

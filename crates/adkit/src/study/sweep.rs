@@ -169,18 +169,6 @@ pub fn check_keys(
                 crate::scenario::show_text(other)
             )));
         }
-        // A swept key that a --set also gives: the sweep would silently
-        // replace the --set's value.
-        for b in base {
-            if let Some((path, _)) = b.split_once('=') {
-                if crate::scenario::same_value(&source.canonical_key_path(&[], path), &c) {
-                    return Err(invalid(format!(
-                        "sets the same scenario value as --set {}, which the sweep would replace: drop one of them",
-                        crate::message::show_unquoted(b, 80)
-                    )));
-                }
-            }
-        }
         canonical.push((c, &k.path));
     }
     Ok(())
