@@ -275,7 +275,8 @@ def test_user_strings_in_scenario_messages_are_escaped_and_shortened(tmp_path):
     assert len(str(info.value)) < 1000 and "x" * 200 + "... (1240 characters)" in str(info.value)
     with pytest.raises(adkit.ScenarioError) as info:
         s.with_(**{"filter.measurement": "y" * 300})
-    assert str(info.value).count("… (") == 2 and len(str(info.value)) < 600
+    # Every place the value shows is cut (by the library or the binding).
+    assert "y" * 250 not in str(info.value) and len(str(info.value)) < 600
     assert info.value.value == "y" * 300  # the attribute keeps the value as given
     # A value with control characters goes as a one-line TOML string.
     with pytest.raises(adkit.ScenarioError) as info:
