@@ -316,8 +316,11 @@ pub const MAX_SCHEDULE_AEM_RECORDS: usize = 8_000_000;
 pub struct AemFiles {
     epoch: hifitime::Epoch,
     max_records: usize,
-    files: std::cell::RefCell<(Vec<(std::path::PathBuf, Arc<SampledAttitude>)>, usize)>,
+    files: std::cell::RefCell<ReadFiles>,
 }
+
+/// The files read so far (path and profile) and their records in all.
+type ReadFiles = (Vec<(std::path::PathBuf, Arc<SampledAttitude>)>, usize);
 
 impl AemFiles {
     /// No file read yet; the mission starts at `epoch`.
