@@ -38,6 +38,8 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+pub mod shards;
+
 use crate::covariance::{CovarianceError, StateSigma};
 use crate::requirements::{
     availability_verdict, keepout_verdicts, knowledge_verdicts_from_peaks, KnowledgePeak,
@@ -251,8 +253,36 @@ pub fn run(
     spec: &SweepSpec,
     done: &(dyn Fn() + Sync),
 ) -> Result<SweepResult, ScenarioError> {
+    let all: Vec<usize> = (0..spec.design_count()).collect();
+    let rows = run_designs(source, base, spec, &all, done)?;
+    Ok(SweepResult {
+        spec: spec.clone(),
+        rows,
+    })
+}
+
+/// The rows of the designs `designs` (design numbers below
+/// `spec.design_count()`, in the order given) of the sweep [`run`] runs:
+/// each row is the one [`run`] makes of that design, whichever other
+/// designs are run with it (a shard of a sweep: [`shards`]). Errors only
+/// when a swept key is not a key of the scenario ([`check_keys`]).
+///
+/// # Panics
+///
+/// When a design number is not below `spec.design_count()`.
+pub fn run_designs(
+    source: &ScenarioSource,
+    base: &[String],
+    spec: &SweepSpec,
+    designs: &[usize],
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<SweepRow>, ScenarioError> {
     check_keys(source, base, spec)?;
     let n = spec.design_count();
+    assert!(
+        designs.iter().all(|&i| i < n),
+        "design numbers below the design count {n}"
+    );
     let sets = |i: usize| {
         let mut s = base.to_vec();
         s.extend(spec.overrides(i));
@@ -264,9 +294,9 @@ pub fn run(
     let seen: Mutex<(HashMap<String, usize>, Vec<usize>)> =
         Mutex::new((HashMap::new(), Vec::new()));
     type Covariance = Result<(Vec<CaseHeadline>, Vec<RequirementVerdict>), String>;
-    let evaluated: Vec<Result<(Option<usize>, Covariance), String>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
+    let evaluated: Vec<Result<(Option<usize>, Covariance), String>> = designs
+        .par_iter()
+        .map(|&i| {
             let out = source
                 .scenario(&sets(i))
                 .map_err(|e| e.to_string())
@@ -289,16 +319,16 @@ pub fn run(
         .collect();
     let reps = seen.into_inner().unwrap_or_else(|p| p.into_inner()).1;
     // 2. One keep-out study per distinct geometry (any design of it gives
-    //    the same study).
+    //    the same study: the study is a function of the geometry key).
     let geometry: Vec<Option<GeometryResult>> = reps
         .par_iter()
         .map(|&i| source.scenario(&sets(i)).ok().map(|sc| keepout_part(&sc)))
         .collect();
-    // 3. The rows, in design order.
+    // 3. The rows, in the order of `designs`.
     let rows = evaluated
         .into_iter()
-        .enumerate()
-        .map(|(i, e)| {
+        .zip(designs)
+        .map(|(e, &i)| {
             let outcome = e.and_then(|(id, cov)| {
                 let g = match id {
                     Some(id) => Some(
@@ -324,10 +354,7 @@ pub fn run(
             }
         })
         .collect();
-    Ok(SweepResult {
-        spec: spec.clone(),
-        rows,
-    })
+    Ok(rows)
 }
 
 /// The metrics of one scenario, as a sweep row holds them: the covariance
