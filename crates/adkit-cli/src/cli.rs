@@ -74,6 +74,8 @@ enum Command {
     /// zipped; every design analysed in parallel (keep-out margins,
     /// covariance 3-sigma and peaks, requirement verdicts) into one table.
     /// A design that fails validation or analysis is a row with its error.
+    /// `--shard K/N` runs a slice for a batch scheduler; `adkit sweep merge
+    /// DIR...` combines slices exactly.
     #[command(long_about = SWEEP_LONG_ABOUT)]
     Sweep(SweepArgs),
     /// Inverse design: for each knowledge requirement (attitude and drift,
@@ -116,19 +118,41 @@ keepout.BODY.min_margin_deg with trackers; req.KIND.SUBJECT.pass and .margin_UNI
 req.all_pass), and an error field in a failed design's row. --out DIR writes
 sweep.csv (header first, units in the names), sweep.json and figures: for one
 key (or zip) a line plot per metric with the requirement, for a two-key grid
-a heatmap with the requirement's contour.";
+a heatmap with the requirement's contour.
+
+Across machines: --shard K/N --out DIR runs the designs i with i mod N = K
+(K from 0) and writes a shard folder: rows.json (the rows with their design
+numbers, every number exactly; error rows with their message), spec.json
+(the expanded spec), scenario.toml (the scenario file as read) and shard.json
+(K, N, the design count, the --sets, and a SHA-256 of each other file).
+`adkit sweep merge DIR... [--json] [--out DIR [--force]]` combines the N
+shard folders, in any order, into exactly what one run prints and writes
+(table, --json, sweep.csv, sweep.json, figures). It refuses (exit 2, naming
+the folder) a missing shard, a shard given twice, shards of another N, spec,
+scenario or --sets, an edited file (its digest), and an --out that is, holds
+or lies inside one of the shard folders. A Slurm job array, a Kubernetes
+indexed job and a local loop: examples/campaign.";
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
     /// Sweep spec file holding a [sweep] table (default: the scenario's [sweep]).
     #[arg(value_name = "SPEC.toml")]
     spec: Option<PathBuf>,
     #[command(flatten)]
     scenario: ScenarioArgs,
+    /// Run only slice K of N (designs i with i mod N = K) and write it as a
+    /// shard folder to merge (`adkit sweep merge`); needs --out.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
     /// A list of rows as JSON to stdout instead of the table.
     #[arg(long)]
     json: bool,
-    /// Write sweep.csv, sweep.json and the figures (SVG and PNG) into this folder.
+    /// Write sweep.csv, sweep.json and the figures (SVG and PNG) into this
+    /// folder (with --shard: the shard's rows.json, spec.json, scenario.toml
+    /// and shard.json).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// With --out: replace a folder holding files adkit did not write there.
@@ -137,6 +161,27 @@ struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepCommand {
+    /// Combine the shard folders of one sweep into its whole result: the
+    /// table, --json and --out files of one `adkit sweep` run, byte for
+    /// byte.
+    Merge {
+        /// Shard folders written by `adkit sweep [SPEC.toml] --shard K/N --out DIR`.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// A list of rows as JSON to stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Write sweep.csv, sweep.json and the figures (SVG and PNG) into this folder.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// With --out: replace a folder holding files adkit did not write there.
+        #[arg(long, requires = "out")]
+        force: bool,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -819,15 +864,24 @@ pub fn run(cli: Cli) -> Result<()> {
             a.out.as_deref(),
             a.force,
         ),
-        Command::Sweep(a) => crate::sweep_cmd::sweep_command(
-            a.spec.as_deref(),
-            a.scenario.scenario.as_deref(),
-            &a.scenario.set,
-            a.json,
-            a.out.as_deref(),
-            a.force,
-            a.quiet,
-        ),
+        Command::Sweep(a) => match a.merge {
+            Some(SweepCommand::Merge {
+                dirs,
+                json,
+                out,
+                force,
+            }) => crate::sweep_cmd::merge_command(&dirs, json, out.as_deref(), force),
+            None => crate::sweep_cmd::sweep_command(
+                a.spec.as_deref(),
+                a.scenario.scenario.as_deref(),
+                &a.scenario.set,
+                a.shard.as_deref(),
+                a.json,
+                a.out.as_deref(),
+                a.force,
+                a.quiet,
+            ),
+        },
         Command::Gyro(c) => crate::gyro_cmd::run(c),
         Command::Design(a) => crate::sweep_cmd::design_command(
             &a.params,

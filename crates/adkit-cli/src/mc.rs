@@ -329,7 +329,7 @@ pub fn merge_command(
 /// holds one or lies inside one: writing it would replace or delete an
 /// input (even without `--force`, a shard folder is adkit's and would be
 /// replaced). Paths are compared with every link resolved ([`resolved`]).
-fn check_out_apart(out: &Path, dirs: &[PathBuf]) -> Result<(), InputError> {
+pub(crate) fn check_out_apart(out: &Path, dirs: &[PathBuf]) -> Result<(), InputError> {
     let Some(o) = resolved(out) else {
         return Ok(());
     };
