@@ -1,18 +1,37 @@
 #!/usr/bin/env bash
-# A Monte Carlo campaign split into shards, run here one after another, then
-# merged. Each shard is exactly what one task of a Slurm job array or one pod
-# of a Kubernetes indexed job runs (see slurm-array.sh, k8s-indexed-job.yaml).
-# The merged result is identical, to the last digit, to one process running
-# every run: each run's random stream depends only on (seed, run index), and
-# the statistics are exact fixed-point sums.
+# A campaign split into shards, run here one after another, then merged.
+# Each shard is exactly what one task of the Slurm job array
+# (slurm-array.sh) or one pod of the Kubernetes indexed job
+# (k8s-indexed-job.yaml) runs.
+#
+#   examples/campaign/run-local.sh montecarlo --runs 200 --seed 1
+#   SHARDS=3 examples/campaign/run-local.sh sweep examples/sweep/gyro_tracker.toml --set covariance.orbits=2
+#
+# The first argument is the study (montecarlo or sweep); every other
+# argument is passed to each shard as given. Environment:
+#   ADKIT   the adkit binary (default: adkit on PATH), e.g. ADKIT=target/release/adkit
+#   SHARDS  the number of shards N (default 4)
+#   OUT     the campaign folder (default campaign): shard K is written to
+#           $OUT/shard-K, the merged result to $OUT/merged
 set -euo pipefail
 ADKIT=${ADKIT:-adkit}
-RUNS=${RUNS:-200}
 SHARDS=${SHARDS:-4}
-SEED=${SEED:-1}
 OUT=${OUT:-campaign}
-rm -rf "$OUT"
+usage="usage: [ADKIT=adkit] [SHARDS=N] [OUT=DIR] run-local.sh montecarlo|sweep [ARGS...]"
+STUDY=${1:?$usage}
+shift
+case $STUDY in
+  montecarlo | sweep) ;;
+  *) echo "run-local.sh: the study is montecarlo or sweep, not '$STUDY'; $usage" >&2; exit 2 ;;
+esac
+if ! [[ $SHARDS =~ ^[1-9][0-9]*$ ]]; then
+  echo "run-local.sh: SHARDS=$SHARDS: expected a whole number of at least 1" >&2
+  exit 2
+fi
+dirs=()
 for ((k = 0; k < SHARDS; k++)); do
-  "$ADKIT" montecarlo --runs "$RUNS" --seed "$SEED" --shard "$k/$SHARDS" --out "$OUT/shard-$k" --quiet "$@"
+  "$ADKIT" "$STUDY" "$@" --shard "$k/$SHARDS" --out "$OUT/shard-$k" --quiet
+  dirs+=("$OUT/shard-$k")
 done
-"$ADKIT" montecarlo merge "$OUT"/shard-* --out "$OUT/merged"
+# The shards of this run only (not a shard-* left by a larger earlier one).
+"$ADKIT" "$STUDY" merge "${dirs[@]}" --out "$OUT/merged"
