@@ -218,7 +218,44 @@ pub fn covariance_text(sc: &Scenario, cases: &[CovarianceCaseResult]) -> String 
             s.push('\n');
         }
     }
+    for line in verdict_lines(sc, cases) {
+        s.push_str(&line);
+        s.push('\n');
+    }
     s
+}
+
+/// The knowledge verdicts of `[requirements]` (attitude and drift per
+/// axis, worst case) against these cases: the verdicts `adkit report`
+/// tables ([`adkit::requirements::knowledge_verdicts`]), formatted as there.
+fn knowledge_verdicts(
+    sc: &Scenario,
+    cases: &[CovarianceCaseResult],
+) -> Vec<crate::report::Verdict> {
+    adkit::requirements::knowledge_verdicts(&sc.requirements, cases)
+        .iter()
+        .map(crate::report::formatted)
+        .collect()
+}
+
+/// One line per knowledge verdict, as `adkit keepout` prints its verdicts:
+/// `roll attitude knowledge: at most 10.00 arcsec 3σ: PASS (worst 7.52 …
+/// in lunar-gap; margin +2.48 …)`.
+pub fn verdict_lines(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Vec<String> {
+    knowledge_verdicts(sc, cases)
+        .iter()
+        .map(|v| {
+            format!(
+                "{}: at most {}: {} (worst {} in {}; margin {})",
+                v.requirement,
+                v.required,
+                if v.pass { "PASS" } else { "FAIL" },
+                v.achieved,
+                v.worst_case,
+                v.margin
+            )
+        })
+        .collect()
 }
 
 /// The JSON object of `adkit covariance --json`.
@@ -288,6 +325,7 @@ pub fn covariance_json(sc: &Scenario, cases: &[CovarianceCaseResult]) -> Value {
         "update_interval_s": sc.covariance.update_interval_s,
         "duration_s": sc.covariance.duration_s,
         "cases": arr,
+        "verdicts": knowledge_verdicts(sc, cases).iter().map(crate::report::Verdict::to_json).collect::<Vec<_>>(),
     })
 }
 

@@ -86,6 +86,14 @@ impl Interval {
         self.end_s - self.start_s
     }
 
+    /// The summed length of `intervals`, s: `+0.0` when there are none (an
+    /// `f64` sum of nothing is `-0.0`, which JSON and CSV would print).
+    pub fn total_duration_s<'a>(intervals: impl IntoIterator<Item = &'a Interval>) -> f64 {
+        intervals
+            .into_iter()
+            .fold(0.0, |total, iv| total + iv.duration_s())
+    }
+
     /// True when `t_s` lies inside: `start_s <= t_s < end_s`.
     pub fn contains(&self, t_s: f64) -> bool {
         self.start_s <= t_s && t_s < self.end_s

@@ -638,7 +638,7 @@ fn finish_tracker(
     }
     violations.sort_by(|a, b| a.interval.start_s.total_cmp(&b.interval.start_s));
     let blocked = interval::union(violations.iter().map(|v| v.interval).collect());
-    let blocked_s: f64 = blocked.iter().map(Interval::duration_s).sum();
+    let blocked_s = Interval::total_duration_s(&blocked);
     let duration = times.last().copied().unwrap_or(0.0) - times[0];
     let availability = if duration > 0.0 {
         1.0 - blocked_s / duration

@@ -193,8 +193,11 @@ where
                     .map(|(a, b)| Rectangle::new([(a, y0 + 0.2), (b, y0 + 0.8)], color.filled())),
             )
             .map_err(err)?;
+        // `backend_coord` is in the whole drawing's pixels: the label is
+        // drawn on the root, not on the titled area below the title (which
+        // put it a title's height, about half a row, below its bar).
         let (x, y) = chart.backend_coord(&(xr.0, y0 + 0.5));
-        area.draw(&Text::new(
+        root.draw(&Text::new(
             row.name.clone(),
             (x - px(8.0, s), y),
             label_style.clone(),
@@ -217,6 +220,50 @@ mod tests {
             0.1,
         );
         assert_eq!(v, vec![(0.0, 2.0), (5.0, 5.1), (8.0, 10.0)]);
+    }
+
+    /// Each row's label is drawn at the middle of its bars (it sat a
+    /// title's height, about half a row, below them): in the SVG, each
+    /// label's y lies within a tenth of the row pitch of its bar's centre.
+    #[test]
+    fn labels_sit_on_their_rows() {
+        let p = GanttPlot::new("A title above the chart", "hours")
+            .with_row("first", vec![(0.0, 1.0)])
+            .with_row("second", vec![(2.0, 3.0)])
+            .with_row("third", vec![(4.0, 5.0)]);
+        let svg = render_gantt_svg(&p, 1000, 400).unwrap();
+        let attr = |el: &str, name: &str| -> f64 {
+            let k = format!(" {name}=\"");
+            let i = el.find(&k).unwrap_or_else(|| panic!("{name} in {el}")) + k.len();
+            el[i..].split('"').next().unwrap().parse().unwrap()
+        };
+        // The bars, left to right (row r spans (2r, 2r + 1)): their centres.
+        let mut bars: Vec<(f64, f64)> = svg
+            .split("<rect")
+            .skip(1)
+            .filter(|r| {
+                PALETTE[..3]
+                    .iter()
+                    .any(|c| r.contains(&format!("fill=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2)))
+            })
+            .map(|r| (attr(r, "x"), attr(r, "y") + attr(r, "height") / 2.0))
+            .collect();
+        bars.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(bars.len(), 3, "{svg}");
+        let pitch = (bars[2].1 - bars[0].1).abs() / 2.0;
+        for (name, bar) in ["first", "second", "third"].iter().zip(&bars) {
+            let text = svg
+                .split("<text")
+                .skip(1)
+                .find(|t| t.contains(&format!(">\n{name}\n<")))
+                .unwrap_or_else(|| panic!("no label {name}"));
+            let y = attr(text, "y");
+            assert!(
+                (y - bar.1).abs() < 0.1 * pitch,
+                "{name}: label at y {y}, its bar's centre at {} (pitch {pitch})",
+                bar.1
+            );
+        }
     }
 
     /// Hostile names are escaped and both formats render.

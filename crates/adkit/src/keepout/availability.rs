@@ -70,7 +70,7 @@ impl KOfN {
 
     /// Total time with fewer than `k`, s.
     pub fn short_s(&self) -> f64 {
-        self.short.iter().map(Interval::duration_s).sum()
+        Interval::total_duration_s(&self.short)
     }
 }
 
@@ -169,7 +169,7 @@ pub fn k_of_n(
     }
     let short = interval::union(short);
     let d = span.duration_s();
-    let short_s: f64 = short.iter().map(Interval::duration_s).sum();
+    let short_s = Interval::total_duration_s(&short);
     KOfN {
         rule,
         n,

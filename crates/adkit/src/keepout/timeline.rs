@@ -239,7 +239,7 @@ pub struct OutageStats {
 impl OutageStats {
     /// Statistics of `iv` over a span of `duration_s` with orbit period `period_s`.
     pub fn of(iv: &[Interval], duration_s: f64, period_s: f64) -> Self {
-        let total: f64 = iv.iter().map(Interval::duration_s).sum();
+        let total = Interval::total_duration_s(iv);
         let longest = iv
             .iter()
             .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()));

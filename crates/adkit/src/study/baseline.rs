@@ -24,8 +24,10 @@
 use crate::covariance::{CaseResult, CovarianceError, StateSigma};
 use crate::scenario::{load_scenario, ReportBaseline, Scenario, ScenarioError};
 
-/// The KOMPSAT baseline scenario, the example file itself.
-pub const KOMPSAT_SCENARIO_TOML: &str = include_str!("../../../../examples/kompsat/scenario.toml");
+/// The KOMPSAT baseline scenario: `examples/kompsat/scenario.toml`, kept
+/// inside the crate (`study/kompsat.toml`) so that the crate packages and
+/// builds on its own; a validation test keeps the two files identical.
+pub const KOMPSAT_SCENARIO_TOML: &str = include_str!("kompsat.toml");
 
 /// The origin named in messages about the embedded baseline.
 pub const KOMPSAT_ORIGIN: &str = "<embedded KOMPSAT baseline (examples/kompsat/scenario.toml)>";
