@@ -225,7 +225,8 @@ class CovarianceResult(_Result):
     """``adkit covariance --json``: per covariance case, the true 3σ (with
     unestimated tracker bias and truth-only gyro errors) and the filter's
     own 3σ, at the end and at the peak, and the error budget by source (the
-    paper's Tables 4-5).
+    paper's Tables 4-5); ``verdicts`` holds the knowledge verdicts of
+    ``[requirements]`` (the objects of the report's ``results.json``).
 
     ``series(name)`` holds each case's time series (NumPy): ``time_s`` (N,),
     ``updated`` (N,) and, for ``true_prior``, ``true_post``, ``filter_prior``
