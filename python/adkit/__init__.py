@@ -563,7 +563,9 @@ def keepout(scenario: Scenario) -> KeepoutResult:
 
 def covariance(scenario: Scenario) -> CovarianceResult:
     """The covariance analysis (``adkit covariance --json``) of every
-    covariance case, in parallel."""
+    covariance case, in parallel. Its series are those of the command's CSV:
+    the last ``covariance.series_orbits`` orbits of the run (set it to
+    ``covariance.orbits`` for the whole run)."""
     data, arrays = _adkit.covariance(scenario)
     return CovarianceResult(data, arrays)
 

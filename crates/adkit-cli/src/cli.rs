@@ -33,8 +33,11 @@ enum Command {
     /// Covariance analysis of the attitude filter: the filter's own 3-sigma
     /// and the true error with unestimated tracker bias and other
     /// truth-only errors, with outages, and the error budget by source (the
-    /// paper's Tables 4-5 and Figures 4-5).
-    Covariance(AnalysisArgs),
+    /// paper's Tables 4-5 and Figures 4-5). The tables are the whole run's;
+    /// the transient is stepped over the last covariance.series_orbits
+    /// orbits only (the CSV and the figures), from the state the periodic
+    /// solver gives at their start, where that solver applies.
+    Covariance(CovarianceArgs),
     /// Sun and Moon unit vectors at epochs, in the inertial frame adkit uses
     /// for dated analyses: geocentric, mean equator and equinox of date.
     Ephem(EphemArgs),
@@ -397,6 +400,17 @@ struct MissionArgs {
     /// (with the timeline's outages) and check the covariance there.
     #[arg(long, default_value_t = 0)]
     runs: u32,
+}
+
+#[derive(Debug, Args)]
+struct CovarianceArgs {
+    #[command(flatten)]
+    analysis: AnalysisArgs,
+    /// Step the whole run's transient, as `adkit report` does: the CSV then
+    /// holds every epoch of the run (the figures still show the last
+    /// covariance.series_orbits orbits).
+    #[arg(long)]
+    full_transient: bool,
 }
 
 /// Arguments shared by the analysis commands.
@@ -844,7 +858,10 @@ pub fn run(cli: Cli) -> Result<()> {
             a.runs,
             a.quiet,
         ),
-        Command::Covariance(a) => {
+        Command::Covariance(CovarianceArgs {
+            analysis: a,
+            full_transient,
+        }) => {
             let loaded = load(a.scenario.scenario.as_deref(), &a.scenario.set)?;
             let sc = &loaded.scenario;
             study_command(
@@ -853,7 +870,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 a.json,
                 || {
                     staged("covariance analysis", || {
-                        adkit::study::covariance::analyse(sc)
+                        if full_transient {
+                            adkit::study::covariance::analyse(sc)
+                        } else {
+                            adkit::study::covariance::analyse_series(sc)
+                        }
                     })
                 },
                 |cases| {

@@ -406,6 +406,126 @@ fn covariance_text_and_out() {
     }
 }
 
+/// The numbers of a covariance CSV: its header and its rows.
+fn csv_rows(path: &Path) -> (String, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().to_string();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn covariance_series_equals_the_full_transient() {
+    // `adkit covariance` steps only the last covariance.series_orbits (2)
+    // orbits, from the periodic solver's state; `--full-transient` steps
+    // the whole run, as the command did before. The tables, JSON and CSV
+    // rows agree to 1e-9.
+    let d = tempfile::tempdir().unwrap();
+    let (fast_dir, full_dir) = (d.path().join("fast"), d.path().join("full"));
+    let run = |dir: &Path, full: bool| {
+        let mut a = vec![
+            "covariance",
+            "--json",
+            "--set",
+            "covariance.orbits=8",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        if full {
+            a.push("--full-transient");
+        }
+        let o = adkit(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (fast, full) = (run(&fast_dir, false), run(&full_dir, true));
+    let w_period = |v: &serde_json::Value| v["duration_s"].as_f64().unwrap() / 8.0;
+    let rel = |a: f64, b: f64| if a == b { 0.0 } else { (a - b).abs() / b.abs() };
+    let mut worst = 0.0f64;
+    for (f, w) in fast["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(full["cases"].as_array().unwrap())
+    {
+        let name = w["name"].as_str().unwrap();
+        assert_eq!(f["name"], w["name"]);
+        assert_eq!(f["outages"], w["outages"]);
+        let keys =
+            |v: &serde_json::Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+        assert_eq!(keys(f), keys(w));
+        for (k, v) in w.as_object().unwrap() {
+            if let Some(a) = v.as_array().filter(|a| a.len() == 3) {
+                for i in 0..3 {
+                    let (x, y) = (f[k][i].as_f64().unwrap(), a[i].as_f64().unwrap());
+                    worst = worst.max(rel(x, y));
+                }
+            }
+        }
+        // Budget shares: variance, relative to the state's total.
+        for (src, b) in w["budget"].as_object().unwrap() {
+            for (k, v) in b.as_object().unwrap() {
+                for i in 0..3 {
+                    let (x, y) = (
+                        f["budget"][src][k][i].as_f64().unwrap(),
+                        v[i].as_f64().unwrap(),
+                    );
+                    let total = w[k][i].as_f64().unwrap();
+                    worst = worst.max((x * x - y * y).abs() / (total * total));
+                }
+            }
+        }
+        // The CSV: the whole run's rows from the last two orbits on.
+        let file = format!("covariance_{name}.csv");
+        let (hf, rf) = csv_rows(&fast_dir.join(&file));
+        let (hw, rw) = csv_rows(&full_dir.join(&file));
+        assert_eq!(hf, hw);
+        assert_eq!(f["epochs"].as_u64().unwrap() as usize, rf.len(), "{name}");
+        assert_eq!(w["epochs"].as_u64().unwrap() as usize, rw.len(), "{name}");
+        let t0 = rf[0][0];
+        let shown: Vec<&Vec<f64>> = rw.iter().filter(|r| r[0] >= t0).collect();
+        assert_eq!(shown.len(), rf.len(), "{name}");
+        let period_s = w_period(&full);
+        let t_end = rw.last().unwrap()[0];
+        let before = rw[rw.len() - rf.len() - 1][0];
+        // (The CSV's times have nine decimals.)
+        let from = t_end - 2.0 * period_s;
+        assert!(
+            t0 >= from - 1e-6 && before < from + 1e-6,
+            "{before} {t0} {from}"
+        );
+        assert!(rf.len() * 3 < rw.len());
+        for (a, b) in rf.iter().zip(shown) {
+            for (x, y) in a.iter().zip(b) {
+                // (The CSV has nine decimals.)
+                assert!(
+                    (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                    "{name} at {} s: {x} vs {y}",
+                    a[0]
+                );
+            }
+        }
+    }
+    assert!(worst < 1e-9, "{worst:e}");
+    // The tables print the same.
+    let text = |full: bool| {
+        let mut a = vec!["covariance", "--set", "covariance.orbits=8"];
+        if full {
+            a.push("--full-transient");
+        }
+        String::from_utf8(adkit(&a).stdout).unwrap()
+    };
+    assert_eq!(text(false), text(true));
+    // The span is a scenario key, at least the last orbit.
+    expect_input_error(
+        &["covariance", "--set", "covariance.series_orbits=0.5"],
+        &["covariance.series_orbits", "1 to 20000"],
+    );
+}
+
 #[test]
 fn covariance_bad_input() {
     let e = |sets: &[&str], needles: &[&str]| {

@@ -162,13 +162,14 @@ pub fn keepout<'py>(
     Ok((json_to_py(py, &json)?, lazy))
 }
 
-/// `adkit covariance --json` and every case's time series.
+/// `adkit covariance --json` and every case's time series (the last
+/// `covariance.series_orbits` orbits, as the command's CSV).
 #[pyfunction]
 pub fn covariance<'py>(py: Python<'py>, scenario: &Bound<'py, PyScenario>) -> PyResult<Out<'py>> {
     let l = loaded(scenario);
     let (cases, json) = detached(py, move |_| {
         let sc = &l.scenario;
-        study::covariance::analyse(sc).map(|cases| {
+        study::covariance::analyse_series(sc).map(|cases| {
             let json = adkit_report::covariance::covariance_json(sc, &cases);
             (cases, json)
         })
@@ -563,7 +564,7 @@ pub fn _library_seconds(
                 let st = study::keepout::analyse(sc);
                 adkit_report::keepout::keepout_json(sc, &st)
             } else {
-                let cases = study::covariance::analyse(sc).map_err(analysis_error)?;
+                let cases = study::covariance::analyse_series(sc).map_err(analysis_error)?;
                 adkit_report::covariance::covariance_json(sc, &cases)
             };
             std::hint::black_box(json);

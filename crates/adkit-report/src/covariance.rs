@@ -354,8 +354,9 @@ pub fn case_figure(
     };
     let mut plot = LinePlot::new(
         format!(
-            "{what} error, 3-sigma true error, case {} (last {orbits:.0} orbits)",
-            c.name
+            "{what} error, 3-sigma true error, case {} (last {} orbits)",
+            c.name,
+            adkit::scenario::format_number(orbits)
         ),
         "time [min]",
         format!("{} 3-sigma [{unit}]", what.to_lowercase()),
@@ -399,7 +400,7 @@ pub fn covariance_files(
     for c in cases {
         files.extend(case_csv(c));
         for (att, stem) in [(true, "fig4_attitude"), (false, "fig5_drift")] {
-            let p = case_figure(sc, c, att, 2.0);
+            let p = case_figure(sc, c, att, sc.covariance.series_orbits);
             files.push(OutputFile::text(
                 format!("{stem}_{}.svg", file_part(&c.name)),
                 crate::plot::render_svg(&p, 1000, 560)?,

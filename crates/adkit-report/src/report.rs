@@ -370,11 +370,11 @@ pub fn report_files(r: &ReportInputs) -> Result<Vec<OutputFile>, PlotError> {
     for c in r.covariance {
         figures.push(figure(
             &format!("fig4_attitude_{}", file_part(&c.name)),
-            &case_figure(sc, c, true, 2.0),
+            &case_figure(sc, c, true, sc.covariance.series_orbits),
         )?);
         figures.push(figure(
             &format!("fig5_drift_{}", file_part(&c.name)),
-            &case_figure(sc, c, false, 2.0),
+            &case_figure(sc, c, false, sc.covariance.series_orbits),
         )?);
     }
     let mut dated_figures = Vec::new();

@@ -904,6 +904,99 @@ pub fn run_with_snapshot(
     setup: &CovarianceSetup,
     snapshot_at_s: Option<f64>,
 ) -> Result<CovarianceResult, CovarianceError> {
+    run_from(setup, snapshot_at_s, None)
+}
+
+/// The first window whose epoch (its end, `w·T + T`, as [`run`] computes
+/// it) is at or after `t_s`, for update interval `t_up`; `n_windows` when
+/// none of the run's is.
+fn first_window_ending_at_or_after(t_up: f64, n_windows: usize, t_s: f64) -> usize {
+    let end = |w: usize| w as f64 * t_up + t_up;
+    let mut w = ((t_s / t_up).floor() - 1.0).clamp(0.0, n_windows as f64) as usize;
+    while w > 0 && end(w - 1) >= t_s {
+        w -= 1;
+    }
+    while w < n_windows && end(w) < t_s {
+        w += 1;
+    }
+    w
+}
+
+/// [`run`] over the end of the run only: the windows from the first whose
+/// epoch is at or after `from_s` (or the first of the peak window, when
+/// that is earlier) are stepped exactly as [`run`] steps them, from the
+/// state the steady-state and periodic solvers give at their start
+/// (`summary::split_state_at`: the full window's steady state, carried
+/// exactly through the transient schedule's last stretch before it, as
+/// far back as the closed loop remembers). The result has the epochs of
+/// those windows only (those [`run`] would keep there, see
+/// [`epoch_stride`]); its final values, peaks (taken over the peak window,
+/// which is always inside), final covariances and error budget are the
+/// whole run's. The tail steps the filter and the total truth pass; the
+/// error budget (with `compute_budget`) is the fast summary's
+/// ([`summary`], `Steady`), whose initial errors' shares are zero when its
+/// stretch starts from the steady state (they have decayed far below
+/// 10⁻¹⁰⁰ of the total by then).
+///
+/// `None` where the solvers do not apply (the conditions of
+/// [`SummaryMethod::Steady`]: a varying body rate, a gyro bias instability,
+/// a filter tuned to other noises, a tracker field-of-view error or
+/// harmonics, carried calibration states, more than four channels, no
+/// stabilising steady state): the caller runs the whole transient. A
+/// `from_s` at or before the first epoch is [`run`] itself.
+pub fn run_tail(
+    setup: &CovarianceSetup,
+    from_s: f64,
+) -> Result<Option<CovarianceResult>, CovarianceError> {
+    let t_up = setup.update_interval_s;
+    if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up || from_s.is_nan() {
+        // (The run's own error.)
+        return run(setup).map(Some);
+    }
+    let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
+    let peak_window_start_s = (n_windows as f64 * t_up - setup.peak_window_s).max(0.0);
+    // The peak window's first epoch is the first after its start.
+    let mut peak_first = first_window_ending_at_or_after(t_up, n_windows, peak_window_start_s);
+    while peak_first < n_windows && peak_first as f64 * t_up + t_up <= peak_window_start_s {
+        peak_first += 1;
+    }
+    let first = first_window_ending_at_or_after(t_up, n_windows, from_s).min(peak_first);
+    if first == 0 {
+        return run(setup).map(Some);
+    }
+    if !setup.estimate.all_ignored() {
+        return Ok(None);
+    }
+    // The tail steps the filter and the total truth pass; the budget is
+    // the fast summary's.
+    let mut tail = setup.clone();
+    tail.compute_budget = false;
+    let Some(start) = summary::split_state_at(&tail, first)? else {
+        return Ok(None);
+    };
+    let budget = if setup.compute_budget {
+        match summary::fast_summary(setup)? {
+            Some(s) => s.budget,
+            None => return Ok(None),
+        }
+    } else {
+        Vec::new()
+    };
+    let p = DMatrix::from_fn(6, 6, |i, j| start.p[(i, j)]);
+    let z = start.true_covariance();
+    let mut result = run_from(&tail, None, Some((first, p, z)))?;
+    result.budget = budget;
+    Ok(Some(result))
+}
+
+/// [`run_with_snapshot`], or with `start = (w, P, Z)` the windows from `w`
+/// on, from the filter covariance `P` and the total truth pass's `Z` at
+/// its start, without the budget ([`run_tail`]).
+fn run_from(
+    setup: &CovarianceSetup,
+    snapshot_at_s: Option<f64>,
+    start: Option<(usize, DMatrix<f64>, DMatrix<f64>)>,
+) -> Result<CovarianceResult, CovarianceError> {
     let t_up = setup.update_interval_s;
     if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up {
         return Err(CovarianceError::Setup(format!(
@@ -925,10 +1018,12 @@ pub fn run_with_snapshot(
     let n_peak = (setup.peak_window_s / t_up).ceil() as usize + 1;
     let peak_only = setup.store_peak_window_only;
     let stride = epoch_stride(n_windows, n_peak, setup.max_stored_epochs);
+    // (A tail's epochs are its windows'.)
+    let tail_windows = n_windows - start.as_ref().map_or(0, |s| s.0.min(n_windows));
     let mut epochs = Vec::with_capacity(if peak_only {
         n_windows.min(n_peak)
     } else {
-        n_windows.min(setup.max_stored_epochs + n_peak)
+        tail_windows.min(setup.max_stored_epochs + n_peak)
     });
     // The windows from here on are stored whatever the stride.
     let first_kept_alone = n_windows.saturating_sub(n_peak);
@@ -945,7 +1040,20 @@ pub fn run_with_snapshot(
             passes.truncate(1);
             summary::SplitBudget::new(setup)
         });
-    let can_jump = peak_only
+    let mut w = 0;
+    if let Some((first, p0, z0)) = start {
+        // The tail: the filter and the total pass only, from their state.
+        if passes.len() != 1 || mean.is_some() || z0.nrows() != truth.nx {
+            return Err(CovarianceError::Setup(
+                "a run's tail is stepped without the budget or harmonics".into(),
+            ));
+        }
+        passes[0].z = z0;
+        p = p0;
+        w = first;
+    }
+    let can_jump = w == 0
+        && peak_only
         && split_budget.is_none()
         && passes.len() == 1
         && mean.is_none()
@@ -960,7 +1068,6 @@ pub fn run_with_snapshot(
     // Windows before this one are stepped without looking ahead.
     let mut step_until = 0;
     let mut windows_jumped = 0;
-    let mut w = 0;
     let mut snapshot = None;
     while w < n_windows {
         let t0 = w as f64 * t_up;

@@ -901,12 +901,116 @@ fn fast(setup: &CovarianceSetup) -> Result<Option<(CovarianceSummary, usize)>, C
     fast_with(setup, MIN_RUN)
 }
 
+/// The fast summary (`summary`'s `Steady`), `None` where the solvers do
+/// not apply.
+pub(super) fn fast_summary(
+    setup: &CovarianceSetup,
+) -> Result<Option<CovarianceSummary>, CovarianceError> {
+    Ok(fast(setup)?.map(|f| f.0))
+}
+
 /// [`fast`] with runs of at least `min_run` windows applied at once
 /// (`usize::MAX`: every window stepped).
 fn fast_with(
     setup: &CovarianceSetup,
     min_run: usize,
 ) -> Result<Option<(CovarianceSummary, usize)>, CovarianceError> {
+    Ok(
+        match fast_core(setup, min_run, MEMORY_TOL, FastTarget::Summary)? {
+            Some(FastOut::Summary(s, n)) => Some((s, n)),
+            _ => None,
+        },
+    )
+}
+
+/// Tolerance on the closed loop's memory before the state the transient's
+/// tail starts from ([`split_state_at`]): tighter than [`MEMORY_TOL`], since
+/// the sensitivity `G` forgets a wrong start only linearly (`‖Mⁿ‖`, not
+/// `‖Mⁿ‖²` as `P` does), and the tail's series are compared epoch by epoch.
+const START_MEMORY_TOL: f64 = 1e-13;
+
+/// The split state at the start of window `w` (after window `w − 1`'s
+/// update, at `w · T_update`) as the fast solvers find it: the steady
+/// state when no outage touches the closed loop's memory before it, else
+/// the stretch of the transient schedule before it stepped exactly from
+/// the steady state (or from the true initial covariances when the
+/// stretch reaches the start). `None` where the solvers do not apply
+/// ([`summary`]'s `Steady` conditions). The budget's shares are not
+/// stepped (ask with `compute_budget = false`: they are not computed).
+pub(super) fn split_state_at(
+    setup: &CovarianceSetup,
+    w: usize,
+) -> Result<Option<SplitStart>, CovarianceError> {
+    Ok(
+        match fast_core(setup, MIN_RUN, START_MEMORY_TOL, FastTarget::StateAt(w))? {
+            Some(FastOut::State(s)) => Some(s),
+            _ => None,
+        },
+    )
+}
+
+/// The split state at one update epoch ([`split_state_at`]): the filter
+/// covariance, the sensitivity to the truth-only constants and their
+/// covariance. The total truth pass's joint covariance is `[[P + G Σ Gᵀ,
+/// G Σ], [Σ Gᵀ, Σ]]` ([`SplitStart::true_covariance`]).
+pub(super) struct SplitStart {
+    /// The filter's posterior `P` (6×6).
+    pub(super) p: Matrix6<f64>,
+    /// `G` (6×nc).
+    g: DMatrix<f64>,
+    /// `Σ`, the truth-only constants' covariance (nc×nc, diagonal).
+    sigma: DMatrix<f64>,
+}
+
+impl SplitStart {
+    /// The total truth pass's joint covariance `Z` of `[x, c]`.
+    pub(super) fn true_covariance(&self) -> DMatrix<f64> {
+        let nc = self.sigma.nrows();
+        let mut z = DMatrix::<f64>::zeros(6 + nc, 6 + nc);
+        let gs = &self.g * &self.sigma;
+        let gsg = &gs * self.g.transpose();
+        for c in 0..6 {
+            for r in 0..6 {
+                z[(r, c)] = self.p[(r, c)] + 0.5 * (gsg[(r, c)] + gsg[(c, r)]);
+            }
+        }
+        for j in 0..nc {
+            for i in 0..6 {
+                z[(i, 6 + j)] = gs[(i, j)];
+                z[(6 + j, i)] = gs[(i, j)];
+            }
+        }
+        z.view_mut((6, 6), (nc, nc)).copy_from(&self.sigma);
+        z
+    }
+}
+
+/// What [`fast_core`] computes.
+#[derive(Clone, Copy)]
+enum FastTarget {
+    /// The summary of the whole run.
+    Summary,
+    /// The split state at the start of this window.
+    StateAt(usize),
+}
+
+/// [`fast_core`]'s answer for its [`FastTarget`].
+enum FastOut {
+    /// The summary and the number of windows stepped.
+    Summary(CovarianceSummary, usize),
+    /// The state.
+    State(SplitStart),
+}
+
+/// The fast solvers (module docs) for `target`, with runs of at least
+/// `min_run` windows applied at once and the stepped stretch reaching as
+/// far back as `memory_tol` asks; `None` where they do not apply.
+fn fast_core(
+    setup: &CovarianceSetup,
+    min_run: usize,
+    memory_tol: f64,
+    target: FastTarget,
+) -> Result<Option<FastOut>, CovarianceError> {
     let t_up = setup.update_interval_s;
     if t_up.is_nan() || t_up <= 0.0 || setup.duration_s < t_up {
         return Err(CovarianceError::Setup(format!(
@@ -975,7 +1079,7 @@ fn fast_with(
         .enumerate()
         .take(if budget { 3 } else { 1 })
     {
-        let Some(st) = stein(&m_ss, &full.noise(i, k), MEMORY_TOL) else {
+        let Some(st) = stein(&m_ss, &full.noise(i, k), memory_tol) else {
             return Ok(None);
         };
         *pn = st.x;
@@ -1029,11 +1133,16 @@ fn fast_with(
     sched.cache.insert(full_key, 0);
     sched.maps.push(fm);
     sched.truth_maps.push(tm);
-    let peak_first = n_windows.saturating_sub(n_peak);
+    // The stepped stretch ends where the peak window starts (the summary)
+    // or at the state's window.
+    let (peak_first, w_to) = match target {
+        FastTarget::Summary => (n_windows.saturating_sub(n_peak), n_windows),
+        FastTarget::StateAt(w) => (w.min(n_windows), w.min(n_windows)),
+    };
     let mut w0 = peak_first.saturating_sub(memory);
     // No outage touches the stretch (with its memory): every window there is
     // full, and the answer is the steady state.
-    let (t_from, t_to) = (w0 as f64 * t_up, n_windows as f64 * t_up);
+    let (t_from, t_to) = (w0 as f64 * t_up, w_to as f64 * t_up);
     let all_full = w0 > 0
         && sched
             .outage_index
@@ -1087,6 +1196,13 @@ fn fast_with(
     };
 
     if all_full {
+        if let FastTarget::StateAt(_) = target {
+            return Ok(Some(FastOut::State(SplitStart {
+                p: p_ss,
+                g: g_ss,
+                sigma: z_cc_total,
+            })));
+        }
         // No outage in the stretch: the steady state itself.
         let st = SplitState {
             p: p_ss,
@@ -1099,7 +1215,7 @@ fn fast_with(
         let prior_t = prior_f + block6(&(&g_prior * &z_cc_total * g_prior.transpose()));
         let post_t = st.p + block6(&(&st.g * &z_cc_total * st.g.transpose()));
         let (budget, budget_total) = budget_of(&st);
-        return Ok(Some((
+        return Ok(Some(FastOut::Summary(
             CovarianceSummary {
                 final_true_sigma: sigma(&post_t),
                 final_filter_sigma: sigma(&st.p),
@@ -1181,6 +1297,13 @@ fn fast_with(
         }
         w += len;
     }
+    if let FastTarget::StateAt(_) = target {
+        return Ok(Some(FastOut::State(SplitStart {
+            p: fs.p,
+            g: DMatrix::from_fn(6, nc, |i, j| fs.g[j / 3][(i, j % 3)]),
+            sigma: z_cc_total,
+        })));
+    }
     // The peak window: P and G window by window for the peaks; the shares
     // of a long run of one map at once, from the run's start.
     let peak_indices: Vec<usize> = (w..n_windows)
@@ -1231,7 +1354,7 @@ fn fast_with(
     };
     let post_t = st.p + block6(&(&st.g * &z_cc_total * st.g.transpose()));
     let (budget, budget_total) = budget_of(&st);
-    Ok(Some((
+    Ok(Some(FastOut::Summary(
         CovarianceSummary {
             final_true_sigma: sigma(&post_t),
             final_filter_sigma: sigma(&st.p),

@@ -415,6 +415,10 @@ pub struct CovarianceSettings {
     /// How a case's headline numbers are computed
     /// ([`crate::study::covariance::summarise_case`]).
     pub method: SummaryMethod,
+    /// The span of the `covariance` command's time series and of the
+    /// covariance figures: the last this many orbits (at least 1, so the
+    /// peak window is inside; the run's length or more: the whole run).
+    pub series_orbits: f64,
     /// What the filter does with each calibration source (`[filter.estimate]`;
     /// the tracker choice applies to every measurement channel).
     pub estimate: EstimateSettings,

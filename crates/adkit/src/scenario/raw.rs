@@ -858,10 +858,15 @@ pub struct RawCovariance {
     /// Cases (`[[covariance.cases]]`).
     pub cases: Vec<RawCovarianceCase>,
     /// `"auto"`, `"steady"` or `"transient"`: how a case's headline numbers
-    /// are computed when only they are wanted (the `covariance` command
-    /// and the report always step the whole run for their series).
+    /// are computed when only they are wanted, and (`"transient"`) whether
+    /// the `covariance` command steps the whole run (the report always
+    /// does, for its series).
     #[serde(deserialize_with = "choice")]
     pub method: CovarianceMethod,
+    /// The time series of the `covariance` command (its CSV) and the
+    /// covariance figures: the last this many orbits of the run (at least
+    /// 1; `covariance.orbits` or more: the whole run).
+    pub series_orbits: f64,
     /// Season whose Sun the sun sensors see (absent: the first season).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub season: Option<String>,
@@ -959,6 +964,9 @@ pub struct RawSunSensor {
     pub noise_deg_3sigma: Option<f64>,
 }
 
+/// `covariance.series_orbits` when absent.
+pub const DEFAULT_SERIES_ORBITS: f64 = 2.0;
+
 impl Default for RawCovariance {
     fn default() -> Self {
         Self {
@@ -969,6 +977,7 @@ impl Default for RawCovariance {
                 outages: vec![],
             }],
             method: CovarianceMethod::Auto,
+            series_orbits: DEFAULT_SERIES_ORBITS,
             season: None,
             shadow_model: None,
         }

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use crate::attitude::{AttitudeProfile, LvlhHold};
 use crate::covariance::{
     run, summary, CaseResult, Channel, CovarianceError, CovarianceSetup, CovarianceSummary,
-    MAX_STORED_EPOCHS,
+    SummaryMethod, MAX_STORED_EPOCHS,
 };
 use crate::interval::{intersect_all, union};
 use crate::keepout::Interval;
@@ -314,6 +314,78 @@ pub fn analyse(sc: &Scenario) -> Result<Vec<CaseResult>, CovarianceError> {
     (0..sc.covariance.cases.len())
         .into_par_iter()
         .map(|i| analyse_case(sc, i))
+        .collect()
+}
+
+/// Where the time series of `adkit covariance` starts for covariance case
+/// `setup` of the scenario: the last `covariance.series_orbits` orbits
+/// before the run's last epoch (0 when that is the whole run), the span
+/// the figures show.
+pub fn series_start_s(sc: &Scenario, setup: &CovarianceSetup) -> f64 {
+    let t_up = setup.update_interval_s;
+    let n_windows = (setup.duration_s / t_up + 1e-9).floor() as usize;
+    // The last epoch as the engine computes it (`w·T + T`).
+    let t_end = n_windows.saturating_sub(1) as f64 * t_up + t_up;
+    (t_end - sc.covariance.series_orbits * sc.orbit.period_s()).max(0.0)
+}
+
+/// Covariance case `case` as `adkit covariance` shows it: the tables (end
+/// of the run, last-orbit peaks, error budget) of the whole run, and the
+/// epochs of its last `covariance.series_orbits` orbits only
+/// ([`series_start_s`]), stepped from the state the steady-state and
+/// periodic solvers give at their start ([`crate::covariance::run_tail`]):
+/// the same numbers as [`analyse_case`]'s to about 1e-12 relative, in a
+/// fraction of the time.
+///
+/// [`analyse_case`] itself (the whole run stepped) where the tail does not
+/// apply: Earth or sun sensors, `covariance.method = "transient"`, a
+/// series as long as the run, and wherever the fast solvers do not
+/// (a varying body rate, a gyro bias instability, a filter tuned to other
+/// noises, a tracker field-of-view error or harmonics, carried calibration
+/// states, more than four channels, no stabilising steady state).
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sets = ["covariance.orbits=6".to_string()];
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &sets).unwrap().scenario;
+/// let tail = adkit::study::covariance::analyse_case_series(&sc, 1).unwrap();
+/// let whole = adkit::study::covariance::analyse_case(&sc, 1).unwrap();
+/// // Two orbits of epochs, not six.
+/// assert!(tail.result.epochs.len() * 2 < whole.result.epochs.len());
+/// let peak = |c: &adkit::covariance::CaseResult| c.result.peak_true_prior_sigma()[0];
+/// assert!((peak(&tail) / peak(&whole) - 1.0).abs() < 1e-9);
+/// ```
+pub fn analyse_case_series(sc: &Scenario, case: usize) -> Result<CaseResult, CovarianceError> {
+    if sc.two_axis.any() || sc.covariance.method == SummaryMethod::Transient {
+        return analyse_case(sc, case);
+    }
+    let setup = setup(sc, case);
+    match crate::covariance::run_tail(&setup, series_start_s(sc, &setup))? {
+        Some(result) => Ok(CaseResult {
+            name: sc.covariance.cases[case].name.clone(),
+            result,
+            outages: outages_of(&setup.channels),
+        }),
+        None => analyse_case(sc, case),
+    }
+}
+
+/// [`analyse_case_series`] of every covariance case, in parallel: what
+/// `adkit covariance` prints and writes ([`analyse`] steps every case's
+/// whole run, as `adkit covariance --full-transient` and the report do).
+///
+/// ```
+/// use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
+/// let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
+/// let cases = adkit::study::covariance::analyse_series(&sc).unwrap();
+/// let no_gap = &cases[0];
+/// let roll_3sigma_arcsec = 3.0 * no_gap.result.final_true_sigma()[0].to_degrees() * 3600.0;
+/// assert!((roll_3sigma_arcsec - 10.03).abs() < 0.005);
+/// ```
+pub fn analyse_series(sc: &Scenario) -> Result<Vec<CaseResult>, CovarianceError> {
+    (0..sc.covariance.cases.len())
+        .into_par_iter()
+        .map(|i| analyse_case_series(sc, i))
         .collect()
 }
 

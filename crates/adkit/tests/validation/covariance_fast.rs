@@ -139,9 +139,9 @@ fn val_summarise_case_follows_covariance_method() {
 }
 
 /// A SplitMix64 stream mapped to [0, 1).
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 impl Rng {
-    fn next(&mut self) -> f64 {
+    pub(crate) fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -162,7 +162,7 @@ impl Rng {
 /// interval and sample period, fused or two trackers through their
 /// mountings, and per-orbit outages (count, length, phase; all trackers
 /// or one), over a 98-min orbit that is not a whole number of windows.
-fn random_design(rng: &mut Rng) -> CovarianceSetup {
+pub(crate) fn random_design(rng: &mut Rng) -> CovarianceSetup {
     let period = 98.0 * 60.0 + rng.next() * 7.3;
     let w0 = 2.0 * std::f64::consts::PI / period;
     let update = rng.pick(&[2.0, 5.0, 10.0, 20.0, 30.0]);

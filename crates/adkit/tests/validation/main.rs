@@ -5,6 +5,7 @@ mod attitude_schedule;
 mod baseline;
 mod covariance;
 mod covariance_fast;
+mod covariance_tail;
 mod ephem;
 mod estimate;
 mod estimate_per_head;

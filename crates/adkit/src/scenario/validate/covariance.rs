@@ -363,6 +363,15 @@ impl Check<'_> {
                 ));
             }
         }
+        // (At least the peak window, the last orbit: the series' stepped
+        // tail holds it.)
+        let series_orbits = self.range(
+            "covariance.series_orbits",
+            cv.series_orbits,
+            1.0,
+            20_000.0,
+            "orbits",
+        )?;
         let method = match cv.method {
             CovarianceMethod::Auto => SummaryMethod::Auto,
             CovarianceMethod::Steady => SummaryMethod::Steady,
@@ -381,6 +390,7 @@ impl Check<'_> {
             attitude,
             cases,
             method,
+            series_orbits,
             // (Checked after the tracker errors: `Check::estimate`.)
             estimate: Default::default(),
         })
