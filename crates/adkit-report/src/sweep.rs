@@ -69,18 +69,6 @@ fn value_cell(v: &SweepValue) -> Cell {
     }
 }
 
-fn kind_name(k: RequirementKind) -> &'static str {
-    match k {
-        RequirementKind::SunKeepout => "sun_keepout",
-        RequirementKind::EarthLimbKeepout => "earth_limb_keepout",
-        RequirementKind::MoonKeepout => "moon_keepout",
-        RequirementKind::AttitudeKnowledge => "attitude_knowledge",
-        RequirementKind::DriftKnowledge => "drift_knowledge",
-        RequirementKind::TrackersAvailable => "trackers_available",
-        RequirementKind::MoonOutage => "moon_outage",
-    }
-}
-
 /// A verdict's margin in output units, with the unit's name.
 fn margin_shown(v: &RequirementVerdict) -> (&'static str, f64) {
     match v.kind {
@@ -156,7 +144,7 @@ pub fn metric_cells(m: &DesignMetrics) -> Vec<(String, Cell)> {
         }
     }
     for v in &m.verdicts {
-        let base = format!("req.{}.{}", kind_name(v.kind), v.subject);
+        let base = format!("req.{}.{}", v.kind.key_name(), v.subject);
         let (unit, margin) = margin_shown(v);
         out.push((format!("{base}.pass"), Cell::Bool(v.passed)));
         out.push((format!("{base}.margin_{unit}"), Cell::Number(margin)));
@@ -679,7 +667,7 @@ fn requirement_name(v: &RequirementVerdict) -> String {
     match v.kind {
         RequirementKind::AttitudeKnowledge => format!("{} attitude knowledge", v.subject),
         RequirementKind::DriftKnowledge => format!("{} drift knowledge", v.subject),
-        _ => format!("{} {}", v.subject, kind_name(v.kind)),
+        _ => format!("{} {}", v.subject, v.kind.key_name()),
     }
 }
 
@@ -775,7 +763,7 @@ pub fn design_json(studies: &[ParameterStudy]) -> Value {
                             _ => rad_to_deg(x),
                         };
                         let mut o = serde_json::Map::new();
-                        o.insert("requirement".into(), json!(kind_name(v.kind)));
+                        o.insert("requirement".into(), json!(v.kind.key_name()));
                         o.insert("subject".into(), json!(v.subject));
                         o.insert(format!("required_{unit}"), json!(conv(v.required)));
                         o.insert(format!("achieved_now_{unit}"), json!(conv(v.achieved)));

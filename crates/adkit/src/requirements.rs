@@ -46,6 +46,20 @@ pub enum RequirementKind {
 }
 
 impl RequirementKind {
+    /// The kind's name in machine-readable outputs: the sweep's
+    /// `req.KIND.…` columns and its shards' `rows.json`.
+    pub fn key_name(self) -> &'static str {
+        match self {
+            RequirementKind::SunKeepout => "sun_keepout",
+            RequirementKind::EarthLimbKeepout => "earth_limb_keepout",
+            RequirementKind::MoonKeepout => "moon_keepout",
+            RequirementKind::AttitudeKnowledge => "attitude_knowledge",
+            RequirementKind::DriftKnowledge => "drift_knowledge",
+            RequirementKind::TrackersAvailable => "trackers_available",
+            RequirementKind::MoonOutage => "moon_outage",
+        }
+    }
+
     /// The physical quantity of the values.
     pub fn quantity(self) -> Quantity {
         match self {

@@ -928,20 +928,6 @@ fn case_from(at: &At) -> Result<CaseHeadline, String> {
     })
 }
 
-/// The name of a requirement kind in `rows.json` (that of the sweep's
-/// `req.KIND.…` columns).
-fn kind_name(k: RequirementKind) -> &'static str {
-    match k {
-        RequirementKind::SunKeepout => "sun_keepout",
-        RequirementKind::EarthLimbKeepout => "earth_limb_keepout",
-        RequirementKind::MoonKeepout => "moon_keepout",
-        RequirementKind::AttitudeKnowledge => "attitude_knowledge",
-        RequirementKind::DriftKnowledge => "drift_knowledge",
-        RequirementKind::TrackersAvailable => "trackers_available",
-        RequirementKind::MoonOutage => "moon_outage",
-    }
-}
-
 const KINDS: [RequirementKind; 7] = [
     RequirementKind::SunKeepout,
     RequirementKind::EarthLimbKeepout,
@@ -1016,7 +1002,7 @@ fn verdict_json(v: &RequirementVerdict) -> Value {
         cases_total,
     } = v;
     json!({
-        "kind": kind_name(*kind),
+        "kind": kind.key_name(),
         "subject": subject,
         "required": f64_json(*required),
         "achieved": f64_json(*achieved),
@@ -1034,7 +1020,7 @@ fn verdict_from(at: &At) -> Result<RequirementVerdict, String> {
     Ok(RequirementVerdict {
         kind: KINDS
             .into_iter()
-            .find(|x| kind_name(*x) == k)
+            .find(|x| x.key_name() == k)
             .ok_or_else(|| format!("{}: unknown requirement kind {k:?}", kind.path))?,
         subject: at.get("subject")?.str()?,
         required: at.get("required")?.f64()?,
