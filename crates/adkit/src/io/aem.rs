@@ -522,26 +522,13 @@ pub fn q_a_from_b(q1: f64, q2: f64, q3: f64, qc: f64, dir: AttitudeDir) -> Quate
 /// regular file is read ([`crate::io::input::open_regular`]: a FIFO or a
 /// device is refused before a byte is read).
 pub fn read_aem(path: &Path) -> Result<Aem, AemError> {
-    use crate::io::input::{read_bytes, InputFileError};
-    let shown = || crate::message::show_path(path);
-    let bytes = read_bytes(path, MAX_AEM_BYTES, "AEM file").map_err(|e| match e {
+    use crate::io::input::{read_text, InputFileError};
+    let text = read_text(path, MAX_AEM_BYTES, "AEM file").map_err(|e| match e {
         InputFileError::TooLarge { bytes, max, .. } => AemError::TooLarge { bytes, max },
-        InputFileError::Read { reason, .. } => AemError::Read {
-            path: shown(),
-            reason,
-        },
-        InputFileError::NotRegular { kind, .. } => AemError::Read {
-            path: shown(),
-            reason: format!("it is {kind}, not a regular file"),
-        },
         other => AemError::Read {
-            path: shown(),
-            reason: other.to_string(),
+            path: crate::message::show_path(path),
+            reason: other.reason(),
         },
-    })?;
-    let text = String::from_utf8(bytes).map_err(|e| AemError::Read {
-        path: shown(),
-        reason: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
     })?;
     parse_aem(&text)
 }

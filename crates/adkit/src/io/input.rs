@@ -104,6 +104,23 @@ pub enum InputFileError {
     },
 }
 
+impl InputFileError {
+    /// What is wrong, without the file's kind and path: the reason a reader
+    /// whose own error names the file quotes (`it is a FIFO (named pipe),
+    /// not a regular file`).
+    pub fn reason(&self) -> String {
+        match self {
+            InputFileError::Read { reason, .. } => reason.clone(),
+            InputFileError::NotRegular { kind, .. } => format!("it is {kind}, not a regular file"),
+            InputFileError::TooLarge { bytes, max, .. } => {
+                format!("it holds {bytes} bytes, more than the {max} allowed")
+            }
+            InputFileError::NotUtf8 { offset, .. } => format!("not UTF-8 text (byte {offset})"),
+            InputFileError::TooManyTables { .. } => self.to_string(),
+        }
+    }
+}
+
 /// What a file that is not regular is, for messages.
 fn kind_of(ft: std::fs::FileType) -> &'static str {
     #[cfg(unix)]

@@ -411,19 +411,13 @@ fn check_time(
 /// refused before a byte is read) of at most
 /// [`super::input::MAX_MEASUREMENT_BYTES`].
 fn open(path: &Path, kind: &'static str) -> Result<BufReader<File>, MeasurementError> {
-    use super::input::{open_regular, InputFileError, MAX_MEASUREMENT_BYTES};
+    use super::input::{open_regular, MAX_MEASUREMENT_BYTES};
     let read = |reason: String| MeasurementError::Read {
         kind,
         path: crate::message::show_path(path),
         reason,
     };
-    let (file, len) = open_regular(path, kind).map_err(|e| match e {
-        InputFileError::Read { reason, .. } => read(reason),
-        InputFileError::NotRegular { kind, .. } => {
-            read(format!("it is {kind}, not a regular file"))
-        }
-        other => read(other.to_string()),
-    })?;
+    let (file, len) = open_regular(path, kind).map_err(|e| read(e.reason()))?;
     if len > MAX_MEASUREMENT_BYTES {
         return Err(read(format!(
             "it holds {len} bytes, more than the {MAX_MEASUREMENT_BYTES} allowed for a measurement file"
