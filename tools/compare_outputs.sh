@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Runs a fixed set of adkit commands and compares their outputs byte for
-# byte with a baseline folder made the same way.
+# Runs a fixed set of adkit commands and compares their outputs with a
+# baseline folder made the same way: the text identical and every number
+# equal to 1e-12 relative (tools/compare_numbers.py; REL=... to change the
+# tolerance, REL=0 for byte for byte).
 #
 #   tools/compare_outputs.sh --record BASELINE_DIR [ADKIT_BIN]   # make a baseline
 #   tools/compare_outputs.sh BASELINE_DIR [ADKIT_BIN] [OUT_DIR]  # compare
@@ -10,8 +12,8 @@
 # to a fresh temporary folder. Each command's stdout, stderr and exit code are
 # saved (NAME.out, NAME.err, NAME.rc), and `--out` folders are kept whole
 # (NAME.d/); all of them are compared.
-# Exit status: 0 when every output is identical, 1 on any difference, 2 on
-# a usage error.
+# Exit status: 0 when every output agrees, 1 on any difference, 2 on a
+# usage error.
 set -u
 
 record=0
@@ -86,33 +88,49 @@ run fixed_placement_keepout_json keepout --scenario "$examples/paper-fixed-place
 run filter_out filter --scenario "$examples/filter/scenario.toml" --gyro "$examples/filter/gyro.csv" --tracker "$examples/filter/tracker.csv" --out @OUT@
 # The main command: the whole HTML report folder (it embeds no time or path).
 run report_out report --quiet --runs 6 --set mission.duration_days=3 --out @OUT@
+# Every filter kind: direction channels alone and beside trackers, carried
+# calibration states in the Monte Carlo and the replay.
+run kompsat_montecarlo_json montecarlo --scenario "$examples/kompsat/scenario.toml" --runs 4 --json
+run kompsat_tracker_montecarlo_json montecarlo --scenario "$examples/kompsat-tracker/scenario.toml" --runs 4 --json
+run carried_montecarlo_json montecarlo --runs 4 --set filter.measurement=per-tracker --set gyro.scale_factor_ppm_3sigma=100 --set gyro.misalignment_arcsec_3sigma=20 --set filter.estimate.gyro_scale_factor=estimate --set filter.estimate.gyro_misalignment=consider --set filter.estimate.tracker_bias=estimate --json
+run carried_filter_out filter --scenario "$examples/filter/scenario.toml" --gyro "$examples/filter/gyro.csv" --tracker "$examples/filter/tracker.csv" --set gyro.scale_factor_ppm_3sigma=100 --set filter.estimate.gyro_scale_factor=estimate --out @OUT@
 
 # stdout, stderr, exit codes and --out folders are all compared.
 if [ $record = 1 ]; then
     echo "compare_outputs: baseline written to $out"
     exit 0
 fi
+# Monte Carlo error statistics of runs whose filter arithmetic was
+# reordered (the merged filter's propagation for direction channels and
+# carried states) are compared at 1e-9: an attitude error q̂ ⊖ q_true of a
+# few arcsec (1e-5 rad) holds only ~1e-11 of its own value above one ulp of
+# the unit quaternions it is the difference of, and a run accumulates such
+# last-bit differences over its steps (measured up to 1.6e-10).
+loose="kompsat_montecarlo_json.out kompsat_tracker_montecarlo_json.out carried_montecarlo_json.out"
 status=0
+here=$(cd "$(dirname "$0")" && pwd)
 for f in "$baseline"/*.out "$baseline"/*.err "$baseline"/*.rc "$baseline"/*.d; do
     name=$(basename "$f")
-    if [ -d "$f" ]; then
-        if diff -r -q "$f" "$out/$name" >/dev/null 2>&1; then
-            echo "identical: $name/"
-        else
-            echo "DIFFERENT: $name/"
-            diff -r -q "$f" "$out/$name" | sed 's/^/    /'
-            status=1
-        fi
-    elif cmp -s "$f" "$out/$name"; then
-        echo "identical: $name"
+    if [ "${REL:-1e-12}" = 0 ]; then
+        if [ -d "$f" ]; then diff -r -q "$f" "$out/$name" >/dev/null 2>&1; else cmp -s "$f" "$out/$name"; fi
+        same=$?
+        why="bytes differ"
+    else
+        rel=${REL:-1e-12}
+        case " $loose " in *" $name "*) rel=1e-9 ;; esac
+        why=$(python3 "$here/compare_numbers.py" --rel "$rel" "$f" "$out/$name")
+        same=$?
+    fi
+    if [ $same = 0 ]; then
+        echo "agrees: $name"
     else
         echo "DIFFERENT: $name"
-        cmp "$f" "$out/$name" 2>&1 | sed 's/^/    /'
+        echo "$why" | sed 's/^/    /'
         status=1
     fi
 done
 if [ $status = 0 ]; then
-    echo "compare_outputs: all outputs byte-identical ($out)"
+    echo "compare_outputs: all outputs agree ($out)"
 else
     echo "compare_outputs: outputs differ ($out)"
 fi

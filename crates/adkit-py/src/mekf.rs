@@ -2,7 +2,10 @@
 //! or replayed over whole arrays (the library's filter replay, as
 //! `adkit filter`).
 
-use adkit::filter::{normalise, Filter, FilterError, UpdateReport};
+use adkit::filter::{normalise, FilterError, Mekf, UpdateReport};
+
+/// The six-state filter Python steps.
+type Filter = Mekf<6>;
 use adkit::io::measurements::{GyroRow, MeasurementError, TrackerRow};
 use adkit::scenario::format_number;
 use adkit::study::filter::{EstimateRow, FilterReplay, ReplayError};

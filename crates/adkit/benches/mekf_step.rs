@@ -10,7 +10,7 @@
 
 use adkit::attitude::{AttitudeProfile, LvlhHold};
 use adkit::covariance::CovarianceSetup;
-use adkit::filter::{Filter, FilterConfig};
+use adkit::filter::{Mekf, MekfConfig};
 use adkit::montecarlo::{self, rng::run_rng, GyroSim, RunPlan, TrackerSim};
 use adkit::scenario::Scenario;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -72,11 +72,11 @@ fn bench(c: &mut Criterion) {
     let meas: Vec<UnitQuaternion<f64>> = (0..steps / 2)
         .map(|j| tr.measure(&plan.truth_attitude((2 * j + 2) as f64 * 0.25), &mut rng))
         .collect();
-    let cfg = FilterConfig::from_setup(&s);
+    let cfg = MekfConfig::from_setup(&s);
     g.bench_function("filter_only", |b| {
         b.iter(|| {
             let mut f =
-                Filter::with_state(&cfg, 0.0, p.q_eci_from_body(0.0), Vector3::zeros()).unwrap();
+                Mekf::<6>::with_state(&cfg, 0.0, p.q_eci_from_body(0.0), Vector3::zeros()).unwrap();
             for (k, w) in gyro.iter().enumerate() {
                 let t = (k + 1) as f64 * 0.25;
                 f.feed_gyro(t, w).unwrap();

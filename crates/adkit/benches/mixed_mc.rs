@@ -3,11 +3,11 @@
 //! excluded), on examples/kompsat and examples/kompsat-tracker:
 //!
 //! - `mixed_run/two_axis_only`: gyros, two Earth sensors and two sun
-//!   sensors (`ChannelFilter` with two-axis channels only);
+//!   sensors (`Mekf<6>` with direction channels only);
 //! - `mixed_run/with_trackers`: the same plus two star trackers at 2 Hz in
 //!   the same filter (the mixed path);
 //! - `mixed_run/trackers_only`: the kompsat-tracker example's trackers
-//!   alone through `RunPlan` (the six-state `Filter`), the reference for
+//!   alone through `RunPlan` (the six-state `Mekf<6>`), the reference for
 //!   what the tracker channels cost.
 
 use adkit::attitude::AttitudeProfile;

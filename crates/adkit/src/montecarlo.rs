@@ -32,7 +32,7 @@
 //! `i·T_update`, i = 1 … ⌊duration/T_update⌋, the covariance engine's grid.
 //! Tracker periods and the update interval must be whole multiples of the
 //! gyro period. At each gyro tick the gyro sample is fed, then the tracker
-//! samples of that instant, then [`Filter::advance`], so updates happen at
+//! samples of that instant, then [`Mekf::advance`], so updates happen at
 //! the window ends exactly.
 //!
 //! # Random streams and reproducibility
@@ -69,13 +69,19 @@ use rayon::prelude::*;
 
 use crate::attitude::AttitudeProfile;
 use crate::covariance::{BodyRate, CovarianceSetup, CovarianceSnapshot, RateHistory, TruthLayout};
-use crate::filter::extended::{
-    nees_extended, ExtendedConfig, ExtendedFilter, ExtendedMatrix, ExtendedVector,
-};
 use crate::filter::{
-    renormalise_product, rotation_step, small_angle_vector, small_rotation, Filter, FilterConfig,
-    FilterError, UpdateReport, MAX_CHANNELS,
+    renormalise_product, rotation_step, small_angle_vector, small_rotation, Estimator, FilterError,
+    Mekf, MekfConfig, UpdateReport, CARRIED_STATES, MAX_CHANNELS,
 };
+
+/// The filter a run flies without carried states.
+type SixState = Mekf<6>;
+/// The filter a run flies with carried calibration states.
+type CarriedFilter = Mekf<CARRIED_STATES>;
+/// A covariance of [`CarriedFilter`].
+type CarriedMatrix = nalgebra::SMatrix<f64, CARRIED_STATES, CARRIED_STATES>;
+/// A state vector of [`CarriedFilter`].
+pub type CarriedVector = nalgebra::SVector<f64, CARRIED_STATES>;
 use crate::interval::{self, Interval};
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -97,69 +103,9 @@ pub enum MonteCarloError {
     Filter(#[from] FilterError),
 }
 
-/// The flight filters the runs fly: the six-state [`Filter`] and the
-/// [`ExtendedFilter`] with calibration states.
-pub trait FlightFilter {
-    /// A gyro sample ([`Filter::feed_gyro`]).
-    fn feed_gyro(
-        &mut self,
-        t_s: f64,
-        omega_meas_body: &Vector3<f64>,
-    ) -> Result<Option<UpdateReport>, FilterError>;
-    /// A tracker sample ([`Filter::feed_tracker`]).
-    fn feed_tracker(
-        &mut self,
-        t_s: f64,
-        channel: usize,
-        q_meas: &UnitQuaternion<f64>,
-    ) -> Result<Option<UpdateReport>, FilterError>;
-    /// Closes the windows ending by `t_s` ([`Filter::advance`]).
-    fn advance(&mut self, t_s: f64) -> Result<Option<UpdateReport>, FilterError>;
-    /// Attitude estimate.
-    fn attitude(&self) -> UnitQuaternion<f64>;
-    /// Gyro bias estimate, rad/s.
-    fn bias(&self) -> Vector3<f64>;
-}
-
-macro_rules! flight_filter {
-    ($t:ty) => {
-        impl FlightFilter for $t {
-            #[inline]
-            fn feed_gyro(
-                &mut self,
-                t_s: f64,
-                w: &Vector3<f64>,
-            ) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::feed_gyro(self, t_s, w)
-            }
-            #[inline]
-            fn feed_tracker(
-                &mut self,
-                t_s: f64,
-                channel: usize,
-                q: &UnitQuaternion<f64>,
-            ) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::feed_tracker(self, t_s, channel, q)
-            }
-            #[inline]
-            fn advance(&mut self, t_s: f64) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::advance(self, t_s)
-            }
-            fn attitude(&self) -> UnitQuaternion<f64> {
-                <$t>::attitude(self)
-            }
-            fn bias(&self) -> Vector3<f64> {
-                <$t>::bias(self)
-            }
-        }
-    };
-}
-flight_filter!(Filter);
-flight_filter!(ExtendedFilter);
-
 /// One update epoch of one run, as seen by an observer.
 #[derive(Debug)]
-pub struct EpochSample<'a, F = Filter> {
+pub struct EpochSample<'a, F = SixState> {
     /// Epoch index (0-based; epoch i is at (i+1)·T_update).
     pub epoch: usize,
     /// Epoch time, s.
@@ -179,13 +125,13 @@ pub struct EpochSample<'a, F = Filter> {
     pub truth_tracker_constant: [Vector3<f64>; MAX_CHANNELS],
 }
 
-impl EpochSample<'_, ExtendedFilter> {
+impl EpochSample<'_, CarriedFilter> {
     /// Estimate minus truth of every filter state in the extended filter's
     /// layout, before (`prior`) or after the update: the six of
     /// [`EpochSample::prior_errors`], the tracker blocks `β̂ − β` and the
     /// gyro block `û − u` (`u = [sx, sy, sz, mxy, mxz, myx, myz, mzx,
     /// mzy]` of the truth's `S + M`).
-    pub fn extended_errors(&self, prior: bool) -> ExtendedVector {
+    pub fn extended_errors(&self, prior: bool) -> CarriedVector {
         let six = if prior {
             self.prior_errors()
         } else {
@@ -196,7 +142,7 @@ impl EpochSample<'_, ExtendedFilter> {
         } else {
             self.filter.calibration()
         };
-        let mut e = ExtendedVector::zeros();
+        let mut e = CarriedVector::zeros();
         e.fixed_rows_mut::<6>(0)
             .copy_from(&Vector6::from_column_slice(&six));
         for (k, truth) in self.truth_tracker_constant.iter().enumerate() {
@@ -227,7 +173,7 @@ impl EpochSample<'_, ExtendedFilter> {
     }
 }
 
-impl<F: FlightFilter> EpochSample<'_, F> {
+impl<F: Estimator> EpochSample<'_, F> {
     /// A-priori errors (estimate minus truth): roll, pitch, yaw (rad), drift x, y, z (rad/s).
     pub fn prior_errors(&self) -> [f64; 6] {
         estimate_errors(
@@ -267,6 +213,29 @@ pub fn nees(e: &[f64; 6], p: &Matrix6<f64>) -> f64 {
     p.cholesky().map_or(f64::NAN, |c| c.solve(&v).dot(&v))
 }
 
+/// `εᵀP⁻¹ε` over the states with positive variance among the first `n`
+/// (NaN when that block is not positive definite); the others' errors are
+/// not counted. Also returns how many states counted.
+pub fn nees_carried(e: &CarriedVector, p: &CarriedMatrix, n: usize) -> (f64, usize) {
+    let mut m = CarriedMatrix::identity();
+    let mut v = CarriedVector::zeros();
+    let mut dof = 0;
+    let n = n.min(CARRIED_STATES);
+    for i in 0..n {
+        if p[(i, i)] > 0.0 {
+            dof += 1;
+            v[i] = e[i];
+            for j in 0..n {
+                if p[(j, j)] > 0.0 {
+                    m[(i, j)] = p[(i, j)];
+                }
+            }
+        }
+    }
+    let d = m.cholesky().map_or(f64::NAN, |c| c.solve(&v).dot(&v));
+    (d, dof)
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunOutcome {
@@ -285,10 +254,9 @@ pub enum RunOutcome {
 #[derive(Debug, Clone)]
 pub struct RunPlan {
     setup: CovarianceSetup,
-    filter_config: FilterConfig,
-    /// The extended filter's configuration, when the setup carries a
-    /// calibration source (the runs then fly [`ExtendedFilter`]).
-    extended: Option<ExtendedConfig>,
+    /// The filter's configuration (with the setup's carried states: the
+    /// runs then fly [`CarriedFilter`], else [`SixState`]).
+    filter_config: MekfConfig,
     q0: UnitQuaternion<f64>,
     omega: Vector3<f64>,
     truth_step: UnitQuaternion<f64>,
@@ -324,7 +292,7 @@ struct LateStart {
     filter_p: Matrix6<f64>,
     /// The extended filter's whole covariance at `t0` (the six and the
     /// carried states), when the runs fly it.
-    extended_p: Option<ExtendedMatrix>,
+    extended_p: Option<CarriedMatrix>,
     /// `L` with `L Lᵀ = Z(t0)` ([`psd_factor`]).
     factor: DMatrix<f64>,
     layout: TruthLayout,
@@ -700,17 +668,16 @@ impl RunPlan {
     ) -> Result<Self, MonteCarloError> {
         let grid = RunGrid::of(setup)?;
         let dt = grid.dt;
-        let filter_config = FilterConfig::from_setup(setup);
-        Filter::new(&filter_config)?;
-        let extended = if setup.estimate.all_ignored() {
-            None
-        } else {
+        if !setup.estimate.all_ignored() {
             crate::covariance::estimate::check_carried(setup)
                 .map_err(|e| MonteCarloError::Setup(e.to_string()))?;
-            let cfg = ExtendedConfig::from_setup(setup);
-            ExtendedFilter::with_state(&cfg, 0.0, q0_eci_from_body, Vector3::zeros())?;
-            Some(cfg)
-        };
+        }
+        let filter_config = MekfConfig::from_setup(setup);
+        if filter_config.is_six_state() {
+            SixState::new(&filter_config)?;
+        } else {
+            CarriedFilter::with_state(&filter_config, 0.0, q0_eci_from_body, Vector3::zeros())?;
+        }
         let (tracker_ratio, outages) = grid.tracker_schedule(setup)?;
         let RunGrid {
             steps_per_window,
@@ -726,7 +693,6 @@ impl RunPlan {
         Ok(Self {
             setup: setup.clone(),
             filter_config,
-            extended,
             q0: q0_eci_from_body,
             omega,
             truth_step: rotation_step(&omega, dt),
@@ -748,7 +714,7 @@ impl RunPlan {
     /// each run draws its filter error and truth constants jointly from
     /// `N(0, Z(t0))` and its filter starts with `P(t0)`. Exact in
     /// distribution for the linear model (see `docs/montecarlo.md`). With
-    /// carried calibration states the runs fly the [`ExtendedFilter`] from
+    /// carried calibration states the runs fly the [`CarriedFilter`] from
     /// the snapshot's whole filter covariance, and the joint draw holds the
     /// carried states' errors (their truth is the drawn error, their
     /// estimate zero). Refused when a head has harmonics (the error then
@@ -764,7 +730,7 @@ impl RunPlan {
         if setup.channels.iter().any(|c| c.errors.has_harmonics()) {
             return bad("a late start needs zero-mean errors: a head has harmonics".into());
         }
-        let extended_p = match &plan.extended {
+        let extended_p = match plan.extended_config() {
             None => None,
             Some(cfg) => {
                 let nf = cfg.layout.n_states;
@@ -777,7 +743,7 @@ impl RunPlan {
                         full.nrows()
                     ));
                 }
-                let mut p = ExtendedMatrix::zeros();
+                let mut p = CarriedMatrix::zeros();
                 p.view_mut((0, 0), (nf, nf)).copy_from(full);
                 Some(p)
             }
@@ -951,15 +917,16 @@ impl RunPlan {
         worst
     }
 
-    /// True when the runs fly the [`ExtendedFilter`] (the setup carries a
+    /// True when the runs fly the [`CarriedFilter`] (the setup carries a
     /// calibration source; [`RunPlan::simulate_extended`]).
     pub fn is_extended(&self) -> bool {
-        self.extended.is_some()
+        !self.filter_config.is_six_state()
     }
 
-    /// The extended filter's configuration, when the runs fly it.
-    pub fn extended_config(&self) -> Option<&ExtendedConfig> {
-        self.extended.as_ref()
+    /// The filter's configuration when the runs fly the carried-state
+    /// filter.
+    pub fn extended_config(&self) -> Option<&MekfConfig> {
+        self.is_extended().then_some(&self.filter_config)
     }
 
     /// A run's draws from t = 0 (see the module notes): the gyro, the
@@ -1019,16 +986,16 @@ impl RunPlan {
         (gyro, trackers, q_hat0, -x.bias_error)
     }
 
-    /// [`RunPlan::simulate`] with the [`ExtendedFilter`] (the same draws,
+    /// [`RunPlan::simulate`] with the [`CarriedFilter`] (the same draws,
     /// from t = 0 or a late start with the snapshot's whole filter
     /// covariance; a plan without carried states fails at 0).
     pub fn simulate_extended(
         &self,
         seed: u64,
         run_index: u64,
-        observer: &mut dyn FnMut(&EpochSample<'_, ExtendedFilter>),
+        observer: &mut dyn FnMut(&EpochSample<'_, CarriedFilter>),
     ) -> RunOutcome {
-        let Some(cfg) = &self.extended else {
+        let Some(cfg) = self.extended_config() else {
             return RunOutcome::Failed {
                 t_s: 0.0,
                 error: FilterError::Config("the setup carries no calibration state".into()),
@@ -1041,14 +1008,14 @@ impl RunPlan {
                 (
                     gyro,
                     trackers,
-                    ExtendedFilter::with_state(cfg, 0.0, q_hat0, Vector3::zeros()),
+                    CarriedFilter::with_state(cfg, 0.0, q_hat0, Vector3::zeros()),
                 )
             }
             Some(st) => {
                 let (gyro, trackers, q_hat0, b_hat0) = self.draw_late_start(st, &mut rng);
                 let filter = match &st.extended_p {
                     Some(p) => {
-                        ExtendedFilter::with_state_covariance(cfg, st.t0_s, q_hat0, b_hat0, p)
+                        CarriedFilter::with_state_covariance(cfg, st.t0_s, q_hat0, b_hat0, p)
                     }
                     None => Err(FilterError::Config(
                         "the late start has no extended covariance".into(),
@@ -1078,16 +1045,20 @@ impl RunPlan {
         let (gyro, trackers, filter) = match &self.start {
             None => {
                 let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
-                let filter =
-                    match Filter::with_state(&self.filter_config, 0.0, q_hat0, Vector3::zeros()) {
-                        Ok(f) => f,
-                        Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
-                    };
+                let filter = match SixState::with_state(
+                    &self.filter_config,
+                    0.0,
+                    q_hat0,
+                    Vector3::zeros(),
+                ) {
+                    Ok(f) => f,
+                    Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
+                };
                 (gyro, trackers, filter)
             }
             Some(st) => {
                 let (gyro, trackers, q_hat0, b_hat0) = self.draw_late_start(st, &mut rng);
-                let filter = match Filter::with_state_covariance(
+                let filter = match SixState::with_state_covariance(
                     &self.filter_config,
                     st.t0_s,
                     q_hat0,
@@ -1109,7 +1080,7 @@ impl RunPlan {
     }
 
     /// The truth and sensor loop of a run, feeding `filter`.
-    fn fly<F: FlightFilter, R: Rng>(
+    fn fly<F: Estimator, R: Rng>(
         &self,
         mut rng: R,
         mut gyro: GyroSim,
@@ -1338,7 +1309,7 @@ pub(crate) struct SixStateEpoch<'a> {
     pub post: ([f64; 6], &'a Matrix6<f64>),
 }
 
-impl EpochSample<'_, Filter> {
+impl EpochSample<'_, SixState> {
     /// The epoch as the six-state statistics take it.
     pub(crate) fn six_state(&self) -> SixStateEpoch<'_> {
         SixStateEpoch {
@@ -1414,7 +1385,7 @@ fn fold_runs(
 
 /// The layout indices (from 6) of the calibration states a Monte Carlo
 /// of `cfg` records: the carried ones with a positive prior.
-fn recorded_states(cfg: &ExtendedConfig) -> Vec<(usize, String)> {
+fn recorded_states(cfg: &MekfConfig) -> Vec<(usize, String)> {
     cfg.layout
         .states
         .iter()
@@ -1431,7 +1402,7 @@ fn recorded_states(cfg: &ExtendedConfig) -> Vec<(usize, String)> {
 #[allow(clippy::too_many_arguments)]
 fn run_plan_shard_extended(
     plan: &RunPlan,
-    cfg: &ExtendedConfig,
+    cfg: &MekfConfig,
     runs: u64,
     seed: u64,
     shard_k: u64,
@@ -1455,7 +1426,7 @@ fn run_plan_shard_extended(
     };
     fold_runs(runs, shard_k, shard_n, progress, empty, |acc, i| {
         let mut clipped = 0;
-        let mut cal = [0.0; crate::filter::extended::EXTENDED_STATES];
+        let mut cal = [0.0; CARRIED_STATES];
         let outcome = plan.simulate_extended(seed, i, &mut |e| {
             let sums = &mut acc.epochs[e.epoch];
             sums.count += 1;
@@ -1480,7 +1451,7 @@ fn run_plan_shard_extended(
                 for (k, (idx, _)) in recorded.iter().enumerate() {
                     cal[k] = x[*idx];
                 }
-                clipped += mc.add(&cal[..nc], nees_extended(&x, p, n_states).0);
+                clipped += mc.add(&cal[..nc], nees_carried(&x, p, n_states).0);
             }
         });
         (outcome, clipped)

@@ -1,9 +1,7 @@
-//! Propagation: the exact quaternion step for a constant rate, and the
-//! block-structured covariance step `P ← ΦPΦᵀ + Qd`, `P_xs ← ΦP_xs`.
+//! Propagation: the exact quaternion step for a constant rate (the
+//! covariance step is [`super::Mekf`]'s).
 
-use nalgebra::{Matrix3, Matrix6, Matrix6x3, Quaternion, UnitQuaternion, Vector3};
-
-use crate::covariance::discrete::{process_noise, transition};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// `exp(½ ω Δt)`: the rotation by the angle `|ω|Δt` about `ω`, as a unit
 /// quaternion `[cos h, ω̂ sin h]` with `h = |ω|Δt/2` (conventions point 8).
@@ -62,59 +60,6 @@ pub fn renormalise_product(q: Quaternion<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::new_unchecked(q * (1.0 - 0.5 * e))
 }
 
-/// One covariance step over `dt` with the mean estimated rate `omega_hat`:
-/// `P ← ΦPΦᵀ + Qd` and `P_xs,k ← ΦP_xs,k` for the first `n` blocks of
-/// `pxs`. Φ and Qd are [`transition`] and [`process_noise`]; their
-/// structure (`Φ21 = 0`, `Φ22 = I`) is used so only the attitude rows are
-/// multiplied.
-pub(crate) fn propagate_covariance(
-    p: &mut Matrix6<f64>,
-    pxs: &mut [Matrix6x3<f64>],
-    omega_hat: &Vector3<f64>,
-    dt: f64,
-    arw: f64,
-    rrw: f64,
-) {
-    let (f11, f12) = propagate_state_covariance(p, omega_hat, dt, arw, rrw);
-    for x in pxs.iter_mut() {
-        let top = f11 * x.fixed_view::<3, 3>(0, 0) + f12 * x.fixed_view::<3, 3>(3, 0);
-        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&top);
-    }
-}
-
-/// The `P ← ΦPΦᵀ + Qd` part of [`propagate_covariance`]; returns Φ's
-/// attitude rows `(F11, F12)` for the caller's `P_xs` blocks (their
-/// attitude rows become `F11 X_top + F12 X_bottom`, the others stay).
-pub(crate) fn propagate_state_covariance(
-    p: &mut Matrix6<f64>,
-    omega_hat: &Vector3<f64>,
-    dt: f64,
-    arw: f64,
-    rrw: f64,
-) -> (Matrix3<f64>, Matrix3<f64>) {
-    let phi = transition(omega_hat, dt);
-    let qd = process_noise(omega_hat, dt, arw, rrw);
-    let f11: Matrix3<f64> = phi.fixed_view::<3, 3>(0, 0).into_owned();
-    let f12: Matrix3<f64> = phi.fixed_view::<3, 3>(0, 3).into_owned();
-    let a: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
-    let b: Matrix3<f64> = p.fixed_view::<3, 3>(0, 3).into_owned();
-    let c: Matrix3<f64> = p.fixed_view::<3, 3>(3, 3).into_owned();
-    // ΦPΦᵀ with Φ = [[F11, F12], [0, I]]:
-    //   top-left  = (F11 A + F12 Bᵀ) F11ᵀ + (F11 B + F12 C) F12ᵀ
-    //   top-right = F11 B + F12 C,   bottom-right = C.
-    let m = f11 * a + f12 * b.transpose();
-    let n = f11 * b + f12 * c;
-    let mut tl = m * f11.transpose() + n * f12.transpose() + qd.fixed_view::<3, 3>(0, 0);
-    tl = 0.5 * (tl + tl.transpose());
-    let tr = n + qd.fixed_view::<3, 3>(0, 3);
-    let br = c + qd.fixed_view::<3, 3>(3, 3);
-    p.fixed_view_mut::<3, 3>(0, 0).copy_from(&tl);
-    p.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
-    p.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
-    p.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
-    (f11, f12)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,21 +81,5 @@ mod tests {
             );
             assert!((q.norm() - 1.0).abs() < 1e-15);
         }
-    }
-
-    #[test]
-    fn block_propagation_equals_full_product() {
-        let w = Vector3::new(0.01, -0.03, 0.02);
-        let dt = 0.5;
-        let mut p = Matrix6::from_fn(|i, j| 1e-8 * ((i * 7 + j * 3) % 5) as f64);
-        p = p * p.transpose() + Matrix6::identity() * 1e-9;
-        let mut x = [Matrix6x3::from_fn(|i, j| (i as f64 - j as f64) * 1e-7)];
-        let phi = transition(&w, dt);
-        let qd = process_noise(&w, dt, 1e-6, 1e-8);
-        let p_ref = phi * p * phi.transpose() + qd;
-        let x_ref = phi * x[0];
-        propagate_covariance(&mut p, &mut x, &w, dt, 1e-6, 1e-8);
-        assert!((p - p_ref).abs().max() < 1e-22);
-        assert!((x[0] - x_ref).abs().max() < 1e-21);
     }
 }

@@ -3,19 +3,21 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::MAX_CHANNELS;
+use super::MAX_FILTER_CHANNELS as S;
 
 /// The window's augmented covariance and residual sums, per channel.
-/// `N` is the number of error states (6 for [`super::Filter`]).
+/// `N` is the number of error states.
 pub(crate) struct WindowBlocks<'a, const N: usize> {
     pub pxx: &'a SMatrix<f64, N, N>,
-    pub pxs: &'a [SMatrix<f64, N, 3>; MAX_CHANNELS],
-    pub pss: &'a [[Matrix3<f64>; MAX_CHANNELS]; MAX_CHANNELS],
-    pub s: &'a [Vector3<f64>; MAX_CHANNELS],
-    pub active: &'a [bool; MAX_CHANNELS],
-    /// States whose gain rows are set to zero (Schmidt consider states;
-    /// empty: none).
-    pub zero_rows: &'a [bool],
+    pub pxs: &'a [SMatrix<f64, N, 3>; S],
+    pub pss: &'a [[Matrix3<f64>; S]; S],
+    pub s: &'a [Vector3<f64>; S],
+    pub active: &'a [bool; S],
+    /// Channels whose third row is empty (a direction's two rows): it gets
+    /// a unit diagonal, so it is decoupled and its gain column is zero.
+    pub pad: &'a [bool; S],
+    /// States whose gain rows are set to zero (Schmidt consider states).
+    pub zero_rows: &'a [bool; N],
 }
 
 /// The gain step over `n_channels` configured channels (of which the active
@@ -30,13 +32,18 @@ pub(crate) fn gain_update<const N: usize>(
         1 => gain_update_m::<N, 3>(w),
         2 => gain_update_m::<N, 6>(w),
         3 => gain_update_m::<N, 9>(w),
-        _ => gain_update_m::<N, 12>(w),
+        4 => gain_update_m::<N, 12>(w),
+        5 => gain_update_m::<N, 15>(w),
+        6 => gain_update_m::<N, 18>(w),
+        7 => gain_update_m::<N, 21>(w),
+        _ => gain_update_m::<N, 24>(w),
     }
 }
 
 /// `M = 3 × configured channels`. Inactive channels get an identity block in
 /// `P_ss`, no coupling and a zero `P_xs` block, so their gain is exactly zero
-/// and the result equals the update over the active channels alone.
+/// and the result equals the update over the active channels alone; so does
+/// a padded third row.
 fn gain_update_m<const N: usize, const M: usize>(
     w: &WindowBlocks<'_, N>,
 ) -> Option<(SMatrix<f64, N, N>, SVector<f64, N>)> {
@@ -54,6 +61,9 @@ fn gain_update_m<const N: usize, const M: usize>(
                         .copy_from(&w.pss[a][b]);
                 }
             }
+            if w.pad[a] {
+                ss[(3 * a + 2, 3 * a + 2)] = 1.0;
+            }
         } else {
             ss.fixed_view_mut::<3, 3>(3 * a, 3 * a).fill_with_identity();
         }
@@ -67,7 +77,8 @@ fn gain_update_m<const N: usize, const M: usize>(
     let dx = k * sv;
     // [I −K] Y [I −K]ᵀ = P_xx − K P_sx − P_xs Kᵀ + K P_ss Kᵀ (Joseph-equivalent:
     // valid for any K, so rounding in K, or the zeroed rows of considered
-    // states, do not break the covariance).
+    // states, do not break the covariance). A padded row's unit diagonal
+    // has a zero gain column, so it adds nothing.
     let kx = k * xs.transpose();
     let mut p = w.pxx - kx - kx.transpose() + (k * ss) * k.transpose();
     p = 0.5 * (p + p.transpose());

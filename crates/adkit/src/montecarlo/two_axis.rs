@@ -1,7 +1,7 @@
 //! Monte Carlo with Earth horizon and fine sun sensors (no star tracker):
 //! the truth of the covariance engine's two-axis channels
 //! ([`crate::covariance::two_axis`]) flown with the two-axis MEKF
-//! ([`crate::filter::two_axis::TwoAxisFilter`]), into the same
+//! ([`crate::filter::Mekf`] with tracker and direction channels), into the same
 //! [`MonteCarloStats`] as the tracker runs.
 //!
 //! # Truth
@@ -56,10 +56,10 @@ use super::{
 use crate::attitude::AttitudeProfile;
 use crate::covariance::two_axis::{RadianceError, TwoAxisSetup};
 use crate::covariance::{BodyRate, RateHistory};
-use crate::filter::two_axis::{
-    TwoAxisFilter, TwoAxisFilterConfig, TwoAxisUpdate, MAX_TWO_AXIS_CHANNELS,
+use crate::filter::{
+    rotation_step, Mekf, MekfConfig, UpdateReport, MAX_CHANNELS,
+    MAX_DIRECTION_CHANNELS as MAX_TWO_AXIS_CHANNELS,
 };
-use crate::filter::{rotation_step, MAX_CHANNELS};
 use crate::interval::{self, Interval};
 use crate::sensors::two_axis::tangent_angles;
 
@@ -115,9 +115,9 @@ pub struct TwoAxisEpoch<'a> {
     /// Its time, s.
     pub t_s: f64,
     /// The update.
-    pub report: &'a TwoAxisUpdate,
+    pub report: &'a UpdateReport,
     /// The filter after the update.
-    pub filter: &'a TwoAxisFilter,
+    pub filter: &'a Mekf<6>,
     /// True attitude `q_eci_from_body`.
     pub truth_attitude: UnitQuaternion<f64>,
     /// True gyro bias, rad/s.
@@ -158,7 +158,7 @@ impl TwoAxisEpoch<'_> {
 #[derive(Debug, Clone)]
 pub struct TwoAxisPlan {
     setup: TwoAxisSetup,
-    config: TwoAxisFilterConfig,
+    config: MekfConfig,
     q0: UnitQuaternion<f64>,
     truth_step: UnitQuaternion<f64>,
     omega: Vector3<f64>,
@@ -213,8 +213,8 @@ impl TwoAxisPlan {
         }
         let grid = RunGrid::of(base)?;
         let dt = grid.dt;
-        let config = TwoAxisFilterConfig::from_setup(setup);
-        TwoAxisFilter::with_state(&config, 0.0, q0_eci_from_body, Vector3::zeros())?;
+        let config = MekfConfig::from_two_axis_setup(setup);
+        Mekf::<6>::with_state(&config, 0.0, q0_eci_from_body, Vector3::zeros())?;
         let mut ratio = Vec::new();
         for c in &setup.channels {
             ratio.push(grid.sample_ratio(&c.name, c.sample_period_s)?);
@@ -281,7 +281,7 @@ impl TwoAxisPlan {
         &self.fingerprint
     }
     /// The filter's configuration.
-    pub fn filter_config(&self) -> &TwoAxisFilterConfig {
+    pub fn filter_config(&self) -> &MekfConfig {
         &self.config
     }
 
@@ -302,11 +302,10 @@ impl TwoAxisPlan {
             .map(|r| RadianceSim::new(r, 0.0, &mut rng))
             .collect();
         let q_hat0 = draw_initial_estimate(&s.base, &self.q0, &mut rng);
-        let mut filter =
-            match TwoAxisFilter::with_state(&self.config, 0.0, q_hat0, Vector3::zeros()) {
-                Ok(f) => f,
-                Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
-            };
+        let mut filter = match Mekf::<6>::with_state(&self.config, 0.0, q_hat0, Vector3::zeros()) {
+            Ok(f) => f,
+            Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
+        };
         let nt = self.tracker_ratio.len();
         let mut tracker_clock = SampleClock::<MAX_CHANNELS>::new(&self.tracker_ratio, 0);
         let mut clock = SampleClock::<MAX_TWO_AXIS_CHANNELS>::new(&self.ratio, 0);
@@ -355,7 +354,7 @@ impl TwoAxisPlan {
                     let n = normal2(&mut rng);
                     z += Vector2::new(n.x * ch.noise_sigma_rad[0], n.y * ch.noise_sigma_rad[1]);
                     let ref_eci = q_true * v_body;
-                    if let Err(error) = filter.feed_direction(t, k, &z, &ref_eci) {
+                    if let Err(error) = filter.feed_direction(t, nt + k, &z, &ref_eci) {
                         return RunOutcome::Failed { t_s: t, error };
                     }
                 }

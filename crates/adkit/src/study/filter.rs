@@ -6,10 +6,10 @@
 //! σ) with the scenario's innovation gate. When `[filter.estimate]`
 //! carries a calibration source (gyro scale factor, misalignment, tracker
 //! bias; estimate or consider) the replay flies the extended MEKF
-//! ([`crate::filter::extended::ExtendedFilter`], the Monte Carlo's and the
-//! covariance engine's states and choices) and each row also holds every
+//! (`Mekf<CARRIED_STATES>`, the Monte Carlo's and the covariance engine's
+//! states and choices) and each row also holds every
 //! carried state's estimate and 1σ ([`EstimateRow::carried`]); otherwise
-//! the six-state [`Filter`]. Both have the same start-up from the first
+//! the six-state `Mekf<6>`. Both have the same start-up from the first
 //! tracker sample, innovation gate and re-initialisation after
 //! [`crate::filter::REINIT_AFTER_WINDOWS`] locked-out windows. Gyro and
 //! tracker rows are merged by time (gyro first on equal times); tracker
@@ -46,12 +46,12 @@
 //! configuration:
 //!
 //! ```
-//! use adkit::filter::Filter;
+//! use adkit::filter::Mekf;
 //! use adkit::scenario::{load_scenario, DEFAULT_SCENARIO_TOML, EMBEDDED_ORIGIN};
 //! use nalgebra::{UnitQuaternion, Vector3};
 //! let sc = load_scenario(EMBEDDED_ORIGIN, DEFAULT_SCENARIO_TOML, &[]).unwrap().scenario;
 //! let config = adkit::study::filter::FilterReplay::new(&sc).unwrap().config().clone();
-//! let mut f = Filter::new(&config).unwrap();
+//! let mut f = Mekf::<6>::new(&config).unwrap();
 //! let mut updates = 0;
 //! for k in 1..=80 {
 //!     let t = 0.25 * k as f64;
@@ -67,11 +67,10 @@
 //! assert!(f.covariance()[(0, 0)] < f.prior_covariance()[(0, 0)]);
 //! ```
 
-use nalgebra::{UnitQuaternion, Vector3};
-
 use crate::covariance::{CarriedState, StateChoice};
-use crate::filter::extended::{ExtendedConfig, ExtendedFilter};
-use crate::filter::{normalise, Filter, FilterConfig, FilterError, UpdateReport};
+use crate::filter::{
+    normalise, Estimator, FilterError, Mekf, MekfConfig, UpdateReport, CARRIED_STATES,
+};
 use crate::io::measurements::{GyroRow, MeasurementError, TrackerRow};
 use crate::scenario::{format_number, MeasurementMode, Scenario};
 
@@ -85,7 +84,7 @@ pub enum ReplayError {
     #[error("the scenario has no [[covariance.cases]]: the filter is built from case 0")]
     NoCovarianceCase,
     /// `[filter.estimate]` carries a calibration source, which the
-    /// sample-by-sample six-state filter ([`Filter`], from
+    /// sample-by-sample six-state filter (`Mekf<6>`, from
     /// [`FilterReplay::config`]) cannot; [`FilterReplay::run`] flies the
     /// extended filter instead.
     #[error(
@@ -279,9 +278,8 @@ pub struct FilterRun {
 /// The filter of a scenario, ready to replay recorded samples.
 #[derive(Debug, Clone)]
 pub struct FilterReplay {
-    config: FilterConfig,
-    /// The extended filter's configuration when a source is carried.
-    extended: Option<ExtendedConfig>,
+    /// The filter's configuration (with the carried states' layout).
+    config: MekfConfig,
     /// The carried states shown (estimate or consider) and their filter
     /// state indices.
     carried: Vec<(CarriedState, usize)>,
@@ -307,28 +305,25 @@ impl FilterReplay {
             return Err(ReplayError::NoCovarianceCase);
         }
         let setup = super::covariance::setup(sc, 0);
-        let mut config = FilterConfig::from_setup(&setup);
+        let mut config = MekfConfig::from_setup(&setup);
         config.innovation_gate_sigma = Some(sc.covariance.innovation_gate_sigma);
-        let (extended, carried) = if setup.estimate.all_ignored() {
-            (None, Vec::new())
+        let carried = if config.is_six_state() {
+            Mekf::<6>::new(&config).map_err(ReplayError::Config)?;
+            Vec::new()
         } else {
-            let mut ext = ExtendedConfig::from_setup(&setup);
-            ext.base = config.clone();
-            ExtendedFilter::new(&ext).map_err(ReplayError::Config)?;
+            Mekf::<CARRIED_STATES>::new(&config).map_err(ReplayError::Config)?;
             // An ignored half of the gyro block (zero prior) is not shown.
-            let carried = ext
+            config
                 .layout
                 .states
                 .iter()
                 .enumerate()
                 .filter(|(_, s)| s.choice != StateChoice::Ignore)
                 .map(|(i, s)| (s.clone(), 6 + i))
-                .collect();
-            (Some(ext), carried)
+                .collect()
         };
         Ok(Self {
             config,
-            extended,
             carried,
             names: setup.channels.iter().map(|c| c.name.clone()).collect(),
             mode: sc.covariance.measurement,
@@ -337,25 +332,27 @@ impl FilterReplay {
         })
     }
 
-    /// The filter's configuration (the six-state part when states are
-    /// carried).
-    pub fn config(&self) -> &FilterConfig {
+    /// The filter's configuration, with the carried states' layout
+    /// (`Mekf<6>` flies it when [`MekfConfig::is_six_state`], else
+    /// `Mekf<CARRIED_STATES>`).
+    pub fn config(&self) -> &MekfConfig {
         &self.config
     }
 
-    /// The extended filter's configuration, when `[filter.estimate]`
-    /// carries a source (the replay then flies [`ExtendedFilter`]).
-    pub fn extended_config(&self) -> Option<&ExtendedConfig> {
-        self.extended.as_ref()
+    /// The filter's configuration when `[filter.estimate]` carries a
+    /// source (the replay then flies `Mekf<CARRIED_STATES>`).
+    pub fn extended_config(&self) -> Option<&MekfConfig> {
+        (!self.config.is_six_state()).then_some(&self.config)
     }
 
     /// The six-state filter's configuration for sample-by-sample use;
     /// [`ReplayError::CarriedStates`] when the scenario carries a source
     /// (use [`FilterReplay::extended_config`] or [`FilterReplay::run`]).
-    pub fn six_state_config(&self) -> Result<&FilterConfig, ReplayError> {
-        match self.extended {
-            None => Ok(&self.config),
-            Some(_) => Err(ReplayError::CarriedStates),
+    pub fn six_state_config(&self) -> Result<&MekfConfig, ReplayError> {
+        if self.config.is_six_state() {
+            Ok(&self.config)
+        } else {
+            Err(ReplayError::CarriedStates)
         }
     }
 
@@ -397,15 +394,12 @@ impl FilterReplay {
         G: IntoIterator<Item = Result<GyroRow, MeasurementError>>,
         T: IntoIterator<Item = Result<TrackerRow, MeasurementError>>,
     {
-        match &self.extended {
-            None => {
-                let f = Filter::new(&self.config).map_err(ReplayError::Config)?;
-                self.run_with(f, gyro, tracker, gyro_source, tracker_source)
-            }
-            Some(cfg) => {
-                let f = ExtendedFilter::new(cfg).map_err(ReplayError::Config)?;
-                self.run_with(f, gyro, tracker, gyro_source, tracker_source)
-            }
+        if self.config.is_six_state() {
+            let f = Mekf::<6>::new(&self.config).map_err(ReplayError::Config)?;
+            self.run_with(f, gyro, tracker, gyro_source, tracker_source)
+        } else {
+            let f = Mekf::<CARRIED_STATES>::new(&self.config).map_err(ReplayError::Config)?;
+            self.run_with(f, gyro, tracker, gyro_source, tracker_source)
         }
     }
 
@@ -418,7 +412,7 @@ impl FilterReplay {
         tracker_source: &str,
     ) -> Result<FilterRun, ReplayError>
     where
-        F: ReplayFilter,
+        F: Estimator,
         G: IntoIterator<Item = Result<GyroRow, MeasurementError>>,
         T: IntoIterator<Item = Result<TrackerRow, MeasurementError>>,
     {
@@ -532,89 +526,6 @@ impl FilterReplay {
     }
 }
 
-/// What the replay needs of a filter: the six-state [`Filter`] and the
-/// [`ExtendedFilter`] (the same calls, see [`Filter`]).
-trait ReplayFilter {
-    fn is_initialised(&self) -> bool;
-    fn window_end(&self) -> f64;
-    fn feed_gyro(&mut self, t: f64, w: &Vector3<f64>) -> Result<Option<UpdateReport>, FilterError>;
-    fn feed_tracker(
-        &mut self,
-        t: f64,
-        channel: usize,
-        q: &UnitQuaternion<f64>,
-    ) -> Result<Option<UpdateReport>, FilterError>;
-    fn advance(&mut self, t: f64) -> Result<Option<UpdateReport>, FilterError>;
-    fn attitude(&self) -> UnitQuaternion<f64>;
-    fn bias(&self) -> Vector3<f64>;
-    /// The covariance entry `(i, j)`.
-    fn p(&self, i: usize, j: usize) -> f64;
-    /// The estimate of state `i` beyond the six.
-    fn calibration(&self, i: usize) -> f64;
-    fn rejected_samples(&self) -> u64;
-    fn reinitialisations(&self) -> u64;
-}
-
-macro_rules! replay_filter {
-    ($t:ty, $p:expr, $cal:expr) => {
-        impl ReplayFilter for $t {
-            fn is_initialised(&self) -> bool {
-                <$t>::is_initialised(self)
-            }
-            fn window_end(&self) -> f64 {
-                <$t>::window_end(self)
-            }
-            fn feed_gyro(
-                &mut self,
-                t: f64,
-                w: &Vector3<f64>,
-            ) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::feed_gyro(self, t, w)
-            }
-            fn feed_tracker(
-                &mut self,
-                t: f64,
-                channel: usize,
-                q: &UnitQuaternion<f64>,
-            ) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::feed_tracker(self, t, channel, q)
-            }
-            fn advance(&mut self, t: f64) -> Result<Option<UpdateReport>, FilterError> {
-                <$t>::advance(self, t)
-            }
-            fn attitude(&self) -> UnitQuaternion<f64> {
-                <$t>::attitude(self)
-            }
-            fn bias(&self) -> Vector3<f64> {
-                <$t>::bias(self)
-            }
-            fn p(&self, i: usize, j: usize) -> f64 {
-                $p(self, i, j)
-            }
-            fn calibration(&self, i: usize) -> f64 {
-                $cal(self, i)
-            }
-            fn rejected_samples(&self) -> u64 {
-                <$t>::rejected_samples(self)
-            }
-            fn reinitialisations(&self) -> u64 {
-                <$t>::reinitialisations(self)
-            }
-        }
-    };
-}
-
-replay_filter!(
-    Filter,
-    |f: &Filter, i, j| f.covariance()[(i, j)],
-    |_: &Filter, _| 0.0
-);
-replay_filter!(
-    ExtendedFilter,
-    |f: &ExtendedFilter, i, j| f.covariance()[(i, j)],
-    |f: &ExtendedFilter, i| f.calibration()[i]
-);
-
 /// One sample of the merged stream.
 enum Sample {
     Gyro(GyroRow),
@@ -636,7 +547,7 @@ impl Sample {
 }
 
 /// The estimate right after an update, from the filter's state.
-fn row_from_state<F: ReplayFilter>(
+fn row_from_state<F: Estimator>(
     f: &F,
     r: &UpdateReport,
     names: &[String],
@@ -647,7 +558,7 @@ fn row_from_state<F: ReplayFilter>(
     row(r, [q.w, q.i, q.j, q.k], [b.x, b.y, b.z], f, names, carried)
 }
 
-fn row<F: ReplayFilter>(
+fn row<F: Estimator>(
     r: &UpdateReport,
     q: [f64; 4],
     b: [f64; 3],
@@ -659,8 +570,10 @@ fn row<F: ReplayFilter>(
         t_s: r.t_s,
         q_eci_from_body: q,
         bias_rad_per_s: b,
-        attitude_sigma_rad: std::array::from_fn(|i| f.p(i, i).max(0.0).sqrt()),
-        bias_sigma_rad_per_s: std::array::from_fn(|i| f.p(i + 3, i + 3).max(0.0).sqrt()),
+        attitude_sigma_rad: std::array::from_fn(|i| f.covariance_entry(i, i).max(0.0).sqrt()),
+        bias_sigma_rad_per_s: std::array::from_fn(|i| {
+            f.covariance_entry(i + 3, i + 3).max(0.0).sqrt()
+        }),
         channels_used: names
             .iter()
             .zip(r.used.iter())
@@ -671,8 +584,8 @@ fn row<F: ReplayFilter>(
         carried: carried
             .iter()
             .map(|&(_, i)| CarriedEstimate {
-                estimate: f.calibration(i),
-                sigma: f.p(i, i).max(0.0).sqrt(),
+                estimate: f.state(i),
+                sigma: f.covariance_entry(i, i).max(0.0).sqrt(),
             })
             .collect(),
     }
@@ -694,7 +607,7 @@ fn row<F: ReplayFilter>(
 /// posterior, and the covariance (which gyro samples do not propagate) is
 /// the posterior at the epoch. Windows that end before a tracker sample
 /// past the last gyro sample, and all but the last window of a gap in the
-/// gyro data, are closed with [`Filter::advance`] at their end.
+/// gyro data, are closed with [`Mekf::advance`] at their end.
 struct Runner<'a, F> {
     f: F,
     names: &'a [String],
@@ -709,7 +622,7 @@ struct Runner<'a, F> {
     last_t: Option<f64>,
 }
 
-impl<F: ReplayFilter> Runner<'_, F> {
+impl<F: Estimator> Runner<'_, F> {
     /// Feeds one sample; `next` is, for a tracker sample, the gyro sample
     /// whose period holds it (none after the last one).
     fn feed(&mut self, s: &Sample, next: Option<&GyroRow>) -> Result<(), ReplayError> {

@@ -9,8 +9,9 @@ use adkit::attitude::AttitudeProfile;
 use adkit::covariance::{
     self, BodyRate, CovarianceSetup, EstimateChoices, PartialWindowPolicy, RateHistory, StateChoice,
 };
-use adkit::filter::extended::{ExtendedConfig, ExtendedFilter};
-use adkit::filter::rotation_step;
+use adkit::filter::{rotation_step, Mekf, MekfConfig, CARRIED_STATES};
+
+type CarriedFilter = Mekf<CARRIED_STATES>;
 use adkit::units::*;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -64,11 +65,11 @@ fn q_bt(s: &CovarianceSetup, k: usize) -> UnitQuaternion<f64> {
 fn fly(
     s: &CovarianceSetup,
     sm: Matrix3<f64>,
-    mut at_epoch: impl FnMut(usize, f64, &ExtendedFilter),
-) -> ExtendedFilter {
-    let cfg = ExtendedConfig::from_setup(s);
+    mut at_epoch: impl FnMut(usize, f64, &CarriedFilter),
+) -> CarriedFilter {
+    let cfg = MekfConfig::from_setup(s);
     let q0 = UnitQuaternion::from_euler_angles(0.1, -0.4, 0.9);
-    let mut f = ExtendedFilter::with_state(&cfg, 0.0, q0, Vector3::zeros()).unwrap();
+    let mut f = CarriedFilter::with_state(&cfg, 0.0, q0, Vector3::zeros()).unwrap();
     let mut q = q0;
     let mut epoch = 0;
     let steps = (s.duration_s / 0.25).round() as u64;

@@ -3,7 +3,7 @@
 
 use adkit::attitude::{AttitudeProfile, EulerOffsets, LvlhHold};
 use adkit::covariance::{self, Channel, CovarianceSetup, PartialWindowPolicy};
-use adkit::filter::{rotation_step, Filter, FilterConfig};
+use adkit::filter::{rotation_step, Mekf, MekfConfig};
 use adkit::interval::Interval;
 use adkit::montecarlo::{RunOutcome, RunPlan};
 use adkit::units::*;
@@ -78,9 +78,9 @@ fn val_filter_covariance_equals_covariance_engine() {
     ] {
         let (s, hold) = two_tracker_setup(policy);
         let cov = covariance::run(&s).unwrap();
-        let cfg = FilterConfig::from_setup(&s);
+        let cfg = MekfConfig::from_setup(&s);
         let q0 = hold.q_eci_from_body(0.0);
-        let mut f = Filter::with_state(&cfg, 0.0, q0, Vector3::zeros()).unwrap();
+        let mut f = Mekf::<6>::with_state(&cfg, 0.0, q0, Vector3::zeros()).unwrap();
         let q_bt: Vec<UnitQuaternion<f64>> = s
             .channels
             .iter()

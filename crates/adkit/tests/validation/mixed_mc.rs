@@ -1,5 +1,5 @@
 //! Star trackers and Earth/sun sensors in one flight MEKF
-//! ([`adkit::filter::two_axis::ChannelFilter`]) and its Monte Carlo
+//! ([`adkit::filter::Mekf`] with tracker and direction channels) and its Monte Carlo
 //! (examples/kompsat-tracker: two trackers, one with an extra outage, an
 //! Earth sensor and a sun sensor through an eclipse): the filter's
 //! covariance recursion against the covariance engine's dense window maps
@@ -14,8 +14,7 @@ use std::sync::OnceLock;
 use adkit::attitude::{AttitudeProfile, LvlhHold};
 use adkit::covariance::two_axis::{run as covariance_run, TwoAxisSetup};
 use adkit::covariance::EpochVariances;
-use adkit::filter::two_axis::{ChannelFilter, ChannelFilterConfig};
-use adkit::filter::{propagate_attitude, Filter, FilterConfig};
+use adkit::filter::{propagate_attitude, Mekf, MekfConfig, CARRIED_STATES};
 use adkit::interval::Interval;
 use adkit::montecarlo::stats::{NeesCriteria, NeesVerdict};
 use adkit::montecarlo::{rng, two_axis as mc, GyroSim, TrackerSim};
@@ -72,10 +71,11 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
     // covariance; every diagonal asserted to 1e-9 relative.
     let (setup, profile) = mixed(&["montecarlo.orbits=1.3"]);
     let cov = covariance_run(&setup).unwrap();
-    let config = ChannelFilterConfig::from_setup(&setup);
-    assert_eq!(config.trackers.len(), 2);
+    let config = MekfConfig::from_two_axis_setup(&setup);
+    let nt = setup.base.channels.len();
+    assert_eq!(nt, 2);
     let q0 = profile.q_eci_from_body(0.0);
-    let mut f = ChannelFilter::with_state(&config, 0.0, q0, Vector3::zeros()).unwrap();
+    let mut f = Mekf::<6>::with_state(&config, 0.0, q0, Vector3::zeros()).unwrap();
     let w = profile.body_rate_body(0.0);
     let dt = setup.base.gyro.sample_period_s;
     let per = |p: f64| (p / dt).round() as u64;
@@ -121,7 +121,7 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
                 continue;
             }
             let [a, b] = tangent_angles(&vs);
-            f.feed_direction(t, k, &Vector2::new(a, b), &(q_true * v))
+            f.feed_direction(t, nt + k, &Vector2::new(a, b), &(q_true * v))
                 .unwrap();
         }
         if let Some(r) = f.advance(t).unwrap() {
@@ -131,7 +131,7 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
             let e = epochs[ei];
             assert!((e.t_s - r.t_s).abs() < 1e-6);
             assert_eq!(e.updated, r.updated(), "t = {}", r.t_s);
-            mixes.insert((r.tracker_used, r.used));
+            mixes.insert(r.used);
             let p = f.covariance();
             for i in 0..6 {
                 worst = worst.max((p[(i, i)] / e.filter_post[i] - 1.0).abs());
@@ -145,10 +145,11 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
     );
     assert_eq!(checked, epochs.len());
     // Both trackers with both sensors, the sun sensor out, and ST2 out.
+    // (Channels: the two trackers, then the Earth and sun sensors.)
     for want in [
-        ([true, true, false, false], [true, true, false, false]),
-        ([true, true, false, false], [true, false, false, false]),
-        ([true, false, false, false], [true, false, false, false]),
+        [true, true, true, true, false, false, false, false],
+        [true, true, true, false, false, false, false, false],
+        [true, false, true, false, false, false, false, false],
     ] {
         assert!(mixes.contains(&want), "{want:?} not among {mixes:?}");
     }
@@ -158,20 +159,21 @@ fn val_mixed_filter_covariance_equals_the_covariance_engine() {
 #[test]
 fn val_mixed_filter_with_trackers_only_reproduces_the_tracker_filter() {
     // The same noisy stream (gyro with bias and noise, two trackers with
-    // noise, ST2's outage) into the tracker-only Filter and into the mixed
-    // filter with the same two trackers and no two-axis channel: after
+    // noise, ST2's outage) into the six-state filter and into the filter
+    // of CARRIED_STATES states with nothing carried (its propagation and
+    // gain on the whole state) with the two trackers: after
     // every update the covariances agree to 1e-12 relative (diagonal) and
     // the estimates to 1e-12 rad and 1e-12 of the bias.
     let (mut setup, profile) = mixed(&["montecarlo.orbits=0.3"]);
     setup.channels.clear();
     let base = &setup.base;
-    let tracker_cfg = FilterConfig::from_setup(base);
-    let mixed_cfg = ChannelFilterConfig::from_setup(&setup);
-    assert!(mixed_cfg.channels.is_empty());
+    let tracker_cfg = MekfConfig::from_setup(base);
+    let mixed_cfg = MekfConfig::from_two_axis_setup(&setup);
+    assert_eq!(mixed_cfg.channels.len(), 2);
     let q0 = profile.q_eci_from_body(0.0);
     let b0 = Vector3::new(1e-6, -2e-6, 5e-7);
-    let mut a = Filter::with_state(&tracker_cfg, 0.0, q0, b0).unwrap();
-    let mut m = ChannelFilter::with_state(&mixed_cfg, 0.0, q0, b0).unwrap();
+    let mut a = Mekf::<6>::with_state(&tracker_cfg, 0.0, q0, b0).unwrap();
+    let mut m = Mekf::<CARRIED_STATES>::with_state(&mixed_cfg, 0.0, q0, b0).unwrap();
     let mut rng = rng::run_rng(7, 0);
     let w = profile.body_rate_body(0.0);
     let mut gyro = GyroSim::new(&base.gyro, &w, &mut rng);
@@ -205,7 +207,7 @@ fn val_mixed_filter_with_trackers_only_reproduces_the_tracker_filter() {
         match (a.advance(t).unwrap(), m.advance(t).unwrap()) {
             (None, None) => {}
             (Some(ra), Some(rm)) => {
-                assert_eq!(ra.used[..2], rm.tracker_used[..2], "t = {t}");
+                assert_eq!(ra.used, rm.used, "t = {t}");
                 for i in 0..6 {
                     let (pa, pm) = (a.covariance()[(i, i)], m.covariance()[(i, i)]);
                     worst_p = worst_p.max((pm / pa - 1.0).abs());

@@ -12,7 +12,7 @@ use adkit::attitude::{AttitudeProfile, LvlhHold};
 use adkit::covariance::two_axis::{run as covariance_run, TwoAxisSetup};
 use adkit::covariance::{CovarianceResult, EpochVariances};
 use adkit::filter::propagate_attitude;
-use adkit::filter::two_axis::{TwoAxisFilter, TwoAxisFilterConfig};
+use adkit::filter::{Mekf, MekfConfig};
 use adkit::interval::Interval;
 use adkit::montecarlo::stats::{
     Moments, MonteCarloStats, NeesCriteria, NeesVerdict, SQUARE_SCALE_LOG2,
@@ -61,9 +61,10 @@ fn val_two_axis_filter_covariance_is_the_engines_filter_covariance() {
     let (mut setup, profile) = kompsat_mc(&["montecarlo.orbits=1.5"]);
     setup.base.compute_budget = false;
     let cov = covariance_run(&setup).unwrap();
-    let config = TwoAxisFilterConfig::from_setup(&setup);
+    let config = MekfConfig::from_two_axis_setup(&setup);
+    assert!(setup.base.channels.is_empty());
     let q0 = profile.q_eci_from_body(0.0);
-    let mut f = TwoAxisFilter::with_state(&config, 0.0, q0, Vector3::zeros()).unwrap();
+    let mut f = Mekf::<6>::with_state(&config, 0.0, q0, Vector3::zeros()).unwrap();
     let w = profile.body_rate_body(0.0);
     let dt = setup.base.gyro.sample_period_s;
     let mut q_true = q0;
