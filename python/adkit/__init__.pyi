@@ -210,7 +210,14 @@ class Mekf:
         """Gyro bias estimate, rad/s."""
     @property
     def covariance(self) -> _F64:
-        """6 x 6 error covariance [δφ rad, δb rad/s]."""
+        """Error covariance of ``state_names``: 6 x 6 [δφ rad, δb rad/s],
+        then the carried calibration states of ``[filter.estimate]``."""
+    @property
+    def state_names(self) -> List[str]:
+        """The filter's states: ``attitude_x``..., ``gyro_bias_x``..., then
+        the carried ones (``gyro_scale_factor_x``, ``tracker_bias_st1_x``...)."""
+    def state(self, name: str) -> float:
+        """The estimate of state ``name`` (``KeyError`` when unknown)."""
     @property
     def time(self) -> float: ...
     @property

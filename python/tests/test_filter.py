@@ -113,3 +113,43 @@ def test_bad_arrays_name_the_argument_and_row(example):
     gap = np.delete(g, range(100, 120), axis=0)
     with pytest.raises(ValueError, match=r"^gyro row 100: gap of 5.250 s in the gyro data"):
         f.run(gap, t)
+
+
+def test_sample_by_sample_with_carried_states(example):
+    # A scenario that carries the gyro scale factor: the sample-by-sample
+    # filter flies the carried-state filter (it was refused before the
+    # filters merged), with the carried states' prior from the truth, and
+    # their 1σ shrinks below it as the data come in.
+    d, s0, g, t, channels = example
+    s = s0.with_({"gyro.scale_factor_ppm_3sigma": 100, "filter.estimate.gyro_scale_factor": "estimate"})
+    f = adkit.Mekf(s)
+    names = f.state_names
+    assert names[:6] == ["attitude_x", "attitude_y", "attitude_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z"]
+    assert names[6:9] == ["gyro_scale_factor_x", "gyro_scale_factor_y", "gyro_scale_factor_z"]
+    n = len(names)
+    assert f.covariance.shape == (n, n)
+    assert adkit.Mekf(s0).state_names == names[:6]
+    gi = ti = 0
+    updates = []
+    while gi < len(g) and g[gi, 0] < 300:
+        if ti < len(t) and t[ti, 0] < g[gi, 0]:
+            e = f.tracker(t[ti, 0], t[ti, 1:], channels[ti])
+            ti += 1
+        else:
+            e = f.gyro(g[gi, 0], g[gi, 1:])
+            gi += 1
+        if e is not None:
+            updates.append(e)
+    assert len(updates) >= 20
+    prior = 100e-6 / 3
+    first = updates[0]["carried"]["gyro_scale_factor_x"][1]
+    assert first <= prior * (1 + 1e-12)
+    for e in updates:
+        est, sigma = e["carried"]["gyro_scale_factor_x"]
+        assert 0 < sigma <= prior * (1 + 1e-12)
+    p = f.covariance
+    assert np.allclose(p, p.T, rtol=0, atol=0) and np.all(np.linalg.eigvalsh(p[:9, :9]) > 0)
+    assert f.state("gyro_scale_factor_y") == updates[-1]["carried"]["gyro_scale_factor_y"][0]
+    assert f.state("gyro_bias_x") == f.bias[0]
+    with pytest.raises(KeyError, match="no filter state"):
+        f.state("nonsense")

@@ -2,10 +2,9 @@
 //! or replayed over whole arrays (the library's filter replay, as
 //! `adkit filter`).
 
-use adkit::filter::{normalise, FilterError, Mekf, UpdateReport};
-
-/// The six-state filter Python steps.
-type Filter = Mekf<6>;
+use adkit::filter::{
+    normalise, Estimator, FilterError, Mekf, UpdateReport, BASE_STATE_NAMES, CARRIED_STATES,
+};
 use adkit::io::measurements::{GyroRow, MeasurementError, TrackerRow};
 use adkit::scenario::format_number;
 use adkit::study::filter::{EstimateRow, FilterReplay, ReplayError};
@@ -95,7 +94,9 @@ fn filter_error(e: FilterError, what: &str) -> PyErr {
 #[pyclass(name = "Mekf", module = "adkit", subclass)]
 pub struct PyMekf {
     replay: FilterReplay,
-    filter: Filter,
+    /// `Mekf<6>`, or `Mekf<CARRIED_STATES>` when the scenario carries
+    /// calibration states, through the library's `Estimator` trait.
+    filter: Box<dyn Estimator + Send + Sync>,
     max_rate_rad_per_s: f64,
     /// `gyro.sample_period_s`, s.
     gyro_period_s: f64,
@@ -106,23 +107,24 @@ pub struct PyMekf {
 /// The estimate after an update as a dict (SI, 1σ).
 fn estimate_dict<'py>(
     py: Python<'py>,
-    f: &Filter,
+    f: &dyn Estimator,
     r: &UpdateReport,
-    names: &[String],
+    replay: &FilterReplay,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let names = replay.channel_names();
     let (q, b) = (r.attitude_posterior, r.bias_posterior);
-    let p = f.covariance();
+    let p = |i: usize, j: usize| f.covariance_entry(i, j);
     let d = PyDict::new(py);
     d.set_item("time_s", r.t_s)?;
     d.set_item("q_eci_from_body", array1(py, vec![q.w, q.i, q.j, q.k]))?;
     d.set_item("bias_rad_per_s", array1(py, vec![b.x, b.y, b.z]))?;
     d.set_item(
         "attitude_sigma_rad",
-        array1(py, (0..3).map(|i| p[(i, i)].max(0.0).sqrt()).collect()),
+        array1(py, (0..3).map(|i| p(i, i).max(0.0).sqrt()).collect()),
     )?;
     d.set_item(
         "bias_sigma_rad_per_s",
-        array1(py, (3..6).map(|i| p[(i, i)].max(0.0).sqrt()).collect()),
+        array1(py, (3..6).map(|i| p(i, i).max(0.0).sqrt()).collect()),
     )?;
     let used: Vec<String> = names
         .iter()
@@ -132,6 +134,14 @@ fn estimate_dict<'py>(
         .collect();
     d.set_item("channels_used", used)?;
     d.set_item("rejected_samples", r.rejected.iter().sum::<u32>())?;
+    // Each carried calibration state: (estimate, 1σ), SI.
+    let carried = PyDict::new(py);
+    for s in replay.carried_states() {
+        if let Some(i) = f.state_index(&s.name) {
+            carried.set_item(&s.name, (f.state(i), p(i, i).max(0.0).sqrt()))?;
+        }
+    }
+    d.set_item("carried", carried)?;
     Ok(d)
 }
 
@@ -478,12 +488,16 @@ impl PyMekf {
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let sc = scenario.get().scenario();
         let replay = FilterReplay::new(sc).map_err(|e| replay_error(e, &[]))?;
-        // The sample-by-sample object is the six-state filter: a scenario
-        // that carries calibration states is refused here (`_run` too).
-        let config = replay
-            .six_state_config()
-            .map_err(|e| replay_error(e, &[]))?;
-        let filter = Filter::new(config).map_err(|e| filter_error(e, "scenario"))?;
+        // The filter of the scenario's layout: the six states, or the six
+        // and the carried calibration states.
+        let config = replay.config();
+        let filter: Box<dyn Estimator + Send + Sync> = if config.is_six_state() {
+            Box::new(Mekf::<6>::new(config).map_err(|e| filter_error(e, "scenario"))?)
+        } else {
+            Box::new(
+                Mekf::<CARRIED_STATES>::new(config).map_err(|e| filter_error(e, "scenario"))?,
+            )
+        };
         Ok(Self {
             replay,
             filter,
@@ -530,7 +544,7 @@ impl PyMekf {
             .feed_gyro(t, &Vector3::from(omega))
             .map_err(|e| filter_error(e, &at))?;
         self.last_gyro_s = Some(t);
-        r.map(|r| estimate_dict(py, &self.filter, &r, self.replay.channel_names()))
+        r.map(|r| estimate_dict(py, self.filter.as_ref(), &r, &self.replay))
             .transpose()
     }
 
@@ -560,7 +574,7 @@ impl PyMekf {
             .filter
             .feed_tracker(t, k, &qn)
             .map_err(|e| filter_error(e, &at))?;
-        r.map(|r| estimate_dict(py, &self.filter, &r, self.replay.channel_names()))
+        r.map(|r| estimate_dict(py, self.filter.as_ref(), &r, &self.replay))
             .transpose()
     }
 
@@ -575,7 +589,7 @@ impl PyMekf {
         }
         self.check_windows(&at, t)?;
         let r = self.filter.advance(t).map_err(|e| filter_error(e, &at))?;
-        r.map(|r| estimate_dict(py, &self.filter, &r, self.replay.channel_names()))
+        r.map(|r| estimate_dict(py, self.filter.as_ref(), &r, &self.replay))
             .transpose()
     }
 
@@ -594,12 +608,42 @@ impl PyMekf {
         array1(py, vec![b.x, b.y, b.z])
     }
 
-    /// The 6×6 error covariance `[δφ (rad), δb (rad/s)]` (after the last
-    /// update, or the initial one).
+    /// The error covariance of the filter's states (`state_names`): 6×6
+    /// `[δφ (rad), δb (rad/s)]`, then the carried calibration states when
+    /// the scenario carries some (as of the last sample or update).
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = self.filter.covariance();
-        Array2::from_shape_fn((6, 6), |(i, j)| p[(i, j)]).into_pyarray(py)
+        let n = self.filter.n_states();
+        Array2::from_shape_fn((n, n), |(i, j)| self.filter.covariance_entry(i, j)).into_pyarray(py)
+    }
+
+    /// The names of the filter's states, in the order of `covariance`: the
+    /// six (`attitude_x`… in rad, `gyro_bias_x`… in rad/s), then the
+    /// carried calibration states of `[filter.estimate]`.
+    #[getter]
+    fn state_names(&self) -> Vec<String> {
+        let lay = &self.replay.config().layout;
+        BASE_STATE_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .chain(lay.states.iter().map(|s| s.name.clone()))
+            .collect()
+    }
+
+    /// The estimate of the state called `name` (`state_names`; the
+    /// attitude error states are always 0, the attitude itself is
+    /// `attitude`). `KeyError` for an unknown name.
+    fn state(&self, name: &str) -> PyResult<f64> {
+        self.filter
+            .state_index(name)
+            .map(|i| self.filter.state(i))
+            .ok_or_else(|| {
+                pyo3::exceptions::PyKeyError::new_err(format!(
+                    "no filter state {}; the states are {}",
+                    clean(name),
+                    self.state_names().join(", ")
+                ))
+            })
     }
 
     /// The filter's time, s.
