@@ -494,9 +494,7 @@ impl PyMekf {
         let filter: Box<dyn Estimator + Send + Sync> = if config.is_six_state() {
             Box::new(Mekf::<6>::new(config).map_err(|e| filter_error(e, "scenario"))?)
         } else {
-            Box::new(
-                Mekf::<CARRIED_STATES>::new(config).map_err(|e| filter_error(e, "scenario"))?,
-            )
+            Box::new(Mekf::<CARRIED_STATES>::new(config).map_err(|e| filter_error(e, "scenario"))?)
         };
         Ok(Self {
             replay,
