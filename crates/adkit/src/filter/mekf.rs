@@ -395,11 +395,11 @@ impl<const N: usize> Mekf<N> {
     fn clear_window(&mut self) {
         let n = self.n_channels;
         for k in 0..n {
-            self.pxs[k] = SMatrix::zeros();
-            self.s[k] = Vector3::zeros();
+            self.pxs[k].fill(0.0);
+            self.s[k].fill(0.0);
             self.count[k] = 0;
             for j in 0..n {
-                self.pss[k][j] = Matrix3::zeros();
+                self.pss[k][j].fill(0.0);
             }
         }
     }
@@ -515,7 +515,7 @@ impl<const N: usize> Mekf<N> {
 
     /// Moves the attitude from its time to `t_target` with the measured
     /// rate `omega_meas` (less the bias estimate, through `(I + Û)⁻¹`).
-    #[inline]
+    #[inline(always)]
     fn advance_attitude(&mut self, t_target: f64, omega_meas: &Vector3<f64>) {
         let dt = t_target - self.t;
         if dt > 0.0 {
@@ -544,33 +544,46 @@ impl<const N: usize> Mekf<N> {
         let f11: Matrix3<f64> = phi.fixed_view::<3, 3>(0, 0).into_owned();
         let f12: Matrix3<f64> = phi.fixed_view::<3, 3>(0, 3).into_owned();
         let f1g = self.gyro_cols.map(|g| (g, f12 * gyro_coupling(&w)));
-        // F X for an N-row block X (its attitude rows' new value).
-        let mut top: SMatrix<f64, 3, N> =
-            f11 * self.p.fixed_view::<3, N>(0, 0) + f12 * self.p.fixed_view::<3, N>(3, 0);
-        if let Some((g, d)) = f1g {
-            top += d * self.p.fixed_view::<9, N>(g, 0);
-        }
-        // F P Fᵀ.
-        let mut tl = top.fixed_view::<3, 3>(0, 0) * f11.transpose()
-            + top.fixed_view::<3, 3>(0, 3) * f12.transpose()
-            + qd.fixed_view::<3, 3>(0, 0);
-        if let Some((g, d)) = f1g {
-            tl += top.fixed_view::<3, 9>(0, g) * d.transpose();
-        }
+        let a: Matrix3<f64> = self.p.fixed_view::<3, 3>(0, 0).into_owned();
+        let b: Matrix3<f64> = self.p.fixed_view::<3, 3>(0, 3).into_owned();
+        let c: Matrix3<f64> = self.p.fixed_view::<3, 3>(3, 3).into_owned();
+        // `F P`'s attitude rows on the six columns, `[m n]` (`P` is kept
+        // exactly symmetric, so `P[3:6, 0:3] = bᵀ`), and `F P Fᵀ`.
+        let (n, mut tl) = if self.n_states == 6 {
+            let m = f11 * a + f12 * b.transpose();
+            let n = f11 * b + f12 * c;
+            (n, m * f11.transpose() + n * f12.transpose())
+        } else {
+            // Every column of `F P` (the carried ones too), on the whole
+            // state.
+            let mut top: SMatrix<f64, 3, N> =
+                f11 * self.p.fixed_view::<3, N>(0, 0) + f12 * self.p.fixed_view::<3, N>(3, 0);
+            if let Some((g, d)) = f1g {
+                top += d * self.p.fixed_view::<9, N>(g, 0);
+            }
+            let m: Matrix3<f64> = top.fixed_view::<3, 3>(0, 0).into_owned();
+            let n: Matrix3<f64> = top.fixed_view::<3, 3>(0, 3).into_owned();
+            let mut tl = m * f11.transpose() + n * f12.transpose();
+            if let Some((g, d)) = f1g {
+                tl += top.fixed_view::<3, 9>(0, g) * d.transpose();
+            }
+            for j in 6..self.n_states {
+                for i in 0..3 {
+                    self.p[(i, j)] = top[(i, j)];
+                    self.p[(j, i)] = top[(i, j)];
+                }
+            }
+            (n, tl)
+        };
+        tl += qd.fixed_view::<3, 3>(0, 0);
         tl = 0.5 * (tl + tl.transpose());
         self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&tl);
-        let tr: Matrix3<f64> = top.fixed_view::<3, 3>(0, 3) + qd.fixed_view::<3, 3>(0, 3);
+        let tr: Matrix3<f64> = n + qd.fixed_view::<3, 3>(0, 3);
         self.p.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
         self.p
             .fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&tr.transpose());
-        for j in 6..self.n_states {
-            for i in 0..3 {
-                self.p[(i, j)] = top[(i, j)];
-                self.p[(j, i)] = top[(i, j)];
-            }
-        }
-        let br = self.p.fixed_view::<3, 3>(3, 3) + qd.fixed_view::<3, 3>(3, 3);
+        let br: Matrix3<f64> = c + qd.fixed_view::<3, 3>(3, 3);
         self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
         for x in self.pxs[..self.n_channels].iter_mut() {
             let mut t = f11 * x.fixed_view::<3, 3>(0, 0) + f12 * x.fixed_view::<3, 3>(3, 0);
@@ -600,20 +613,44 @@ impl<const N: usize> Mekf<N> {
         Ok(report)
     }
 
-    /// Brings the state to a channel sample at `t_s` (closing the windows
-    /// before it, extrapolating with the last rate) and the covariance with it.
-    #[inline]
-    fn advance_to_sample(&mut self, t_s: f64) -> Result<Option<UpdateReport>, FilterError> {
-        check_time(self.t, self.t_tol, t_s)?;
+    /// Closes the windows that end before `t_s` (the attitude moved to
+    /// each end with the rate `w`), then does `sample`, the sample's own
+    /// work at `t_s`; returns the last update. The common case, no window
+    /// to close, moves no report.
+    #[inline(always)]
+    fn with_windows_closed(
+        &mut self,
+        t_s: f64,
+        w: &Vector3<f64>,
+        sample: impl FnOnce(&mut Self) -> Result<(), FilterError>,
+    ) -> Result<Option<UpdateReport>, FilterError> {
+        if self.window_end < t_s - self.t_tol {
+            return self.close_then(t_s, w, sample);
+        }
+        sample(self)?;
+        Ok(None)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn close_then(
+        &mut self,
+        t_s: f64,
+        w: &Vector3<f64>,
+        sample: impl FnOnce(&mut Self) -> Result<(), FilterError>,
+    ) -> Result<Option<UpdateReport>, FilterError> {
+        let report = self.close_windows_before(t_s, w)?;
+        sample(self)?;
+        Ok(report)
+    }
+
+    /// Brings the attitude (with the last rate) and the covariance to a
+    /// channel sample at `t_s`.
+    #[inline(always)]
+    fn to_sample(&mut self, t_s: f64) {
         let w = self.omega_meas_last;
-        let report = if self.window_end < t_s - self.t_tol {
-            self.close_windows_before(t_s, &w)?
-        } else {
-            None
-        };
         self.advance_attitude(t_s, &w);
         self.propagate_covariance();
-        Ok(report)
     }
 
     /// A gyro sample: the measured body rate averaged over the gyro period
@@ -638,18 +675,16 @@ impl<const N: usize> Mekf<N> {
             return Ok(None);
         }
         check_time(self.t, self.t_tol, t_s)?;
-        let report = if self.window_end < t_s - self.t_tol {
-            self.close_windows_before(t_s, omega_meas_body)?
-        } else {
-            None
-        };
-        self.advance_attitude(t_s, omega_meas_body);
-        if !self.q.w.is_finite() {
-            // The rate overflowed the propagation: reported at this sample.
-            return Err(FilterError::NonFinite { t_s });
-        }
-        self.omega_meas_last = *omega_meas_body;
-        Ok(report)
+        let w = *omega_meas_body;
+        self.with_windows_closed(t_s, &w, |f| {
+            f.advance_attitude(t_s, &w);
+            if !f.q.w.is_finite() {
+                // The rate overflowed the propagation: reported at this sample.
+                return Err(FilterError::NonFinite { t_s });
+            }
+            f.omega_meas_last = w;
+            Ok(())
+        })
     }
 
     /// A sample of tracker channel `channel`: `q_meas = q_eci_from_tracker`
@@ -662,12 +697,12 @@ impl<const N: usize> Mekf<N> {
         channel: usize,
         q_meas: &UnitQuaternion<f64>,
     ) -> Result<Option<UpdateReport>, FilterError> {
-        let Some(Slot::Tracker {
+        let Some(&Slot::Tracker {
             q_bt,
-            dcm,
             identity,
             bias_cols,
-        }) = self.slots.get(channel).copied()
+            ..
+        }) = self.slots.get(channel)
         else {
             return Err(FilterError::UnknownChannel {
                 channel,
@@ -680,28 +715,31 @@ impl<const N: usize> Mekf<N> {
             self.initialise(t_s, qm * q_bt.inverse(), self.b0);
             return Ok(None);
         }
-        let report = self.advance_to_sample(t_s)?;
-        let dq = if identity {
-            self.q.inverse() * qm
-        } else {
-            self.q.inverse() * qm * q_bt.inverse()
-        };
-        // The estimated tracker bias, body axes.
-        let c_beta = bias_cols.map(|b| dcm * self.cal.fixed_rows::<3>(b));
-        if self.locked_out[channel] >= REINIT_AFTER_WINDOWS {
-            let q_new = match c_beta {
-                Some(cb) => qm * q_bt.inverse() * small_rotation(&(-cb)),
-                None => qm * q_bt.inverse(),
+        check_time(self.t, self.t_tol, t_s)?;
+        let w = self.omega_meas_last;
+        self.with_windows_closed(t_s, &w, |f| {
+            f.to_sample(t_s);
+            let dq = if identity {
+                f.q.inverse() * qm
+            } else {
+                f.q.inverse() * qm * q_bt.inverse()
             };
-            self.reinitialise(Some(q_new));
-            return Ok(report);
-        }
-        let r = match c_beta {
-            Some(cb) => small_angle_vector(&dq) - cb,
-            None => small_angle_vector(&dq),
-        };
-        self.gate_and_accumulate(t_s, channel, None, &r)?;
-        Ok(report)
+            // The estimated tracker bias, body axes.
+            let c_beta = bias_cols.map(|b| f.tracker_dcm(channel) * f.cal.fixed_rows::<3>(b));
+            if f.locked_out[channel] >= REINIT_AFTER_WINDOWS {
+                let q_new = match c_beta {
+                    Some(cb) => qm * q_bt.inverse() * small_rotation(&(-cb)),
+                    None => qm * q_bt.inverse(),
+                };
+                f.reinitialise(Some(q_new));
+                return Ok(());
+            }
+            let r = match c_beta {
+                Some(cb) => small_angle_vector(&dq) - cb,
+                None => small_angle_vector(&dq),
+            };
+            f.gate_and_accumulate(t_s, channel, None, &r)
+        })
     }
 
     /// A sample of direction channel `channel` at `t_s`: the measured
@@ -733,29 +771,32 @@ impl<const N: usize> Mekf<N> {
             self.discarded += 1;
             return Ok(None);
         }
-        let report = self.advance_to_sample(t_s)?;
-        if self.locked_out[channel] >= REINIT_AFTER_WINDOWS {
-            self.reinitialise(None);
-            return Ok(report);
-        }
-        let v_body = self.q.inverse() * ref_eci.normalize();
-        let v_sensor = sensor.to_sensor(&v_body);
-        if v_sensor.z <= 0.0 {
-            self.discarded += 1;
-            return Ok(report);
-        }
-        let [a, b] = tangent_angles(&v_sensor);
-        let r = Vector3::new(angles_rad.x - a, angles_rad.y - b, 0.0);
-        let h2 = sensor.sensitivity(&v_body);
-        let mut h = Matrix3::zeros();
-        h.fixed_view_mut::<2, 3>(0, 0).copy_from(&h2);
-        self.gate_and_accumulate(t_s, channel, Some(&h), &r)?;
-        Ok(report)
+        check_time(self.t, self.t_tol, t_s)?;
+        let w = self.omega_meas_last;
+        self.with_windows_closed(t_s, &w, |f| {
+            f.to_sample(t_s);
+            if f.locked_out[channel] >= REINIT_AFTER_WINDOWS {
+                f.reinitialise(None);
+                return Ok(());
+            }
+            let v_body = f.q.inverse() * ref_eci.normalize();
+            let v_sensor = sensor.to_sensor(&v_body);
+            if v_sensor.z <= 0.0 {
+                f.discarded += 1;
+                return Ok(());
+            }
+            let [a, b] = tangent_angles(&v_sensor);
+            let r = Vector3::new(angles_rad.x - a, angles_rad.y - b, 0.0);
+            let h2 = sensor.sensitivity(&v_body);
+            let mut h = Matrix3::zeros();
+            h.fixed_view_mut::<2, 3>(0, 0).copy_from(&h2);
+            f.gate_and_accumulate(t_s, channel, Some(&h), &r)
+        })
     }
 
     /// The innovation test of channel `k`'s residual `r` (attitude rows
     /// `h`, `None`: the identity), then its accumulation if it passes.
-    #[inline]
+    #[inline(always)]
     fn gate_and_accumulate(
         &mut self,
         t_s: f64,
@@ -780,10 +821,19 @@ impl<const N: usize> Mekf<N> {
         Ok(())
     }
 
+    /// Tracker channel `k`'s mounting (the identity for another kind).
+    #[cold]
+    fn tracker_dcm(&self, k: usize) -> Matrix3<f64> {
+        match self.slots.get(k) {
+            Some(Slot::Tracker { dcm, .. }) => *dcm,
+            _ => Matrix3::identity(),
+        }
+    }
+
     /// `H X` for an `N×3` block `X`: the attitude rows `h` (the identity
     /// when `None`) times `X[0:3]`, plus `C X[b:b+3]` for a carried
     /// tracker bias block.
-    #[inline]
+    #[inline(always)]
     fn h_times(&self, k: usize, h: Option<&Matrix3<f64>>, x: &SMatrix<f64, N, 3>) -> Matrix3<f64> {
         let top = x.fixed_view::<3, 3>(0, 0);
         let mut m: Matrix3<f64> = match h {
@@ -802,7 +852,7 @@ impl<const N: usize> Mekf<N> {
     }
 
     /// `P Hᵀ` and `H P Hᵀ` of channel `k`.
-    #[inline]
+    #[inline(always)]
     fn pht_hph(&self, k: usize, h: Option<&Matrix3<f64>>) -> (SMatrix<f64, N, 3>, Matrix3<f64>) {
         let cols = self.p.fixed_view::<N, 3>(0, 0);
         let mut pht: SMatrix<f64, N, 3> = match h {
@@ -823,7 +873,7 @@ impl<const N: usize> Mekf<N> {
 
     /// Adds residual `r` of channel `k` to the window's sums and augmented
     /// covariance (`pht`, `hph`: its `P Hᵀ` and `H P Hᵀ`).
-    #[inline]
+    #[inline(always)]
     fn accumulate(
         &mut self,
         k: usize,

@@ -30,7 +30,7 @@ pub fn rotation_step(omega: &Vector3<f64>, dt: f64) -> UnitQuaternion<f64> {
 }
 
 /// `q ⊗ exp(½ ω Δt)`, renormalised.
-#[inline]
+#[inline(always)]
 pub fn propagate_attitude(
     q: &UnitQuaternion<f64>,
     omega: &Vector3<f64>,
