@@ -647,7 +647,7 @@ impl<const N: usize> Mekf<N> {
     /// Brings the attitude (with the last rate) and the covariance to a
     /// channel sample at `t_s`.
     #[inline(always)]
-    fn to_sample(&mut self, t_s: f64) {
+    fn advance_to_sample(&mut self, t_s: f64) {
         let w = self.omega_meas_last;
         self.advance_attitude(t_s, &w);
         self.propagate_covariance();
@@ -718,7 +718,7 @@ impl<const N: usize> Mekf<N> {
         check_time(self.t, self.t_tol, t_s)?;
         let w = self.omega_meas_last;
         self.with_windows_closed(t_s, &w, |f| {
-            f.to_sample(t_s);
+            f.advance_to_sample(t_s);
             let dq = if identity {
                 f.q.inverse() * qm
             } else {
@@ -774,7 +774,7 @@ impl<const N: usize> Mekf<N> {
         check_time(self.t, self.t_tol, t_s)?;
         let w = self.omega_meas_last;
         self.with_windows_closed(t_s, &w, |f| {
-            f.to_sample(t_s);
+            f.advance_to_sample(t_s);
             if f.locked_out[channel] >= REINIT_AFTER_WINDOWS {
                 f.reinitialise(None);
                 return Ok(());
