@@ -11,7 +11,6 @@
 //!   what the tracker channels cost.
 
 use adkit::attitude::AttitudeProfile;
-use adkit::montecarlo::two_axis::TwoAxisPlan;
 use adkit::montecarlo::RunPlan;
 use adkit::scenario::{load_scenario, Scenario};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -26,12 +25,12 @@ fn scenario(name: &str, text: &str) -> Scenario {
     load_scenario(name, text, &sets).unwrap().scenario
 }
 
-fn two_axis_plan(sc: &Scenario) -> TwoAxisPlan {
+fn two_axis_plan(sc: &Scenario) -> RunPlan {
     let (mut setup, profile) = adkit::study::montecarlo::two_axis_setup(sc)
         .unwrap()
         .unwrap();
     setup.base.compute_budget = false;
-    TwoAxisPlan::new(&setup, profile.q_eci_from_body(0.0)).unwrap()
+    RunPlan::with_directions(&setup, profile.q_eci_from_body(0.0)).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

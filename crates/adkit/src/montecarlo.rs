@@ -68,6 +68,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vect
 use rayon::prelude::*;
 
 use crate::attitude::AttitudeProfile;
+use crate::covariance::two_axis::TwoAxisSetup;
 use crate::covariance::{BodyRate, CovarianceSetup, CovarianceSnapshot, RateHistory, TruthLayout};
 use crate::filter::{
     renormalise_product, rotation_step, small_angle_vector, small_rotation, Estimator, FilterError,
@@ -276,6 +277,10 @@ pub struct RunPlan {
     fingerprint: String,
     /// A late start ([`RunPlan::starting_at`]); none: runs from t = 0.
     start: Option<LateStart>,
+    /// Earth and sun sensors beside the trackers
+    /// ([`RunPlan::with_directions`]); their filter channels follow the
+    /// trackers'.
+    directions: Option<two_axis::DirectionPlan>,
 }
 
 /// Runs that start at an update epoch `t0` from the covariance analysis's
@@ -387,8 +392,8 @@ fn whole_ratio(a: f64, b: f64) -> Option<u64> {
 /// The time grid every Monte Carlo plan flies: the gyro period, the gyro
 /// steps per update window, the windows per run and the body rate (a
 /// constant, or the history whose grid is whole gyro periods). Shared by
-/// the tracker plan ([`RunPlan`]) and the two-axis one
-/// ([`two_axis::TwoAxisPlan`]).
+/// the tracker plan ([`RunPlan::new`]) and the one with direction
+/// channels ([`RunPlan::with_directions`]).
 pub(crate) struct RunGrid {
     pub dt: f64,
     pub steps_per_window: u64,
@@ -666,13 +671,23 @@ impl RunPlan {
         setup: &CovarianceSetup,
         q0_eci_from_body: UnitQuaternion<f64>,
     ) -> Result<Self, MonteCarloError> {
+        Self::unprepared_with(setup, q0_eci_from_body, MekfConfig::from_setup(setup))
+    }
+
+    /// [`RunPlan::unprepared`] with the filter `filter_config` (the
+    /// setup's trackers and, for [`RunPlan::with_directions`], its
+    /// direction channels).
+    fn unprepared_with(
+        setup: &CovarianceSetup,
+        q0_eci_from_body: UnitQuaternion<f64>,
+        filter_config: MekfConfig,
+    ) -> Result<Self, MonteCarloError> {
         let grid = RunGrid::of(setup)?;
         let dt = grid.dt;
         if !setup.estimate.all_ignored() {
             crate::covariance::estimate::check_carried(setup)
                 .map_err(|e| MonteCarloError::Setup(e.to_string()))?;
         }
-        let filter_config = MekfConfig::from_setup(setup);
         if filter_config.is_six_state() {
             SixState::new(&filter_config)?;
         } else {
@@ -705,7 +720,36 @@ impl RunPlan {
             outages,
             fingerprint,
             start: None,
+            directions: None,
         })
+    }
+
+    /// [`RunPlan::new`] of a setup with Earth horizon and fine sun sensors
+    /// (`setup.channels`) beside its trackers (`setup.base.channels`, may
+    /// be none): the runs fly their truth ([`two_axis`]) and the filter's
+    /// direction channels. Refused: carried calibration states, more than
+    /// [`MAX_CHANNELS`] trackers or [`crate::filter::MAX_DIRECTION_CHANNELS`]
+    /// direction channels, sample periods that are not whole numbers of
+    /// gyro periods.
+    pub fn with_directions(
+        setup: &TwoAxisSetup,
+        q0_eci_from_body: UnitQuaternion<f64>,
+    ) -> Result<Self, MonteCarloError> {
+        let directions = two_axis::DirectionPlan::new(setup)?;
+        let mut plan = Self::unprepared_with(
+            &setup.base,
+            q0_eci_from_body,
+            MekfConfig::from_two_axis_setup(setup),
+        )?;
+        plan.directions = Some(directions);
+        plan.fingerprint = format!(
+            "{:016x}",
+            fnv1a(&format!(
+                "adkit-mc-two-axis-v1|{setup:?}|{q0_eci_from_body:?}"
+            ))
+        );
+        plan.precompute_steps(0);
+        Ok(plan)
     }
 
     /// [`RunPlan::new`] for runs that start at the update epoch
@@ -937,12 +981,19 @@ impl RunPlan {
     ) -> (
         GyroSim,
         [Option<TrackerSim>; MAX_CHANNELS],
+        Option<two_axis::DirectionRun>,
         UnitQuaternion<f64>,
     ) {
         let s = &self.setup;
         let gyro = GyroSim::new(&s.gyro, &self.omega, rng);
         let trackers = draw_trackers(s, rng);
-        (gyro, trackers, draw_initial_estimate(s, &self.q0, rng))
+        let directions = self.directions.as_ref().map(|d| d.start(rng));
+        (
+            gyro,
+            trackers,
+            directions,
+            draw_initial_estimate(s, &self.q0, rng),
+        )
     }
 
     /// A late-start run's truth and the filter's start (see
@@ -1002,12 +1053,13 @@ impl RunPlan {
             };
         };
         let mut rng = rng::run_rng(seed, run_index);
-        let (gyro, trackers, filter) = match &self.start {
+        let (gyro, trackers, directions, filter) = match &self.start {
             None => {
-                let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
+                let (gyro, trackers, directions, q_hat0) = self.draw_start(&mut rng);
                 (
                     gyro,
                     trackers,
+                    directions,
                     CarriedFilter::with_state(cfg, 0.0, q_hat0, Vector3::zeros()),
                 )
             }
@@ -1021,11 +1073,11 @@ impl RunPlan {
                         "the late start has no extended covariance".into(),
                     )),
                 };
-                (gyro, trackers, filter)
+                (gyro, trackers, None, filter)
             }
         };
         match filter {
-            Ok(filter) => self.fly(rng, gyro, trackers, filter, observer),
+            Ok(filter) => self.fly(rng, gyro, trackers, directions, filter, observer),
             Err(error) => RunOutcome::Failed {
                 t_s: self.start_s(),
                 error,
@@ -1042,9 +1094,9 @@ impl RunPlan {
         observer: &mut dyn FnMut(&EpochSample<'_>),
     ) -> RunOutcome {
         let mut rng = rng::run_rng(seed, run_index);
-        let (gyro, trackers, filter) = match &self.start {
+        let (gyro, trackers, directions, filter) = match &self.start {
             None => {
-                let (gyro, trackers, q_hat0) = self.draw_start(&mut rng);
+                let (gyro, trackers, directions, q_hat0) = self.draw_start(&mut rng);
                 let filter = match SixState::with_state(
                     &self.filter_config,
                     0.0,
@@ -1054,7 +1106,7 @@ impl RunPlan {
                     Ok(f) => f,
                     Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
                 };
-                (gyro, trackers, filter)
+                (gyro, trackers, directions, filter)
             }
             Some(st) => {
                 let (gyro, trackers, q_hat0, b_hat0) = self.draw_late_start(st, &mut rng);
@@ -1073,10 +1125,10 @@ impl RunPlan {
                         }
                     }
                 };
-                (gyro, trackers, filter)
+                (gyro, trackers, None, filter)
             }
         };
-        self.fly(rng, gyro, trackers, filter, observer)
+        self.fly(rng, gyro, trackers, directions, filter, observer)
     }
 
     /// The truth and sensor loop of a run, feeding `filter`.
@@ -1085,6 +1137,7 @@ impl RunPlan {
         mut rng: R,
         mut gyro: GyroSim,
         mut trackers: [Option<TrackerSim>; MAX_CHANNELS],
+        mut directions: Option<two_axis::DirectionRun>,
         mut filter: F,
         observer: &mut dyn FnMut(&EpochSample<'_, F>),
     ) -> RunOutcome {
@@ -1118,6 +1171,14 @@ impl RunPlan {
                     |k, qm| filter.feed_tracker(t, k, qm).map(|_| ()),
                 ) {
                     return RunOutcome::Failed { t_s: t, error };
+                }
+                if let (Some(plan), Some(run)) = (&self.directions, directions.as_mut()) {
+                    // Direction channel k is filter channel nch + k.
+                    if let Err(error) = plan.tick(run, t, &q_true, &mut rng, |k, z, v| {
+                        filter.feed_direction(t, nch + k, z, v).map(|_| ())
+                    }) {
+                        return RunOutcome::Failed { t_s: t, error };
+                    }
                 }
             }
             let t = g as f64 * self.gyro_dt;

@@ -1,8 +1,10 @@
-//! Monte Carlo with Earth horizon and fine sun sensors (no star tracker):
-//! the truth of the covariance engine's two-axis channels
-//! ([`crate::covariance::two_axis`]) flown with the two-axis MEKF
-//! ([`crate::filter::Mekf`] with tracker and direction channels), into the same
-//! [`MonteCarloStats`] as the tracker runs.
+//! Monte Carlo with Earth horizon and fine sun sensors, with or without
+//! star trackers: the truth of the covariance engine's two-axis channels
+//! ([`crate::covariance::two_axis`]), flown by the tracker path's one run
+//! loop ([`super::RunPlan`], [`super::RunPlan::with_directions`]) with the
+//! MEKF's direction channels ([`crate::filter::Mekf`]), into the same
+//! [`MonteCarloStats`] as the tracker runs. This module holds the
+//! direction channels' part of the truth ([`DirectionPlan`]).
 //!
 //! # Truth
 //!
@@ -36,10 +38,11 @@
 //! # Random streams
 //!
 //! Run i uses [`super::rng::run_rng`]`(seed, i)` only. It draws the gyro's
-//! constants (12, [`GyroSim::new`]), each slow error's stationary start
-//! (2 each), the initial attitude error (3); then per gyro tick the gyro's
-//! 6, and per channel sample, in channel order, its slow error's step (2,
-//! when not yet read at this instant) and its noise (2). Statistics are
+//! constants (12, [`GyroSim::new`]), the trackers' constants, each slow
+//! error's stationary start (2 each), the initial attitude error (3); then
+//! per gyro tick the gyro's 6, the due trackers' draws, and per direction
+//! sample, in channel order, its slow error's step (2, when not yet read
+//! at this instant) and its noise (2). Statistics are
 //! the tracker path's fixed-point sums, so results do not depend on the
 //! thread count or the sharding.
 
@@ -47,19 +50,12 @@ use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use super::stats::{MonteCarloStats, MAX_RUNS};
-use super::{
-    draw_initial_estimate, draw_trackers, estimate_errors, fnv1a, fold_six_state,
-    precomputed_steps, rng, tracker_samples, window_report, GyroSim, MonteCarloError, Motion,
-    RunGrid, RunOutcome, SampleClock, SixStateEpoch,
-};
+use super::stats::MonteCarloStats;
+use super::{MonteCarloError, RunGrid, RunPlan, SampleClock};
 use crate::attitude::AttitudeProfile;
-use crate::covariance::two_axis::{RadianceError, TwoAxisSetup};
-use crate::covariance::{BodyRate, RateHistory};
-use crate::filter::{
-    rotation_step, Mekf, MekfConfig, UpdateReport, MAX_CHANNELS,
-    MAX_DIRECTION_CHANNELS as MAX_TWO_AXIS_CHANNELS,
-};
+use crate::covariance::two_axis::{RadianceError, TwoAxisChannel, TwoAxisSetup};
+use crate::covariance::BodyRate;
+use crate::filter::{FilterError, MAX_CHANNELS, MAX_DIRECTION_CHANNELS};
 use crate::interval::{self, Interval};
 use crate::sensors::two_axis::tangent_angles;
 
@@ -107,88 +103,28 @@ fn normal2<R: Rng + ?Sized>(rng: &mut R) -> Vector2<f64> {
     )
 }
 
-/// One update epoch of a two-axis run, as the observer sees it.
-#[derive(Debug)]
-pub struct TwoAxisEpoch<'a> {
-    /// Epoch index (0 = first update).
-    pub epoch: usize,
-    /// Its time, s.
-    pub t_s: f64,
-    /// The update.
-    pub report: &'a UpdateReport,
-    /// The filter after the update.
-    pub filter: &'a Mekf<6>,
-    /// True attitude `q_eci_from_body`.
-    pub truth_attitude: UnitQuaternion<f64>,
-    /// True gyro bias, rad/s.
-    pub truth_bias: Vector3<f64>,
-}
-
-impl TwoAxisEpoch<'_> {
-    /// `[attitude error (rad); drift error (rad/s)]` before the update.
-    pub fn prior_errors(&self) -> [f64; 6] {
-        estimate_errors(
-            &self.report.attitude_prior,
-            &self.report.bias_prior,
-            &self.truth_attitude,
-            &self.truth_bias,
-        )
-    }
-    /// The same after the update.
-    pub fn post_errors(&self) -> [f64; 6] {
-        estimate_errors(
-            &self.filter.attitude(),
-            &self.filter.bias(),
-            &self.truth_attitude,
-            &self.truth_bias,
-        )
-    }
-    /// The epoch as the six-state statistics take it.
-    pub(crate) fn six_state(&self) -> SixStateEpoch<'_> {
-        SixStateEpoch {
-            epoch: self.epoch,
-            updated: self.report.updated(),
-            prior: (self.prior_errors(), self.filter.prior_covariance()),
-            post: (self.post_errors(), self.filter.covariance()),
-        }
-    }
-}
-
-/// Everything the runs of a two-axis setup share.
+/// The direction channels' part of a plan: their truth (lines of sight,
+/// sensors, noise, slow errors) and sample schedules.
 #[derive(Debug, Clone)]
-pub struct TwoAxisPlan {
-    setup: TwoAxisSetup,
-    config: MekfConfig,
-    q0: UnitQuaternion<f64>,
-    truth_step: UnitQuaternion<f64>,
-    omega: Vector3<f64>,
-    history: Option<RateHistory>,
-    /// Along a history, each gyro period's rate and truth step
-    /// ([`super::precomputed_steps`]; empty: computed per tick).
-    steps: Vec<(Vector3<f64>, UnitQuaternion<f64>)>,
-    gyro_dt: f64,
-    steps_per_window: u64,
-    n_windows: usize,
+pub(crate) struct DirectionPlan {
+    channels: Vec<TwoAxisChannel>,
+    radiance: Vec<RadianceError>,
     ratio: Vec<u64>,
     outages: Vec<Vec<Interval>>,
-    /// The tracker channels' (`setup.base.channels`) periods per sample
-    /// and outages.
-    tracker_ratio: Vec<u64>,
-    tracker_outages: Vec<Vec<Interval>>,
-    fingerprint: String,
 }
 
-impl TwoAxisPlan {
-    /// Checks the setup and prepares the runs from `q0_eci_from_body` at
-    /// t = 0. The tracker channels of `setup.base` fly beside the two-axis
-    /// ones. Refused: carried calibration states, more than
-    /// [`MAX_CHANNELS`] trackers or [`MAX_TWO_AXIS_CHANNELS`] two-axis
-    /// channels, sample periods and an update interval that are not whole
-    /// numbers of gyro periods.
-    pub fn new(
-        setup: &TwoAxisSetup,
-        q0_eci_from_body: UnitQuaternion<f64>,
-    ) -> Result<Self, MonteCarloError> {
+/// One run's direction truth: the slow errors and the sample clock.
+pub(crate) struct DirectionRun {
+    slow: Vec<RadianceSim>,
+    clock: SampleClock<MAX_DIRECTION_CHANNELS>,
+}
+
+impl DirectionPlan {
+    /// Checks `setup`'s direction channels (refusing carried calibration
+    /// states, more than [`MAX_CHANNELS`] trackers or
+    /// [`MAX_DIRECTION_CHANNELS`] direction channels, sample periods that
+    /// are not whole numbers of gyro periods, bad slow errors).
+    pub(crate) fn new(setup: &TwoAxisSetup) -> Result<Self, MonteCarloError> {
         let bad = |m: String| Err(MonteCarloError::Setup(m));
         let base = &setup.base;
         if !base.estimate.all_ignored() {
@@ -205,16 +141,13 @@ impl TwoAxisPlan {
                 base.channels.len()
             ));
         }
-        if setup.channels.len() > MAX_TWO_AXIS_CHANNELS {
+        if setup.channels.len() > MAX_DIRECTION_CHANNELS {
             return bad(format!(
-                "{} Earth and sun sensors (at most {MAX_TWO_AXIS_CHANNELS})",
+                "{} Earth and sun sensors (at most {MAX_DIRECTION_CHANNELS})",
                 setup.channels.len()
             ));
         }
         let grid = RunGrid::of(base)?;
-        let dt = grid.dt;
-        let config = MekfConfig::from_two_axis_setup(setup);
-        Mekf::<6>::with_state(&config, 0.0, q0_eci_from_body, Vector3::zeros())?;
         let mut ratio = Vec::new();
         for c in &setup.channels {
             ratio.push(grid.sample_ratio(&c.name, c.sample_period_s)?);
@@ -229,151 +162,62 @@ impl TwoAxisPlan {
         }) {
             return bad(format!("slow error {r:?}"));
         }
-        let (tracker_ratio, tracker_outages) = grid.tracker_schedule(base)?;
-        let RunGrid {
-            steps_per_window,
-            n_windows,
-            omega,
-            history,
-            ..
-        } = grid;
-        let steps = precomputed_steps(history.as_ref(), 0, n_windows as u64 * steps_per_window, dt);
         let outages = setup
             .channels
             .iter()
             .map(|c| interval::union(c.outages.clone()))
             .collect();
-        let fingerprint = format!(
-            "{:016x}",
-            fnv1a(&format!(
-                "adkit-mc-two-axis-v1|{setup:?}|{q0_eci_from_body:?}"
-            ))
-        );
         Ok(Self {
-            setup: setup.clone(),
-            config,
-            q0: q0_eci_from_body,
-            truth_step: rotation_step(&omega, dt),
-            omega,
-            history,
-            steps,
-            gyro_dt: dt,
-            steps_per_window,
-            n_windows,
+            channels: setup.channels.clone(),
+            radiance: setup.radiance.clone(),
             ratio,
             outages,
-            tracker_ratio,
-            tracker_outages,
-            fingerprint,
         })
     }
 
-    /// Update epochs per run.
-    pub fn n_epochs(&self) -> usize {
-        self.n_windows
-    }
-    /// Gyro steps per run.
-    pub fn gyro_steps(&self) -> u64 {
-        self.n_windows as u64 * self.steps_per_window
-    }
-    /// The setup's fingerprint (FNV-1a of its `Debug` text and `q0`).
-    pub fn fingerprint(&self) -> &str {
-        &self.fingerprint
-    }
-    /// The filter's configuration.
-    pub fn filter_config(&self) -> &MekfConfig {
-        &self.config
+    /// A run's start: each slow error's stationary start (2 numbers each).
+    pub(crate) fn start<R: Rng + ?Sized>(&self, rng: &mut R) -> DirectionRun {
+        DirectionRun {
+            slow: self
+                .radiance
+                .iter()
+                .map(|r| RadianceSim::new(r, 0.0, rng))
+                .collect(),
+            clock: SampleClock::new(&self.ratio, 0),
+        }
     }
 
-    /// Simulates run `run_index`, calling `observer` at every update epoch.
-    pub fn simulate(
+    /// The direction samples of one gyro tick at `t_s`, in channel order:
+    /// each due channel whose line of sight is in its field of view
+    /// measures it (module docs) and gives `feed(k, angles, ref_eci)`.
+    #[inline]
+    pub(crate) fn tick<R: Rng + ?Sized>(
         &self,
-        seed: u64,
-        run_index: u64,
-        observer: &mut dyn FnMut(&TwoAxisEpoch<'_>),
-    ) -> RunOutcome {
-        let mut rng = rng::run_rng(seed, run_index);
-        let s = &self.setup;
-        let mut gyro = GyroSim::new(&s.base.gyro, &self.omega, &mut rng);
-        let mut trackers = draw_trackers(&s.base, &mut rng);
-        let mut slow: Vec<RadianceSim> = s
-            .radiance
-            .iter()
-            .map(|r| RadianceSim::new(r, 0.0, &mut rng))
-            .collect();
-        let q_hat0 = draw_initial_estimate(&s.base, &self.q0, &mut rng);
-        let mut filter = match Mekf::<6>::with_state(&self.config, 0.0, q_hat0, Vector3::zeros()) {
-            Ok(f) => f,
-            Err(error) => return RunOutcome::Failed { t_s: 0.0, error },
-        };
-        let nt = self.tracker_ratio.len();
-        let mut tracker_clock = SampleClock::<MAX_CHANNELS>::new(&self.tracker_ratio, 0);
-        let mut clock = SampleClock::<MAX_TWO_AXIS_CHANNELS>::new(&self.ratio, 0);
-        let motion = Motion {
-            truth_step: &self.truth_step,
-            history: self.history.as_ref(),
-            steps: &self.steps,
-            dt: self.gyro_dt,
-        };
-        let mut q_true = self.q0;
-        let mut g: u64 = 0;
-        for w in 0..self.n_windows {
-            for _ in 0..self.steps_per_window {
-                g += 1;
-                let t = g as f64 * self.gyro_dt;
-                let wm = motion.tick(&mut q_true, g, 0, &mut gyro, &mut rng);
-                if let Err(error) = filter.feed_gyro(t, &wm) {
-                    return RunOutcome::Failed { t_s: t, error };
-                }
-                if let Err(error) = tracker_samples(
-                    &mut tracker_clock,
-                    &mut trackers[..nt],
-                    &self.tracker_ratio,
-                    &self.tracker_outages,
-                    t,
-                    &q_true,
-                    &mut rng,
-                    |k, qm| filter.feed_tracker(t, k, qm).map(|_| ()),
-                ) {
-                    return RunOutcome::Failed { t_s: t, error };
-                }
-                for (k, ch) in s.channels.iter().enumerate() {
-                    if !clock.due(k, self.ratio[k], &self.outages[k], t) {
-                        continue;
-                    }
-                    let v_body = ch.line_of_sight.at(t);
-                    let v_sensor = ch.sensor.to_sensor(&v_body);
-                    if !ch.sensor.fov.contains(&v_sensor) {
-                        continue;
-                    }
-                    let [al, be] = tangent_angles(&v_sensor);
-                    let mut z = Vector2::new(al, be);
-                    if let Some(i) = ch.radiance {
-                        z += slow[i].at(t, &mut rng);
-                    }
-                    let n = normal2(&mut rng);
-                    z += Vector2::new(n.x * ch.noise_sigma_rad[0], n.y * ch.noise_sigma_rad[1]);
-                    let ref_eci = q_true * v_body;
-                    if let Err(error) = filter.feed_direction(t, nt + k, &z, &ref_eci) {
-                        return RunOutcome::Failed { t_s: t, error };
-                    }
-                }
+        run: &mut DirectionRun,
+        t_s: f64,
+        q_true: &UnitQuaternion<f64>,
+        rng: &mut R,
+        mut feed: impl FnMut(usize, &Vector2<f64>, &Vector3<f64>) -> Result<(), FilterError>,
+    ) -> Result<(), FilterError> {
+        for (k, ch) in self.channels.iter().enumerate() {
+            if !run.clock.due(k, self.ratio[k], &self.outages[k], t_s) {
+                continue;
             }
-            let t = g as f64 * self.gyro_dt;
-            let report = match window_report(filter.advance(t), t) {
-                Ok(r) => r,
-                Err(failed) => return failed,
-            };
-            observer(&TwoAxisEpoch {
-                epoch: w,
-                t_s: t,
-                report: &report,
-                filter: &filter,
-                truth_attitude: q_true,
-                truth_bias: gyro.bias(),
-            });
+            let v_body = ch.line_of_sight.at(t_s);
+            let v_sensor = ch.sensor.to_sensor(&v_body);
+            if !ch.sensor.fov.contains(&v_sensor) {
+                continue;
+            }
+            let [al, be] = tangent_angles(&v_sensor);
+            let mut z = Vector2::new(al, be);
+            if let Some(i) = ch.radiance {
+                z += run.slow[i].at(t_s, rng);
+            }
+            let n = normal2(rng);
+            z += Vector2::new(n.x * ch.noise_sigma_rad[0], n.y * ch.noise_sigma_rad[1]);
+            feed(k, &z, &(q_true * v_body))?;
         }
-        RunOutcome::Completed
+        Ok(())
     }
 }
 
@@ -409,53 +253,14 @@ pub fn run_shard(
             )));
         }
     }
-    let plan = TwoAxisPlan::new(setup, profile.q_eci_from_body(0.0))?;
-    run_plan_shard(&plan, runs, seed, shard_k, shard_n, progress)
-}
-
-/// Runs shard `k` of `n` of a prepared plan.
-pub fn run_plan_shard(
-    plan: &TwoAxisPlan,
-    runs: u64,
-    seed: u64,
-    shard_k: u64,
-    shard_n: u64,
-    progress: Option<&(dyn Fn(usize) + Sync)>,
-) -> Result<MonteCarloStats, MonteCarloError> {
-    if shard_n == 0 || shard_k >= shard_n {
-        return Err(MonteCarloError::Setup(format!(
-            "shard {shard_k} of {shard_n}"
-        )));
-    }
-    if runs > MAX_RUNS {
-        return Err(MonteCarloError::Setup(format!(
-            "{runs} runs (at most {MAX_RUNS})"
-        )));
-    }
-    let empty = || {
-        MonteCarloStats::empty(
-            plan.fingerprint.clone(),
-            seed,
-            plan.setup.base.update_interval_s,
-            plan.n_epochs(),
-            runs,
-            (shard_k, shard_n),
-        )
-    };
-    Ok(fold_six_state(
-        runs,
-        shard_k,
-        shard_n,
-        progress,
-        empty,
-        |i, record| plan.simulate(seed, i, &mut |e| record(e.six_state())),
-    ))
+    let plan = RunPlan::with_directions(setup, profile.q_eci_from_body(0.0))?;
+    super::run_plan_shard(&plan, runs, seed, shard_k, shard_n, progress)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::montecarlo::stats;
+    use crate::montecarlo::{rng, stats};
 
     #[test]
     fn radiance_is_stationary_with_the_exponential_autocorrelation() {

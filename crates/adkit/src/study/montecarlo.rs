@@ -19,7 +19,6 @@ use crate::attitude::{AttitudeProfile, LvlhHold};
 use crate::covariance::two_axis::TwoAxisSetup;
 use crate::covariance::{CovarianceError, CovarianceResult, CovarianceSetup};
 use crate::montecarlo::stats::{MonteCarloStats, MonteCarloSummary, NeesCriteria, MAX_RUNS};
-use crate::montecarlo::two_axis::TwoAxisPlan;
 use crate::montecarlo::{MonteCarloError, RunPlan};
 use crate::requirements::{ConsistencyVerdict, TruthExtras};
 use crate::scenario::Scenario;
@@ -121,9 +120,9 @@ pub fn two_axis_setup(sc: &Scenario) -> Result<Option<(TwoAxisSetup, LvlhHold)>,
     Ok(two.map(|t| (t, profile)))
 }
 
-fn two_axis_plan(sc: &Scenario) -> Result<Option<TwoAxisPlan>, MonteCarloError> {
+fn two_axis_plan(sc: &Scenario) -> Result<Option<RunPlan>, MonteCarloError> {
     two_axis_setup(sc)?
-        .map(|(t, profile)| TwoAxisPlan::new(&t, profile.q_eci_from_body(0.0)))
+        .map(|(t, profile)| RunPlan::with_directions(&t, profile.q_eci_from_body(0.0)))
         .transpose()
 }
 
