@@ -992,6 +992,37 @@ fn kompsat_covariance_runs_and_tracker_commands_refuse_it() {
 }
 
 #[test]
+fn tracker_harmonics_beside_earth_and_sun_sensors_give_the_mean_rows() {
+    // Refused before the estimator merge: examples/kompsat-tracker with a
+    // 20″ orbit-rate harmonic on ST1 now runs, and the JSON has the
+    // harmonic mean (case key tracker_harmonics) beside the budget.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text =
+        std::fs::read_to_string(root.join("examples/kompsat-tracker/scenario.toml")).unwrap();
+    let at = text.find("\n[[trackers]]\nname = \"ST2\"").unwrap();
+    let harm = "\nharmonics = [{ multiple = 1, axis = \"cross\", amplitude_arcsec = 20, phase_deg = 30 }]\n";
+    let edited = format!("{}{harm}{}", &text[..at], &text[at..]);
+    let d = tempfile::tempdir().unwrap();
+    let p = write(d.path(), "kt.toml", &edited);
+    let o = adkit(&[
+        "covariance",
+        "--scenario",
+        &p,
+        "--set",
+        "covariance.orbits=2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h = &j["cases"][0]["tracker_harmonics"];
+    let peak = h["peak_abs_mean_attitude_arcsec"].as_array().unwrap();
+    assert_eq!(peak.len(), 3);
+    // A 20″ cross-boresight harmonic on ST1 moves the mean by arcseconds.
+    let biggest = peak.iter().map(|v| v.as_f64().unwrap()).fold(0.0, f64::max);
+    assert!(biggest > 1.0 && biggest < 40.0, "{h}");
+}
+
+#[test]
 fn kompsat_montecarlo_runs_and_carried_states_with_earth_sensors_are_refused() {
     // Gyros, Earth and sun sensors only: the Monte Carlo runs, checks the
     // two-axis covariance and names the unmodelled radiance error; shards

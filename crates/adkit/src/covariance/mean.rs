@@ -73,11 +73,30 @@ impl MeanPass {
         in_peak: bool,
         keep: bool,
     ) {
+        let active = map.active.iter().map(|&(c, _)| c);
+        self.step_rows(&map.b, active, setup, samples, gain, in_peak, keep);
+    }
+
+    /// [`MeanPass::step`] through a window map `[x; s]` ← `b x` whose
+    /// residual rows start with 3-row blocks of the tracker channels
+    /// `active`, in that order (other rows after them, such as two-axis
+    /// channels', have no harmonic input).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn step_rows(
+        &mut self,
+        b: &DMatrix<f64>,
+        active: impl Iterator<Item = usize>,
+        setup: &CovarianceSetup,
+        samples: &[Vec<f64>],
+        gain: Option<&DMatrix<f64>>,
+        in_peak: bool,
+        keep: bool,
+    ) {
         let nx = self.m.len();
-        let n = map.b.nrows();
+        let n = b.nrows();
         let mut y = self.y.rows_mut(0, n);
-        y.gemv(1.0, &map.b, &self.m, 0.0);
-        for (ai, &(c, _)) in map.active.iter().enumerate() {
+        y.gemv(1.0, b, &self.m, 0.0);
+        for (ai, c) in active.enumerate() {
             let ch = &setup.channels[c];
             if !ch.errors.has_harmonics() {
                 continue;

@@ -30,7 +30,10 @@
 //! sources: [`Source::EarthSensorNoise`], [`Source::SunSensorNoise`] and
 //! [`Source::EarthRadiance`] (its stationary start and its process noise).
 //!
-//! Not here: the trackers' harmonics (the mean pass) are refused.
+//! The trackers' harmonics enter as on the tracker path: the error's
+//! mean follows the truth's window map, driven by each tracker sample's
+//! harmonic ([`super::MeanError`]); the two-axis channels' rows have no
+//! deterministic input.
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -159,6 +162,9 @@ struct Extra {
 
 /// The map of one window, split by noise source.
 struct Map {
+    /// Tracker channels with samples, in the order of their 3-row blocks
+    /// (the residual rows' first ones).
+    active_trackers: Vec<usize>,
     b: DMatrix<f64>,
     q_total: DMatrix<f64>,
     q: Vec<(Source, DMatrix<f64>)>,
@@ -334,6 +340,7 @@ fn build(
         q_total += qk;
     }
     Map {
+        active_trackers: act_t,
         b,
         q_total,
         q: SOURCES.into_iter().zip(q).collect(),
@@ -439,11 +446,6 @@ pub fn run(setup: &TwoAxisSetup) -> Result<CovarianceResult, CovarianceError> {
             "run of {} s is shorter than one update interval ({} s)",
             base.duration_s, t_up
         )));
-    }
-    if base.channels.iter().any(|c| c.errors.has_harmonics()) {
-        return Err(CovarianceError::Setup(
-            "tracker harmonics are not supported together with two-axis sensors".into(),
-        ));
     }
     for ch in &setup.channels {
         let per = ch.sample_period_s;
@@ -567,6 +569,11 @@ pub fn run(setup: &TwoAxisSetup) -> Result<CovarianceResult, CovarianceError> {
     let n_peak = (base.peak_window_s / t_up).ceil() as usize + 1;
     let stride = super::epoch_stride(n_windows, n_peak, base.max_stored_epochs);
     let mut epochs = Vec::new();
+    let mut mean = super::mean::MeanPass::new(
+        base,
+        truth.nx,
+        truth.nx + 3 * base.channels.len() + 2 * setup.channels.len(),
+    );
     for w in 0..n_windows {
         let t0 = w as f64 * t_up;
         for (c, ch) in base.channels.iter().enumerate() {
@@ -635,7 +642,19 @@ pub fn run(setup: &TwoAxisSetup) -> Result<CovarianceResult, CovarianceError> {
                 t_s: t_end,
             });
         }
-        if w % stride == 0 || w + n_peak >= n_windows {
+        let keep = w % stride == 0 || w + n_peak >= n_windows;
+        if let Some(mp) = mean.as_mut() {
+            mp.step_rows(
+                &tmap.b,
+                tmap.active_trackers.iter().copied(),
+                base,
+                &ws.tracker,
+                gain.as_ref(),
+                t_end > peak_window_start_s,
+                keep,
+            );
+        }
+        if keep {
             epochs.push(EpochVariances {
                 t_s: t_end,
                 updated: gain.is_some(),
@@ -659,7 +678,7 @@ pub fn run(setup: &TwoAxisSetup) -> Result<CovarianceResult, CovarianceError> {
         final_filter_covariance: p,
         final_true_covariance: final_true,
         peak_window_start_s,
-        mean_error: None,
+        mean_error: mean.map(super::mean::MeanPass::finish),
         snapshot: None,
         windows_jumped: 0,
         estimated: Vec::new(),

@@ -3,8 +3,10 @@
 //! (examples/kompsat-tracker: two trackers, one with an extra outage, an
 //! Earth sensor and a sun sensor through an eclipse): the filter's
 //! covariance recursion against the covariance engine's dense window maps
-//! of the same mixed setup; with trackers alone, the mixed filter against
-//! the tracker-only [`adkit::filter::Filter`] on one measurement stream;
+//! of the same mixed setup; with trackers alone, the six-state filter
+//! against the carried-state one with nothing carried on one stream; the
+//! trackers' harmonics beside the two-axis sensors (the error's mean
+//! against the tracker path's engine, and against the Monte Carlo);
 //! the Monte Carlo's error statistics against the engine's true-error
 //! covariance within χ² bounds, NEES consistent when the truth has only
 //! what the filter models, and a wrong model rejected.
@@ -312,4 +314,126 @@ fn val_mixed_montecarlo_with_radiance_matches_the_covariance() {
     assert_within(&c, "mixed, with radiance");
     let s = c.stats.summary(&NeesCriteria::default());
     assert_eq!(s.verdict, NeesVerdict::Overconfident);
+}
+
+/// Harmonics (1× and 2× the orbit rate) on both trackers of `setup`.
+fn with_harmonics(setup: &mut TwoAxisSetup, n0: f64) {
+    use adkit::sensors::Harmonic;
+    let a = adkit::units::arcsec_to_rad;
+    for (k, c) in setup.base.channels.iter_mut().enumerate() {
+        let s = 1.0 + 0.5 * k as f64;
+        c.errors.harmonics = [
+            Some(Harmonic::from_amplitude_phase(
+                n0,
+                [a(20.0 * s), a(15.0), a(40.0 / s)],
+                [0.5, -1.2 + k as f64, 2.0],
+            )),
+            Some(Harmonic::from_amplitude_phase(
+                2.0 * n0,
+                [a(10.0), a(5.0 * s), a(25.0)],
+                [1.0, 0.0, -0.3 * s],
+            )),
+        ];
+    }
+}
+
+#[test]
+fn val_mixed_harmonic_mean_without_two_axis_samples_is_the_tracker_paths() {
+    // Harmonics on both trackers were refused beside Earth and sun
+    // sensors. With the two-axis channels present but never sampled (an
+    // outage over the whole run), the two-axis engine's mean error must be
+    // the tracker path's (its own window maps, cache and mean pass): every
+    // stored epoch's a-priori and a-posteriori mean, per state, to 1e-9 of
+    // the peak.
+    let (mut setup, profile) = mixed(&["montecarlo.orbits=1.3"]);
+    let n0 = 2.0 * std::f64::consts::PI / 5900.0;
+    with_harmonics(&mut setup, n0);
+    let _ = profile;
+    for c in &mut setup.channels {
+        c.outages = vec![Interval {
+            start_s: -1.0,
+            end_s: setup.base.duration_s + 1.0,
+        }];
+    }
+    let two = covariance_run(&setup).unwrap();
+    let tracker = adkit::covariance::run(&setup.base).unwrap();
+    let (m2, mt) = (
+        two.mean_error.as_ref().unwrap(),
+        tracker.mean_error.as_ref().unwrap(),
+    );
+    assert_eq!(two.epochs.len(), tracker.epochs.len());
+    let (mut worst, mut n) = (0.0f64, 0);
+    for i in 0..6 {
+        let peak = mt.peak_abs_post[i].max(mt.peak_abs_prior[i]);
+        assert!(peak > 0.0);
+        for k in 0..mt.post.len() {
+            assert!((two.epochs[k].t_s - tracker.epochs[k].t_s).abs() < 1e-9);
+            for (a, b) in [
+                (m2.prior[k][i], mt.prior[k][i]),
+                (m2.post[k][i], mt.post[k][i]),
+            ] {
+                worst = worst.max((a - b).abs() / peak);
+                n += 1;
+            }
+        }
+        assert!(((m2.peak_abs_post[i] - mt.peak_abs_post[i]) / peak).abs() < 1e-9);
+    }
+    eprintln!(
+        "harmonic mean, two-axis engine vs tracker path: {n} values, worst {worst:e} of the peak"
+    );
+    assert!(worst < 1e-9, "{worst:e}");
+}
+
+#[test]
+fn val_mixed_mc_harmonic_mean_matches_predicted_mean() {
+    // Harmonics on both trackers beside the Earth and sun sensors, the
+    // radiance error off: 200 runs of 1.3 orbits. At every 10th epoch of
+    // the last orbit, per state, the Monte Carlo's sample mean against the
+    // two-axis engine's predicted mean within 4.5 standard errors
+    // (σ_true/√N); the MC error is estimate minus truth, its mean −m.
+    // Power: a prediction of zero mean is rejected in a quarter of the
+    // checks at least.
+    let (mut setup, profile) = mixed(&["montecarlo.orbits=1.3"]);
+    let n0 = 2.0 * std::f64::consts::PI / 5900.0;
+    with_harmonics(&mut setup, n0);
+    for c in &mut setup.channels {
+        c.radiance = None;
+    }
+    let runs = 200;
+    let stats = mc::run(&setup, &profile, runs, 91, None).unwrap();
+    assert!(stats.failures.is_empty(), "{:?}", stats.failures);
+    let cov = covariance_run(&setup).unwrap();
+    let m = cov.mean_error.as_ref().unwrap();
+    assert_eq!(stats.epochs.len(), cov.epochs.len());
+    let z = 4.5;
+    let (mut checks, mut rejected_zero, mut worst) = (0, 0, 0.0f64);
+    for (k, (e, me)) in cov.epochs.iter().zip(&stats.epochs).enumerate() {
+        if e.t_s <= cov.peak_window_start_s || k % 10 != 0 {
+            continue;
+        }
+        let n = me.count as f64;
+        for i in 0..6 {
+            let mc_mean = me.post.sum[i].to_f64(adkit::montecarlo::stats::VALUE_SCALE_LOG2) / n;
+            let se = (e.true_post[i] / n).sqrt();
+            let d = (mc_mean + m.post[k][i]).abs() / se;
+            worst = worst.max(d);
+            assert!(
+                d < z,
+                "epoch {k} state {i}: MC mean {mc_mean:e} vs predicted {:e} ({d:.2} SE)",
+                -m.post[k][i]
+            );
+            if mc_mean.abs() / se > z {
+                rejected_zero += 1;
+            }
+            checks += 1;
+        }
+    }
+    eprintln!(
+        "mixed harmonic MC mean: {checks} checks, worst {worst:.2} SE; zero-mean rejected in {rejected_zero}"
+    );
+    assert!(checks > 100);
+    assert!(
+        rejected_zero > checks / 4,
+        "a zero-mean prediction was not rejected ({rejected_zero} of {checks})"
+    );
 }
