@@ -949,6 +949,8 @@ fn examples_are_valid_and_the_paper_example_is_the_default() {
         "filter",
         "imaging-day",
         "kompsat",
+        "kompsat-tracker",
+        "eo-4head",
     ] {
         let p = root.join(format!("examples/{e}/scenario.toml"));
         let o = adkit(&["scenario", "check", p.to_str().unwrap()]);
