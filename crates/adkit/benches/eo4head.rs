@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             (0..sc.covariance.cases.len())
                 .map(|k| adkit::study::covariance::summarise_case(&sc, k).unwrap())
-                .count()
+                .collect::<Vec<_>>()
         })
     });
     let source = ScenarioSource::parse("eo-4head.toml", &text()).unwrap();

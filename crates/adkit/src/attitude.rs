@@ -192,7 +192,7 @@ pub enum FlownError {
 /// [`Trajectory::state_eci`] may fail (a TLE that decays, a time too far
 /// out). [`Flown::new`] evaluates the trajectory at both ends of the span
 /// and every [`Flown::CHECK_STEP_S`] in between (as
-/// [`crate::orbit::TleOrbit::check_span`] does) and refuses the span at the
+/// [`crate::orbit::tle::TleOrbit::check_span`] does) and refuses the span at the
 /// first failure, so the profile is defined over it. Outside the span the
 /// time is clamped to it. Should the trajectory still fail between two
 /// grid times that passed (an SGP4 dip shorter than the step), the
@@ -208,7 +208,7 @@ pub struct Flown<'a> {
 
 impl<'a> Flown<'a> {
     /// The trajectory check grid, s (one minute, as
-    /// [`crate::orbit::TleOrbit::check_span`] is used).
+    /// [`crate::orbit::tle::TleOrbit::check_span`] is used).
     pub const CHECK_STEP_S: f64 = crate::units::S_PER_MIN;
 
     /// `law` flown on `trajectory` under `ephem` over `[t0_s, t1_s]`

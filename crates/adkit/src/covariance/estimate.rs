@@ -158,7 +158,7 @@ pub struct CarriedState {
 }
 
 /// The layout of the filter's states beyond the six, shared by the
-/// covariance engine and the flight filter ([`crate::filter::extended`]):
+/// covariance engine and the flight filter ([`crate::filter::Mekf`]):
 /// after `[φ, Δb]` come the carried channels' tracker-bias blocks (3
 /// states each, tracker axes, in channel order), then the gyro block `u =
 /// [sx, sy, sz, mxy, mxz, myx, myz, mzx, mzy]` (9) when scale factor or

@@ -10,7 +10,7 @@
 //!
 //! The body and the gyro are the tracker path's ([`super`]): the attitude
 //! stepped exactly per gyro period at the setup's body rate (constant, or
-//! a [`RateHistory`] on the gyro grid), and [`GyroSim`] with every
+//! a [`crate::covariance::RateHistory`] on the gyro grid), and [`super::GyroSim`] with every
 //! truth-only gyro term. The attitude follows the nominal profile the
 //! channels' [`crate::covariance::two_axis::LineOfSight`]s were computed under, so the true direction
 //! in body axes at a sample is the line of sight `v(t)`, and the inertial
@@ -38,7 +38,7 @@
 //! # Random streams
 //!
 //! Run i uses [`super::rng::run_rng`]`(seed, i)` only. It draws the gyro's
-//! constants (12, [`GyroSim::new`]), the trackers' constants, each slow
+//! constants (12, [`super::GyroSim::new`]), the trackers' constants, each slow
 //! error's stationary start (2 each), the initial attitude error (3); then
 //! per gyro tick the gyro's 6, the due trackers' draws, and per direction
 //! sample, in channel order, its slow error's step (2, when not yet read

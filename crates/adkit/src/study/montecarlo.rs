@@ -90,7 +90,7 @@ pub fn setup(sc: &Scenario) -> (CovarianceSetup, LvlhHold) {
 /// Checks the scenario's `[filter.estimate]` for the Monte Carlo before
 /// any run: a carried source needs it in the truth model (bad input). A
 /// carried source makes the runs fly the extended flight MEKF
-/// ([`crate::filter::extended`]).
+/// (`Mekf<CARRIED_STATES>`, [`crate::filter::Mekf`]).
 pub fn check_filter_states(sc: &Scenario) -> Result<(), MonteCarloError> {
     let setup = super::covariance::setup(sc, sc.montecarlo.case);
     if sc.two_axis.any() && !setup.estimate.all_ignored() {
