@@ -205,7 +205,7 @@ pub fn allan_text(sc: &Scenario, st: &AllanStudy) -> String {
     ));
     if let Some(p) = d.gauss_markov_peak {
         out.push_str(&format!(
-            "  Gauss-Markov peak: {:.4e} deg/h at T = {:.1} s (0.62 sigma at 1.89 tau)\n",
+            "  Gauss-Markov peak: {:.4e} deg/h at T = {:.1} s (0.6174 sigma at 1.893 tau)\n",
             dph(p.adev_rad_per_s),
             p.cluster_time_s
         ));

@@ -22,7 +22,7 @@
 //!   El-Sheimy et al.'s eq. with `q_c = 2σ²/τ`. For `T ≪ τ` it is
 //!   `(2/3)σ²T/τ`, a rate random walk of `K² = 2σ²/τ`; for `T ≫ τ` it is
 //!   `2σ²τ/T`, an angle random walk of `N² = 2σ²τ`. Its peak, found
-//!   numerically by [`gauss_markov_peak`], is about `0.62σ` at `T ≈ 1.89τ`.
+//!   numerically by [`gauss_markov_peak`], is `0.617364σ` at `T = 1.892618τ`.
 //!
 //! The terms are independent, so a model's Allan variance is their sum
 //! ([`AllanModel::avar`]).
@@ -106,7 +106,7 @@ fn gm_shape_over_a2(a: f64) -> f64 {
 pub use crate::numeric::golden_section_min;
 
 /// The peak of a Gauss-Markov process's Allan deviation relative to its
-/// sigma, and where it is: `(σ_A,max/σ, T/τ)`, about `(0.62, 1.89)`, by
+/// sigma, and where it is: `(σ_A,max/σ, T/τ)` = `(0.617364, 1.892618)`, by
 /// golden section on `ln(T/τ)`.
 pub fn gauss_markov_peak() -> (f64, f64) {
     let (ln_a, neg) = golden_section_min(
@@ -414,7 +414,7 @@ pub struct AllanDatasheet {
     /// The floor of the whole model's Allan deviation (the bias
     /// instability as a datasheet quotes it) over the curve's span.
     pub floor: DatasheetPoint,
-    /// The Gauss-Markov term's own peak, `0.62σ` at `1.89τ`, when present.
+    /// The Gauss-Markov term's own peak, `0.617364σ` at `1.892618τ`, when present.
     pub gauss_markov_peak: Option<DatasheetPoint>,
 }
 

@@ -82,6 +82,11 @@ fn val_gauss_markov_peak() {
     // Published: about 0.618σ at 1.89τ (El-Sheimy, Hou & Niu 2008).
     assert!((ratio - 0.618).abs() < 0.002, "{ratio}");
     assert!((a - 1.89).abs() < 0.01, "{a}");
+    // Exactly: 0.6173642831σ at 1.8926178312τ, from a separate golden
+    // section (200 iterations, Python floats) of the closed form
+    // (2a − 3 + 4e^{−a} − e^{−2a})/a², written out independently.
+    assert!((ratio - 0.617_364_283_1).abs() < 1e-9, "{ratio}");
+    assert!((a - 1.892_617_831).abs() < 1e-5, "{a}");
     // A maximum: the closed form is lower on both sides.
     let f = |a: f64| allan_variance_gauss_markov(1.0, 1.0, a).sqrt();
     assert!((f(a) - ratio).abs() < 1e-12);
