@@ -190,6 +190,24 @@ class Mekf:
     ) -> Optional[_Estimate]:
         """One tracker sample q_eci_from_tracker [w, x, y, z]; at most
         ``MAX_WINDOWS_PER_CALL`` windows closed."""
+    def direction(
+        self,
+        t: float,
+        angles: Union[Sequence[float], _F64],
+        ref_eci: Union[Sequence[float], _F64],
+        channel: Union[str, int, None] = None,
+    ) -> Optional[_Estimate]:
+        """One Earth horizon or fine sun sensor sample: tangent angles
+        [α, β] (rad) of the reference direction ref_eci (ECI)."""
+    def initialise(
+        self, t: float, q: Union[Sequence[float], _F64], bias: Optional[Sequence[float]] = None
+    ) -> None:
+        """Starts the filter at t from q_eci_from_body [w, x, y, z] (needed
+        without star trackers)."""
+    @property
+    def direction_channels(self) -> List[str]: ...
+    @property
+    def discarded_samples(self) -> int: ...
     def advance(self, t: float) -> Optional[_Estimate]:
         """Closes the windows that end at or before t (at most
         ``MAX_WINDOWS_PER_CALL``; advance in steps)."""

@@ -153,3 +153,46 @@ def test_sample_by_sample_with_carried_states(example):
     assert f.state("gyro_bias_x") == f.bias[0]
     with pytest.raises(KeyError, match="no filter state"):
         f.state("nonsense")
+
+
+def test_earth_and_sun_sensors_sample_by_sample(repo):
+    # examples/kompsat: gyros with Earth horizon and fine sun sensors, no
+    # star tracker. The filter takes direction samples (refused before the
+    # filters merged); with no tracker it must be started. A nadir Earth
+    # sensor (body axes, boresight +z) seeing the nadir where the estimate
+    # predicts it leaves the attitude there and shrinks roll and pitch;
+    # yaw, about the nadir, is not observed.
+    s = adkit.Scenario.load(repo / "examples" / "kompsat" / "scenario.toml")
+    f = adkit.Mekf(s)
+    assert f.channels == []
+    assert f.direction_channels == ["ES1", "ES2", "FSS1", "FSS2"]
+    assert f.direction(0.5, [0.0, 0.0], [0.0, 0.0, 1.0]) is None
+    assert f.discarded_samples == 1 and not f.initialised
+    f.initialise(1.0, [1, 0, 0, 0])
+    assert f.initialised
+    p0 = np.diag(f.covariance).copy()
+    updates = []
+    for k in range(1, 161):  # 40 s of gyro at 4 Hz, ES1 at 1 Hz
+        t = 1.0 + 0.25 * k
+        e = f.gyro(t, [0.0, 0.0, 0.0])
+        if e is not None:
+            updates.append(e)
+        if k % 4 == 0:
+            e = f.direction(t, [0.0, 0.0], [0.0, 0.0, 1.0], channel="ES1")
+            if e is not None:
+                updates.append(e)
+    f.advance(41.0)
+    assert len(updates) >= 3
+    p = np.diag(f.covariance)
+    assert p[0] < 1e-2 * p0[0] and p[1] < 1e-2 * p0[1]  # roll, pitch observed
+    assert p[2] > 0.5 * p0[2]  # yaw, about the nadir: not
+    assert np.allclose(f.attitude, [1, 0, 0, 0], atol=1e-12)
+    with pytest.raises(ValueError, match='direction channel "ST1" is not a sensor'):
+        f.direction(42.0, [0.0, 0.0], [0.0, 0.0, 1.0], channel="ST1")
+    with pytest.raises(ValueError, match="ref_eci is zero"):
+        f.direction(42.0, [0.0, 0.0], [0.0, 0.0, 0.0])
+    # The paper's default has no such sensor.
+    with pytest.raises(ValueError, match="no Earth horizon or sun sensor"):
+        adkit.Mekf(adkit.Scenario.load(repo / "examples" / "paper" / "scenario.toml")).direction(
+            1.0, [0.0, 0.0], [0.0, 0.0, 1.0]
+        )

@@ -8,7 +8,7 @@ use adkit::filter::{
 use adkit::io::measurements::{GyroRow, MeasurementError, TrackerRow};
 use adkit::scenario::format_number;
 use adkit::study::filter::{EstimateRow, FilterReplay, ReplayError};
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use numpy::ndarray::{Array2, ArrayView2, Ix2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
@@ -245,6 +245,39 @@ impl PyMekf {
         if i >= names.len() {
             return Err(PyValueError::new_err(format!(
                 "channel {i}: the filter has {} channel(s) {names:?}",
+                names.len()
+            )));
+        }
+        Ok(i)
+    }
+
+    /// The index among the direction channels of `channel` (a name, an
+    /// index, or None: the first).
+    fn direction_index(&self, channel: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+        let names = self.replay.direction_names();
+        if names.is_empty() {
+            return Err(PyValueError::new_err(
+                "direction: the scenario has no Earth horizon or sun sensor",
+            ));
+        }
+        let Some(c) = channel.filter(|c| !c.is_none()) else {
+            return Ok(0);
+        };
+        if c.is_instance_of::<PyString>() {
+            let s: String = c.extract()?;
+            return names.iter().position(|n| *n == s).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "direction channel \"{}\" is not a sensor of the filter; expected one of {names:?}",
+                    clean(&s)
+                ))
+            });
+        }
+        let i: usize = c
+            .extract()
+            .map_err(|_| PyTypeError::new_err("channel: a sensor name (str) or index (int)"))?;
+        if i >= names.len() {
+            return Err(PyValueError::new_err(format!(
+                "direction channel {i}: the filter has {} sensor(s) {names:?}",
                 names.len()
             )));
         }
@@ -574,6 +607,89 @@ impl PyMekf {
             .map_err(|e| filter_error(e, &at))?;
         r.map(|r| estimate_dict(py, self.filter.as_ref(), &r, &self.replay))
             .transpose()
+    }
+
+    /// Feeds one sample of an Earth horizon or fine sun sensor at `t`
+    /// (s): `angles` = the measured tangent angles `[α, β]` (rad) of its
+    /// reference direction, whose inertial direction is `ref_eci` (the
+    /// Sun, or the nadir for an Earth sensor; need not be unit). `channel`
+    /// is a sensor name or index among `direction_channels` (default: the
+    /// first). A sample whose predicted direction is behind the sensor, or
+    /// before the filter has a state, is not used (`discarded_samples`).
+    /// Returns the estimate when the sample closed an update window.
+    #[pyo3(signature = (t, angles, ref_eci, channel = None))]
+    fn direction<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        angles: [f64; 2],
+        ref_eci: [f64; 3],
+        channel: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let at = format!("direction at t = {}", time_text(t));
+        if !t.is_finite() || angles.iter().chain(&ref_eci).any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "{at}: time, angles and ref_eci must be finite"
+            )));
+        }
+        if ref_eci.iter().all(|v| *v == 0.0) {
+            return Err(PyValueError::new_err(format!("{at}: ref_eci is zero")));
+        }
+        let j = self.direction_index(channel)?;
+        self.check_windows(&at, t)?;
+        let k = self.replay.channel_names().len() + j;
+        let r = self
+            .filter
+            .feed_direction(t, k, &Vector2::from(angles), &Vector3::from(ref_eci))
+            .map_err(|e| filter_error(e, &at))?;
+        r.map(|r| estimate_dict(py, self.filter.as_ref(), &r, &self.replay))
+            .transpose()
+    }
+
+    /// Starts the filter at `t` (s) from the attitude `q` =
+    /// q_eci_from_body `[w, x, y, z]` and the bias `bias` (rad/s, default
+    /// zero), with the scenario's initial covariance; its update windows
+    /// start at `t`. A filter with trackers starts itself from the first
+    /// tracker sample; one with Earth and sun sensors only must be started
+    /// so.
+    #[pyo3(signature = (t, q, bias = None))]
+    fn initialise(&mut self, t: f64, q: [f64; 4], bias: Option<[f64; 3]>) -> PyResult<()> {
+        let at = format!("initialise at t = {}", time_text(t));
+        if !t.is_finite() {
+            return Err(PyValueError::new_err(format!("{at}: time must be finite")));
+        }
+        let [w, x, y, z] = unit_quaternion(&|| at.clone(), q)?;
+        let b = bias.unwrap_or([0.0; 3]);
+        if b.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!("{at}: bias must be finite")));
+        }
+        let qn = normalise([x, y, z, w].into());
+        let config = self.replay.config();
+        let b = Vector3::from(b);
+        self.filter = if config.is_six_state() {
+            Box::new(Mekf::<6>::with_state(config, t, qn, b).map_err(|e| filter_error(e, &at))?)
+        } else {
+            Box::new(
+                Mekf::<CARRIED_STATES>::with_state(config, t, qn, b)
+                    .map_err(|e| filter_error(e, &at))?,
+            )
+        };
+        self.last_gyro_s = None;
+        Ok(())
+    }
+
+    /// The Earth horizon and fine sun sensors a `direction` sample may
+    /// name, in order.
+    #[getter]
+    fn direction_channels(&self) -> Vec<String> {
+        self.replay.direction_names().to_vec()
+    }
+
+    /// Direction samples not used (behind the sensor, or before the
+    /// filter had a state).
+    #[getter]
+    fn discarded_samples(&self) -> u64 {
+        self.filter.discarded_samples()
     }
 
     /// Closes every update window that ends at or before `t` and

@@ -283,7 +283,12 @@ pub struct FilterReplay {
     /// The carried states shown (estimate or consider) and their filter
     /// state indices.
     carried: Vec<(CarriedState, usize)>,
+    /// The tracker channels' names (the tracker rows' channel column).
     names: Vec<String>,
+    /// The Earth horizon and fine sun sensors' names: the filter's
+    /// direction channels, after the trackers (fed sample by sample, as
+    /// from Python; the CSV replay has no direction rows yet).
+    direction_names: Vec<String>,
     mode: MeasurementMode,
     gyro_period_s: f64,
     gate_sigma: f64,
@@ -305,7 +310,15 @@ impl FilterReplay {
             return Err(ReplayError::NoCovarianceCase);
         }
         let setup = super::covariance::setup(sc, 0);
-        let mut config = MekfConfig::from_setup(&setup);
+        let two = super::two_axis::setup(sc, setup.clone())
+            .map_err(|e| ReplayError::Config(FilterError::Config(e.to_string())))?;
+        let mut config = match &two {
+            Some(t) => MekfConfig::from_two_axis_setup(t),
+            None => MekfConfig::from_setup(&setup),
+        };
+        let direction_names = two.as_ref().map_or_else(Vec::new, |t| {
+            t.channels.iter().map(|c| c.name.clone()).collect()
+        });
         config.innovation_gate_sigma = Some(sc.covariance.innovation_gate_sigma);
         let carried = if config.is_six_state() {
             Mekf::<6>::new(&config).map_err(ReplayError::Config)?;
@@ -326,6 +339,7 @@ impl FilterReplay {
             config,
             carried,
             names: setup.channels.iter().map(|c| c.name.clone()).collect(),
+            direction_names,
             mode: sc.covariance.measurement,
             gyro_period_s: sc.covariance.gyro.sample_period_s,
             gate_sigma: sc.covariance.innovation_gate_sigma,
@@ -365,6 +379,12 @@ impl FilterReplay {
     /// The channel names a tracker row may give, in channel order.
     pub fn channel_names(&self) -> &[String] {
         &self.names
+    }
+
+    /// The Earth horizon and fine sun sensors' names, in order: the
+    /// filter's channels `channel_names().len() + j` (direction samples).
+    pub fn direction_names(&self) -> &[String] {
+        &self.direction_names
     }
 
     /// Runs the filter over gyro and tracker rows, each in increasing time.
