@@ -403,37 +403,10 @@ fn val_mixed_mc_harmonic_mean_matches_predicted_mean() {
     let stats = mc::run(&setup, &profile, runs, 91, None).unwrap();
     assert!(stats.failures.is_empty(), "{:?}", stats.failures);
     let cov = covariance_run(&setup).unwrap();
-    let m = cov.mean_error.as_ref().unwrap();
-    assert_eq!(stats.epochs.len(), cov.epochs.len());
-    let z = 4.5;
-    let (mut checks, mut rejected_zero, mut worst) = (0, 0, 0.0f64);
-    for (k, (e, me)) in cov.epochs.iter().zip(&stats.epochs).enumerate() {
-        if e.t_s <= cov.peak_window_start_s || k % 10 != 0 {
-            continue;
-        }
-        let n = me.count as f64;
-        for i in 0..6 {
-            let mc_mean = me.post.sum[i].to_f64(adkit::montecarlo::stats::VALUE_SCALE_LOG2) / n;
-            let se = (e.true_post[i] / n).sqrt();
-            let d = (mc_mean + m.post[k][i]).abs() / se;
-            worst = worst.max(d);
-            assert!(
-                d < z,
-                "epoch {k} state {i}: MC mean {mc_mean:e} vs predicted {:e} ({d:.2} SE)",
-                -m.post[k][i]
-            );
-            if mc_mean.abs() / se > z {
-                rejected_zero += 1;
-            }
-            checks += 1;
-        }
-    }
+    let (checks, worst, rejected_zero) =
+        super::tracker_errors::assert_mc_mean_is_predicted(&cov, &stats);
     eprintln!(
         "mixed harmonic MC mean: {checks} checks, worst {worst:.2} SE; zero-mean rejected in {rejected_zero}"
     );
     assert!(checks > 100);
-    assert!(
-        rejected_zero > checks / 4,
-        "a zero-mean prediction was not rejected ({rejected_zero} of {checks})"
-    );
 }

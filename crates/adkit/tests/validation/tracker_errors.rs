@@ -663,6 +663,21 @@ fn val_mc_harmonic_mean_matches_predicted_mean() {
     let stats = montecarlo::run(&setup, &profile, runs, 77, None).unwrap();
     assert!(stats.failures.is_empty(), "{:?}", stats.failures);
     let cov = run(&setup).unwrap();
+    let (checks, worst, rejected_zero) = assert_mc_mean_is_predicted(&cov, &stats);
+    eprintln!("harmonic MC mean: {checks} checks, worst {worst:.2} SE; zero-mean rejected in {rejected_zero}");
+}
+
+/// The Monte Carlo's sample mean of the a-posteriori error against the
+/// covariance's predicted mean (`cov.mean_error`; the MC error is estimate
+/// minus truth, so its mean is −m): at every 10th epoch of the peak
+/// window, per state, within 4.5 standard errors (σ_true/√N; p = 7e-6 per
+/// check). Power: a prediction of zero mean must be rejected in more than
+/// a quarter of the checks. Returns the checks, the worst distance in
+/// standard errors and the zero-mean rejections.
+pub(super) fn assert_mc_mean_is_predicted(
+    cov: &adkit::covariance::CovarianceResult,
+    stats: &adkit::montecarlo::MonteCarloStats,
+) -> (usize, f64, usize) {
     let m = cov.mean_error.as_ref().unwrap();
     assert_eq!(stats.epochs.len(), cov.epochs.len());
     let z = 4.5;
@@ -688,11 +703,12 @@ fn val_mc_harmonic_mean_matches_predicted_mean() {
             checks += 1;
         }
     }
-    eprintln!("harmonic MC mean: {checks} checks, worst {worst:.2} SE; zero-mean rejected in {rejected_zero}");
+    assert!(checks > 0);
     assert!(
         rejected_zero > checks / 4,
-        "a zero-mean prediction was not rejected"
+        "a zero-mean prediction was not rejected ({rejected_zero} of {checks})"
     );
+    (checks, worst, rejected_zero)
 }
 
 #[test]
