@@ -3,22 +3,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
+mod common;
+use common::{adkit, stderr, write};
 
 const DEFAULT: &str = adkit::scenario::DEFAULT_SCENARIO_TOML;
 

@@ -3,7 +3,9 @@
 //! written).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{adkit, stderr};
 
 const HEADER: &str = "time_s,qw,qx,qy,qz,bias_x_deg_per_hr,bias_y_deg_per_hr,bias_z_deg_per_hr,\
 attitude_roll_3sigma_arcsec,attitude_pitch_3sigma_arcsec,attitude_yaw_3sigma_arcsec,\
@@ -11,17 +13,6 @@ bias_x_3sigma_deg_per_hr,bias_y_3sigma_deg_per_hr,bias_z_3sigma_deg_per_hr,chann
 rejected_samples";
 
 const RAD_TO_ARCSEC: f64 = 180.0 / std::f64::consts::PI * 3600.0;
-
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn example(name: &str) -> String {
     let p: PathBuf = [

@@ -2,18 +2,8 @@
 //! first, units in the names, numeric cells) and bad input (exit code 2, the
 //! option named, nothing written).
 
-use std::process::{Command, Output};
-
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{adkit, stderr};
 
 #[test]
 fn allan_writes_the_files_and_the_csv_loads() {

@@ -6,6 +6,9 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::{stderr, write};
+
 const DEFAULT: &str = adkit::scenario::DEFAULT_SCENARIO_TOML;
 const QUICK: [&str; 4] = ["--set", "covariance.orbits=2", "--set", "keepout.step_s=20"];
 
@@ -35,16 +38,6 @@ fn adkit_within(args: &[&str], limit: Duration) -> Output {
 
 fn adkit(args: &[&str]) -> Output {
     adkit_within(args, Duration::from_secs(300))
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
 }
 
 /// Exit 2 with one short line naming every word of `words`.

@@ -1,15 +1,9 @@
 //! Output hygiene: what a user's outputs say, beyond the numbers.
 
-use std::process::{Command, Output};
+mod common;
+use common::adkit;
 
 const QUICK: [&str; 4] = ["--set", "covariance.orbits=2", "--set", "keepout.step_s=20"];
-
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
 
 fn json(args: &[&str]) -> (String, serde_json::Value) {
     let o = adkit(args);

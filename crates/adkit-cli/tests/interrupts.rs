@@ -11,19 +11,11 @@
 
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{adkit, stderr};
 
 /// `adkit ARGS` in the background, its write phase paused `pause_ms` at
 /// each of the hook's two points. SIGINT is set back to its default action

@@ -5,7 +5,9 @@
 //! folder).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{adkit, stderr};
 
 /// The tiny sweep of these tests: quick covariance and keep-out scan.
 const QUICK: [&str; 4] = ["--set", "covariance.orbits=2", "--set", "keepout.step_s=20"];
@@ -15,17 +17,6 @@ const SPEC4: &str = "[sweep]\n[sweep.keys]\n\"gyro.arw_deg_per_sqrt_s_3sigma\" =
 
 /// Two designs.
 const SPEC2: &str = "[sweep]\n[sweep.keys]\n\"trackers.ST1.sun_keepout_deg\" = [25.0, 35.0]\n";
-
-fn adkit(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_adkit"))
-        .args(args)
-        .output()
-        .expect("run adkit")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn ok(args: &[&str]) -> Vec<u8> {
     let o = adkit(args);

@@ -351,11 +351,6 @@ impl MekfConfig {
         c
     }
 
-    /// The number of filter states (6 plus the carried ones).
-    pub fn n_states(&self) -> usize {
-        self.layout.n_states
-    }
-
     /// True when the layout carries no state beyond the six (`Mekf<6>`
     /// flies it).
     pub fn is_six_state(&self) -> bool {

@@ -442,10 +442,6 @@ impl<const N: usize> Mekf<N> {
     pub fn prior_covariance(&self) -> &SMatrix<f64, N, N> {
         &self.p_prior
     }
-    /// The first six states' covariance.
-    pub fn covariance6(&self) -> nalgebra::Matrix6<f64> {
-        self.p.fixed_view::<6, 6>(0, 0).into_owned()
-    }
     /// Filter states in use (6 plus the carried ones).
     pub fn n_states(&self) -> usize {
         self.n_states
